@@ -1,0 +1,263 @@
+//! The `plan` command's output: the JSON of DESIGN.md section 10 and a readable summary.
+
+use crate::model::{BlockCounts, BlockName, Layer, Params, Row};
+use crate::planner::{Group, Plan};
+use crate::roi::Roi;
+use nalgebra::{Point3, Vector2};
+use serde::Serialize;
+use std::fmt::Write;
+
+/// Everything the output of one target is made from.
+pub struct TargetReport<'a> {
+    pub roi: &'a Roi,
+    pub counts: &'a BlockCounts,
+    pub params: &'a Params,
+    pub plan: &'a Plan,
+}
+
+#[derive(Serialize)]
+struct PlanJson<'a> {
+    target: TargetJson,
+    params: &'a Params,
+    layers: Vec<LayerJson>,
+    stages: StagesJson<'a>,
+    waypoints: Vec<WaypointJson>,
+}
+
+#[derive(Serialize)]
+struct TargetJson {
+    center: [f64; 3],
+    size: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct LayerJson {
+    layer: u8,
+    blocks: Vec<BlockJson>,
+}
+
+#[derive(Serialize)]
+struct BlockJson {
+    name: String,
+    count: u32,
+    occupied: bool,
+    min: [f64; 3],
+    max: [f64; 3],
+}
+
+#[derive(Serialize)]
+struct StagesJson<'a> {
+    horizontal: HorizontalJson<'a>,
+    vertical: VerticalJson<'a>,
+    drag: DragJson<'a>,
+}
+
+#[derive(Serialize)]
+struct HorizontalJson<'a> {
+    strategy: &'static str,
+    n_h: usize,
+    group: Vec<String>,
+    direction: [f64; 2],
+    reason: &'a str,
+}
+
+#[derive(Serialize)]
+struct VerticalJson<'a> {
+    strategy: &'static str,
+    axis: [f64; 2],
+    reason: &'a str,
+}
+
+#[derive(Serialize)]
+struct DragJson<'a> {
+    strategy: &'static str,
+    group: Vec<String>,
+    direction: [f64; 2],
+    reason: &'a str,
+}
+
+#[derive(Serialize)]
+struct WaypointJson {
+    t: f64,
+    position: [f64; 3],
+    stage: &'static str,
+}
+
+fn names(group: &Group) -> Vec<String> {
+    group.blocks.iter().map(|b| b.to_string()).collect()
+}
+
+fn pair(vector: Vector2<f64>) -> [f64; 2] {
+    [vector.x + 0.0, vector.y + 0.0]
+}
+
+fn triple(point: Point3<f64>) -> [f64; 3] {
+    [point.x + 0.0, point.y + 0.0, point.z + 0.0]
+}
+
+impl TargetReport<'_> {
+    fn json_value(&self) -> PlanJson<'_> {
+        let min_points = self.params.min_points;
+        let layers = Layer::ALL
+            .into_iter()
+            .map(|layer| LayerJson {
+                layer: layer.number(),
+                blocks: BlockName::ALL
+                    .into_iter()
+                    .map(|name| {
+                        let block = self.roi.block(layer, name);
+                        BlockJson {
+                            name: name.to_string(),
+                            count: self.counts.get(layer, name),
+                            occupied: self.counts.is_occupied(layer, name, min_points),
+                            min: triple(block.min),
+                            max: triple(block.max),
+                        }
+                    })
+                    .collect(),
+            })
+            .collect();
+        let plan = self.plan;
+        PlanJson {
+            target: TargetJson {
+                center: triple(self.roi.target.center),
+                size: [
+                    self.roi.target.size.x,
+                    self.roi.target.size.y,
+                    self.roi.target.size.z,
+                ],
+            },
+            params: self.params,
+            layers,
+            stages: StagesJson {
+                horizontal: HorizontalJson {
+                    strategy: plan.horizontal.strategy.as_str(),
+                    n_h: plan.horizontal.n_h,
+                    group: names(&plan.horizontal.group),
+                    direction: pair(plan.horizontal.direction),
+                    reason: &plan.horizontal.reason,
+                },
+                vertical: VerticalJson {
+                    strategy: plan.vertical.strategy.as_str(),
+                    axis: pair(plan.vertical.axis),
+                    reason: &plan.vertical.reason,
+                },
+                drag: DragJson {
+                    strategy: plan.drag.strategy.as_str(),
+                    group: names(&plan.drag.group),
+                    direction: pair(plan.drag.direction),
+                    reason: &plan.drag.reason,
+                },
+            },
+            waypoints: plan
+                .waypoints
+                .iter()
+                .map(|waypoint| WaypointJson {
+                    t: waypoint.t,
+                    position: triple(waypoint.position),
+                    stage: waypoint.stage.as_str(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The JSON of DESIGN.md section 10, pretty-printed, with a final newline.
+    pub fn to_json(&self) -> String {
+        let mut text = serde_json::to_string_pretty(&self.json_value())
+            .unwrap_or_else(|error| format!("{{\"error\": \"{error}\"}}"));
+        text.push('\n');
+        text
+    }
+
+    /// A readable summary: the counts grids, the three stages with reasons, the waypoints.
+    pub fn to_text(&self) -> String {
+        let mut text = String::new();
+        let target = &self.roi.target;
+        // Rounded to 0.1 mm before printing, so that -1e-18 does not show as -0.0.
+        let mm = |metres: f64| (metres * 10_000.0).round() / 10.0 + 0.0;
+        let _ = writeln!(
+            text,
+            "target: centre ({:.1}, {:.1}, {:.1}) mm, size {:.1} x {:.1} x {:.1} mm",
+            mm(target.center.x),
+            mm(target.center.y),
+            mm(target.center.z),
+            mm(target.size.x),
+            mm(target.size.y),
+            mm(target.size.z)
+        );
+        let _ = writeln!(
+            text,
+            "block counts (seen from above, rear row on top; * = occupied, >= {} points):",
+            self.params.min_points
+        );
+        let mut header = String::new();
+        for layer in Layer::ALL {
+            let (low, high) = self.roi.layer_extent(layer);
+            let title = format!("layer {} z {:.0}..{:.0}", layer.number(), mm(low), mm(high));
+            let _ = write!(header, "  {title:<24}");
+        }
+        let _ = writeln!(text, "{}", header.trim_end());
+        for row in [Row::R, Row::C, Row::F] {
+            let mut line = String::new();
+            for layer in Layer::ALL {
+                let mut cells = String::new();
+                for block in BlockName::ALL.into_iter().filter(|b| b.row == row) {
+                    let count = self.counts.get(layer, block);
+                    let mark = if self.counts.is_occupied(layer, block, self.params.min_points) {
+                        '*'
+                    } else {
+                        ' '
+                    };
+                    let _ = write!(cells, "{block} {count:>4}{mark} ");
+                }
+                let _ = write!(line, "  {cells:<24}");
+            }
+            let _ = writeln!(text, "{}", line.trim_end());
+        }
+        let plan = self.plan;
+        let _ = writeln!(text);
+        let _ = writeln!(
+            text,
+            "stage 1 horizontal: {}\n  {}",
+            plan.horizontal.strategy.as_str(),
+            plan.horizontal.reason
+        );
+        let _ = writeln!(
+            text,
+            "stage 2 vertical:   {}\n  {}",
+            plan.vertical.strategy.as_str(),
+            plan.vertical.reason
+        );
+        let _ = writeln!(
+            text,
+            "stage 3 drag:       {}\n  {}",
+            plan.drag.strategy.as_str(),
+            plan.drag.reason
+        );
+        let _ = writeln!(text);
+        let _ = writeln!(
+            text,
+            "waypoints ({}, at {:.0} mm/s):",
+            plan.waypoints.len(),
+            mm(self.params.speed)
+        );
+        let _ = writeln!(
+            text,
+            "  {:>7}  {:>8}  {:>8}  {:>8}  stage",
+            "t [s]", "x [mm]", "y [mm]", "z [mm]"
+        );
+        for waypoint in &plan.waypoints {
+            let p = waypoint.position;
+            let _ = writeln!(
+                text,
+                "  {:>7.3}  {:>8.1}  {:>8.1}  {:>8.1}  {}",
+                waypoint.t,
+                mm(p.x),
+                mm(p.y),
+                mm(p.z),
+                waypoint.stage.as_str()
+            );
+        }
+        text
+    }
+}

@@ -1,0 +1,13 @@
+//! pushdrag: a visual debugger for the push-and-drag obstacle-separation method of
+//! strawberry-harvesting robots (Xiong, Ge, From).
+//!
+//! Layers, lowest first; a lower one never imports a higher one:
+//! [`model`] (shared types, parameters) <- [`roi`] (the 36 blocks, occupancy counting)
+//! <- [`planner`] (groups, the three stages, the timed trajectory) <- [`formats`]
+//! (files) <- [`cli`] (commands). `roi` and `planner` do no I/O.
+
+pub mod cli;
+pub mod formats;
+pub mod model;
+pub mod planner;
+pub mod roi;
