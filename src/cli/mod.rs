@@ -73,7 +73,10 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Params(args) => effective_params(&args)?.to_toml_string(),
     };
     let mut stdout = std::io::stdout().lock();
-    match stdout.write_all(output.as_bytes()).and_then(|()| stdout.flush()) {
+    match stdout
+        .write_all(output.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
         // A reader that stopped early (`| head`) is not an error of ours.
         Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         result => result.map_err(CliError::Output),
@@ -85,8 +88,7 @@ pub fn effective_params(args: &ParamArgs) -> Result<Params, CliError> {
     let mut params = match &args.params {
         Some(path) => {
             let text = crate::formats::read_text(path, 1024 * 1024)?;
-            Params::from_toml_str(&text)
-                .map_err(|error| FileError::new(path, error.to_string()))?
+            Params::from_toml_str(&text).map_err(|error| FileError::new(path, error.to_string()))?
         }
         None => Params::default(),
     };

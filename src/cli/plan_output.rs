@@ -203,7 +203,10 @@ impl TargetReport<'_> {
                 let mut cells = String::new();
                 for block in BlockName::ALL.into_iter().filter(|b| b.row == row) {
                     let count = self.counts.get(layer, block);
-                    let mark = if self.counts.is_occupied(layer, block, self.params.min_points) {
+                    let mark = if self
+                        .counts
+                        .is_occupied(layer, block, self.params.min_points)
+                    {
                         '*'
                     } else {
                         ' '

@@ -34,8 +34,8 @@ struct TargetJson {
 /// Parses an occupancy file's text; the error is one line without the file's name.
 pub fn parse_occupancy(text: &str) -> Result<OccupancyInput, String> {
     let json: OccupancyJson = serde_json::from_str(text).map_err(|error| error.to_string())?;
-    let target = TargetBox::new(json.target.center, json.target.size)
-        .map_err(|error| error.to_string())?;
+    let target =
+        TargetBox::new(json.target.center, json.target.size).map_err(|error| error.to_string())?;
     let mut occupied = Vec::new();
     for (layer_key, names) in &json.occupied {
         let layer = layer_key
@@ -88,11 +88,23 @@ mod tests {
         let target = r#""target": { "center": [0, 0, 0], "size": [0.03, 0.03, 0.04] }"#;
         let cases = [
             ("not json".to_owned(), "expected"),
-            (format!("{{ {target}, \"occupied\": {{ \"5\": [] }} }}"), "layer \"5\""),
-            (format!("{{ {target}, \"occupied\": {{ \"1\": [\"X_Y\"] }} }}"), "X_Y"),
-            (format!("{{ {target}, \"occupied\": {{ \"1\": \"C_C\" }} }}"), "invalid type"),
+            (
+                format!("{{ {target}, \"occupied\": {{ \"5\": [] }} }}"),
+                "layer \"5\"",
+            ),
+            (
+                format!("{{ {target}, \"occupied\": {{ \"1\": [\"X_Y\"] }} }}"),
+                "X_Y",
+            ),
+            (
+                format!("{{ {target}, \"occupied\": {{ \"1\": \"C_C\" }} }}"),
+                "invalid type",
+            ),
             (format!("{{ {target} }}"), "missing field `occupied`"),
-            (format!("{{ {target}, \"occupied\": {{}}, \"extra\": 1 }}"), "unknown field"),
+            (
+                format!("{{ {target}, \"occupied\": {{}}, \"extra\": 1 }}"),
+                "unknown field",
+            ),
             (
                 r#"{ "target": { "center": [0, 0], "size": [1, 1, 1] }, "occupied": {} }"#.into(),
                 "length 2",

@@ -285,8 +285,14 @@ mod tests {
     #[test]
     fn ring_and_chain_are_the_design_orders() {
         let ring: Vec<String> = BlockName::RING.iter().map(|b| b.to_string()).collect();
-        assert_eq!(ring, ["C_F", "R_F", "R_C", "R_R", "C_R", "L_R", "L_C", "L_F"]);
-        let chain: Vec<String> = BlockName::DRAG_CHAIN.iter().map(|b| b.to_string()).collect();
+        assert_eq!(
+            ring,
+            ["C_F", "R_F", "R_C", "R_R", "C_R", "L_R", "L_C", "L_F"]
+        );
+        let chain: Vec<String> = BlockName::DRAG_CHAIN
+            .iter()
+            .map(|b| b.to_string())
+            .collect();
         assert_eq!(chain, ["L_C", "L_F", "C_F", "R_F", "R_C"]);
     }
 

@@ -85,7 +85,9 @@ impl ParamSpec {
 
     fn check(&self, value: ParamValue) -> Result<(), ParamError> {
         let in_range = match (self.kind, value) {
-            (ParamKind::Count { min, max }, ParamValue::Count(value)) => (min..=max).contains(&value),
+            (ParamKind::Count { min, max }, ParamValue::Count(value)) => {
+                (min..=max).contains(&value)
+            }
             (ParamKind::Positive { max, .. }, ParamValue::Positive(value)) => {
                 value.is_finite() && value > 0.0 && value <= max
             }
@@ -346,15 +348,31 @@ mod tests {
     fn overrides_set_values_and_reject_bad_ones() {
         let mut params = Params::default();
         params.apply_override("t_h=6").expect("t_h=6 is valid");
-        params.apply_override("a_h = 0.03").expect("a_h=0.03 is valid");
+        params
+            .apply_override("a_h = 0.03")
+            .expect("a_h=0.03 is valid");
         assert_eq!((params.t_h, params.a_h), (6, 0.03));
 
         let before = params.clone();
         for bad in [
-            "t_h=9", "t_h=-1", "t_h=4.5", "r=-0.05", "r=0", "r=nan", "r=inf", "r=2", "n_hp=0",
-            "min_points=0", "speed=abc", "nokey=1", "t_h",
+            "t_h=9",
+            "t_h=-1",
+            "t_h=4.5",
+            "r=-0.05",
+            "r=0",
+            "r=nan",
+            "r=inf",
+            "r=2",
+            "n_hp=0",
+            "min_points=0",
+            "speed=abc",
+            "nokey=1",
+            "t_h",
         ] {
-            assert!(params.apply_override(bad).is_err(), "{bad} must be rejected");
+            assert!(
+                params.apply_override(bad).is_err(),
+                "{bad} must be rejected"
+            );
         }
         assert_eq!(params, before, "a rejected override changes nothing");
     }
@@ -362,18 +380,29 @@ mod tests {
     #[test]
     fn error_messages_name_key_and_range() {
         let mut params = Params::default();
-        let message = params.apply_override("t_h=9").expect_err("out of range").to_string();
+        let message = params
+            .apply_override("t_h=9")
+            .expect_err("out of range")
+            .to_string();
         assert_eq!(message, "t_h = 9 is out of range (0..=8)");
-        let message = params.apply_override("bogus=1").expect_err("unknown").to_string();
-        assert!(message.starts_with("unknown parameter `bogus` (known: t_h, r, "), "{message}");
+        let message = params
+            .apply_override("bogus=1")
+            .expect_err("unknown")
+            .to_string();
+        assert!(
+            message.starts_with("unknown parameter `bogus` (known: t_h, r, "),
+            "{message}"
+        );
     }
 
     #[test]
     fn toml_round_trip_and_partial_files() {
-        let mut params = Params::default();
-        params.t_h = 2;
-        params.a_v = 0.0125;
-        params.speed = 1.0;
+        let params = Params {
+            t_h: 2,
+            a_v: 0.0125,
+            speed: 1.0,
+            ..Params::default()
+        };
         let text = params.to_toml_string();
         assert!(text.contains("t_h = 2"), "{text}");
         assert!(text.contains("speed = 1.0"), "{text}");
@@ -389,10 +418,16 @@ mod tests {
     fn toml_errors_give_the_line() {
         let error = Params::from_toml_str("t_h = 4\n\nbogus = 1\n").expect_err("unknown key");
         let message = error.to_string();
-        assert!(message.starts_with("line 3: unknown field `bogus`"), "{message}");
+        assert!(
+            message.starts_with("line 3: unknown field `bogus`"),
+            "{message}"
+        );
         assert!(!message.contains('\n'), "one line: {message}");
         let error = Params::from_toml_str("r = -1.0").expect_err("negative r");
-        assert_eq!(error.to_string(), "r = -1.0 is out of range (> 0 and <= 1 m)");
+        assert_eq!(
+            error.to_string(),
+            "r = -1.0 is out of range (> 0 and <= 1 m)"
+        );
         assert!(Params::from_toml_str("t_h = \"four\"").is_err());
         assert!(Params::from_toml_str("t_h = [").is_err());
     }

@@ -136,7 +136,10 @@ mod tests {
     fn whole_ring_is_one_group_from_c_f() {
         let group = largest_group(&BlockName::RING, Topology::Ring, |_| true).expect("all");
         assert_eq!(group.blocks, BlockName::RING);
-        assert_eq!(largest_group(&BlockName::RING, Topology::Ring, |_| false), None);
+        assert_eq!(
+            largest_group(&BlockName::RING, Topology::Ring, |_| false),
+            None
+        );
     }
 
     #[test]

@@ -28,11 +28,17 @@ fn plan_for(cells: &[(Layer, B)]) -> (Roi, Plan, Params) {
 }
 
 fn assert_close2(actual: Vector2<f64>, expected: Vector2<f64>) {
-    assert!((actual - expected).norm() < EPS, "{actual:?} != {expected:?}");
+    assert!(
+        (actual - expected).norm() < EPS,
+        "{actual:?} != {expected:?}"
+    );
 }
 
 fn assert_close3(actual: Point3<f64>, expected: Point3<f64>) {
-    assert!((actual - expected).norm() < EPS, "{actual:?} != {expected:?}");
+    assert!(
+        (actual - expected).norm() < EPS,
+        "{actual:?} != {expected:?}"
+    );
 }
 
 /// `r` times the unit vector of the sum of `blocks`' vectors (block to centre) in layer 4.
@@ -96,7 +102,11 @@ fn stage1_single_pushes_towards_the_occupied_group() {
     assert_eq!(h.path.len(), 2);
     assert_close3(h.path[0], push_center(&roi) - d);
     assert_close3(h.path[1], push_center(&roi));
-    assert!(h.reason.contains("C_R..C_F has 5 blocks >= t_h 4"), "{}", h.reason);
+    assert!(
+        h.reason.contains("C_R..C_F has 5 blocks >= t_h 4"),
+        "{}",
+        h.reason
+    );
     assert!(h.reason.contains("R_F..R_R"), "{}", h.reason);
 }
 
@@ -105,7 +115,10 @@ fn stage1_single_towards_a_corner_uses_unequal_widths() {
     let (roi, plan, params) = plan_for(&layer(Layer::Below, &[B::L_F]));
     // L_F's vector is (+w_x, +w_y); D_single = -r * unit(that): towards L_F.
     let w = roi.block_width;
-    assert_close2(plan.horizontal.direction, -Vector2::new(w.x, w.y).normalize() * params.r);
+    assert_close2(
+        plan.horizontal.direction,
+        -Vector2::new(w.x, w.y).normalize() * params.r,
+    );
 }
 
 #[test]
@@ -128,7 +141,10 @@ fn stage1_threshold_is_inclusive() {
     };
     let over = plan(&roi, &counts, &above);
     assert_eq!(over.horizontal.strategy, HorizontalStrategy::Zigzag);
-    assert_eq!(over.horizontal.group.blocks, [B::L_C, B::L_F, B::C_F, B::R_F, B::R_C]);
+    assert_eq!(
+        over.horizontal.group.blocks,
+        [B::L_C, B::L_F, B::C_F, B::R_F, B::R_C]
+    );
 }
 
 #[test]
@@ -139,7 +155,10 @@ fn stage1_single_fallback_when_only_the_centre_is_occupied() {
     assert_eq!(h.n_h, 8);
     assert!(h.group.is_empty());
     assert_close2(h.direction, Vector2::new(0.0, params.r));
-    assert_close3(h.path[0], push_center(&roi) - Vector3::new(0.0, params.r, 0.0));
+    assert_close3(
+        h.path[0],
+        push_center(&roi) - Vector3::new(0.0, params.r, 0.0),
+    );
     assert!(h.reason.contains("front"), "{}", h.reason);
 }
 
@@ -191,7 +210,10 @@ fn stage1_zigzag_geometry() {
             _ => -params.a_h,
         };
         assert!((offset - expected).abs() < EPS, "vertex {k}: {offset}");
-        assert!(((vertex - along) - left * offset).norm() < EPS, "only lateral offset");
+        assert!(
+            ((vertex - along) - left * offset).norm() < EPS,
+            "only lateral offset"
+        );
         assert!((vertex.z - roi.push_height()).abs() < EPS);
     }
 }
@@ -335,7 +357,11 @@ fn stage3_drag_towards_the_free_side_then_push_back() {
     assert_close3(d.path[0], Point3::new(c.x, c.y, top));
     assert_close3(
         d.path[1],
-        Point3::new(c.x + d.direction.x, c.y + d.direction.y, top + params.h_drag),
+        Point3::new(
+            c.x + d.direction.x,
+            c.y + d.direction.y,
+            top + params.h_drag,
+        ),
     );
     assert_close3(d.path[2], Point3::new(c.x, c.y, top + 2.0 * params.h_drag));
 }

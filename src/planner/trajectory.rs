@@ -107,7 +107,10 @@ mod tests {
                 _ => -0.02,
             };
             assert!((offset - expected).abs() < 1e-12, "vertex {k}: {offset}");
-            assert!((path[k].y - (-0.05 + 0.01 * k as f64)).abs() < 1e-12, "evenly spaced");
+            assert!(
+                (path[k].y - (-0.05 + 0.01 * k as f64)).abs() < 1e-12,
+                "evenly spaced"
+            );
         }
     }
 
@@ -127,7 +130,12 @@ mod tests {
         let stages: Vec<Stage> = waypoints.iter().map(|w| w.stage).collect();
         assert_eq!(
             stages,
-            [Stage::Horizontal, Stage::Horizontal, Stage::Vertical, Stage::Drag]
+            [
+                Stage::Horizontal,
+                Stage::Horizontal,
+                Stage::Vertical,
+                Stage::Drag
+            ]
         );
         let times: Vec<f64> = waypoints.iter().map(|w| w.t).collect();
         for (time, expected) in times.iter().zip([0.0, 0.5, 1.5, 1.8]) {
@@ -140,7 +148,10 @@ mod tests {
         let stage1 = [Point3::origin()];
         let stage2 = [Point3::origin(), Point3::new(0.0, 0.0, 0.05)];
         let waypoints = join(
-            [(Stage::Horizontal, &stage1[..]), (Stage::Vertical, &stage2[..])],
+            [
+                (Stage::Horizontal, &stage1[..]),
+                (Stage::Vertical, &stage2[..]),
+            ],
             0.1,
         );
         assert_eq!(waypoints.len(), 2);

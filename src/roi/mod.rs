@@ -1,7 +1,11 @@
 //! The region of interest around a target: 4 layers x 9 blocks, and occupancy counting of a
 //! point cloud in one pass over the points (for one target or several).
 
-use crate::model::{BlockCounts, BlockName, Layer, Params, TargetBox};
+mod counting;
+
+pub use counting::{count_points, count_points_for_targets};
+
+use crate::model::{BlockName, Layer, Params, TargetBox};
 use nalgebra::{Point3, Vector2};
 
 /// One of the 36 blocks: a cuboid `[min, max)` on each axis.
@@ -118,88 +122,6 @@ impl Roi {
             Point3::new(self.x_edges[3], self.y_edges[3], self.z_edges[4]),
         )
     }
-
-    /// Adds one point (RoI frame) to `counts` if it lies in a block and not in the target.
-    /// Non-finite coordinates fail every comparison and are skipped.
-    #[inline(always)]
-    fn count_point(&self, x: f64, y: f64, z: f64, counts: &mut BlockCounts) {
-        let inside_roi = x >= self.x_edges[0]
-            && x < self.x_edges[3]
-            && y >= self.y_edges[0]
-            && y < self.y_edges[3]
-            && z >= self.z_edges[0]
-            && z < self.z_edges[4];
-        if !inside_roi {
-            return;
-        }
-        let target_min = self.target.min();
-        let target_max = self.target.max();
-        let inside_target = x >= target_min.x
-            && x < target_max.x
-            && y >= target_min.y
-            && y < target_max.y
-            && z >= target_min.z
-            && z < target_max.z;
-        if inside_target {
-            return;
-        }
-        let column = usize::from(x >= self.x_edges[1]) + usize::from(x >= self.x_edges[2]);
-        let row = usize::from(y >= self.y_edges[1]) + usize::from(y >= self.y_edges[2]);
-        let layer_from_bottom = usize::from(z >= self.z_edges[1])
-            + usize::from(z >= self.z_edges[2])
-            + usize::from(z >= self.z_edges[3]);
-        counts.counts[3 - layer_from_bottom][row * 3 + column] += 1;
-    }
-}
-
-/// Counts the points of `points_in_roi` (RoI frame) in the 36 blocks of `roi`, in one pass.
-/// Points inside the target box are the target's own and are not counted.
-pub fn count_points(roi: &Roi, points_in_roi: &[[f32; 3]]) -> BlockCounts {
-    let mut counts = BlockCounts::default();
-    for point in points_in_roi {
-        roi.count_point(
-            f64::from(point[0]),
-            f64::from(point[1]),
-            f64::from(point[2]),
-            &mut counts,
-        );
-    }
-    counts
-}
-
-/// Counts several targets' blocks in one pass over the points: each point is tested against
-/// the box around all RoIs, then against each RoI's box. The result is in the order of `rois`.
-pub fn count_points_for_targets(rois: &[Roi], points_in_roi: &[[f32; 3]]) -> Vec<BlockCounts> {
-    let mut counts = vec![BlockCounts::default(); rois.len()];
-    let Some(first) = rois.first() else {
-        return counts;
-    };
-    let (mut union_min, mut union_max) = first.bounds();
-    for roi in rois {
-        let (roi_min, roi_max) = roi.bounds();
-        union_min = union_min.inf(&roi_min);
-        union_max = union_max.sup(&roi_max);
-    }
-    for point in points_in_roi {
-        let (x, y, z) = (
-            f64::from(point[0]),
-            f64::from(point[1]),
-            f64::from(point[2]),
-        );
-        let inside_union = x >= union_min.x
-            && x < union_max.x
-            && y >= union_min.y
-            && y < union_max.y
-            && z >= union_min.z
-            && z < union_max.z;
-        if !inside_union {
-            continue;
-        }
-        for (roi, roi_counts) in rois.iter().zip(counts.iter_mut()) {
-            roi.count_point(x, y, z, roi_counts);
-        }
-    }
-    counts
 }
 
 #[cfg(test)]
@@ -239,7 +161,10 @@ mod tests {
         assert!(right_rear.center().x > central.center().x);
         assert!(right_rear.center().y > central.center().y);
         // Blocks tile the layer: neighbours share their boundary exactly.
-        assert_eq!(left_front.max.x, roi.block(Layer::Upper, BlockName::C_F).min.x);
+        assert_eq!(
+            left_front.max.x,
+            roi.block(Layer::Upper, BlockName::C_F).min.x
+        );
         assert_eq!(roi.blocks().count(), 36);
     }
 
@@ -248,14 +173,33 @@ mod tests {
         let params = Params::default();
         let roi = Roi::new(target(), &params);
         let (w_x, w_y) = (roi.block_width.x, roi.block_width.y);
-        assert_eq!(roi.block(Layer::Below, BlockName::L_F).vector, Vector2::new(w_x, w_y));
-        assert_eq!(roi.block(Layer::Below, BlockName::R_R).vector, Vector2::new(-w_x, -w_y));
-        assert_eq!(roi.block(Layer::Below, BlockName::R_C).vector, Vector2::new(-w_x, 0.0));
-        assert_eq!(roi.block(Layer::Below, BlockName::C_F).vector, Vector2::new(0.0, w_y));
-        assert_eq!(roi.block(Layer::Below, BlockName::C_C).vector, Vector2::zeros());
+        assert_eq!(
+            roi.block(Layer::Below, BlockName::L_F).vector,
+            Vector2::new(w_x, w_y)
+        );
+        assert_eq!(
+            roi.block(Layer::Below, BlockName::R_R).vector,
+            Vector2::new(-w_x, -w_y)
+        );
+        assert_eq!(
+            roi.block(Layer::Below, BlockName::R_C).vector,
+            Vector2::new(-w_x, 0.0)
+        );
+        assert_eq!(
+            roi.block(Layer::Below, BlockName::C_F).vector,
+            Vector2::new(0.0, w_y)
+        );
+        assert_eq!(
+            roi.block(Layer::Below, BlockName::C_C).vector,
+            Vector2::zeros()
+        );
         for block in roi.blocks() {
             let to_centre = roi.block(block.layer, BlockName::C_C).center() - block.center();
-            assert!((to_centre.xy() - block.vector).norm() < 1e-12, "{}", block.name);
+            assert!(
+                (to_centre.xy() - block.vector).norm() < 1e-12,
+                "{}",
+                block.name
+            );
         }
     }
 
@@ -272,14 +216,14 @@ mod tests {
         let target = TargetBox::new([0.0, 0.0, 0.0], [0.5, 0.5, 0.5]).expect("target");
         let roi = Roi::new(target, &params);
         let points = [
-            [0.5, 0.0, 0.3],   // on the C|R boundary: belongs to R (layer 1 R_C)
-            [0.0, 0.0, 0.0],   // the target's own
-            [0.3, 0.0, 0.1],   // layer 2 C_C, outside the target
-            [0.25, 0.0, 0.1],  // on the target's max face: outside it, layer 2 C_C
-            [0.0, 0.0, -0.5],  // bottom face of layer 4: inside (layer 4 C_C)
+            [0.5, 0.0, 0.3],  // on the C|R boundary: belongs to R (layer 1 R_C)
+            [0.0, 0.0, 0.0],  // the target's own
+            [0.3, 0.0, 0.1],  // layer 2 C_C, outside the target
+            [0.25, 0.0, 0.1], // on the target's max face: outside it, layer 2 C_C
+            [0.0, 0.0, -0.5], // bottom face of layer 4: inside (layer 4 C_C)
             [0.0, 0.0, -0.50001],
-            [0.0, 0.0, 0.5],   // top face of layer 1: outside
-            [1.5, 0.0, 0.0],   // far x face of the RoI: outside
+            [0.0, 0.0, 0.5], // top face of layer 1: outside
+            [1.5, 0.0, 0.0], // far x face of the RoI: outside
             [f32::NAN, 0.0, 0.0],
             [0.0, f32::INFINITY, 0.0],
             [0.0, 0.0, f32::NEG_INFINITY],
@@ -289,12 +233,18 @@ mod tests {
             .blocks()
             .find(|b| b.contains(&Point3::new(0.5, 0.0, 0.3)))
             .expect("a block holds the boundary point");
-        assert_eq!((boundary_block.layer, boundary_block.name), (Layer::Above, BlockName::R_C));
+        assert_eq!(
+            (boundary_block.layer, boundary_block.name),
+            (Layer::Above, BlockName::R_C)
+        );
         assert_eq!(counts.get(Layer::Above, BlockName::R_C), 1);
         assert_eq!(counts.get(Layer::Upper, BlockName::C_C), 2);
         assert_eq!(counts.get(Layer::Below, BlockName::C_C), 1);
         let total: u32 = counts.counts.iter().flatten().sum();
-        assert_eq!(total, 4, "the target, outside and non-finite points are not counted");
+        assert_eq!(
+            total, 4,
+            "the target, outside and non-finite points are not counted"
+        );
     }
 
     #[test]
@@ -302,7 +252,12 @@ mod tests {
         let params = Params::default();
         let rois: Vec<Roi> = [[0.0, 0.0, 0.0], [0.05, 0.0, 0.01], [0.5, 0.5, 0.5]]
             .into_iter()
-            .map(|center| Roi::new(TargetBox::new(center, [0.03, 0.03, 0.04]).expect("t"), &params))
+            .map(|center| {
+                Roi::new(
+                    TargetBox::new(center, [0.03, 0.03, 0.04]).expect("t"),
+                    &params,
+                )
+            })
             .collect();
         let points: Vec<[f32; 3]> = (0..20_000)
             .map(|i| {

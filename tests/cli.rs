@@ -1,0 +1,340 @@
+//! The real `pushdrag` binary: the paper's cases of DESIGN.md section 12 through
+//! `plan --occupancy`, the JSON contract, `params`, and every kind of bad input.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn pushdrag(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+        .args(args)
+        .output()
+        .expect("the pushdrag binary runs")
+}
+
+fn asset(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/occupancy")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// A scratch folder for this test's files, removed and made anew.
+fn scratch(test: &str) -> PathBuf {
+    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{test}"));
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).expect("scratch folder");
+    folder
+}
+
+fn plan_json(args: &[&str]) -> Value {
+    let output = pushdrag(args);
+    assert!(
+        output.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("plan --json prints JSON")
+}
+
+fn vec2(value: &Value) -> (f64, f64) {
+    let pair = value.as_array().expect("an [x, y] pair");
+    (
+        pair[0].as_f64().expect("number"),
+        pair[1].as_f64().expect("number"),
+    )
+}
+
+#[test]
+fn fig4a_five_free_blocks_give_a_single_push() {
+    let plan = plan_json(&[
+        "plan",
+        "--occupancy",
+        &asset("fig4a-single-push.json"),
+        "--json",
+    ]);
+    let horizontal = &plan["stages"]["horizontal"];
+    assert_eq!(horizontal["strategy"], "single");
+    assert_eq!(horizontal["n_h"], 5);
+    assert_eq!(
+        horizontal["group"],
+        serde_json::json!(["R_F", "R_C", "R_R"])
+    );
+    let (x, y) = vec2(&horizontal["direction"]);
+    assert!(
+        (x - 0.05).abs() < 1e-12 && y.abs() < 1e-12,
+        "towards +x: {x} {y}"
+    );
+    assert_eq!(plan["stages"]["vertical"]["strategy"], "straight");
+    assert_eq!(plan["stages"]["drag"]["strategy"], "none");
+}
+
+#[test]
+fn fig8a_drag_goes_front_right_then_back() {
+    let plan = plan_json(&["plan", "--occupancy", &asset("fig8a-drag.json"), "--json"]);
+    assert_eq!(plan["stages"]["horizontal"]["strategy"], "none");
+    assert_eq!(plan["stages"]["vertical"]["strategy"], "straight");
+    let drag = &plan["stages"]["drag"];
+    assert_eq!(drag["strategy"], "drag");
+    let (x, y) = vec2(&drag["direction"]);
+    assert!(x > 0.0 && y < 0.0, "front-right: {x} {y}");
+    assert!(
+        ((x * x + y * y).sqrt() - 0.05).abs() < 1e-12,
+        "|D_drag| = l"
+    );
+    // The polyline: under the fruit, its top, the drag position, back over the centre.
+    let waypoints = plan["waypoints"].as_array().expect("waypoints");
+    assert_eq!(waypoints.len(), 4);
+    let last = waypoints[3]["position"].as_array().expect("position");
+    assert!(last[0].as_f64().expect("x").abs() < 1e-12);
+    assert!((last[2].as_f64().expect("z") - (0.02 + 0.03)).abs() < 1e-12);
+    assert_eq!(waypoints[2]["stage"], "drag");
+}
+
+#[test]
+fn fig8b_zigzag_from_left_rear_and_zigzag_up() {
+    let plan = plan_json(&["plan", "--occupancy", &asset("fig8b-zigzag.json"), "--json"]);
+    let horizontal = &plan["stages"]["horizontal"];
+    assert_eq!(horizontal["strategy"], "zigzag");
+    assert_eq!(horizontal["n_h"], 2);
+    let (x, y) = vec2(&horizontal["direction"]);
+    assert!(x > 0.0 && y < 0.0, "towards the right-front: {x} {y}");
+    assert_eq!(plan["stages"]["vertical"]["strategy"], "zigzag");
+    let stage1 = plan["waypoints"]
+        .as_array()
+        .expect("waypoints")
+        .iter()
+        .filter(|w| w["stage"] == "horizontal")
+        .count();
+    assert_eq!(stage1, 5 + 1, "n_hp + 1 vertices");
+}
+
+#[test]
+fn json_follows_the_contract() {
+    let plan = plan_json(&["plan", "--occupancy", &asset("fig8a-drag.json"), "--json"]);
+    let params = plan["params"].as_object().expect("params");
+    for key in [
+        "t_h",
+        "r",
+        "a_h",
+        "n_hp",
+        "l",
+        "a_v",
+        "n_vp",
+        "h_drag",
+        "min_points",
+        "block_margin",
+        "layer1_height",
+        "layer4_height",
+        "speed",
+    ] {
+        assert!(params.contains_key(key), "params.{key}");
+    }
+    let layers = plan["layers"].as_array().expect("layers");
+    let order = [
+        "L_F", "C_F", "R_F", "L_C", "C_C", "R_C", "L_R", "C_R", "R_R",
+    ];
+    for (index, layer) in layers.iter().enumerate() {
+        assert_eq!(layer["layer"], index + 1);
+        let blocks = layer["blocks"].as_array().expect("blocks");
+        let names: Vec<&str> = blocks
+            .iter()
+            .map(|b| b["name"].as_str().expect("name"))
+            .collect();
+        assert_eq!(names, order);
+        for block in blocks {
+            let occupied = block["occupied"].as_bool().expect("occupied");
+            assert_eq!(block["count"], if occupied { 10 } else { 0 });
+            assert_eq!(block["min"].as_array().map(Vec::len), Some(3));
+            assert_eq!(block["max"].as_array().map(Vec::len), Some(3));
+        }
+    }
+    assert_eq!(layers.len(), 4);
+    assert_eq!(layers[0]["blocks"][4]["occupied"], true, "layer 1 C_C");
+    for stage in ["horizontal", "vertical", "drag"] {
+        let reason = plan["stages"][stage]["reason"].as_str().expect("reason");
+        assert!(reason.starts_with("layer"), "{stage}: {reason}");
+    }
+    assert!(plan["stages"]["vertical"]["axis"].is_array());
+    let waypoint = &plan["waypoints"][0];
+    assert_eq!(waypoint["t"], 0.0);
+    assert_eq!(waypoint["stage"], "horizontal");
+}
+
+#[test]
+fn overrides_and_params_files_change_the_plan() {
+    let folder = scratch("overrides");
+    let fig4a = asset("fig4a-single-push.json");
+    let plan = plan_json(&["plan", "--occupancy", &fig4a, "--set", "t_h=6", "--json"]);
+    assert_eq!(plan["stages"]["horizontal"]["strategy"], "zigzag");
+    assert_eq!(plan["params"]["t_h"], 6);
+
+    let params_file = folder.join("params.toml");
+    std::fs::write(&params_file, "t_h = 6\nr = 0.04\n").expect("write params");
+    let params_path = params_file.to_string_lossy();
+    let plan = plan_json(&[
+        "plan",
+        "--occupancy",
+        &fig4a,
+        "--params",
+        &params_path,
+        "--json",
+    ]);
+    assert_eq!(plan["stages"]["horizontal"]["strategy"], "zigzag");
+    let (x, y) = vec2(&plan["stages"]["horizontal"]["direction"]);
+    assert!(((x * x + y * y).sqrt() - 0.04).abs() < 1e-12);
+    // --set wins over the file.
+    let args = [
+        "plan",
+        "--occupancy",
+        &fig4a,
+        "--params",
+        &params_path,
+        "--set",
+        "t_h=4",
+        "--json",
+    ];
+    assert_eq!(
+        plan_json(&args)["stages"]["horizontal"]["strategy"],
+        "single"
+    );
+}
+
+#[test]
+fn params_prints_toml_that_reads_back() {
+    let folder = scratch("params");
+    let output = pushdrag(&["params", "--set", "a_h=0.025", "--set", "n_vp=6"]);
+    assert!(output.status.success());
+    let text = String::from_utf8(output.stdout).expect("utf-8");
+    assert!(text.contains("a_h = 0.025"), "{text}");
+    assert!(text.contains("t_h = 4"), "{text}");
+    let file = folder.join("effective.toml");
+    std::fs::write(&file, &text).expect("write");
+    let again = pushdrag(&["params", "--params", &file.to_string_lossy()]);
+    assert!(again.status.success());
+    assert_eq!(String::from_utf8(again.stdout).expect("utf-8"), text);
+}
+
+#[test]
+fn readable_summary_names_stages_and_reasons() {
+    let output = pushdrag(&["plan", "--occupancy", &asset("fig8a-drag.json")]);
+    assert!(output.status.success());
+    let text = String::from_utf8(output.stdout).expect("utf-8");
+    assert!(text.contains("stage 1 horizontal: none"), "{text}");
+    assert!(text.contains("stage 3 drag:       drag"), "{text}");
+    assert!(text.contains("front-right"), "{text}");
+    assert!(text.contains("waypoints (4"), "{text}");
+}
+
+/// Runs `args` and checks the bad-input contract: status 2, one `error:` line naming `names`.
+fn assert_bad_input(args: &[&str], names: &str, detail: &str) {
+    let output = pushdrag(args);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(output.stdout.is_empty(), "{args:?}: nothing on stdout");
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "{args:?}: one line: {stderr}");
+    assert!(lines[0].starts_with("error: "), "{stderr}");
+    assert!(
+        lines[0].contains(names),
+        "{args:?}: names {names}: {stderr}"
+    );
+    assert!(
+        lines[0].contains(detail),
+        "{args:?}: says {detail}: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn malformed_inputs_exit_2_with_one_error_line() {
+    let folder = scratch("malformed");
+    let target = r#""target": { "center": [0, 0, 0], "size": [0.03, 0.03, 0.04] }"#;
+    let cases = [
+        ("not-json.json", "this is not json".to_owned(), "expected"),
+        ("empty.json", String::new(), "EOF"),
+        (
+            "wrong-types.json",
+            r#"{ "target": { "center": "middle", "size": [1, 1, 1] }, "occupied": {} }"#.into(),
+            "invalid type",
+        ),
+        (
+            "unknown-block.json",
+            format!("{{ {target}, \"occupied\": {{ \"4\": [\"X_Y\"] }} }}"),
+            "unknown block `X_Y`",
+        ),
+        (
+            "layer-5.json",
+            format!("{{ {target}, \"occupied\": {{ \"5\": [\"C_C\"] }} }}"),
+            "layer \"5\"",
+        ),
+        (
+            "zero-size.json",
+            r#"{ "target": { "center": [0, 0, 0], "size": [0.03, 0, 0.04] }, "occupied": {} }"#
+                .into(),
+            "size",
+        ),
+        (
+            "truncated.json",
+            format!("{{ {target}, \"occupied\": {{ \"4\": [\"C_"),
+            "EOF",
+        ),
+    ];
+    for (name, text, detail) in cases {
+        let path = folder.join(name);
+        std::fs::write(&path, text).expect("write case");
+        assert_bad_input(
+            &["plan", "--occupancy", &path.to_string_lossy(), "--json"],
+            name,
+            detail,
+        );
+    }
+    let good = asset("fig8a-drag.json");
+    assert_bad_input(
+        &["plan", "--occupancy", &good, "--set", "r=-0.05"],
+        "--set r=-0.05",
+        "range",
+    );
+    assert_bad_input(
+        &["plan", "--occupancy", &good, "--set", "t_h=9"],
+        "--set t_h=9",
+        "0..=8",
+    );
+    assert_bad_input(
+        &["plan", "--occupancy", &good, "--set", "bogus=1"],
+        "--set bogus=1",
+        "unknown parameter `bogus`",
+    );
+    assert_bad_input(
+        &["plan", "--occupancy", &good, "--set", "t_h"],
+        "--set t_h",
+        "KEY=VALUE",
+    );
+    let missing = folder.join("missing.json");
+    assert_bad_input(
+        &["plan", "--occupancy", &missing.to_string_lossy()],
+        "missing.json",
+        "cannot open",
+    );
+    let bad_params = folder.join("bad-params.toml");
+    std::fs::write(&bad_params, "t_h = 4\nr = -1.0\n").expect("write");
+    assert_bad_input(
+        &[
+            "plan",
+            "--occupancy",
+            &good,
+            "--params",
+            &bad_params.to_string_lossy(),
+        ],
+        "bad-params.toml",
+        "r = -1.0 is out of range",
+    );
+    let unknown_key = folder.join("unknown-key.toml");
+    std::fs::write(&unknown_key, "t_h = 4\nspeeed = 1.0\n").expect("write");
+    assert_bad_input(
+        &["params", "--params", &unknown_key.to_string_lossy()],
+        "unknown-key.toml",
+        "line 2: unknown field `speeed`",
+    );
+}
