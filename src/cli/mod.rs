@@ -2,13 +2,15 @@
 //!
 //! Every failure becomes one [`CliError`] line; `main` prints it after `error:` and exits 2.
 
+mod info;
 mod plan_output;
 
-use crate::formats::FileError;
+use crate::formats::mcap_bag::read_bag;
 use crate::formats::occupancy::read_occupancy;
-use crate::model::{BlockCounts, ParamError, Params};
+use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
+use crate::model::{BlockCounts, Cloud, ParamError, Params, TargetBox};
 use crate::planner;
-use crate::roi::Roi;
+use crate::roi::{Roi, count_points_for_targets};
 use clap::{Args, Parser, Subcommand};
 use std::io::Write;
 use std::path::PathBuf;
@@ -23,8 +25,10 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Plan the three stages for a target from its block occupancy.
+    /// Plan the three stages for a target from its block occupancy or from a point cloud.
     Plan(PlanArgs),
+    /// Describe a point cloud file (PCD, PLY, or an MCAP bag's topics and frames).
+    Info(InfoArgs),
     /// Print the effective parameters as TOML (defaults, then --params, then --set).
     Params(ParamArgs),
 }
@@ -41,13 +45,38 @@ pub struct ParamArgs {
 }
 
 #[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["occupancy", "cloud"])))]
 pub struct PlanArgs {
     /// An occupancy JSON file: the target box and the occupied blocks per layer.
     #[arg(long, value_name = "FILE.json")]
-    pub occupancy: PathBuf,
+    pub occupancy: Option<PathBuf>,
+    /// A point cloud (PCD, PLY or MCAP), taken to be in the RoI frame already.
+    #[arg(long, value_name = "FILE", requires = "targets")]
+    pub cloud: Option<PathBuf>,
+    /// A target box in the cloud, CX,CY,CZ,SX,SY,SZ in metres (repeatable).
+    #[arg(long = "target", value_name = "CX,CY,CZ,SX,SY,SZ", requires = "cloud")]
+    pub targets: Vec<String>,
+    /// The frame of an MCAP bag to plan on (0 is the first).
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    /// The PointCloud2 topic of an MCAP bag (default: its only one).
+    #[arg(long)]
+    pub topic: Option<String>,
     #[command(flatten)]
     pub params: ParamArgs,
     /// Print the plan as JSON instead of a readable summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// A PCD, PLY or MCAP file.
+    pub file: PathBuf,
+    /// The PointCloud2 topic of an MCAP bag (default: its only one).
+    #[arg(long)]
+    pub topic: Option<String>,
+    /// Print JSON (DESIGN.md section 11) instead of a readable summary.
     #[arg(long)]
     pub json: bool,
 }
@@ -62,6 +91,8 @@ pub enum CliError {
         assignment: String,
         error: ParamError,
     },
+    #[error("--target {text}: {message}")]
+    Target { text: String, message: String },
     #[error("cannot write the output: {0}")]
     Output(std::io::Error),
 }
@@ -71,6 +102,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     let output = match cli.command {
         Command::Plan(args) => plan_command(&args)?,
         Command::Params(args) => effective_params(&args)?.to_toml_string(),
+        Command::Info(args) => info::info(&args.file, args.topic.as_deref(), args.json)?,
     };
     let mut stdout = std::io::stdout().lock();
     match stdout
@@ -105,7 +137,13 @@ pub fn effective_params(args: &ParamArgs) -> Result<Params, CliError> {
 
 fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
     let params = effective_params(&args.params)?;
-    let input = read_occupancy(&args.occupancy)?;
+    if let Some(cloud_path) = &args.cloud {
+        return plan_cloud(args, cloud_path, &params);
+    }
+    let Some(occupancy) = &args.occupancy else {
+        return Ok(String::new());
+    };
+    let input = read_occupancy(occupancy)?;
     let counts = BlockCounts::from_occupied(&input.occupied, params.min_points);
     let roi = Roi::new(input.target, &params);
     let plan = planner::plan(&roi, &counts, &params);
@@ -120,4 +158,113 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
     } else {
         report.to_text()
     })
+}
+
+/// Parses `CX,CY,CZ,SX,SY,SZ`.
+fn parse_target(text: &str) -> Result<TargetBox, CliError> {
+    let fail = |message: String| CliError::Target {
+        text: text.to_owned(),
+        message,
+    };
+    let numbers: Vec<f64> = text
+        .split(',')
+        .map(|part| part.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| fail("needs six numbers CX,CY,CZ,SX,SY,SZ in metres".to_owned()))?;
+    let [cx, cy, cz, sx, sy, sz] = numbers[..] else {
+        return Err(fail(format!(
+            "needs six numbers CX,CY,CZ,SX,SY,SZ in metres, not {}",
+            numbers.len()
+        )));
+    };
+    TargetBox::new([cx, cy, cz], [sx, sy, sz]).map_err(|error| fail(error.to_string()))
+}
+
+/// Reads a PCD or PLY cloud, or frame `frame` of an MCAP bag's point cloud topic.
+pub fn read_cloud(
+    path: &std::path::Path,
+    frame: usize,
+    topic: Option<&str>,
+) -> Result<Cloud, FileError> {
+    let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
+    if Format::detect(path, &bytes) == Some(Format::Mcap) {
+        let bag = read_bag(&bytes, topic).map_err(|error| error.in_file(path))?;
+        let frames = bag.frames.len();
+        return bag
+            .frames
+            .into_iter()
+            .nth(frame)
+            .map(|f| f.cloud)
+            .ok_or_else(|| {
+                FileError::new(
+                    path,
+                    format!(
+                        "topic {}: no frame {frame} (the bag has {frames})",
+                        bag.cloud_topic
+                    ),
+                )
+            });
+    }
+    Ok(read_cloud_bytes(path, &bytes)?.cloud)
+}
+
+fn plan_cloud(
+    args: &PlanArgs,
+    cloud_path: &std::path::Path,
+    params: &Params,
+) -> Result<String, CliError> {
+    let targets = args
+        .targets
+        .iter()
+        .map(|text| parse_target(text))
+        .collect::<Result<Vec<_>, _>>()?;
+    let cloud = read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
+    let rois: Vec<Roi> = targets.iter().map(|&t| Roi::new(t, params)).collect();
+    let counts = count_points_for_targets(&rois, &cloud.positions);
+    let reports: Vec<(Roi, BlockCounts, planner::Plan)> = rois
+        .into_iter()
+        .zip(counts)
+        .map(|(roi, counts)| {
+            let plan = planner::plan(&roi, &counts, params);
+            (roi, counts, plan)
+        })
+        .collect();
+    let report = |entry| report_of(entry, params);
+    if let [only] = &reports[..] {
+        let report = report(only);
+        return Ok(if args.json {
+            report.to_json()
+        } else {
+            report.to_text()
+        });
+    }
+    if args.json {
+        let targets: Vec<serde_json::Value> = reports
+            .iter()
+            .enumerate()
+            .map(|(index, entry)| report(entry).to_json_value_with_id(&(index + 1).to_string()))
+            .collect();
+        let mut text = serde_json::to_string_pretty(&serde_json::json!({ "targets": targets }))
+            .unwrap_or_default();
+        text.push('\n');
+        return Ok(text);
+    }
+    Ok(reports
+        .iter()
+        .enumerate()
+        .map(|(index, entry)| format!("== target {}\n{}", index + 1, report(entry).to_text()))
+        .collect::<Vec<_>>()
+        .join("\n"))
+}
+
+fn report_of<'a>(
+    (roi, counts, plan): &'a (Roi, BlockCounts, planner::Plan),
+    params: &'a Params,
+) -> plan_output::TargetReport<'a> {
+    plan_output::TargetReport {
+        roi,
+        counts,
+        params,
+        plan,
+    }
 }

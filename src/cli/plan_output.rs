@@ -161,6 +161,16 @@ impl TargetReport<'_> {
         }
     }
 
+    /// The JSON object of one target, with an `id` key first.
+    pub fn to_json_value_with_id(&self, id: &str) -> serde_json::Value {
+        let mut object = serde_json::Map::new();
+        object.insert("id".to_owned(), serde_json::Value::from(id));
+        if let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(self.json_value()) {
+            object.extend(fields);
+        }
+        serde_json::Value::Object(object)
+    }
+
     /// The JSON of DESIGN.md section 10, pretty-printed, with a final newline.
     pub fn to_json(&self) -> String {
         let mut text = serde_json::to_string_pretty(&self.json_value())

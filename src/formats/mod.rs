@@ -1,8 +1,13 @@
-//! Files: the occupancy JSON of the `plan` contract (point clouds and sessions follow).
-//!
-//! Every reader reports a [`FileError`] naming the file and what is wrong in one line.
+//! Files: point clouds (PCD, PLY, ROS 2 / MCAP bags) and the occupancy JSON of the `plan`
+//! contract. Readers work on bytes in memory and never allocate more than the bytes present
+//! can justify; every failure is one line naming the file and the place.
 
+pub mod lzf;
+pub mod mcap_bag;
 pub mod occupancy;
+pub mod pcd;
+pub mod ply;
+pub mod scalar;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -47,4 +52,137 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, FileError> {
         ));
     }
     Ok(text)
+}
+
+/// What is wrong inside a file, with the header line when there is one.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub struct FormatError {
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+impl FormatError {
+    pub fn new(message: impl Into<String>) -> FormatError {
+        FormatError {
+            line: None,
+            message: message.into(),
+        }
+    }
+
+    pub fn at_line(line: usize, message: impl Into<String>) -> FormatError {
+        FormatError {
+            line: Some(line),
+            message: message.into(),
+        }
+    }
+
+    /// The same error attached to a file.
+    pub fn in_file(self, path: &Path) -> FileError {
+        FileError::new(path, self.to_string())
+    }
+}
+
+impl fmt::Display for FormatError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line {
+            Some(line) => write!(f, "line {line}: {}", self.message),
+            None => write!(f, "{}", self.message),
+        }
+    }
+}
+
+/// The point cloud formats pushdrag reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Pcd,
+    Ply,
+    Mcap,
+}
+
+impl Format {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Format::Pcd => "pcd",
+            Format::Ply => "ply",
+            Format::Mcap => "mcap",
+        }
+    }
+
+    /// The format of a file, by its first bytes, else by its extension.
+    pub fn detect(path: &Path, bytes: &[u8]) -> Option<Format> {
+        if bytes.starts_with(mcap_bag::MCAP_MAGIC) {
+            return Some(Format::Mcap);
+        }
+        if bytes.starts_with(b"ply") {
+            return Some(Format::Ply);
+        }
+        let extension = path.extension()?.to_str()?.to_ascii_lowercase();
+        match extension.as_str() {
+            "pcd" => Some(Format::Pcd),
+            "ply" => Some(Format::Ply),
+            "mcap" => Some(Format::Mcap),
+            _ => None,
+        }
+    }
+}
+
+/// A point cloud as read from a PCD or PLY file, with what the file said about it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CloudFile {
+    pub cloud: crate::model::Cloud,
+    pub format: Format,
+    /// `ascii`, `binary`, `binary_compressed`, `binary_little_endian`, ...
+    pub encoding: String,
+    /// Field (PCD) or vertex property (PLY) names in file order.
+    pub fields: Vec<String>,
+}
+
+/// Point clouds files are read whole; larger ones are refused before reading.
+pub const CLOUD_FILE_LIMIT: u64 = 4 * 1024 * 1024 * 1024;
+
+/// Reads a whole binary file of at most `limit` bytes.
+pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
+    use std::io::Read;
+    let file = std::fs::File::open(path)
+        .map_err(|error| FileError::new(path, format!("cannot open: {error}")))?;
+    let length = file.metadata().map(|m| m.len()).unwrap_or(0);
+    if length > limit {
+        return Err(FileError::new(
+            path,
+            format!("{length} bytes is larger than the {limit}-byte limit"),
+        ));
+    }
+    let mut bytes = Vec::with_capacity(length as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|error| FileError::new(path, format!("cannot read: {error}")))?;
+    if bytes.len() as u64 > limit {
+        return Err(FileError::new(
+            path,
+            format!("larger than the {limit}-byte limit"),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// Reads a PCD or PLY point cloud from memory (MCAP bags have several frames: see
+/// [`mcap_bag`]).
+pub fn read_cloud_bytes(path: &Path, bytes: &[u8]) -> Result<CloudFile, FileError> {
+    match Format::detect(path, bytes) {
+        Some(Format::Pcd) => pcd::read_pcd(bytes),
+        Some(Format::Ply) => ply::read_ply(bytes),
+        Some(Format::Mcap) => {
+            return Err(FileError::new(
+                path,
+                "an MCAP bag holds frames, not one cloud",
+            ));
+        }
+        None => {
+            return Err(FileError::new(
+                path,
+                "not a point cloud this tool reads (PCD, PLY or MCAP)",
+            ));
+        }
+    }
+    .map_err(|error| error.in_file(path))
 }

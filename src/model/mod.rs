@@ -1,10 +1,13 @@
-//! Shared types of every layer: block names, layers, the target box, block counts, parameters.
+//! Shared types of every layer: block names, layers, the target box, block counts, parameters,
+//! point clouds.
 //!
 //! All geometry is in metres in the RoI frame: `x` to the robot's right, `y` away from the
 //! robot towards the table ("rear"), `z` up.
 
+mod cloud;
 mod params;
 
+pub use cloud::{Cloud, pack_rgb, unpack_rgb};
 pub use params::{PARAM_SPECS, ParamError, ParamGroup, ParamKind, ParamSpec, ParamValue, Params};
 
 use nalgebra::{Point3, Vector3};

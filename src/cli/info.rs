@@ -1,0 +1,216 @@
+//! `pushdrag info`: what a point cloud file holds (DESIGN.md section 11).
+
+use crate::formats::mcap_bag::{Bag, read_bag};
+use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
+use crate::model::Cloud;
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::Path;
+
+#[derive(Serialize)]
+struct Bounds {
+    min: [f32; 3],
+    max: [f32; 3],
+}
+
+#[derive(Serialize)]
+struct CloudInfo {
+    format: &'static str,
+    encoding: String,
+    fields: Vec<String>,
+    width: u64,
+    height: u64,
+    points: usize,
+    finite: usize,
+    colour: bool,
+    bounds: Option<Bounds>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    topic: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    topics: Option<Vec<TopicJson>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    frames: Option<Vec<FrameJson>>,
+}
+
+#[derive(Serialize)]
+struct TopicJson {
+    topic: String,
+    schema: String,
+    encoding: String,
+    messages: u64,
+}
+
+#[derive(Serialize)]
+struct FrameJson {
+    points: usize,
+    finite: usize,
+    width: u32,
+    height: u32,
+    frame_id: String,
+    log_time_ns: u64,
+    detections: usize,
+}
+
+fn bounds_of(cloud: &Cloud) -> Option<Bounds> {
+    cloud.bounds().map(|(min, max)| Bounds { min, max })
+}
+
+fn describe(path: &Path, topic: Option<&str>) -> Result<CloudInfo, FileError> {
+    let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
+    if Format::detect(path, &bytes) == Some(Format::Mcap) {
+        let bag = read_bag(&bytes, topic).map_err(|error| error.in_file(path))?;
+        return Ok(describe_bag(bag));
+    }
+    let file = read_cloud_bytes(path, &bytes)?;
+    let (width, height) = file.cloud.dimensions();
+    Ok(CloudInfo {
+        format: file.format.as_str(),
+        encoding: file.encoding,
+        fields: file.fields,
+        width,
+        height,
+        points: file.cloud.len(),
+        finite: file.cloud.finite_count(),
+        colour: file.cloud.colours.is_some(),
+        bounds: bounds_of(&file.cloud),
+        topic: None,
+        topics: None,
+        frames: None,
+    })
+}
+
+fn describe_bag(bag: Bag) -> CloudInfo {
+    let encoding = bag
+        .topics
+        .iter()
+        .find(|t| t.topic == bag.cloud_topic)
+        .map_or_else(String::new, |t| t.encoding.clone());
+    let first = bag.frames.first();
+    let frames: Vec<FrameJson> = bag
+        .frames
+        .iter()
+        .map(|frame| FrameJson {
+            points: frame.cloud.len(),
+            finite: frame.cloud.finite_count(),
+            width: frame.width,
+            height: frame.height,
+            frame_id: frame.cloud.frame_id.clone(),
+            log_time_ns: frame.log_time_ns,
+            detections: frame.detections.len(),
+        })
+        .collect();
+    let mut all_min = [f32::INFINITY; 3];
+    let mut all_max = [f32::NEG_INFINITY; 3];
+    for (min, max) in bag.frames.iter().filter_map(|f| f.cloud.bounds()) {
+        for axis in 0..3 {
+            all_min[axis] = all_min[axis].min(min[axis]);
+            all_max[axis] = all_max[axis].max(max[axis]);
+        }
+    }
+    CloudInfo {
+        format: Format::Mcap.as_str(),
+        encoding,
+        fields: first.map(|f| f.fields.clone()).unwrap_or_default(),
+        width: first.map_or(0, |f| u64::from(f.width)),
+        height: first.map_or(0, |f| u64::from(f.height)),
+        points: frames.iter().map(|f| f.points).sum(),
+        finite: frames.iter().map(|f| f.finite).sum(),
+        colour: first.is_some_and(|f| f.cloud.colours.is_some()),
+        bounds: (all_min[0] <= all_max[0]).then_some(Bounds {
+            min: all_min,
+            max: all_max,
+        }),
+        topic: Some(bag.cloud_topic),
+        topics: Some(
+            bag.topics
+                .into_iter()
+                .map(|t| TopicJson {
+                    topic: t.topic,
+                    schema: t.schema,
+                    encoding: t.encoding,
+                    messages: t.messages,
+                })
+                .collect(),
+        ),
+        frames: Some(frames),
+    }
+}
+
+/// The `info` output for `path`: JSON, or a readable summary.
+pub fn info(path: &Path, topic: Option<&str>, json: bool) -> Result<String, FileError> {
+    let info = describe(path, topic)?;
+    if json {
+        let mut text = serde_json::to_string_pretty(&info)
+            .map_err(|error| FileError::new(path, error.to_string()))?;
+        text.push('\n');
+        return Ok(text);
+    }
+    let mut text = String::new();
+    let _ = writeln!(text, "{}", path.display());
+    let _ = writeln!(text, "  format:   {} ({})", info.format, info.encoding);
+    let _ = writeln!(text, "  fields:   {}", info.fields.join(", "));
+    let _ = writeln!(
+        text,
+        "  points:   {} ({} finite), {} x {}{}",
+        info.points,
+        info.finite,
+        info.width,
+        info.height,
+        if info.height > 1 { ", organized" } else { "" }
+    );
+    let _ = writeln!(
+        text,
+        "  colour:   {}",
+        if info.colour { "yes" } else { "no" }
+    );
+    match &info.bounds {
+        Some(bounds) => {
+            let _ = writeln!(
+                text,
+                "  bounds:   x {:.3}..{:.3}  y {:.3}..{:.3}  z {:.3}..{:.3}",
+                bounds.min[0],
+                bounds.max[0],
+                bounds.min[1],
+                bounds.max[1],
+                bounds.min[2],
+                bounds.max[2]
+            );
+        }
+        None => {
+            let _ = writeln!(text, "  bounds:   none (no finite point)");
+        }
+    }
+    if let Some(topics) = &info.topics {
+        let _ = writeln!(text, "  topics:");
+        for topic in topics {
+            let chosen = if info.topic.as_deref() == Some(&topic.topic) {
+                "  <- point clouds"
+            } else {
+                ""
+            };
+            let _ = writeln!(
+                text,
+                "    {:<32} {:<36} {:<6} {:>6} messages{chosen}",
+                topic.topic, topic.schema, topic.encoding, topic.messages
+            );
+        }
+    }
+    if let Some(frames) = &info.frames {
+        let _ = writeln!(text, "  frames:   {}", frames.len());
+        for (index, frame) in frames.iter().enumerate() {
+            let _ = writeln!(
+                text,
+                "    {index:>4}: {} points ({} finite), {} x {}, frame_id {}, log time {} ns, {} \
+                 detections",
+                frame.points,
+                frame.finite,
+                frame.width,
+                frame.height,
+                frame.frame_id,
+                frame.log_time_ns,
+                frame.detections
+            );
+        }
+    }
+    Ok(text)
+}
