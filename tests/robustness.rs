@@ -1,0 +1,213 @@
+//! Hostile files: every truncation and a few thousand seeded byte mutations of a fixture of
+//! each format give `Ok` or `Err`, never a panic, each within 1 s, and never allocate more
+//! than 4x the input plus a fixed 64 MiB at their peak.
+// A counting global allocator needs `unsafe impl GlobalAlloc`; it only forwards to `System`.
+#![allow(unsafe_code)]
+
+use pushdrag::formats::mcap_bag::{Detection, FrameToWrite, read_bag, write_bag};
+use pushdrag::formats::pcd::{PcdEncoding, read_pcd, write_pcd};
+use pushdrag::formats::ply::{read_ply, write_ply};
+use pushdrag::model::Cloud;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::time::{Duration, Instant};
+
+/// Tracks, per thread, the bytes allocated now and their peak since the last reset.
+struct CountingAllocator;
+
+thread_local! {
+    static CURRENT: Cell<isize> = const { Cell::new(0) };
+    static PEAK: Cell<isize> = const { Cell::new(0) };
+}
+
+fn record(change: isize) {
+    let _ = CURRENT.try_with(|current| {
+        let now = current.get() + change;
+        current.set(now);
+        let _ = PEAK.try_with(|peak| peak.set(peak.get().max(now)));
+    });
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        record(layout.size() as isize);
+        // SAFETY: forwarded with the caller's layout.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        record(-(layout.size() as isize));
+        // SAFETY: forwarded with the caller's pointer and layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        record(new_size as isize - layout.size() as isize);
+        // SAFETY: forwarded with the caller's arguments.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+const FIXED_ALLOWANCE: isize = 64 * 1024 * 1024;
+
+/// Runs `parse` on `input` and checks: no panic, within 1 s, bounded peak allocation.
+fn check_one(name: &str, input: &[u8], parse: fn(&[u8]) -> bool) -> bool {
+    let start_current = CURRENT.with(Cell::get);
+    PEAK.with(|peak| peak.set(start_current));
+    let started = Instant::now();
+    let result = std::panic::catch_unwind(|| parse(input));
+    let elapsed = started.elapsed();
+    let peak = PEAK.with(Cell::get) - start_current;
+    let Ok(parsed) = result else {
+        panic!("{name}: panicked on {} bytes", input.len());
+    };
+    assert!(elapsed < Duration::from_secs(1), "{name}: took {elapsed:?}");
+    let allowance = 4 * input.len() as isize + FIXED_ALLOWANCE;
+    assert!(peak <= allowance, "{name}: peak {peak} bytes > {allowance}");
+    parsed
+}
+
+/// Every truncation, then `mutations` seeded mutations (1-8 random bytes changed, or a
+/// byte inserted or removed).
+fn hammer(name: &str, fixture: &[u8], parse: fn(&[u8]) -> bool, mutations: usize) {
+    assert!(parse(fixture), "{name}: the fixture itself parses");
+    let mut rejected = 0;
+    for length in 0..fixture.len() {
+        if !check_one(name, &fixture[..length], parse) {
+            rejected += 1;
+        }
+    }
+    assert!(rejected > 0, "{name}: some truncation is refused");
+    let mut state: u64 = 0x2545_F491_4F6C_DD1D ^ fixture.len() as u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for _ in 0..mutations {
+        let mut mutated = fixture.to_vec();
+        match next() % 10 {
+            0 => {
+                let at = next() as usize % mutated.len();
+                mutated.insert(at, next() as u8);
+            }
+            1 => {
+                let at = next() as usize % mutated.len();
+                mutated.remove(at);
+            }
+            _ => {
+                for _ in 0..1 + next() % 8 {
+                    let at = next() as usize % mutated.len();
+                    // Favour digits and the header, where counts live.
+                    mutated[at] = match next() % 3 {
+                        0 => b'0' + (next() % 10) as u8,
+                        1 => 0xff,
+                        _ => next() as u8,
+                    };
+                }
+            }
+        }
+        check_one(name, &mutated, parse);
+    }
+}
+
+fn fixture_cloud() -> Cloud {
+    let mut state = 7u32;
+    let mut next = move || {
+        state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (state >> 8) as f32 / (1u32 << 24) as f32
+    };
+    let positions = (0..120)
+        .map(|i| {
+            if i % 9 == 0 {
+                [f32::NAN; 3]
+            } else {
+                [next() - 0.5, next() - 0.5, next() + 0.2]
+            }
+        })
+        .collect::<Vec<_>>();
+    let colours = (0..120).map(|i| [i as u8, 255 - i as u8, 7]).collect();
+    Cloud {
+        positions,
+        colours: Some(colours),
+        organized: Some((12, 10)),
+        frame_id: "camera".to_owned(),
+        timestamp_ns: Some(1_700_000_000_000_000_000),
+    }
+}
+
+#[test]
+fn pcd_in_each_encoding_survives_hostile_bytes() {
+    let cloud = fixture_cloud();
+    for encoding in [
+        PcdEncoding::Ascii,
+        PcdEncoding::Binary,
+        PcdEncoding::BinaryCompressed,
+    ] {
+        let bytes = write_pcd(&cloud, encoding);
+        hammer(encoding.as_str(), &bytes, |b| read_pcd(b).is_ok(), 3000);
+    }
+}
+
+#[test]
+fn ply_ascii_and_binary_survive_hostile_bytes() {
+    let binary = write_ply(&fixture_cloud());
+    hammer("ply binary", &binary, |b| read_ply(b).is_ok(), 3000);
+    let mut ascii = String::from(
+        "ply\nformat ascii 1.0\ncomment fixture\nelement vertex 40\nproperty float x\n\
+         property float y\nproperty float z\nproperty uchar red\nproperty uchar green\n\
+         property uchar blue\nelement face 3\nproperty list uchar int vertex_indices\nend_header\n",
+    );
+    for i in 0..40 {
+        ascii.push_str(&format!(
+            "{} {} {} {} 0 255\n",
+            i as f32 * 0.1,
+            1.0 - i as f32 * 0.01,
+            0.5,
+            i * 5
+        ));
+    }
+    ascii.push_str("3 0 1 2\n3 1 2 3\n4 0 1 2 3\n");
+    hammer("ply ascii", ascii.as_bytes(), |b| read_ply(b).is_ok(), 3000);
+}
+
+#[test]
+fn mcap_with_point_cloud2_survives_hostile_bytes() {
+    let cloud = fixture_cloud();
+    let detections = [Detection {
+        id: "berry".to_owned(),
+        class_id: "ripe".to_owned(),
+        score: 0.8,
+        center: [0.0, 0.0, 0.4],
+        size: [0.03, 0.03, 0.04],
+    }];
+    let later = Cloud {
+        timestamp_ns: Some(1_700_000_000_100_000_000),
+        ..cloud.clone()
+    };
+    let frames = [
+        FrameToWrite {
+            cloud: &cloud,
+            detections: &detections,
+        },
+        FrameToWrite {
+            cloud: &later,
+            detections: &[],
+        },
+    ];
+    let bytes = write_bag(&frames, "/camera/points", "/detections").expect("fixture bag");
+    hammer("mcap", &bytes, |b| read_bag(b, None).is_ok(), 3000);
+}
+
+#[test]
+fn claims_of_a_trillion_points_fail_at_once() {
+    let header = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n\
+                  WIDTH 1000000000000\nHEIGHT 1\nPOINTS 1000000000000\nDATA binary\n";
+    let ply = "ply\nformat ascii 1.0\nelement vertex 1000000000000\nproperty float x\n\
+               property float y\nproperty float z\nend_header\n0 0 0\n";
+    assert!(!check_one("pcd claim", header.as_bytes(), |b| read_pcd(b).is_ok()));
+    assert!(!check_one("ply claim", ply.as_bytes(), |b| read_ply(b).is_ok()));
+}
