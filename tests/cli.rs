@@ -338,3 +338,125 @@ fn malformed_inputs_exit_2_with_one_error_line() {
         "line 2: unknown field `speeed`",
     );
 }
+
+fn write_cloud_fixture(folder: &Path) -> PathBuf {
+    use pushdrag::formats::pcd::{PcdEncoding, write_pcd};
+    use pushdrag::model::Cloud;
+    // Target at the origin, 30 x 30 x 40 mm: blocks 40 mm wide. Twelve points in layer 4's
+    // R_C (x = +40 mm, z = -35 mm), three in layer 1's C_C, one NaN, one in the target.
+    let mut positions = vec![[0.04f32, 0.0, -0.035]; 12];
+    positions.extend([[0.0, 0.0, 0.035]; 3]);
+    positions.push([f32::NAN, 0.0, 0.0]);
+    positions.push([0.0, 0.0, 0.0]);
+    let cloud = Cloud {
+        positions,
+        ..Cloud::default()
+    };
+    let path = folder.join("cloud.pcd");
+    std::fs::write(&path, write_pcd(&cloud, PcdEncoding::BinaryCompressed)).expect("write");
+    path
+}
+
+#[test]
+fn plan_from_a_cloud_counts_real_points() {
+    let folder = scratch("plan-cloud");
+    let cloud = write_cloud_fixture(&folder);
+    let cloud = cloud.to_string_lossy();
+    let target = "0,0,0,0.03,0.03,0.04";
+    let plan = plan_json(&["plan", "--cloud", &cloud, "--target", target, "--json"]);
+    let count =
+        |layer: usize, block: usize| plan["layers"][layer]["blocks"][block]["count"].clone();
+    assert_eq!(count(3, 5), 12, "layer 4 R_C");
+    assert_eq!(plan["layers"][3]["blocks"][5]["occupied"], true);
+    assert_eq!(count(0, 4), 3, "layer 1 C_C, below min_points");
+    assert_eq!(plan["stages"]["horizontal"]["strategy"], "single");
+    assert_eq!(plan["stages"]["drag"]["strategy"], "none");
+    let two = plan_json(&[
+        "plan",
+        "--cloud",
+        &cloud,
+        "--target",
+        target,
+        "--target",
+        "1,1,1,0.03,0.03,0.04",
+        "--json",
+    ]);
+    assert_eq!(two["targets"].as_array().map(Vec::len), Some(2));
+    assert_eq!(two["targets"][0]["id"], "1");
+    assert_eq!(two["targets"][0]["layers"][3]["blocks"][5]["count"], 12);
+    assert_eq!(
+        two["targets"][1]["stages"]["horizontal"]["strategy"],
+        "none"
+    );
+}
+
+#[test]
+fn info_describes_a_cloud() {
+    let folder = scratch("info");
+    let cloud = write_cloud_fixture(&folder);
+    let output = pushdrag(&["info", "--json", &cloud.to_string_lossy()]);
+    assert!(output.status.success());
+    let info: Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    assert_eq!(info["format"], "pcd");
+    assert_eq!(info["encoding"], "binary_compressed");
+    assert_eq!(info["fields"], serde_json::json!(["x", "y", "z"]));
+    assert_eq!(
+        (info["points"].clone(), info["finite"].clone()),
+        (17.into(), 16.into())
+    );
+    assert_eq!(
+        (info["width"].clone(), info["height"].clone()),
+        (17.into(), 1.into())
+    );
+    assert_eq!(info["colour"], false);
+    assert_eq!(
+        info["bounds"]["max"][0].as_f64().map(|v| v as f32),
+        Some(0.04f32)
+    );
+    let text = pushdrag(&["info", &cloud.to_string_lossy()]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("17 (16 finite)"));
+}
+
+#[test]
+fn bad_clouds_and_targets_exit_2_naming_the_place() {
+    let folder = scratch("bad-clouds");
+    let header = "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4\nTYPE F F F U\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3 4\n";
+    let bad = folder.join("cloud.pcd");
+    std::fs::write(&bad, header).expect("write");
+    let bad = bad.to_string_lossy();
+    assert_bad_input(
+        &["info", &bad],
+        "cloud.pcd: line 3: FIELDS lists 4 fields but SIZE 3",
+        "SIZE 3",
+    );
+    let target = "0,0,0,0.03,0.03,0.04";
+    assert_bad_input(
+        &["plan", "--cloud", &bad, "--target", target],
+        "cloud.pcd",
+        "line 3",
+    );
+    let good = write_cloud_fixture(&folder);
+    let good = good.to_string_lossy();
+    assert_bad_input(
+        &["plan", "--cloud", &good, "--target", "1,2,3"],
+        "--target 1,2,3",
+        "six numbers",
+    );
+    assert_bad_input(
+        &["plan", "--cloud", &good, "--target", "0,0,0,0,1,1"],
+        "--target",
+        "size",
+    );
+    let text = folder.join("notes.txt");
+    std::fs::write(&text, "hello").expect("write");
+    assert_bad_input(
+        &["info", &text.to_string_lossy()],
+        "notes.txt",
+        "not a point cloud",
+    );
+    assert_bad_input(
+        &["info", &folder.join("gone.ply").to_string_lossy()],
+        "gone.ply",
+        "cannot open",
+    );
+}

@@ -1108,6 +1108,71 @@ mod tests {
     }
 
     #[test]
+    fn point_step_smaller_than_a_field_is_named() {
+        let mut out = CdrWriter::new();
+        out.header(0, "camera");
+        out.u32(1);
+        out.u32(1);
+        out.u32(4);
+        for (name, offset, datatype) in [("x", 0, 7), ("y", 4, 7), ("z", 8, 7), ("rgb", 16, 7)] {
+            out.string(name);
+            out.u32(offset);
+            out.u8(datatype);
+            out.u32(1);
+        }
+        out.u8(0);
+        out.u32(16);
+        out.u32(16);
+        out.u32(16);
+        out.bytes.extend_from_slice(&[0; 16]);
+        out.u8(1);
+        let error = decode_point_cloud2(&out.bytes, true)
+            .err()
+            .unwrap_or_default();
+        assert_eq!(error, "point_step 16 smaller than field rgb end 20");
+    }
+
+    #[test]
+    fn big_endian_cdr_decodes() {
+        // A one-point cloud in big-endian CDR, written by hand.
+        let mut bytes = vec![0x00, 0x00, 0x00, 0x00];
+        let push_u32 = |bytes: &mut Vec<u8>, value: u32| {
+            while (bytes.len() - 4) % 4 != 0 {
+                bytes.push(0);
+            }
+            bytes.extend_from_slice(&value.to_be_bytes());
+        };
+        let push_string = |bytes: &mut Vec<u8>, text: &str| {
+            push_u32(bytes, text.len() as u32 + 1);
+            bytes.extend_from_slice(text.as_bytes());
+            bytes.push(0);
+        };
+        push_u32(&mut bytes, 7); // sec
+        push_u32(&mut bytes, 5); // nanosec
+        push_string(&mut bytes, "f");
+        push_u32(&mut bytes, 1);
+        push_u32(&mut bytes, 1);
+        push_u32(&mut bytes, 3);
+        for (name, offset) in [("x", 0), ("y", 4), ("z", 8)] {
+            push_string(&mut bytes, name);
+            push_u32(&mut bytes, offset);
+            bytes.push(7);
+            push_u32(&mut bytes, 1);
+        }
+        bytes.push(1); // is_bigendian
+        push_u32(&mut bytes, 12);
+        push_u32(&mut bytes, 12);
+        push_u32(&mut bytes, 12);
+        for value in [1.5f32, -2.0, 3.25] {
+            bytes.extend_from_slice(&value.to_be_bytes());
+        }
+        bytes.push(1);
+        let decoded = decode_point_cloud2(&bytes, true).expect("big-endian CDR");
+        assert_eq!(decoded.cloud.positions, [[1.5, -2.0, 3.25]]);
+        assert_eq!(decoded.cloud.timestamp_ns, Some(7_000_000_005));
+    }
+
+    #[test]
     fn bag_round_trips_with_detections() {
         let cloud = sample_cloud();
         let detections = vec![Detection {

@@ -424,6 +424,31 @@ fn read_vertices(
         }
         let [x, y, z] = selection.xyz.map(|index| layout[index]);
         let colour_layout = selection.colour.map(|indices| indices.map(|i| layout[i]));
+        let f32_xyz = [x, y, z].iter().all(|(_, scalar)| *scalar == Scalar::F32);
+        let u8_colour = colour_layout.is_none_or(|c| c.iter().all(|(_, s)| *s == Scalar::U8));
+        if f32_xyz && u8_colour && !big_endian {
+            // The usual layout (RealSense, Open3D, this writer): straight little-endian reads.
+            let at = |row: &[u8], offset: usize| {
+                f32::from_le_bytes([
+                    row[offset],
+                    row[offset + 1],
+                    row[offset + 2],
+                    row[offset + 3],
+                ])
+            };
+            for row in data.chunks_exact(step.max(1)).take(count) {
+                positions.push([at(row, x.0), at(row, y.0), at(row, z.0)]);
+                if let (Some(colours), Some([r, g, b])) = (colours.as_mut(), colour_layout) {
+                    colours.push([row[r.0], row[g.0], row[b.0]]);
+                }
+            }
+            body.position += count * step;
+            return Ok(Cloud {
+                positions,
+                colours,
+                ..Cloud::default()
+            });
+        }
         for row in data.chunks_exact(step.max(1)).take(count) {
             let value =
                 |(offset, scalar): (usize, Scalar)| scalar.read_f32(&row[offset..], big_endian);
