@@ -91,6 +91,50 @@ impl fmt::Display for FormatError {
     }
 }
 
+/// Text headers (PCD, PLY) must end within this many bytes.
+const HEADER_LIMIT: usize = 64 * 1024;
+
+/// One line of a text header that precedes binary data, trimmed.
+pub(crate) struct HeaderLine {
+    pub number: usize,
+    pub text: String,
+    /// Offset just past the line's newline.
+    pub end: usize,
+}
+
+/// The header line that starts at `position` (the previous one was number `previous`), or
+/// an error saying the header lacks `terminator` when the bytes run out or pass 64 KiB.
+pub(crate) fn next_header_line(
+    bytes: &[u8],
+    position: usize,
+    previous: usize,
+    terminator: &str,
+) -> Result<HeaderLine, FormatError> {
+    if position >= bytes.len() {
+        return Err(FormatError::new(if bytes.is_empty() {
+            "empty file".to_owned()
+        } else {
+            format!("the header ends after line {previous} without {terminator}")
+        }));
+    }
+    if position > HEADER_LIMIT {
+        return Err(FormatError::new(format!(
+            "no {terminator} in the first {HEADER_LIMIT} bytes: not a header this tool reads"
+        )));
+    }
+    let end = bytes[position..]
+        .iter()
+        .position(|&b| b == b'\n')
+        .map_or(bytes.len(), |offset| position + offset);
+    Ok(HeaderLine {
+        number: previous + 1,
+        text: String::from_utf8_lossy(&bytes[position..end])
+            .trim()
+            .to_owned(),
+        end: (end + 1).min(bytes.len()),
+    })
+}
+
 /// The point cloud formats pushdrag reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {

@@ -5,11 +5,9 @@
 //! Nothing is allocated before the header's sizes are checked against the bytes present.
 
 use super::scalar::{Scalar, colour_channel};
-use super::{CloudFile, Format, FormatError, lzf};
+use super::{CloudFile, Format, FormatError, lzf, next_header_line};
 use crate::model::{Cloud, pack_rgb, unpack_rgb};
 
-/// The header must end (with its DATA line) within this many bytes.
-const HEADER_LIMIT: usize = 64 * 1024;
 /// LZF expands at most 88-fold (a 3-byte reference yields 264 bytes).
 const LZF_MAX_EXPANSION: usize = 90;
 
@@ -84,26 +82,10 @@ fn parse_header(bytes: &[u8]) -> Result<Header, FormatError> {
     let mut position = 0;
     let mut line_number = 0;
     let (encoding, data_line, body_start) = loop {
-        if position >= bytes.len() {
-            return Err(FormatError::new(if bytes.is_empty() {
-                "empty file".to_owned()
-            } else {
-                format!("the header ends after line {line_number} without a DATA line")
-            }));
-        }
-        if position > HEADER_LIMIT {
-            return Err(FormatError::new(format!(
-                "no DATA line in the first {HEADER_LIMIT} bytes: not a PCD header"
-            )));
-        }
-        let end = bytes[position..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(bytes.len(), |offset| position + offset);
-        line_number += 1;
-        let line = String::from_utf8_lossy(&bytes[position..end]);
-        position = (end + 1).min(bytes.len());
-        let line = line.trim();
+        let header_line = next_header_line(bytes, position, line_number, "a DATA line")?;
+        line_number = header_line.number;
+        position = header_line.end;
+        let line = header_line.text.as_str();
         if line.is_empty() || line.starts_with('#') {
             continue;
         }

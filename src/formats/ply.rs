@@ -5,10 +5,9 @@
 //! over. Nothing is allocated before the vertex count is checked against the bytes present.
 
 use super::scalar::{Scalar, colour_channel};
-use super::{CloudFile, Format, FormatError};
+use super::{CloudFile, Format, FormatError, next_header_line};
 use crate::model::Cloud;
 
-const HEADER_LIMIT: usize = 64 * 1024;
 /// The comment this writer adds for organized clouds, read back by this reader.
 const ORGANIZED_COMMENT: &str = "pushdrag organized";
 
@@ -85,26 +84,10 @@ fn parse_header(bytes: &[u8]) -> Result<Header, FormatError> {
     let mut elements: Vec<Element> = Vec::new();
     let mut organized = None;
     loop {
-        if position >= bytes.len() {
-            return Err(FormatError::new(if bytes.is_empty() {
-                "empty file".to_owned()
-            } else {
-                format!("the header ends after line {line_number} without end_header")
-            }));
-        }
-        if position > HEADER_LIMIT {
-            return Err(FormatError::new(format!(
-                "no end_header in the first {HEADER_LIMIT} bytes"
-            )));
-        }
-        let end = bytes[position..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(bytes.len(), |offset| position + offset);
-        line_number += 1;
-        let line = String::from_utf8_lossy(&bytes[position..end]).into_owned();
-        position = (end + 1).min(bytes.len());
-        let line = line.trim();
+        let header_line = next_header_line(bytes, position, line_number, "end_header")?;
+        line_number = header_line.number;
+        position = header_line.end;
+        let line = header_line.text.as_str();
         let tokens: Vec<&str> = line.split_ascii_whitespace().collect();
         let fail = |message: String| FormatError::at_line(line_number, message);
         if line_number == 1 {
