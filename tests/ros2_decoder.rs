@@ -1,0 +1,81 @@
+//! The ROS 2 bags pushdrag writes, decoded by an independent reader: the `mcap` Python
+//! library with `mcap-ros2-support` (the decoder Foxglove maintains), named by
+//! `PUSHDRAG_PYTHON`. `.ci/run` installs both in a virtual environment; by hand:
+//! `PUSHDRAG_PYTHON=V/bin/python cargo test --test ros2_decoder -- --ignored`.
+
+use pushdrag::formats::mcap_bag::{Detection, FrameToWrite, write_bag};
+use pushdrag::model::Cloud;
+use std::process::Command;
+
+const CHECK: &str = r#"
+import sys
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+with open(sys.argv[1], "rb") as f:
+    reader = make_reader(f, decoder_factories=[DecoderFactory()])
+    assert reader.get_header().profile == "ros2"
+    seen = []
+    for schema, channel, message, decoded in reader.iter_decoded_messages():
+        if schema.name == "sensor_msgs/msg/PointCloud2":
+            assert channel.topic == "/camera/points"
+            assert decoded.header.frame_id == "camera_color_optical_frame"
+            assert (decoded.header.stamp.sec, decoded.header.stamp.nanosec) == (1700000000, 123456789)
+            assert (decoded.width, decoded.height, decoded.point_step) == (2, 2, 16)
+            assert [(f.name, f.offset, f.datatype) for f in decoded.fields] == [
+                ("x", 0, 7), ("y", 4, 7), ("z", 8, 7), ("rgb", 12, 6)]
+            import struct
+            x, y, z, rgb = struct.unpack_from("<fffI", bytes(decoded.data), 0)
+            assert abs(x - 0.1) < 1e-6 and abs(z - 0.3) < 1e-6 and rgb == 0xFF0000
+            assert not decoded.is_dense
+            seen.append("cloud")
+        elif schema.name == "vision_msgs/msg/Detection3DArray":
+            d = decoded.detections[0]
+            assert d.id == "berry-1"
+            assert d.results[0].hypothesis.class_id == "ripe"
+            assert abs(d.bbox.size.z - 0.04) < 1e-12 and abs(d.bbox.center.position.x - 0.1) < 1e-12
+            seen.append("detections")
+    assert seen == ["cloud", "detections"], seen
+print("ok")
+"#;
+
+#[test]
+#[ignore = "needs PUSHDRAG_PYTHON with the mcap and mcap-ros2-support packages; run with --ignored"]
+fn an_independent_ros2_decoder_reads_our_bags() {
+    let python = std::env::var_os("PUSHDRAG_PYTHON")
+        .expect("set PUSHDRAG_PYTHON to a python with mcap and mcap-ros2-support");
+    let cloud = Cloud {
+        positions: vec![[0.1, 0.2, 0.3], [f32::NAN, 1.0, 2.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]],
+        colours: Some(vec![[255, 0, 0], [0, 255, 0], [0, 0, 255], [9, 9, 9]]),
+        organized: Some((2, 2)),
+        frame_id: "camera_color_optical_frame".to_owned(),
+        timestamp_ns: Some(1_700_000_000_123_456_789),
+    };
+    let detections = [Detection {
+        id: "berry-1".to_owned(),
+        class_id: "ripe".to_owned(),
+        score: 0.9,
+        center: [0.1, 0.2, 0.3],
+        size: [0.03, 0.03, 0.04],
+    }];
+    let frames = [FrameToWrite {
+        cloud: &cloud,
+        detections: &detections,
+    }];
+    let bytes = write_bag(&frames, "/camera/points", "/detections").expect("writes");
+    let folder = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let bag = folder.join("ros2-decoder-check.mcap");
+    std::fs::write(&bag, bytes).expect("write bag");
+    let output = Command::new(python)
+        .arg("-c")
+        .arg(CHECK)
+        .arg(&bag)
+        .output()
+        .expect("python runs");
+    assert!(
+        output.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), "ok");
+}
