@@ -4,10 +4,13 @@
 //! Layers, lowest first; a lower one never imports a higher one:
 //! [`model`] (shared types, parameters) <- [`roi`] (the 36 blocks, occupancy counting)
 //! <- [`planner`] (groups, the three stages, the timed trajectory) <- [`formats`]
-//! (files) <- [`cli`] (commands). `roi` and `planner` do no I/O.
+//! (files) <- `record` (Rerun logging, feature `record`) <- [`cli`] (commands). `roi` and
+//! `planner` do no I/O.
 
 pub mod cli;
 pub mod formats;
 pub mod model;
 pub mod planner;
+#[cfg(feature = "record")]
+pub mod record;
 pub mod roi;

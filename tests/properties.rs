@@ -41,6 +41,7 @@ fn params_strategy() -> impl Strategy<Value = Params> {
                 layer1_height,
                 layer4_height,
                 speed,
+                ..Params::default()
             },
         )
 }

@@ -44,7 +44,12 @@ fn an_independent_ros2_decoder_reads_our_bags() {
     let python = std::env::var_os("PUSHDRAG_PYTHON")
         .expect("set PUSHDRAG_PYTHON to a python with mcap and mcap-ros2-support");
     let cloud = Cloud {
-        positions: vec![[0.1, 0.2, 0.3], [f32::NAN, 1.0, 2.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]],
+        positions: vec![
+            [0.1, 0.2, 0.3],
+            [f32::NAN, 1.0, 2.0],
+            [4.0, 5.0, 6.0],
+            [7.0, 8.0, 9.0],
+        ],
         colours: Some(vec![[255, 0, 0], [0, 255, 0], [0, 0, 255], [9, 9, 9]]),
         organized: Some((2, 2)),
         frame_id: "camera_color_optical_frame".to_owned(),

@@ -4,6 +4,8 @@
 
 mod info;
 mod plan_output;
+#[cfg(feature = "record")]
+mod record;
 
 use crate::formats::mcap_bag::read_bag;
 use crate::formats::occupancy::read_occupancy;
@@ -29,6 +31,9 @@ pub enum Command {
     Plan(PlanArgs),
     /// Describe a point cloud file (PCD, PLY, or an MCAP bag's topics and frames).
     Info(InfoArgs),
+    /// Write a Rerun recording (.rrd) of the analysis: cloud, 36 blocks, plan, gripper, decision.
+    #[cfg(feature = "record")]
+    Record(record::RecordArgs),
     /// Print the effective parameters as TOML (defaults, then --params, then --set).
     Params(ParamArgs),
 }
@@ -103,6 +108,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Plan(args) => plan_command(&args)?,
         Command::Params(args) => effective_params(&args)?.to_toml_string(),
         Command::Info(args) => info::info(&args.file, args.topic.as_deref(), args.json)?,
+        #[cfg(feature = "record")]
+        Command::Record(args) => record::record_command(&args)?,
     };
     let mut stdout = std::io::stdout().lock();
     match stdout

@@ -1137,7 +1137,7 @@ mod tests {
         // A one-point cloud in big-endian CDR, written by hand.
         let mut bytes = vec![0x00, 0x00, 0x00, 0x00];
         let push_u32 = |bytes: &mut Vec<u8>, value: u32| {
-            while (bytes.len() - 4) % 4 != 0 {
+            while !(bytes.len() - 4).is_multiple_of(4) {
                 bytes.push(0);
             }
             bytes.extend_from_slice(&value.to_be_bytes());

@@ -12,6 +12,7 @@ pub enum ParamGroup {
     Drag,
     Occupancy,
     Geometry,
+    Gripper,
     Timing,
 }
 
@@ -23,6 +24,7 @@ impl ParamGroup {
             ParamGroup::Drag => "stage 3: drag and push back (layer 1)",
             ParamGroup::Occupancy => "occupancy",
             ParamGroup::Geometry => "geometry of the region of interest",
+            ParamGroup::Gripper => "gripper (drawn in recordings)",
             ParamGroup::Timing => "timing",
         }
     }
@@ -241,6 +243,10 @@ declare_params! {
     block_margin: f64 = 0.005, LENGTH, Geometry, "added to each side of the fruit footprint";
     layer1_height: f64 = 0.030, LENGTH, Geometry, "height of layer 1, above the fruit";
     layer4_height: f64 = 0.030, LENGTH, Geometry, "height of layer 4, below the fruit";
+    finger_radius: f64 = 0.004, LENGTH, Gripper, "radius of each of the three fingers";
+    finger_length: f64 = 0.060, LENGTH, Gripper, "length of the fingers below their tips";
+    gripper_radius: f64 = 0.025, LENGTH, Gripper,
+        "radius of the circle the open fingers stand on";
     speed: f64 = 0.100, ParamKind::Positive { max: 5.0, unit: "m/s" }, Timing,
         "gripper speed for the waypoint times";
 }
@@ -341,7 +347,9 @@ mod tests {
         assert_eq!(params.layer4_height, 0.030);
         assert_eq!(params.speed, 0.100);
         assert_eq!(params.validate(), Ok(()));
-        assert_eq!(PARAM_SPECS.len(), 13);
+        assert_eq!((params.finger_radius, params.finger_length), (0.004, 0.060));
+        assert_eq!(params.gripper_radius, 0.025);
+        assert_eq!(PARAM_SPECS.len(), 16);
     }
 
     #[test]

@@ -1,0 +1,216 @@
+//! `pushdrag record`: a complete Rerun recording of an analysis, written to an `.rrd` file.
+
+use super::{CliError, ParamArgs, effective_params, parse_target};
+use crate::formats::mcap_bag::read_bag;
+use crate::formats::occupancy::read_occupancy;
+use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
+use crate::model::{BlockCounts, Cloud, Params, TargetBox};
+use crate::planner::{self, Plan};
+use crate::record::{FrameRecord, RecordContext, TargetRecord, log_frame, send_blueprint};
+use crate::roi::{Roi, count_points_for_targets};
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["occupancy", "cloud"])))]
+pub struct RecordArgs {
+    /// An occupancy JSON file (no cloud: blocks are occupied or not).
+    #[arg(long, value_name = "FILE.json")]
+    pub occupancy: Option<PathBuf>,
+    /// A point cloud (PCD, PLY or MCAP), taken to be in the RoI frame already. For a bag,
+    /// every frame is recorded, with its detections as targets when no --target is given.
+    #[arg(long, value_name = "FILE")]
+    pub cloud: Option<PathBuf>,
+    /// A target box in the cloud, CX,CY,CZ,SX,SY,SZ in metres (repeatable).
+    #[arg(long = "target", value_name = "CX,CY,CZ,SX,SY,SZ", requires = "cloud")]
+    pub targets: Vec<String>,
+    /// The PointCloud2 topic of an MCAP bag (default: its only one).
+    #[arg(long)]
+    pub topic: Option<String>,
+    #[command(flatten)]
+    pub params: ParamArgs,
+    /// The recording to write.
+    #[arg(short = 'o', long = "output", value_name = "OUT.rrd")]
+    pub output: PathBuf,
+}
+
+/// One frame to record: its cloud and its targets' boxes with ids.
+struct InputFrame {
+    cloud: Option<Cloud>,
+    targets: Vec<(String, TargetBox)>,
+    /// Occupancy-only counts (for `--occupancy`), else counted from the cloud.
+    counts: Option<Vec<BlockCounts>>,
+}
+
+fn numbered(targets: Vec<TargetBox>) -> Vec<(String, TargetBox)> {
+    targets
+        .into_iter()
+        .enumerate()
+        .map(|(index, target)| ((index + 1).to_string(), target))
+        .collect()
+}
+
+fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, CliError> {
+    let targets = args
+        .targets
+        .iter()
+        .map(|text| parse_target(text))
+        .collect::<Result<Vec<_>, _>>()?;
+    if let Some(path) = &args.occupancy {
+        let input = read_occupancy(path)?;
+        let counts = BlockCounts::from_occupied(&input.occupied, params.min_points);
+        return Ok(vec![InputFrame {
+            cloud: None,
+            targets: numbered(vec![input.target]),
+            counts: Some(vec![counts]),
+        }]);
+    }
+    let Some(path) = &args.cloud else {
+        return Ok(Vec::new());
+    };
+    let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
+    if Format::detect(path, &bytes) == Some(Format::Mcap) {
+        let bag = read_bag(&bytes, args.topic.as_deref()).map_err(|e| e.in_file(path))?;
+        return bag
+            .frames
+            .into_iter()
+            .map(|frame| {
+                let frame_targets = if targets.is_empty() {
+                    frame
+                        .detections
+                        .iter()
+                        .filter_map(|d| {
+                            TargetBox::new(d.center, d.size)
+                                .ok()
+                                .map(|t| (d.id.clone(), t))
+                        })
+                        .collect()
+                } else {
+                    numbered(targets.clone())
+                };
+                Ok(InputFrame {
+                    cloud: Some(frame.cloud),
+                    targets: frame_targets,
+                    counts: None,
+                })
+            })
+            .collect();
+    }
+    if targets.is_empty() {
+        return Err(FileError::new(
+            path,
+            "a PCD or PLY cloud has no detections: give the targets with --target",
+        )
+        .into());
+    }
+    let cloud = read_cloud_bytes(path, &bytes)?.cloud;
+    Ok(vec![InputFrame {
+        cloud: Some(cloud),
+        targets: numbered(targets),
+        counts: None,
+    }])
+}
+
+/// A temporary file beside `path`, renamed over it once complete.
+fn temporary_beside(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "recording.rrd".to_owned());
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+/// Writes the recording and returns the line to print.
+pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
+    let params = effective_params(&args.params)?;
+    let frames = input_frames(args, &params)?;
+    let title = args
+        .occupancy
+        .as_ref()
+        .or(args.cloud.as_ref())
+        .and_then(|p| p.file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let output = &args.output;
+    let temporary = temporary_beside(output);
+    let failed = |error: String| FileError::new(output, error);
+    let rec = rerun::RecordingStreamBuilder::new("pushdrag")
+        .save(&temporary)
+        .map_err(|e| failed(format!("cannot write: {e}")))?;
+    let first_target = frames
+        .iter()
+        .find_map(|f| f.targets.first().map(|(id, _)| id.clone()));
+    let context = RecordContext {
+        title: &title,
+        params: &params,
+        outcomes: &[],
+    };
+    let multi_frame = frames.len() > 1;
+    let result = (|| -> Result<(), crate::record::RecordError> {
+        send_blueprint(&rec, first_target.as_deref())?;
+        for (index, frame) in frames.iter().enumerate() {
+            let rois: Vec<Roi> = frame
+                .targets
+                .iter()
+                .map(|(_, t)| Roi::new(*t, &params))
+                .collect();
+            let counts = match (&frame.counts, &frame.cloud) {
+                (Some(counts), _) => counts.clone(),
+                (None, Some(cloud)) => count_points_for_targets(&rois, &cloud.positions),
+                (None, None) => vec![BlockCounts::default(); rois.len()],
+            };
+            let plans: Vec<Plan> = rois
+                .iter()
+                .zip(&counts)
+                .map(|(roi, counts)| planner::plan(roi, counts, &params))
+                .collect();
+            let targets: Vec<TargetRecord<'_>> = frame
+                .targets
+                .iter()
+                .zip(&rois)
+                .zip(&counts)
+                .zip(&plans)
+                .map(|((((id, _), roi), counts), plan)| TargetRecord {
+                    id,
+                    roi,
+                    counts,
+                    plan,
+                })
+                .collect();
+            log_frame(
+                &rec,
+                &context,
+                &FrameRecord {
+                    frame: multi_frame.then_some(index as i64),
+                    cloud: frame.cloud.as_ref(),
+                    targets: &targets,
+                },
+            )?;
+        }
+        Ok(())
+    })();
+    let flushed = rec.flush_blocking();
+    drop(rec);
+    if let Err(error) = result {
+        let _ = std::fs::remove_file(&temporary);
+        return Err(failed(error.to_string()).into());
+    }
+    if let Err(error) = flushed {
+        let _ = std::fs::remove_file(&temporary);
+        return Err(failed(format!("cannot finish the recording: {error}")).into());
+    }
+    std::fs::rename(&temporary, output).map_err(|e| {
+        let _ = std::fs::remove_file(&temporary);
+        failed(format!(
+            "cannot move the finished recording into place: {e}"
+        ))
+    })?;
+    let size = std::fs::metadata(output).map(|m| m.len()).unwrap_or(0);
+    Ok(format!(
+        "wrote {} ({:.2} MB, {} frame{})\n",
+        output.display(),
+        size as f64 / 1e6,
+        frames.len(),
+        if frames.len() == 1 { "" } else { "s" }
+    ))
+}

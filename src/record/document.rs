@@ -1,0 +1,188 @@
+//! The decision document: everything a bug report needs, as markdown.
+
+use super::{RecordContext, TargetRecord};
+use crate::model::{BlockName, Cloud, Layer, PARAM_SPECS, ParamKind, Row};
+use std::fmt::Write;
+
+fn mm(metres: f64) -> String {
+    format!("{:.1}", (metres * 10_000.0).round() / 10.0 + 0.0)
+}
+
+/// The markdown of one target's decision document.
+pub fn decision_markdown(
+    context: &RecordContext<'_>,
+    target: &TargetRecord<'_>,
+    cloud: Option<&Cloud>,
+) -> String {
+    let params = context.params;
+    let plan = target.plan;
+    let roi = target.roi;
+    let mut text = String::new();
+    let _ = writeln!(text, "# {} — target {}\n", context.title, target.id);
+    let fruit = roi.target;
+    let _ = writeln!(
+        text,
+        "Fruit centre ({}, {}, {}) mm, size {} x {} x {} mm (RoI frame: x right, y towards the \
+         table, z up).\n",
+        mm(fruit.center.x),
+        mm(fruit.center.y),
+        mm(fruit.center.z),
+        mm(fruit.size.x),
+        mm(fruit.size.y),
+        mm(fruit.size.z)
+    );
+    let notes = notes(target, cloud, params.min_points);
+    if !notes.is_empty() {
+        let _ = writeln!(text, "## Notes\n");
+        for note in &notes {
+            let _ = writeln!(text, "- {note}");
+        }
+        let _ = writeln!(text);
+    }
+    let _ = writeln!(text, "## Decisions\n");
+    let _ = writeln!(
+        text,
+        "1. **Stage 1, horizontal (layer 4): {}.** {}",
+        plan.horizontal.strategy.as_str(),
+        plan.horizontal.reason
+    );
+    let _ = writeln!(
+        text,
+        "2. **Stage 2, vertical (layers 2-3): {}.** {}",
+        plan.vertical.strategy.as_str(),
+        plan.vertical.reason
+    );
+    let _ = writeln!(
+        text,
+        "3. **Stage 3, drag (layer 1): {}.** {}\n",
+        plan.drag.strategy.as_str(),
+        plan.drag.reason
+    );
+    if let Some((_, outcome)) = context.outcomes.iter().find(|(id, _)| id == target.id) {
+        let _ = writeln!(text, "## Outcome\n\n{outcome}\n");
+    }
+    let _ = writeln!(
+        text,
+        "## Block counts\n\nSeen from above, the table (rear) at the top; **bold** = occupied \
+         (at least min_points {}).\n",
+        params.min_points
+    );
+    for layer in Layer::ALL {
+        let (low, high) = roi.layer_extent(layer);
+        let _ = writeln!(
+            text,
+            "**Layer {}** (z {} to {} mm)\n\n| | L | C | R |\n|---|---:|---:|---:|",
+            layer.number(),
+            mm(low),
+            mm(high)
+        );
+        for row in [Row::R, Row::C, Row::F] {
+            let name = match row {
+                Row::R => "R",
+                Row::C => "C",
+                Row::F => "F",
+            };
+            let cells: Vec<String> = BlockName::ALL
+                .into_iter()
+                .filter(|b| b.row == row)
+                .map(|block| {
+                    let count = target.counts.get(layer, block);
+                    if count >= params.min_points {
+                        format!("**{count}**")
+                    } else {
+                        count.to_string()
+                    }
+                })
+                .collect();
+            let _ = writeln!(text, "| {name} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(text);
+    }
+    let _ = writeln!(
+        text,
+        "## Waypoints\n\n| t [s] | x [mm] | y [mm] | z [mm] | stage |\n|---:|---:|---:|---:|---|"
+    );
+    for waypoint in &plan.waypoints {
+        let p = waypoint.position;
+        let _ = writeln!(
+            text,
+            "| {:.3} | {} | {} | {} | {} |",
+            waypoint.t,
+            mm(p.x),
+            mm(p.y),
+            mm(p.z),
+            waypoint.stage.as_str()
+        );
+    }
+    let _ = writeln!(
+        text,
+        "\n## Parameters\n\n| key | value | meaning |\n|---|---:|---|"
+    );
+    for spec in PARAM_SPECS {
+        let value = params
+            .get(spec.key)
+            .map(|v| v.to_string())
+            .unwrap_or_default();
+        let unit = match spec.kind {
+            ParamKind::Count { .. } => String::new(),
+            ParamKind::Positive { unit, .. } => format!(" {unit}"),
+        };
+        let _ = writeln!(
+            text,
+            "| `{}` | {value}{unit} | {} |",
+            spec.key, spec.meaning
+        );
+    }
+    let _ = writeln!(
+        text,
+        "\n*pushdrag {} — the kinematic plan of the push-and-drag method.*",
+        env!("CARGO_PKG_VERSION")
+    );
+    text
+}
+
+/// What is unusual about this input, in words.
+fn notes(target: &TargetRecord<'_>, cloud: Option<&Cloud>, min_points: u32) -> Vec<String> {
+    let mut notes = Vec::new();
+    match cloud {
+        None => notes.push(
+            "Planned from an occupancy pattern: occupied blocks count min_points, free ones 0."
+                .to_owned(),
+        ),
+        Some(cloud) if cloud.is_empty() => {
+            notes.push("The cloud is empty: every block counts 0 points.".to_owned())
+        }
+        Some(cloud) => {
+            let finite = cloud.finite_count();
+            if finite < cloud.len() {
+                notes.push(format!(
+                    "{} of {} points have no finite position (NaN) and are ignored.",
+                    cloud.len() - finite,
+                    cloud.len()
+                ));
+            }
+            if finite == 0 {
+                notes.push("No point of the cloud is finite.".to_owned());
+            }
+        }
+    }
+    let total: u32 = target.counts.counts.iter().flatten().sum();
+    if cloud.is_some() && total == 0 {
+        notes.push("No cloud point lies in this target's 36 blocks.".to_owned());
+    }
+    let occupied = target
+        .counts
+        .counts
+        .iter()
+        .flatten()
+        .filter(|&&count| count >= min_points)
+        .count();
+    if occupied == 36 {
+        notes.push(
+            "All 36 blocks are occupied: the fallbacks apply (front entry below, drag towards \
+             C_F above)."
+                .to_owned(),
+        );
+    }
+    notes
+}

@@ -1,0 +1,387 @@
+//! Rerun logging: turns an analysis (cloud, targets, block counts, plans, parameters) into log
+//! calls on a `rerun::RecordingStream`, whatever its sink (a file, memory, the app's viewer).
+//!
+//! Entity paths (a contract; keep them stable):
+//! - `cloud`: the finite points, in their colours (grey without), once per frame;
+//!   `cloud/obstacles`: the points that fall in an occupied block, recoloured;
+//! - `targets/{id}/fruit`: the target as an ellipsoid; `targets/{id}/fruit/box`: its box;
+//! - `targets/{id}/roi/layer{1..4}/{name}`: the 36 blocks (`Boxes3D`): free blocks a faint
+//!   wireframe, occupied ones solid, shaded by count relative to `min_points`, labelled
+//!   `L_F 37`;
+//! - `targets/{id}/plan/stage{1,2,3}`: each stage's path (`LineStrips3D`, the paper's paths 1,
+//!   2, 3); `targets/{id}/plan/stage1/direction` and `.../stage3/direction`: `D` as an arrow;
+//! - `targets/{id}/gripper`: the gripper mesh, posed by a `Transform3D` on the `pick` timeline
+//!   (seconds, at least 30 samples a second and every waypoint); `targets/{id}/trail`: the path
+//!   travelled so far;
+//! - `targets/{id}/decision`: a markdown document with the stages, reasons, counts grids,
+//!   waypoints and parameters.
+//!
+//! Everything of a frame is logged at `pick` = 0 (and `frame` = N for bags), so it shows
+//! whichever of the two timelines is selected.
+
+mod document;
+mod gripper;
+
+pub use document::decision_markdown;
+
+use crate::model::{BlockCounts, BlockName, Cloud, Layer, Params};
+use crate::planner::Plan;
+use crate::roi::Roi;
+use rerun::{RecordingStream, RecordingStreamError};
+use std::time::Duration;
+
+/// The `pick` timeline: the gripper's motion, in seconds from the start of the pick.
+pub const PICK_TIMELINE: &str = "pick";
+/// The `frame` timeline: the index of a bag's frame.
+pub const FRAME_TIMELINE: &str = "frame";
+/// Gripper pose samples per second on the `pick` timeline.
+pub const PICK_SAMPLES_PER_SECOND: f64 = 60.0;
+
+/// A recording that could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("rerun: {0}")]
+    Rerun(#[from] RecordingStreamError),
+}
+
+/// One planned target of a frame.
+pub struct TargetRecord<'a> {
+    pub id: &'a str,
+    pub roi: &'a Roi,
+    pub counts: &'a BlockCounts,
+    pub plan: &'a Plan,
+}
+
+/// What a recording is about, for its documents.
+pub struct RecordContext<'a> {
+    /// The session or input the analysis came from.
+    pub title: &'a str,
+    pub params: &'a Params,
+    /// Outcome labels per target id, as markdown lines, when the session has some.
+    pub outcomes: &'a [(String, String)],
+}
+
+/// One frame of an analysis: its cloud (none when planning from occupancy alone) and targets.
+pub struct FrameRecord<'a> {
+    /// The frame's index on the `frame` timeline, for multi-frame inputs.
+    pub frame: Option<i64>,
+    pub cloud: Option<&'a Cloud>,
+    pub targets: &'a [TargetRecord<'a>],
+}
+
+const GREY: [u8; 3] = [150, 150, 150];
+const OBSTACLE: [u8; 3] = [255, 90, 0];
+const FRUIT: [u8; 4] = [220, 30, 50, 110];
+const FREE_BLOCK: [u8; 4] = [170, 170, 170, 70];
+/// Stage colours: paths 1 (blue), 2 (green), 3 (magenta).
+const STAGE_COLOURS: [[u8; 3]; 3] = [[40, 120, 255], [40, 190, 90], [230, 60, 210]];
+
+fn colour(rgb: [u8; 3]) -> rerun::Color {
+    rerun::Color::from_rgb(rgb[0], rgb[1], rgb[2])
+}
+
+fn rgba(rgba: [u8; 4]) -> rerun::Color {
+    rerun::Color::from_unmultiplied_rgba(rgba[0], rgba[1], rgba[2], rgba[3])
+}
+
+/// The fill colour of an occupied block: from orange at `min_points` to deep red at 4x it.
+pub fn occupied_colour(count: u32, min_points: u32) -> [u8; 4] {
+    let ratio = (f64::from(count) / f64::from(min_points.max(1))).clamp(1.0, 4.0);
+    let shade = (ratio - 1.0) / 3.0;
+    let mix = |low: f64, high: f64| (low + (high - low) * shade).round() as u8;
+    [mix(255.0, 170.0), mix(160.0, 20.0), mix(40.0, 30.0), 150]
+}
+
+fn point(p: nalgebra::Point3<f64>) -> [f32; 3] {
+    [p.x as f32, p.y as f32, p.z as f32]
+}
+
+/// Sets the time of everything a frame logs: `pick` = 0 and, for bags, `frame` = N.
+fn set_frame_time(rec: &RecordingStream, frame: Option<i64>) {
+    rec.reset_time();
+    if let Some(frame) = frame {
+        rec.set_time_sequence(FRAME_TIMELINE, frame);
+    }
+    rec.set_time(PICK_TIMELINE, Duration::ZERO);
+}
+
+/// Logs the cloud and the points that fall in an occupied block of any target.
+pub fn log_cloud(
+    rec: &RecordingStream,
+    frame: Option<i64>,
+    cloud: &Cloud,
+    targets: &[TargetRecord<'_>],
+    params: &Params,
+) -> Result<(), RecordError> {
+    set_frame_time(rec, frame);
+    let finite = |p: &&[f32; 3]| p.iter().all(|v| v.is_finite());
+    let positions: Vec<[f32; 3]> = cloud.positions.iter().filter(finite).copied().collect();
+    let colours: Vec<rerun::Color> = match &cloud.colours {
+        Some(colours) => cloud
+            .positions
+            .iter()
+            .zip(colours)
+            .filter(|(p, _)| finite(p))
+            .map(|(_, &c)| colour(c))
+            .collect(),
+        None => vec![colour(GREY)],
+    };
+    rec.log(
+        "cloud",
+        &rerun::Points3D::new(positions)
+            .with_colors(colours)
+            .with_radii([0.0008]),
+    )?;
+    let occupied_blocks: Vec<crate::roi::Block> = targets
+        .iter()
+        .flat_map(|target| {
+            target
+                .roi
+                .blocks()
+                .filter(|b| {
+                    target
+                        .counts
+                        .is_occupied(b.layer, b.name, params.min_points)
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let bounds: Vec<_> = targets.iter().map(|t| t.roi.bounds()).collect();
+    let obstacles: Vec<[f32; 3]> = cloud
+        .positions
+        .iter()
+        .filter(|p| {
+            let q = nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            bounds
+                .iter()
+                .any(|(low, high)| (0..3).all(|a| q[a] >= low[a] && q[a] < high[a]))
+                && occupied_blocks.iter().any(|block| block.contains(&q))
+                && !targets.iter().any(|t| inside_target(t.roi, &q))
+        })
+        .copied()
+        .collect();
+    rec.log(
+        "cloud/obstacles",
+        &rerun::Points3D::new(obstacles)
+            .with_colors([colour(OBSTACLE)])
+            .with_radii([0.0012]),
+    )?;
+    Ok(())
+}
+
+fn inside_target(roi: &Roi, q: &nalgebra::Point3<f64>) -> bool {
+    let (low, high) = (roi.target.min(), roi.target.max());
+    (0..3).all(|a| q[a] >= low[a] && q[a] < high[a])
+}
+
+/// The entity path of a block.
+pub fn block_path(target_id: &str, layer: Layer, block: BlockName) -> String {
+    format!("targets/{target_id}/roi/layer{}/{block}", layer.number())
+}
+
+/// Logs a target's fruit and its 36 blocks (what moves when geometry or counts change).
+pub fn log_blocks(
+    rec: &RecordingStream,
+    frame: Option<i64>,
+    target: &TargetRecord<'_>,
+    params: &Params,
+) -> Result<(), RecordError> {
+    set_frame_time(rec, frame);
+    let fruit = target.roi.target;
+    let half = |v: f64| (v / 2.0) as f32;
+    let half_size = [half(fruit.size.x), half(fruit.size.y), half(fruit.size.z)];
+    let base = format!("targets/{}", target.id);
+    rec.log(
+        format!("{base}/fruit"),
+        &rerun::Ellipsoids3D::from_centers_and_half_sizes([point(fruit.center)], [half_size])
+            .with_colors([rgba(FRUIT)])
+            .with_fill_mode(rerun::FillMode::Solid)
+            .with_labels([format!("target {}", target.id)]),
+    )?;
+    rec.log(
+        format!("{base}/fruit/box"),
+        &rerun::Boxes3D::from_centers_and_half_sizes([point(fruit.center)], [half_size])
+            .with_colors([colour([220, 30, 50])])
+            .with_radii([0.0003]),
+    )?;
+    for block in target.roi.blocks() {
+        let count = target.counts.get(block.layer, block.name);
+        let occupied = count >= params.min_points;
+        let center = block.center();
+        let half_size = (block.max - block.min) / 2.0;
+        let boxes = rerun::Boxes3D::from_centers_and_half_sizes(
+            [point(center)],
+            [[half_size.x as f32, half_size.y as f32, half_size.z as f32]],
+        )
+        .with_labels([format!("{} {count}", block.name)])
+        .with_show_labels(occupied);
+        let boxes = if occupied {
+            boxes
+                .with_colors([rgba(occupied_colour(count, params.min_points))])
+                .with_fill_mode(rerun::FillMode::Solid)
+        } else {
+            boxes
+                .with_colors([rgba(FREE_BLOCK)])
+                .with_fill_mode(rerun::FillMode::MajorWireframe)
+                .with_radii([0.0002])
+        };
+        rec.log(block_path(target.id, block.layer, block.name), &boxes)?;
+    }
+    Ok(())
+}
+
+/// Logs a target's plan: the three stage paths, the direction arrows, the gripper's poses on
+/// the `pick` timeline and its trail (what changes when any parameter changes).
+pub fn log_plan(
+    rec: &RecordingStream,
+    frame: Option<i64>,
+    target: &TargetRecord<'_>,
+    params: &Params,
+) -> Result<(), RecordError> {
+    set_frame_time(rec, frame);
+    let base = format!("targets/{}", target.id);
+    let plan = target.plan;
+    let stages = [
+        (
+            &plan.horizontal.path,
+            format!("1 {}", plan.horizontal.strategy.as_str()),
+        ),
+        (
+            &plan.vertical.path,
+            format!("2 {}", plan.vertical.strategy.as_str()),
+        ),
+        (
+            &plan.drag.path,
+            format!("3 {}", plan.drag.strategy.as_str()),
+        ),
+    ];
+    for (index, (path, label)) in stages.iter().enumerate() {
+        let strip: Vec<[f32; 3]> = path.iter().map(|&p| point(p)).collect();
+        rec.log(
+            format!("{base}/plan/stage{}", index + 1),
+            &rerun::LineStrips3D::new([strip])
+                .with_colors([colour(STAGE_COLOURS[index])])
+                .with_radii([0.0012])
+                .with_labels([format!("stage {label}")]),
+        )?;
+    }
+    let center = target.roi.target.center;
+    let arrows = [
+        (
+            "stage1",
+            plan.horizontal.direction,
+            target.roi.push_height(),
+            0,
+        ),
+        ("stage3", plan.drag.direction, target.roi.target.top(), 2),
+    ];
+    for (stage, direction, height, colour_index) in arrows {
+        let origin = [center.x as f32, center.y as f32, height as f32];
+        let vector = [direction.x as f32, direction.y as f32, 0.0];
+        rec.log(
+            format!("{base}/plan/{stage}/direction"),
+            &rerun::Arrows3D::from_vectors([vector])
+                .with_origins([origin])
+                .with_colors([colour(STAGE_COLOURS[colour_index])])
+                .with_radii([0.0015]),
+        )?;
+    }
+    let gripper_mesh = gripper::mesh(params);
+    rec.log(format!("{base}/gripper"), &gripper_mesh)?;
+    let samples = gripper::samples(plan, PICK_SAMPLES_PER_SECOND);
+    let mut trail: Vec<[f32; 3]> = Vec::with_capacity(samples.len());
+    for (t, position) in samples {
+        rec.reset_time();
+        if let Some(frame) = frame {
+            rec.set_time_sequence(FRAME_TIMELINE, frame);
+        }
+        rec.set_time(PICK_TIMELINE, Duration::from_secs_f64(t));
+        let translation = point(position);
+        trail.push(translation);
+        rec.log(
+            format!("{base}/gripper"),
+            &rerun::Transform3D::from_translation(translation),
+        )?;
+        rec.log(
+            format!("{base}/trail"),
+            &rerun::LineStrips3D::new([trail.clone()])
+                .with_colors([colour([250, 220, 40])])
+                .with_radii([0.0008]),
+        )?;
+    }
+    Ok(())
+}
+
+/// Logs a target's decision document.
+pub fn log_decision(
+    rec: &RecordingStream,
+    frame: Option<i64>,
+    context: &RecordContext<'_>,
+    target: &TargetRecord<'_>,
+    cloud: Option<&Cloud>,
+) -> Result<(), RecordError> {
+    set_frame_time(rec, frame);
+    let markdown = decision_markdown(context, target, cloud);
+    rec.log(
+        format!("targets/{}/decision", target.id),
+        &rerun::TextDocument::from_markdown(markdown),
+    )?;
+    Ok(())
+}
+
+/// Logs a whole frame: cloud, then for each target its blocks, plan and decision.
+pub fn log_frame(
+    rec: &RecordingStream,
+    context: &RecordContext<'_>,
+    frame: &FrameRecord<'_>,
+) -> Result<(), RecordError> {
+    if frame.frame.is_none() || frame.frame == Some(0) {
+        set_frame_time(rec, frame.frame);
+        rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+    }
+    if let Some(cloud) = frame.cloud {
+        log_cloud(rec, frame.frame, cloud, frame.targets, context.params)?;
+    }
+    for target in frame.targets {
+        log_blocks(rec, frame.frame, target, context.params)?;
+        log_plan(rec, frame.frame, target, context.params)?;
+        log_decision(rec, frame.frame, context, target, frame.cloud)?;
+    }
+    rec.reset_time();
+    Ok(())
+}
+
+/// Sends the default layout: a large 3D view beside the first target's decision document,
+/// the timeline below on `pick`.
+pub fn send_blueprint(
+    rec: &RecordingStream,
+    first_target: Option<&str>,
+) -> Result<(), RecordError> {
+    use rerun::blueprint::{
+        Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, TextDocumentView,
+        TimePanel,
+    };
+    let mut contents: Vec<ContainerLike> = vec![Spatial3DView::new("3D").with_origin("/").into()];
+    if let Some(id) = first_target {
+        contents.push(
+            TextDocumentView::new(format!("decision {id}"))
+                .with_origin(format!("/targets/{id}/decision"))
+                .into(),
+        );
+    }
+    let shares = if contents.len() > 1 {
+        vec![3.0, 1.2]
+    } else {
+        vec![1.0]
+    };
+    let blueprint = Blueprint::new(Horizontal::new(contents).with_column_shares(shares))
+        .with_time_panel(TimePanel::new().with_timeline(PICK_TIMELINE));
+    blueprint.send(
+        rec,
+        BlueprintActivation {
+            make_active: true,
+            make_default: true,
+        },
+    )?;
+    Ok(())
+}

@@ -1,0 +1,310 @@
+//! Rerun recordings: the paper's three cases recorded by the real `pushdrag record`, decoded
+//! with the rerun crate's own decoder, and checked against the plan; odd inputs still give a
+//! valid recording whose document says what is odd.
+#![cfg(feature = "record")]
+
+use pushdrag::model::{BlockCounts, BlockName, Cloud, Layer, Params, TargetBox};
+use pushdrag::planner;
+use pushdrag::record::{FrameRecord, RecordContext, TargetRecord, log_frame};
+use pushdrag::roi::{Roi, count_points};
+use rerun::external::re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn pushdrag(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+        .args(args)
+        .output()
+        .expect("the pushdrag binary runs")
+}
+
+fn asset(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/occupancy")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("recording-{name}"));
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).expect("scratch");
+    folder
+}
+
+/// Every data chunk of a recording, by entity path (blueprint chunks left out).
+fn chunks_of(messages: Vec<LogMsg>) -> BTreeMap<String, Vec<Chunk>> {
+    let mut chunks: BTreeMap<String, Vec<Chunk>> = BTreeMap::new();
+    for message in messages {
+        if let LogMsg::ArrowMsg(store_id, arrow_msg) = &message {
+            if !store_id.is_recording() {
+                continue;
+            }
+            let chunk = Chunk::from_arrow_msg(arrow_msg).expect("a valid chunk");
+            chunks
+                .entry(
+                    chunk
+                        .entity_path()
+                        .to_string()
+                        .trim_start_matches('/')
+                        .to_owned(),
+                )
+                .or_default()
+                .push(chunk);
+        }
+    }
+    chunks
+}
+
+fn decode_file(path: &Path) -> Vec<LogMsg> {
+    let file = std::fs::File::open(path).expect("the recording exists");
+    DecoderApp::decode_eager(std::io::BufReader::new(file))
+        .expect("an .rrd file")
+        .map(|message| message.expect("every message decodes"))
+        .collect()
+}
+
+/// All values of one component over the chunks of an entity.
+fn values<C: rerun::Component>(
+    chunks: &[Chunk],
+    descriptor: rerun::ComponentDescriptor,
+) -> Vec<Vec<C>> {
+    chunks
+        .iter()
+        .flat_map(|chunk| {
+            chunk
+                .iter_component::<C>(descriptor.component)
+                .map(|batch| batch.to_vec())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+fn close(a: [f32; 3], b: &Value) -> bool {
+    let b: Vec<f64> = b
+        .as_array()
+        .expect("xyz")
+        .iter()
+        .filter_map(Value::as_f64)
+        .collect();
+    (0..3).all(|i| (f64::from(a[i]) - b[i]).abs() < 1e-6)
+}
+
+fn check_case(name: &str) {
+    let folder = scratch(name);
+    let rrd = folder.join(format!("{name}.rrd"));
+    let occupancy = asset(&format!("{name}.json"));
+    let output = pushdrag(&[
+        "record",
+        "--occupancy",
+        &occupancy,
+        "-o",
+        &rrd.to_string_lossy(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let printed = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        printed.starts_with("wrote ") && printed.contains(" MB"),
+        "{printed}"
+    );
+    let plan_output = pushdrag(&["plan", "--occupancy", &occupancy, "--json"]);
+    let plan: Value = serde_json::from_slice(&plan_output.stdout).expect("plan JSON");
+    let chunks = chunks_of(decode_file(&rrd));
+
+    // 36 block entities, solid exactly where the plan says occupied.
+    let blocks: Vec<&String> = chunks
+        .keys()
+        .filter(|p| p.starts_with("targets/1/roi/layer"))
+        .collect();
+    assert_eq!(blocks.len(), 36, "{blocks:?}");
+    for layer in Layer::ALL {
+        for (index, block) in BlockName::ALL.into_iter().enumerate() {
+            let path = format!("targets/1/roi/layer{}/{block}", layer.number());
+            let fill: Vec<Vec<rerun::components::FillMode>> =
+                values(&chunks[&path], rerun::Boxes3D::descriptor_fill_mode());
+            let occupied = plan["layers"][layer.index()]["blocks"][index]["occupied"] == true;
+            let solid = fill.last().and_then(|f| f.first()).copied()
+                == Some(rerun::components::FillMode::Solid);
+            assert_eq!(solid, occupied, "{path}");
+            let labels: Vec<Vec<rerun::components::Text>> =
+                values(&chunks[&path], rerun::Boxes3D::descriptor_labels());
+            let count = plan["layers"][layer.index()]["blocks"][index]["count"].clone();
+            assert_eq!(labels[0][0].as_str(), format!("{block} {count}"));
+        }
+    }
+
+    // The three stage paths are the plan's polyline, cut at the stage changes.
+    let waypoints = plan["waypoints"].as_array().expect("waypoints");
+    let mut expected: [Vec<&Value>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+    for (index, waypoint) in waypoints.iter().enumerate() {
+        let stage = match waypoint["stage"].as_str() {
+            Some("horizontal") => 0,
+            Some("vertical") => 1,
+            _ => 2,
+        };
+        if expected[stage].is_empty() && stage > 0 {
+            expected[stage].push(&waypoints[index - 1]["position"]);
+        }
+        expected[stage].push(&waypoint["position"]);
+    }
+    for (stage, expected) in expected.iter().enumerate() {
+        let path = format!("targets/1/plan/stage{}", stage + 1);
+        let strips: Vec<Vec<rerun::components::LineStrip3D>> =
+            values(&chunks[&path], rerun::LineStrips3D::descriptor_strips());
+        let strip = &strips[0][0].0;
+        assert_eq!(strip.len(), expected.len(), "{path}");
+        for (vertex, position) in strip.iter().zip(expected) {
+            assert!(
+                close([vertex.x(), vertex.y(), vertex.z()], position),
+                "{path}"
+            );
+        }
+    }
+
+    // Gripper poses on `pick`, the last one at the last waypoint, at >= 30 samples a second.
+    let gripper = &chunks["targets/1/gripper"];
+    let mut poses: Vec<(i64, [f32; 3])> = Vec::new();
+    for chunk in gripper {
+        let component = rerun::Transform3D::descriptor_translation().component;
+        let times: Vec<i64> = chunk
+            .iter_component_indices("pick".into(), component)
+            .map(|(time, _)| time.as_i64())
+            .collect();
+        let translations: Vec<Vec<rerun::components::Translation3D>> = chunk
+            .iter_component(component)
+            .map(|b| b.to_vec())
+            .collect();
+        for (time, translation) in times.into_iter().zip(translations) {
+            let t = translation[0].0;
+            poses.push((time, [t.x(), t.y(), t.z()]));
+        }
+    }
+    poses.sort_by_key(|(time, _)| *time);
+    let last_waypoint = waypoints.last().expect("a waypoint");
+    let (last_time, last_position) = *poses.last().expect("gripper poses");
+    assert!(
+        close(last_position, &last_waypoint["position"]),
+        "last pose {last_position:?}"
+    );
+    let duration = last_waypoint["t"].as_f64().expect("t");
+    assert!((last_time as f64 / 1e9 - duration).abs() < 1e-6);
+    assert!(
+        poses.len() as f64 >= 30.0 * duration,
+        "{} poses over {duration} s",
+        poses.len()
+    );
+
+    // The decision document.
+    let documents: Vec<Vec<rerun::components::Text>> = values(
+        &chunks["targets/1/decision"],
+        rerun::TextDocument::descriptor_text(),
+    );
+    let document = documents[0][0].as_str();
+    for stage in ["horizontal", "vertical", "drag"] {
+        let strategy = plan["stages"][stage]["strategy"]
+            .as_str()
+            .expect("strategy");
+        assert!(
+            document.contains(&format!("{strategy}.**")),
+            "{stage} {strategy}\n{document}"
+        );
+    }
+    assert!(
+        document.contains("**Layer 4**") && document.contains("| `t_h` | 4 |"),
+        "{document}"
+    );
+}
+
+#[test]
+fn fig4a_recording_matches_its_plan() {
+    check_case("fig4a-single-push");
+}
+
+#[test]
+fn fig8a_recording_matches_its_plan() {
+    check_case("fig8a-drag");
+}
+
+#[test]
+fn fig8b_recording_matches_its_plan() {
+    check_case("fig8b-zigzag");
+}
+
+/// Records one target over `cloud` in memory and returns the decision document.
+fn document_for(cloud: &Cloud, counts_override: Option<BlockCounts>) -> String {
+    let params = Params::default();
+    let roi = Roi::new(
+        TargetBox::new([0.0, 0.0, 0.0], [0.03, 0.03, 0.04]).expect("t"),
+        &params,
+    );
+    let counts = counts_override.unwrap_or_else(|| count_points(&roi, &cloud.positions));
+    let plan = planner::plan(&roi, &counts, &params);
+    let (rec, storage) = rerun::RecordingStreamBuilder::new("odd")
+        .memory()
+        .expect("memory sink");
+    let context = RecordContext {
+        title: "odd input",
+        params: &params,
+        outcomes: &[],
+    };
+    let targets = [TargetRecord {
+        id: "1",
+        roi: &roi,
+        counts: &counts,
+        plan: &plan,
+    }];
+    log_frame(
+        &rec,
+        &context,
+        &FrameRecord {
+            frame: None,
+            cloud: Some(cloud),
+            targets: &targets,
+        },
+    )
+    .expect("records");
+    rec.flush_blocking().expect("flushes");
+    let chunks = chunks_of(storage.take());
+    assert!(chunks.contains_key("cloud") && chunks.contains_key("targets/1/gripper"));
+    let documents: Vec<Vec<rerun::components::Text>> = values(
+        &chunks["targets/1/decision"],
+        rerun::TextDocument::descriptor_text(),
+    );
+    documents[0][0].as_str().to_owned()
+}
+
+#[test]
+fn odd_inputs_give_recordings_that_say_so() {
+    let empty = Cloud::default();
+    assert!(document_for(&empty, None).contains("The cloud is empty"));
+    let far = Cloud {
+        positions: vec![[5.0, 5.0, 5.0]; 100],
+        ..Cloud::default()
+    };
+    assert!(document_for(&far, None).contains("No cloud point lies in this target's 36 blocks"));
+    let nan = Cloud {
+        positions: (0..1000)
+            .map(|i| {
+                if i % 3 == 0 {
+                    [0.04, 0.0, -0.035]
+                } else {
+                    [f32::NAN; 3]
+                }
+            })
+            .collect(),
+        ..Cloud::default()
+    };
+    assert!(document_for(&nan, None).contains("666 of 1000 points have no finite position"));
+    let all = BlockCounts {
+        counts: [[50; 9]; 4],
+    };
+    assert!(document_for(&far, Some(all)).contains("All 36 blocks are occupied"));
+}
