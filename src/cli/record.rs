@@ -137,9 +137,11 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let rec = rerun::RecordingStreamBuilder::new("pushdrag")
         .save(&temporary)
         .map_err(|e| failed(format!("cannot write: {e}")))?;
-    let first_target = frames
-        .iter()
-        .find_map(|f| f.targets.first().map(|(id, _)| id.clone()));
+    let first_target = frames.iter().find_map(|f| {
+        f.targets
+            .first()
+            .map(|(id, target)| (id.clone(), target.center))
+    });
     let context = RecordContext {
         title: &title,
         params: &params,
@@ -147,7 +149,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     };
     let multi_frame = frames.len() > 1;
     let result = (|| -> Result<(), crate::record::RecordError> {
-        send_blueprint(&rec, first_target.as_deref())?;
+        send_blueprint(&rec, first_target.as_ref().map(|(id, c)| (id.as_str(), *c)))?;
         for (index, frame) in frames.iter().enumerate() {
             let rois: Vec<Roi> = frame
                 .targets

@@ -42,6 +42,10 @@ pub const PICK_SAMPLES_PER_SECOND: f64 = 60.0;
 pub enum RecordError {
     #[error("rerun: {0}")]
     Rerun(#[from] RecordingStreamError),
+    #[error("rerun serialization: {0}")]
+    Serialization(#[from] rerun::SerializationError),
+    #[error("rerun: {0}")]
+    Flush(#[from] rerun::sink::SinkFlushError),
 }
 
 /// One planned target of a frame.
@@ -71,7 +75,7 @@ pub struct FrameRecord<'a> {
 
 const GREY: [u8; 3] = [150, 150, 150];
 const OBSTACLE: [u8; 3] = [255, 90, 0];
-const FRUIT: [u8; 4] = [220, 30, 50, 110];
+const FRUIT: [u8; 4] = [220, 30, 50, 160];
 const FREE_BLOCK: [u8; 4] = [170, 170, 170, 70];
 /// Stage colours: paths 1 (blue), 2 (green), 3 (magenta).
 const STAGE_COLOURS: [[u8; 3]; 3] = [[40, 120, 255], [40, 190, 90], [230, 60, 210]];
@@ -89,7 +93,7 @@ pub fn occupied_colour(count: u32, min_points: u32) -> [u8; 4] {
     let ratio = (f64::from(count) / f64::from(min_points.max(1))).clamp(1.0, 4.0);
     let shade = (ratio - 1.0) / 3.0;
     let mix = |low: f64, high: f64| (low + (high - low) * shade).round() as u8;
-    [mix(255.0, 170.0), mix(160.0, 20.0), mix(40.0, 30.0), 150]
+    [mix(255.0, 170.0), mix(160.0, 20.0), mix(40.0, 30.0), 95]
 }
 
 fn point(p: nalgebra::Point3<f64>) -> [f32; 3] {
@@ -288,27 +292,44 @@ pub fn log_plan(
     }
     let gripper_mesh = gripper::mesh(params);
     rec.log(format!("{base}/gripper"), &gripper_mesh)?;
+    // The poses and the growing trail go out as columns: one chunk each, however long the pick.
     let samples = gripper::samples(plan, PICK_SAMPLES_PER_SECOND);
-    let mut trail: Vec<[f32; 3]> = Vec::with_capacity(samples.len());
-    for (t, position) in samples {
-        rec.reset_time();
-        if let Some(frame) = frame {
-            rec.set_time_sequence(FRAME_TIMELINE, frame);
-        }
-        rec.set_time(PICK_TIMELINE, Duration::from_secs_f64(t));
-        let translation = point(position);
-        trail.push(translation);
-        rec.log(
-            format!("{base}/gripper"),
-            &rerun::Transform3D::from_translation(translation),
-        )?;
-        rec.log(
-            format!("{base}/trail"),
-            &rerun::LineStrips3D::new([trail.clone()])
-                .with_colors([colour([250, 220, 40])])
-                .with_radii([0.0008]),
-        )?;
+    let translations: Vec<[f32; 3]> = samples.iter().map(|&(_, p)| point(p)).collect();
+    let trails: Vec<rerun::components::LineStrip3D> = (1..=translations.len())
+        .map(|length| {
+            rerun::components::LineStrip3D::from_iter(translations[..length].iter().copied())
+        })
+        .collect();
+    let mut indexes = vec![rerun::TimeColumn::new_duration_secs(
+        PICK_TIMELINE,
+        samples.iter().map(|&(t, _)| t),
+    )];
+    if let Some(frame) = frame {
+        indexes.push(rerun::TimeColumn::new_sequence(
+            FRAME_TIMELINE,
+            std::iter::repeat_n(frame, samples.len()),
+        ));
     }
+    rec.send_columns(
+        format!("{base}/gripper"),
+        indexes.clone(),
+        rerun::Transform3D::update_fields()
+            .with_many_translation(translations)
+            .columns_of_unit_batches()?,
+    )?;
+    rec.send_columns(
+        format!("{base}/trail"),
+        indexes,
+        rerun::LineStrips3D::update_fields()
+            .with_strips(trails)
+            .columns_of_unit_batches()?,
+    )?;
+    rec.log(
+        format!("{base}/trail"),
+        &rerun::LineStrips3D::update_fields()
+            .with_colors([colour([250, 220, 40])])
+            .with_radii([0.0008]),
+    )?;
     Ok(())
 }
 
@@ -351,18 +372,19 @@ pub fn log_frame(
     Ok(())
 }
 
-/// Sends the default layout: a large 3D view beside the first target's decision document,
-/// the timeline below on `pick`.
+/// Sends the default layout: a large 3D view looking at `first_target`'s fruit from the
+/// front and below (the camera's side), beside that target's decision document, with the
+/// timeline on `pick` below.
 pub fn send_blueprint(
     rec: &RecordingStream,
-    first_target: Option<&str>,
+    first_target: Option<(&str, nalgebra::Point3<f64>)>,
 ) -> Result<(), RecordError> {
     use rerun::blueprint::{
         Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, TextDocumentView,
         TimePanel,
     };
     let mut contents: Vec<ContainerLike> = vec![Spatial3DView::new("3D").with_origin("/").into()];
-    if let Some(id) = first_target {
+    if let Some((id, _)) = first_target {
         contents.push(
             TextDocumentView::new(format!("decision {id}"))
                 .with_origin(format!("/targets/{id}/decision"))
@@ -370,18 +392,83 @@ pub fn send_blueprint(
         );
     }
     let shares = if contents.len() > 1 {
-        vec![3.0, 1.2]
+        vec![2.6, 1.0]
     } else {
         vec![1.0]
     };
     let blueprint = Blueprint::new(Horizontal::new(contents).with_column_shares(shares))
         .with_time_panel(TimePanel::new().with_timeline(PICK_TIMELINE));
-    blueprint.send(
-        rec,
-        BlueprintActivation {
-            make_active: true,
-            make_default: true,
+    let activation = BlueprintActivation {
+        make_active: true,
+        make_default: true,
+    };
+    // The SDK's blueprint API has no eye position for a 3D view: capture the blueprint's
+    // messages, add an EyeControls3D property to the 3D view, and send them on.
+    let (capture, storage) = rerun::RecordingStreamBuilder::new("pushdrag").memory()?;
+    blueprint.send(&capture, activation)?;
+    capture.flush_blocking()?;
+    let mut messages: Vec<rerun::log::LogMsg> = storage
+        .take()
+        .into_iter()
+        .filter(|message| {
+            message.store_id().is_blueprint()
+                && !matches!(message, rerun::log::LogMsg::BlueprintActivationCommand(_))
+        })
+        .collect();
+    let Some(blueprint_id) = messages.first().map(|m| m.store_id().clone()) else {
+        return Ok(());
+    };
+    if let Some((_, center)) = first_target
+        && let Some(view_path) = view_path_of_class(&messages, "3D")
+    {
+        let target = [center.x as f32, center.y as f32, center.z as f32];
+        let eye = rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D::new()
+            .with_position([target[0] + 0.07, target[1] - 0.23, target[2] - 0.11])
+            .with_look_target([target[0], target[1], target[2] + 0.005])
+            .with_eye_up([0.0, 0.0, 1.0]);
+        let timepoint = rerun::TimePoint::from([(rerun::Timeline::new_sequence("blueprint"), 0)]);
+        let chunk = rerun::log::Chunk::builder(format!("{view_path}/EyeControls3D"))
+            .with_archetype(rerun::log::RowId::new(), timepoint, &eye)
+            .build()
+            .and_then(|chunk| chunk.to_arrow_msg());
+        if let Ok(arrow_msg) = chunk {
+            messages.push(rerun::log::LogMsg::ArrowMsg(
+                blueprint_id.clone(),
+                arrow_msg,
+            ));
+        }
+    }
+    rec.send_blueprint(
+        messages,
+        rerun::external::re_log_types::BlueprintActivationCommand {
+            blueprint_id,
+            make_active: activation.make_active,
+            make_default: activation.make_default,
         },
-    )?;
+    );
     Ok(())
+}
+
+/// The entity path of the blueprint's view of class `class` (`3D`, `TextDocument`, ...).
+fn view_path_of_class(messages: &[rerun::log::LogMsg], class: &str) -> Option<String> {
+    use rerun::external::re_sdk_types::blueprint::{
+        archetypes::ViewBlueprint, components::ViewClass,
+    };
+    let component = ViewBlueprint::descriptor_class_identifier().component;
+    messages.iter().find_map(|message| {
+        let rerun::log::LogMsg::ArrowMsg(_, arrow_msg) = message else {
+            return None;
+        };
+        let chunk = rerun::log::Chunk::from_arrow_msg(arrow_msg).ok()?;
+        let is_class = chunk
+            .iter_component::<ViewClass>(component)
+            .any(|batch| batch.iter().any(|view_class| view_class.as_str() == class));
+        is_class.then(|| {
+            chunk
+                .entity_path()
+                .to_string()
+                .trim_start_matches('/')
+                .to_owned()
+        })
+    })
 }
