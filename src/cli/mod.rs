@@ -144,27 +144,100 @@ pub fn effective_params(args: &ParamArgs) -> Result<Params, CliError> {
 
 fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
     let params = effective_params(&args.params)?;
-    if let Some(cloud_path) = &args.cloud {
-        return plan_cloud(args, cloud_path, &params);
+    let planned = match (&args.cloud, &args.occupancy) {
+        (Some(cloud_path), _) => {
+            let targets = args
+                .targets
+                .iter()
+                .map(|text| parse_target(text))
+                .collect::<Result<Vec<_>, _>>()?;
+            let cloud = read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
+            plan_targets(&targets, Some(&cloud), None, &params)
+        }
+        (None, Some(occupancy)) => {
+            let input = read_occupancy(occupancy)?;
+            let counts = BlockCounts::from_occupied(&input.occupied, params.min_points);
+            plan_targets(&[input.target], None, Some(vec![counts]), &params)
+        }
+        // clap requires one of the two.
+        (None, None) => Vec::new(),
+    };
+    if let [only] = &planned[..] {
+        let report = only.report(&params);
+        return Ok(if args.json {
+            report.to_json()
+        } else {
+            report.to_text()
+        });
     }
-    let Some(occupancy) = &args.occupancy else {
-        return Ok(String::new());
+    if args.json {
+        let targets: Vec<serde_json::Value> = planned
+            .iter()
+            .enumerate()
+            .map(|(index, entry)| {
+                entry
+                    .report(&params)
+                    .to_json_value_with_id(&(index + 1).to_string())
+            })
+            .collect();
+        let mut text = serde_json::to_string_pretty(&serde_json::json!({ "targets": targets }))
+            .unwrap_or_default();
+        text.push('\n');
+        return Ok(text);
+    }
+    Ok(planned
+        .iter()
+        .enumerate()
+        .map(|(index, entry)| {
+            format!(
+                "== target {}\n{}",
+                index + 1,
+                entry.report(&params).to_text()
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("\n"))
+}
+
+/// A target's RoI, block counts and plan.
+pub(crate) struct PlannedTarget {
+    pub roi: Roi,
+    pub counts: BlockCounts,
+    pub plan: planner::Plan,
+}
+
+impl PlannedTarget {
+    fn report<'a>(&'a self, params: &'a Params) -> plan_output::TargetReport<'a> {
+        plan_output::TargetReport {
+            roi: &self.roi,
+            counts: &self.counts,
+            params,
+            plan: &self.plan,
+        }
+    }
+}
+
+/// Plans each target: with `given` counts (an occupancy input), else counting all targets'
+/// blocks in `cloud` in one pass (no cloud: every block empty).
+pub(crate) fn plan_targets(
+    targets: &[TargetBox],
+    cloud: Option<&Cloud>,
+    given: Option<Vec<BlockCounts>>,
+    params: &Params,
+) -> Vec<PlannedTarget> {
+    let rois: Vec<Roi> = targets.iter().map(|&t| Roi::new(t, params)).collect();
+    let counts = match (given, cloud) {
+        (Some(counts), _) => counts,
+        (None, Some(cloud)) => count_points_for_targets(&rois, &cloud.positions),
+        (None, None) => vec![BlockCounts::default(); rois.len()],
     };
-    let input = read_occupancy(occupancy)?;
-    let counts = BlockCounts::from_occupied(&input.occupied, params.min_points);
-    let roi = Roi::new(input.target, &params);
-    let plan = planner::plan(&roi, &counts, &params);
-    let report = plan_output::TargetReport {
-        roi: &roi,
-        counts: &counts,
-        params: &params,
-        plan: &plan,
-    };
-    Ok(if args.json {
-        report.to_json()
-    } else {
-        report.to_text()
-    })
+    rois.into_iter()
+        .zip(counts)
+        .map(|(roi, counts)| {
+            let plan = planner::plan(&roi, &counts, params);
+            PlannedTarget { roi, counts, plan }
+        })
+        .collect()
 }
 
 /// Parses `CX,CY,CZ,SX,SY,SZ`.
@@ -213,65 +286,4 @@ pub fn read_cloud(
             });
     }
     Ok(read_cloud_bytes(path, &bytes)?.cloud)
-}
-
-fn plan_cloud(
-    args: &PlanArgs,
-    cloud_path: &std::path::Path,
-    params: &Params,
-) -> Result<String, CliError> {
-    let targets = args
-        .targets
-        .iter()
-        .map(|text| parse_target(text))
-        .collect::<Result<Vec<_>, _>>()?;
-    let cloud = read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
-    let rois: Vec<Roi> = targets.iter().map(|&t| Roi::new(t, params)).collect();
-    let counts = count_points_for_targets(&rois, &cloud.positions);
-    let reports: Vec<(Roi, BlockCounts, planner::Plan)> = rois
-        .into_iter()
-        .zip(counts)
-        .map(|(roi, counts)| {
-            let plan = planner::plan(&roi, &counts, params);
-            (roi, counts, plan)
-        })
-        .collect();
-    let report = |entry| report_of(entry, params);
-    if let [only] = &reports[..] {
-        let report = report(only);
-        return Ok(if args.json {
-            report.to_json()
-        } else {
-            report.to_text()
-        });
-    }
-    if args.json {
-        let targets: Vec<serde_json::Value> = reports
-            .iter()
-            .enumerate()
-            .map(|(index, entry)| report(entry).to_json_value_with_id(&(index + 1).to_string()))
-            .collect();
-        let mut text = serde_json::to_string_pretty(&serde_json::json!({ "targets": targets }))
-            .unwrap_or_default();
-        text.push('\n');
-        return Ok(text);
-    }
-    Ok(reports
-        .iter()
-        .enumerate()
-        .map(|(index, entry)| format!("== target {}\n{}", index + 1, report(entry).to_text()))
-        .collect::<Vec<_>>()
-        .join("\n"))
-}
-
-fn report_of<'a>(
-    (roi, counts, plan): &'a (Roi, BlockCounts, planner::Plan),
-    params: &'a Params,
-) -> plan_output::TargetReport<'a> {
-    plan_output::TargetReport {
-        roi,
-        counts,
-        params,
-        plan,
-    }
 }

@@ -1,13 +1,11 @@
 //! `pushdrag record`: a complete Rerun recording of an analysis, written to an `.rrd` file.
 
-use super::{CliError, ParamArgs, effective_params, parse_target};
+use super::{CliError, ParamArgs, effective_params, parse_target, plan_targets};
 use crate::formats::mcap_bag::read_bag;
 use crate::formats::occupancy::read_occupancy;
 use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
-use crate::planner::{self, Plan};
 use crate::record::{FrameRecord, RecordContext, TargetRecord, log_frame, send_blueprint};
-use crate::roi::{Roi, count_points_for_targets};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -151,32 +149,17 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let result = (|| -> Result<(), crate::record::RecordError> {
         send_blueprint(&rec, first_target.as_ref().map(|(id, c)| (id.as_str(), *c)))?;
         for (index, frame) in frames.iter().enumerate() {
-            let rois: Vec<Roi> = frame
-                .targets
-                .iter()
-                .map(|(_, t)| Roi::new(*t, &params))
-                .collect();
-            let counts = match (&frame.counts, &frame.cloud) {
-                (Some(counts), _) => counts.clone(),
-                (None, Some(cloud)) => count_points_for_targets(&rois, &cloud.positions),
-                (None, None) => vec![BlockCounts::default(); rois.len()],
-            };
-            let plans: Vec<Plan> = rois
-                .iter()
-                .zip(&counts)
-                .map(|(roi, counts)| planner::plan(roi, counts, &params))
-                .collect();
+            let boxes: Vec<TargetBox> = frame.targets.iter().map(|(_, t)| *t).collect();
+            let planned = plan_targets(&boxes, frame.cloud.as_ref(), frame.counts.clone(), &params);
             let targets: Vec<TargetRecord<'_>> = frame
                 .targets
                 .iter()
-                .zip(&rois)
-                .zip(&counts)
-                .zip(&plans)
-                .map(|((((id, _), roi), counts), plan)| TargetRecord {
+                .zip(&planned)
+                .map(|((id, _), planned)| TargetRecord {
                     id,
-                    roi,
-                    counts,
-                    plan,
+                    roi: &planned.roi,
+                    counts: &planned.counts,
+                    plan: &planned.plan,
                 })
                 .collect();
             log_frame(

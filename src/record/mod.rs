@@ -136,9 +136,11 @@ pub fn log_cloud(
             .with_colors(colours)
             .with_radii([0.0008]),
     )?;
-    let occupied_blocks: Vec<crate::roi::Block> = targets
+    // A point is an obstacle of a target when it lies in one of that target's occupied
+    // blocks (and so not in the target's own box).
+    let occupied_blocks: Vec<Vec<crate::roi::Block>> = targets
         .iter()
-        .flat_map(|target| {
+        .map(|target| {
             target
                 .roi
                 .blocks()
@@ -147,20 +149,23 @@ pub fn log_cloud(
                         .counts
                         .is_occupied(b.layer, b.name, params.min_points)
                 })
-                .collect::<Vec<_>>()
+                .collect()
         })
         .collect();
-    let bounds: Vec<_> = targets.iter().map(|t| t.roi.bounds()).collect();
     let obstacles: Vec<[f32; 3]> = cloud
         .positions
         .iter()
         .filter(|p| {
             let q = nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-            bounds
+            targets
                 .iter()
-                .any(|(low, high)| (0..3).all(|a| q[a] >= low[a] && q[a] < high[a]))
-                && occupied_blocks.iter().any(|block| block.contains(&q))
-                && !targets.iter().any(|t| inside_target(t.roi, &q))
+                .zip(&occupied_blocks)
+                .any(|(target, blocks)| {
+                    let (low, high) = target.roi.bounds();
+                    (0..3).all(|a| q[a] >= low[a] && q[a] < high[a])
+                        && !inside_target(target.roi, &q)
+                        && blocks.iter().any(|block| block.contains(&q))
+                })
         })
         .copied()
         .collect();
