@@ -3,13 +3,15 @@
 //!
 //! Layers, lowest first; a lower one never imports a higher one:
 //! [`model`] (shared types, parameters) <- [`roi`] (the 36 blocks, occupancy counting)
-//! <- [`planner`] (groups, the three stages, the timed trajectory) <- [`formats`]
+//! <- [`planner`] (groups, the three stages, the timed trajectory) <- [`perception`] (HSI
+//! filter, detector, extrinsics) <- [`formats`]
 //! (files) <- `record` (Rerun logging, feature `record`) <- [`cli`] (commands). `roi` and
 //! `planner` do no I/O.
 
 pub mod cli;
 pub mod formats;
 pub mod model;
+pub mod perception;
 pub mod planner;
 #[cfg(feature = "record")]
 pub mod record;

@@ -1,0 +1,209 @@
+//! A built-in ripe-strawberry detector for clouds without external detections: an HSI mask
+//! of red, saturated points, Euclidean clustering over a voxel hash grid, and one axis-aligned
+//! box per cluster. Ids are stable: clusters are numbered by their position.
+
+use super::hsi::hsi_from_rgb;
+use crate::model::{Cloud, TargetBox};
+use std::collections::HashMap;
+
+/// The detector's thresholds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetectParams {
+    /// Ripe red: hue at or above this (degrees) or at or below `hue_high`.
+    pub hue_low: f32,
+    pub hue_high: f32,
+    pub min_saturation: f32,
+    pub min_intensity: f32,
+    /// Points closer than this join one cluster (metres).
+    pub cluster_radius: f32,
+    /// Clusters with fewer points are noise.
+    pub min_cluster_points: usize,
+}
+
+impl Default for DetectParams {
+    fn default() -> Self {
+        DetectParams {
+            hue_low: 330.0,
+            hue_high: 20.0,
+            min_saturation: 0.45,
+            min_intensity: 0.10,
+            cluster_radius: 0.004,
+            min_cluster_points: 40,
+        }
+    }
+}
+
+/// A detected ripe berry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetectedBerry {
+    pub id: String,
+    pub target: TargetBox,
+    pub points: usize,
+}
+
+fn is_ripe(params: &DetectParams, rgb: [u8; 3]) -> bool {
+    let colour = hsi_from_rgb(rgb);
+    (colour.hue >= params.hue_low || colour.hue <= params.hue_high)
+        && colour.saturation >= params.min_saturation
+        && colour.intensity >= params.min_intensity
+}
+
+/// The ripe berries of a coloured cloud (none without colour), in a stable order.
+pub fn detect_ripe(cloud: &Cloud, params: &DetectParams) -> Vec<DetectedBerry> {
+    let Some(colours) = &cloud.colours else {
+        return Vec::new();
+    };
+    let ripe: Vec<[f32; 3]> = cloud
+        .positions
+        .iter()
+        .zip(colours)
+        .filter(|(p, c)| p.iter().all(|v| v.is_finite()) && is_ripe(params, **c))
+        .map(|(p, _)| *p)
+        .collect();
+    let radius = params.cluster_radius.max(1e-6);
+    let cell_of = |p: &[f32; 3]| p.map(|v| (v / radius).floor() as i64);
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for (index, p) in ripe.iter().enumerate() {
+        grid.entry(cell_of(p)).or_default().push(index);
+    }
+    // Breadth-first search over neighbours within `radius`, looking only in the 27 cells
+    // around each point.
+    let mut cluster_of = vec![usize::MAX; ripe.len()];
+    let mut clusters: Vec<Vec<usize>> = Vec::new();
+    let radius_squared = radius * radius;
+    for seed in 0..ripe.len() {
+        if cluster_of[seed] != usize::MAX {
+            continue;
+        }
+        let id = clusters.len();
+        cluster_of[seed] = id;
+        let mut members = vec![seed];
+        let mut next = 0;
+        while next < members.len() {
+            let point = ripe[members[next]];
+            next += 1;
+            let [cx, cy, cz] = cell_of(&point);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let Some(candidates) = grid.get(&[cx + dx, cy + dy, cz + dz]) else {
+                            continue;
+                        };
+                        for &candidate in candidates {
+                            if cluster_of[candidate] != usize::MAX {
+                                continue;
+                            }
+                            let q = ripe[candidate];
+                            let distance_squared =
+                                (0..3).map(|a| (q[a] - point[a]).powi(2)).sum::<f32>();
+                            if distance_squared <= radius_squared {
+                                cluster_of[candidate] = id;
+                                members.push(candidate);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        clusters.push(members);
+    }
+    let mut berries: Vec<(TargetBox, usize)> = clusters
+        .iter()
+        .filter(|members| members.len() >= params.min_cluster_points)
+        .filter_map(|members| {
+            let mut low = [f64::INFINITY; 3];
+            let mut high = [f64::NEG_INFINITY; 3];
+            for &index in members {
+                for axis in 0..3 {
+                    let value = f64::from(ripe[index][axis]);
+                    low[axis] = low[axis].min(value);
+                    high[axis] = high[axis].max(value);
+                }
+            }
+            let center = std::array::from_fn(|a| (low[a] + high[a]) / 2.0);
+            let size = std::array::from_fn(|a| (high[a] - low[a]).max(1e-4));
+            TargetBox::new(center, size)
+                .ok()
+                .map(|t| (t, members.len()))
+        })
+        .collect();
+    // Stable ids: numbered left to right, then front to back, then bottom to top.
+    berries.sort_by(|(a, _), (b, _)| {
+        let key = |t: &TargetBox| [t.center.x, t.center.y, t.center.z];
+        key(a)
+            .partial_cmp(&key(b))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    berries
+        .into_iter()
+        .enumerate()
+        .map(|(index, (target, points))| DetectedBerry {
+            id: format!("berry-{}", index + 1),
+            target,
+            points,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A berry-sized blob of `count` points around `center`, on a 2 mm lattice.
+    fn blob(center: [f32; 3], colour: [u8; 3], side: usize) -> (Vec<[f32; 3]>, Vec<[u8; 3]>) {
+        let mut positions = Vec::new();
+        for i in 0..side {
+            for j in 0..side {
+                for k in 0..side {
+                    let offset = |n: usize| (n as f32 - side as f32 / 2.0) * 0.002;
+                    positions.push([
+                        center[0] + offset(i),
+                        center[1] + offset(j),
+                        center[2] + offset(k),
+                    ]);
+                }
+            }
+        }
+        let colours = vec![colour; positions.len()];
+        (positions, colours)
+    }
+
+    #[test]
+    fn finds_ripe_berries_and_ignores_green_ones() {
+        let mut cloud = Cloud {
+            colours: Some(Vec::new()),
+            ..Cloud::default()
+        };
+        for (center, colour) in [
+            ([0.05, 0.0, 0.0], [210, 25, 40]),
+            ([-0.05, 0.0, 0.0], [200, 30, 30]),
+            ([0.0, 0.0, 0.08], [90, 170, 60]),
+        ] {
+            let (positions, colours) = blob(center, colour, 10);
+            cloud.positions.extend(positions);
+            if let Some(all) = cloud.colours.as_mut() {
+                all.extend(colours);
+            }
+        }
+        cloud.positions.push([f32::NAN; 3]);
+        if let Some(all) = cloud.colours.as_mut() {
+            all.push([220, 20, 30]);
+        }
+        let berries = detect_ripe(&cloud, &DetectParams::default());
+        assert_eq!(berries.len(), 2);
+        assert_eq!(berries[0].id, "berry-1");
+        assert!(berries[0].target.center.x < 0.0 && berries[1].target.center.x > 0.0);
+        assert_eq!(berries[0].points, 1000);
+        assert!((berries[1].target.size.x - 0.018).abs() < 1e-6);
+        assert!(
+            detect_ripe(
+                &Cloud {
+                    positions: cloud.positions.clone(),
+                    ..Cloud::default()
+                },
+                &DetectParams::default()
+            )
+            .is_empty()
+        );
+    }
+}

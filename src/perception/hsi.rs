@@ -1,0 +1,253 @@
+//! HSI colour space as the paper defines it, and a filter of keep/drop ranges.
+//!
+//! `I = (R + G + B) / 3`, `S = 1 - min(R, G, B) / I`, `H = θ` when `B <= G` else `360° - θ`,
+//! with `θ = arccos(((R - G) + (R - B)) / 2 / sqrt((R - G)² + (R - B)(G - B)))`; R, G, B, I and
+//! S in 0..1, H in degrees. Grey (R = G = B) has no hue: H is 0 there.
+
+use crate::model::Cloud;
+use serde::{Deserialize, Serialize};
+
+/// A colour in HSI.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hsi {
+    /// Hue in degrees, 0..360.
+    pub hue: f32,
+    /// Saturation, 0..1.
+    pub saturation: f32,
+    /// Intensity, 0..1.
+    pub intensity: f32,
+}
+
+/// RGB (0..255 each) to HSI.
+pub fn hsi_from_rgb(rgb: [u8; 3]) -> Hsi {
+    let [r, g, b] = rgb.map(|c| f32::from(c) / 255.0);
+    let intensity = (r + g + b) / 3.0;
+    let minimum = r.min(g).min(b);
+    let saturation = if intensity > 0.0 {
+        1.0 - minimum / intensity
+    } else {
+        0.0
+    };
+    let denominator = ((r - g) * (r - g) + (r - b) * (g - b)).sqrt();
+    let hue = if denominator <= f32::EPSILON {
+        0.0
+    } else {
+        let cosine = (((r - g) + (r - b)) / 2.0 / denominator).clamp(-1.0, 1.0);
+        let theta = cosine.acos().to_degrees();
+        if b <= g { theta } else { 360.0 - theta }
+    };
+    Hsi {
+        hue,
+        saturation,
+        intensity,
+    }
+}
+
+/// What a matching rule does with a point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Action {
+    Keep,
+    Drop,
+}
+
+/// A rule: a point matches when its HSI lies in every range the rule gives. A hue range may
+/// wrap through 0° (`[330, 20]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HsiRule {
+    pub name: String,
+    pub action: Action,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hue: Option<[f32; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub saturation: Option<[f32; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intensity: Option<[f32; 2]>,
+}
+
+impl HsiRule {
+    pub fn matches(&self, colour: Hsi) -> bool {
+        let within = |range: Option<[f32; 2]>, value: f32| {
+            range.is_none_or(|[low, high]| value >= low && value <= high)
+        };
+        let hue_matches = self.hue.is_none_or(|[low, high]| {
+            if low <= high {
+                colour.hue >= low && colour.hue <= high
+            } else {
+                colour.hue >= low || colour.hue <= high
+            }
+        });
+        hue_matches
+            && within(self.saturation, colour.saturation)
+            && within(self.intensity, colour.intensity)
+    }
+}
+
+/// An ordered list of rules: the first rule a point matches decides; a point no rule matches
+/// is kept. Points without colour are kept untouched (and the result says so).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HsiFilter {
+    #[serde(default, rename = "rule")]
+    pub rules: Vec<HsiRule>,
+}
+
+impl Default for HsiFilter {
+    /// Drops the silver table (bright, almost unsaturated) and the black irrigation tubes
+    /// (dark), which depth noise smears into the berries.
+    fn default() -> Self {
+        HsiFilter {
+            rules: vec![
+                HsiRule {
+                    name: "silver table".to_owned(),
+                    action: Action::Drop,
+                    hue: None,
+                    saturation: Some([0.0, 0.08]),
+                    intensity: Some([0.45, 1.0]),
+                },
+                HsiRule {
+                    name: "black tube".to_owned(),
+                    action: Action::Drop,
+                    hue: None,
+                    saturation: None,
+                    intensity: Some([0.0, 0.12]),
+                },
+            ],
+        }
+    }
+}
+
+/// The outcome of filtering a cloud.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilterResult {
+    /// One flag per point: kept (true) or dropped.
+    pub kept: Vec<bool>,
+    /// Points dropped by each rule, in rule order.
+    pub dropped_by_rule: Vec<usize>,
+    /// The cloud had no colour, so nothing was filtered.
+    pub colourless: bool,
+}
+
+impl FilterResult {
+    pub fn dropped(&self) -> usize {
+        self.dropped_by_rule.iter().sum()
+    }
+}
+
+impl HsiFilter {
+    /// A filter from TOML (`[[rule]]` tables), checked.
+    pub fn from_toml_str(text: &str) -> Result<HsiFilter, String> {
+        let filter: HsiFilter = toml::from_str(text).map_err(|e| e.message().trim().to_owned())?;
+        for rule in &filter.rules {
+            for (what, range, limit) in [
+                ("hue", rule.hue, 360.0),
+                ("saturation", rule.saturation, 1.0),
+                ("intensity", rule.intensity, 1.0),
+            ] {
+                if let Some([low, high]) = range {
+                    let valid = low.is_finite() && high.is_finite() && low >= 0.0 && high <= limit;
+                    let ordered = what == "hue" || low <= high;
+                    if !valid || !ordered {
+                        return Err(format!(
+                            "rule `{}`: {what} [{low}, {high}] is not within 0..{limit}",
+                            rule.name
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(filter)
+    }
+
+    /// Which points of `cloud` the filter keeps.
+    pub fn apply(&self, cloud: &Cloud) -> FilterResult {
+        let mut dropped_by_rule = vec![0; self.rules.len()];
+        let Some(colours) = &cloud.colours else {
+            return FilterResult {
+                kept: vec![true; cloud.len()],
+                dropped_by_rule,
+                colourless: true,
+            };
+        };
+        let kept = colours
+            .iter()
+            .map(|&rgb| {
+                let colour = hsi_from_rgb(rgb);
+                match self.rules.iter().position(|rule| rule.matches(colour)) {
+                    Some(index) if self.rules[index].action == Action::Drop => {
+                        dropped_by_rule[index] += 1;
+                        false
+                    }
+                    _ => true,
+                }
+            })
+            .collect();
+        FilterResult {
+            kept,
+            dropped_by_rule,
+            colourless: false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn primaries_and_greys_have_the_papers_values() {
+        let red = hsi_from_rgb([255, 0, 0]);
+        assert!((red.hue - 0.0).abs() < 1e-3 && (red.saturation - 1.0).abs() < 1e-6);
+        assert!((red.intensity - 1.0 / 3.0).abs() < 1e-6);
+        assert!((hsi_from_rgb([0, 255, 0]).hue - 120.0).abs() < 1e-3);
+        assert!((hsi_from_rgb([0, 0, 255]).hue - 240.0).abs() < 1e-3);
+        assert!((hsi_from_rgb([255, 0, 255]).hue - 300.0).abs() < 1e-3);
+        let grey = hsi_from_rgb([128, 128, 128]);
+        assert_eq!((grey.hue, grey.saturation), (0.0, 0.0));
+        assert_eq!(hsi_from_rgb([0, 0, 0]).intensity, 0.0);
+    }
+
+    #[test]
+    fn default_filter_drops_table_and_tube_but_not_berries_or_leaves() {
+        let cloud = Cloud {
+            positions: vec![[0.0; 3]; 5],
+            colours: Some(vec![
+                [200, 200, 205], // silver table
+                [15, 15, 18],    // black tube
+                [200, 30, 40],   // ripe berry
+                [60, 140, 50],   // leaf
+                [230, 230, 190], // unripe white berry: saturated enough to stay
+            ]),
+            ..Cloud::default()
+        };
+        let result = HsiFilter::default().apply(&cloud);
+        assert_eq!(result.kept, [false, false, true, true, true]);
+        assert_eq!(result.dropped_by_rule, [1, 1]);
+        let colourless = Cloud {
+            positions: vec![[0.0; 3]; 3],
+            ..Cloud::default()
+        };
+        let result = HsiFilter::default().apply(&colourless);
+        assert!(result.colourless && result.kept.iter().all(|&k| k));
+    }
+
+    #[test]
+    fn rules_come_from_toml_and_wrap_hue() {
+        let filter = HsiFilter::from_toml_str(
+            "[[rule]]\nname = \"red\"\naction = \"keep\"\nhue = [330.0, 25.0]\n\
+             [[rule]]\nname = \"rest\"\naction = \"drop\"\n",
+        )
+        .expect("valid");
+        assert!(filter.rules[0].matches(hsi_from_rgb([220, 20, 60])));
+        assert!(!filter.rules[0].matches(hsi_from_rgb([20, 200, 60])));
+        assert!(HsiFilter::from_toml_str("[[rule]]\nname = \"x\"\naction = \"maybe\"\n").is_err());
+        assert!(
+            HsiFilter::from_toml_str(
+                "[[rule]]\nname = \"x\"\naction = \"drop\"\nsaturation = [0.5, 0.2]\n"
+            )
+            .is_err()
+        );
+        assert!(HsiFilter::from_toml_str("colour = 1\n").is_err());
+    }
+}
