@@ -460,3 +460,91 @@ fn bad_clouds_and_targets_exit_2_naming_the_place() {
         "cannot open",
     );
 }
+
+/// A session folder: a cloud with twelve silver (table) points in layer 4's R_C of target 1
+/// and twelve green (leaf) points in its layer 1 C_C, and `session.toml` with `extra` added.
+fn write_session(folder: &Path, extra: &str) -> PathBuf {
+    use pushdrag::formats::pcd::{PcdEncoding, write_pcd};
+    use pushdrag::model::Cloud;
+    let mut positions = vec![[0.04f32, 0.0, -0.035]; 12];
+    let mut colours = vec![[205u8, 205, 210]; 12];
+    positions.extend([[0.0, 0.0, 0.035]; 12]);
+    colours.extend([[60, 150, 50]; 12]);
+    positions.push([0.3, 0.3, 0.3]);
+    colours.push([0, 0, 0]);
+    positions.push([-0.3, -0.3, -0.3]);
+    colours.push([0, 0, 0]);
+    let cloud = Cloud {
+        positions,
+        colours: Some(colours),
+        ..Cloud::default()
+    };
+    let session = folder.join("session-a");
+    std::fs::create_dir_all(&session).expect("folder");
+    std::fs::write(
+        session.join("cloud.pcd"),
+        write_pcd(&cloud, PcdEncoding::BinaryCompressed),
+    )
+    .expect("cloud");
+    let text = format!(
+        "name = \"session-a\"\ndescription = \"test\"\n[cloud]\npath = \"cloud.pcd\"\n{extra}\n\
+         [[targets]]\nid = \"1\"\ncenter = [0.0, 0.0, 0.0]\nsize = [0.03, 0.03, 0.04]\n\
+         [[targets]]\nid = \"far\"\ncenter = [0.2, 0.2, 0.2]\nsize = [0.03, 0.03, 0.04]\n"
+    );
+    std::fs::write(session.join("session.toml"), text).expect("session.toml");
+    session
+}
+
+#[test]
+fn plan_a_session_with_its_filter() {
+    let folder = scratch("plan-session");
+    let session = write_session(&folder, "");
+    let session = session.to_string_lossy();
+    let plan = plan_json(&["plan", &session, "--json"]);
+    assert_eq!(plan["session"], "session-a");
+    let targets = plan["targets"].as_array().expect("targets");
+    assert_eq!(targets.len(), 2);
+    assert_eq!(targets[0]["id"], "1");
+    // The silver table points are filtered out; the green leaf is an obstacle above.
+    assert_eq!(targets[0]["layers"][3]["blocks"][5]["count"], 0);
+    assert_eq!(targets[0]["stages"]["horizontal"]["strategy"], "none");
+    assert_eq!(targets[0]["layers"][0]["blocks"][4]["count"], 12);
+    assert_eq!(targets[0]["stages"]["drag"]["strategy"], "drag");
+    let one = plan_json(&["plan", &session, "--target", "far", "--json"]);
+    assert_eq!(one["targets"].as_array().map(Vec::len), Some(1));
+    assert_eq!(one["targets"][0]["id"], "far");
+    assert_bad_input(
+        &["plan", &session, "--target", "nope"],
+        "session.toml",
+        "no target `nope`",
+    );
+
+    // Without the filter rules the table points count, and stage 1 pushes.
+    let unfiltered = write_session(
+        &scratch("plan-session-unfiltered"),
+        "[hsi_filter]\nrule = []\n",
+    );
+    let plan = plan_json(&["plan", &unfiltered.to_string_lossy(), "--json"]);
+    assert_eq!(plan["targets"][0]["layers"][3]["blocks"][5]["count"], 12);
+    assert_eq!(
+        plan["targets"][0]["stages"]["horizontal"]["strategy"],
+        "single"
+    );
+}
+
+#[test]
+fn a_session_target_outside_the_cloud_is_refused() {
+    let folder = scratch("session-outside");
+    let session = write_session(&folder, "");
+    let text = std::fs::read_to_string(session.join("session.toml")).expect("read");
+    std::fs::write(
+        session.join("session.toml"),
+        text.replace("[0.2, 0.2, 0.2]", "[5.0, 0.2, 0.2]"),
+    )
+    .expect("write");
+    assert_bad_input(
+        &["plan", &session.to_string_lossy(), "--json"],
+        "session.toml",
+        "target far: centre (5.000, 0.200, 0.200) is outside the cloud's bounds",
+    );
+}

@@ -15,7 +15,7 @@ use crate::planner;
 use crate::roi::{Roi, count_points_for_targets};
 use clap::{Args, Parser, Subcommand};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// pushdrag: plan and inspect push-and-drag obstacle separation for strawberry picking.
 #[derive(Debug, Parser)]
@@ -50,16 +50,20 @@ pub struct ParamArgs {
 }
 
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("input").required(true).args(["occupancy", "cloud"])))]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["session", "occupancy", "cloud"])))]
 pub struct PlanArgs {
+    /// A session folder (or its session.toml): its cloud, extrinsics, filter and targets.
+    #[arg(value_name = "SESSION")]
+    pub session: Option<PathBuf>,
     /// An occupancy JSON file: the target box and the occupied blocks per layer.
     #[arg(long, value_name = "FILE.json")]
     pub occupancy: Option<PathBuf>,
     /// A point cloud (PCD, PLY or MCAP), taken to be in the RoI frame already.
     #[arg(long, value_name = "FILE", requires = "targets")]
     pub cloud: Option<PathBuf>,
-    /// A target box in the cloud, CX,CY,CZ,SX,SY,SZ in metres (repeatable).
-    #[arg(long = "target", value_name = "CX,CY,CZ,SX,SY,SZ", requires = "cloud")]
+    /// With --cloud, a target box CX,CY,CZ,SX,SY,SZ in metres; with SESSION, a target id to
+    /// keep (repeatable).
+    #[arg(long = "target", value_name = "BOX | ID")]
     pub targets: Vec<String>,
     /// The frame of an MCAP bag to plan on (0 is the first).
     #[arg(long, default_value_t = 0)]
@@ -124,14 +128,19 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
 
 /// Defaults, then the `--params` file, then each `--set` in order.
 pub fn effective_params(args: &ParamArgs) -> Result<Params, CliError> {
-    let mut params = match &args.params {
+    let base = match &args.params {
         Some(path) => {
             let text = crate::formats::read_text(path, 1024 * 1024)?;
             Params::from_toml_str(&text).map_err(|error| FileError::new(path, error.to_string()))?
         }
         None => Params::default(),
     };
-    for assignment in &args.overrides {
+    apply_overrides(base, &args.overrides)
+}
+
+/// `base` with each `KEY=VALUE` applied in order.
+fn apply_overrides(mut params: Params, overrides: &[String]) -> Result<Params, CliError> {
+    for assignment in overrides {
         params
             .apply_override(assignment)
             .map_err(|error| CliError::Override {
@@ -144,6 +153,15 @@ pub fn effective_params(args: &ParamArgs) -> Result<Params, CliError> {
 
 fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
     let params = effective_params(&args.params)?;
+    if let Some(session) = &args.session {
+        return plan_session(args, session, params);
+    }
+    if args.cloud.is_some() && args.targets.is_empty() {
+        return Err(CliError::Target {
+            text: String::new(),
+            message: "--cloud needs at least one --target CX,CY,CZ,SX,SY,SZ".to_owned(),
+        });
+    }
     let planned = match (&args.cloud, &args.occupancy) {
         (Some(cloud_path), _) => {
             let targets = args
@@ -197,6 +215,107 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
         })
         .collect::<Vec<_>>()
         .join("\n"))
+}
+
+/// Plans a session: its cloud (frame and topic for a bag), in the RoI frame through its
+/// extrinsics, filtered by its HSI filter, then its targets (or those named by --target).
+fn plan_session(args: &PlanArgs, session_path: &Path, params: Params) -> Result<String, CliError> {
+    let session = crate::formats::session::Session::load(session_path)?;
+    let session_file = session.file();
+    // A --params file replaces the session's parameters; --set applies on top of either.
+    let params = if args.params.params.is_some() {
+        params
+    } else {
+        apply_overrides(session.params.clone(), &args.params.overrides)?
+    };
+    let analysis = analyse_session(&session, &params)?;
+    let kept: Vec<&(String, PlannedTarget)> = analysis
+        .iter()
+        .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
+        .collect();
+    if let Some(missing) = args
+        .targets
+        .iter()
+        .find(|wanted| !analysis.iter().any(|(id, _)| id == *wanted))
+    {
+        return Err(FileError::new(&session_file, format!("no target `{missing}`")).into());
+    }
+    if args.json {
+        let targets: Vec<serde_json::Value> = kept
+            .iter()
+            .map(|(id, planned)| planned.report(&params).to_json_value_with_id(id))
+            .collect();
+        let mut text = serde_json::to_string_pretty(
+            &serde_json::json!({ "session": session.name, "targets": targets }),
+        )
+        .unwrap_or_default();
+        text.push('\n');
+        return Ok(text);
+    }
+    let mut text = format!("session {}: {}\n", session.name, session.description);
+    for (id, planned) in kept {
+        text.push_str(&format!(
+            "\n== target {id}\n{}",
+            planned.report(&params).to_text()
+        ));
+    }
+    Ok(text)
+}
+
+/// A session's cloud brought into the RoI frame and filtered, and every target planned.
+pub(crate) fn analyse_session(
+    session: &crate::formats::session::Session,
+    params: &Params,
+) -> Result<Vec<(String, PlannedTarget)>, CliError> {
+    let cloud_in_sensor = read_cloud(
+        &session.cloud.path,
+        session.cloud.frame,
+        session.cloud.topic.as_deref(),
+    )?;
+    let cloud_in_roi = match &session.roi_from_camera {
+        Some(roi_from_camera) => {
+            crate::perception::extrinsics::transform_cloud(roi_from_camera, &cloud_in_sensor)
+        }
+        None => cloud_in_sensor,
+    };
+    let filter = session.hsi_filter.apply(&cloud_in_roi);
+    let kept: Vec<[f32; 3]> = cloud_in_roi
+        .positions
+        .iter()
+        .zip(&filter.kept)
+        .filter(|(_, keep)| **keep)
+        .map(|(p, _)| *p)
+        .collect();
+    let kept_cloud = Cloud {
+        positions: kept,
+        colours: None,
+        ..Cloud::default()
+    };
+    if let Some((low, high)) = cloud_in_roi.bounds() {
+        for target in &session.targets {
+            let c = target.target.center;
+            let inside = (0..3).all(|a| c[a] >= f64::from(low[a]) && c[a] <= f64::from(high[a]));
+            if !inside {
+                return Err(FileError::new(
+                    &session.file(),
+                    format!(
+                        "target {}: centre ({:.3}, {:.3}, {:.3}) is outside the cloud's bounds \
+                         ({:.3}..{:.3}, {:.3}..{:.3}, {:.3}..{:.3})",
+                        target.id, c.x, c.y, c.z, low[0], high[0], low[1], high[1], low[2], high[2]
+                    ),
+                )
+                .into());
+            }
+        }
+    }
+    let boxes: Vec<TargetBox> = session.targets.iter().map(|t| t.target).collect();
+    let planned = plan_targets(&boxes, Some(&kept_cloud), None, params);
+    Ok(session
+        .targets
+        .iter()
+        .map(|t| t.id.clone())
+        .zip(planned)
+        .collect())
 }
 
 /// A target's RoI, block counts and plan.

@@ -8,6 +8,7 @@ pub mod occupancy;
 pub mod pcd;
 pub mod ply;
 pub mod scalar;
+pub mod session;
 
 use std::fmt;
 use std::path::{Path, PathBuf};

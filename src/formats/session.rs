@@ -1,0 +1,597 @@
+//! Sessions: a folder with `session.toml` and its cloud file(s).
+//!
+//! ```toml
+//! name = "fig8a-drag"
+//! description = "..."
+//! [tags]                      # free keys: site, cultivar, setting, ...
+//! cultivar = "Malling Centenary"
+//! [cloud]
+//! path = "cloud.pcd"          # relative to the session folder
+//! topic = "/camera/points"    # MCAP only
+//! frame = 0                   # MCAP only
+//! [roi_from_camera]           # optional; none means the cloud is in the RoI frame
+//! translation = [0.0, -0.3, 0.1]
+//! rpy = [-1.5708, 0.0, 0.0]   # roll, pitch, yaw in radians
+//! [params]                    # overrides of the defaults (the keys of `pushdrag params`)
+//! t_h = 4
+//! [[hsi_filter.rule]]         # optional; none means the default filter
+//! [[targets]]
+//! id = "1"
+//! center = [0.0, 0.0, 0.0]
+//! size = [0.03, 0.03, 0.04]
+//! source = "manual"           # manual, detector, mcap, synthetic
+//! [targets.outcome]           # optional, per stage and whole: success, failure, unknown
+//! horizontal = "success"
+//! ```
+//!
+//! Loading checks everything and names the file and the key at fault; saving edits the
+//! document in place (unknown keys and comments survive) and replaces the file atomically.
+
+use super::FileError;
+use crate::model::{Params, TargetBox};
+use crate::perception::hsi::HsiFilter;
+use nalgebra::Isometry3;
+use std::path::{Path, PathBuf};
+
+pub const SESSION_FILE: &str = "session.toml";
+
+/// One stage's (or the whole pick's) recorded result.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StageOutcome {
+    Success,
+    Failure,
+    #[default]
+    Unknown,
+}
+
+impl StageOutcome {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StageOutcome::Success => "success",
+            StageOutcome::Failure => "failure",
+            StageOutcome::Unknown => "unknown",
+        }
+    }
+
+    fn parse(text: &str) -> Option<StageOutcome> {
+        match text {
+            "success" => Some(StageOutcome::Success),
+            "failure" => Some(StageOutcome::Failure),
+            "unknown" => Some(StageOutcome::Unknown),
+            _ => None,
+        }
+    }
+}
+
+/// What happened when a target was picked.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Outcome {
+    pub horizontal: StageOutcome,
+    pub vertical: StageOutcome,
+    pub drag: StageOutcome,
+    pub whole: StageOutcome,
+    /// Free text, and a short tag for grouping (`stem`, `leaf-captured`, ...).
+    pub cause: String,
+    pub cause_tag: String,
+    pub note: String,
+    /// Who labelled it, and when (RFC 3339).
+    pub by: String,
+    pub at: String,
+}
+
+/// A target of a session.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SessionTarget {
+    pub id: String,
+    pub target: TargetBox,
+    pub source: String,
+    pub outcome: Option<Outcome>,
+}
+
+/// Where the session's cloud is.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CloudSource {
+    /// Absolute (resolved against the session folder).
+    pub path: PathBuf,
+    pub topic: Option<String>,
+    pub frame: usize,
+}
+
+/// A loaded session.
+#[derive(Clone, Debug)]
+pub struct Session {
+    pub folder: PathBuf,
+    pub name: String,
+    pub description: String,
+    pub tags: Vec<(String, String)>,
+    pub cloud: CloudSource,
+    pub roi_from_camera: Option<Isometry3<f64>>,
+    /// The defaults with the session's overrides applied.
+    pub params: Params,
+    pub hsi_filter: HsiFilter,
+    pub targets: Vec<SessionTarget>,
+    /// The document as read, for saving edits without losing anything.
+    document: toml_edit::DocumentMut,
+}
+
+fn error(path: &Path, message: impl Into<String>) -> FileError {
+    FileError::new(path, message)
+}
+
+fn string_of(item: Option<&toml_edit::Item>, key: &str, path: &Path) -> Result<String, FileError> {
+    match item {
+        None => Ok(String::new()),
+        Some(item) => item
+            .as_str()
+            .map(str::to_owned)
+            .ok_or_else(|| error(path, format!("`{key}` must be a string"))),
+    }
+}
+
+fn numbers_of<const N: usize>(
+    item: Option<&toml_edit::Item>,
+    key: &str,
+    path: &Path,
+) -> Result<[f64; N], FileError> {
+    let array = item
+        .and_then(toml_edit::Item::as_array)
+        .ok_or_else(|| error(path, format!("`{key}` must be an array of {N} numbers")))?;
+    let values: Vec<f64> = array
+        .iter()
+        .map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+        .collect::<Option<_>>()
+        .ok_or_else(|| error(path, format!("`{key}` must hold numbers only")))?;
+    values
+        .try_into()
+        .map_err(|v: Vec<f64>| error(path, format!("`{key}` has {} numbers, not {N}", v.len())))
+}
+
+impl Session {
+    /// Loads `folder/session.toml` (or a `session.toml` path) and checks it.
+    pub fn load(folder_or_file: &Path) -> Result<Session, FileError> {
+        let file = if folder_or_file.is_dir() {
+            folder_or_file.join(SESSION_FILE)
+        } else {
+            folder_or_file.to_owned()
+        };
+        let folder = file.parent().map(Path::to_owned).unwrap_or_default();
+        let text = super::read_text(&file, 16 * 1024 * 1024)?;
+        Session::parse(&file, &folder, &text)
+    }
+
+    fn parse(file: &Path, folder: &Path, text: &str) -> Result<Session, FileError> {
+        let document: toml_edit::DocumentMut =
+            text.parse().map_err(|e: toml_edit::TomlError| {
+                let line = e
+                    .span()
+                    .map(|span| 1 + text[..span.start.min(text.len())].matches('\n').count());
+                let message = e.message().trim().to_owned();
+                error(
+                    file,
+                    match line {
+                        Some(line) => format!("line {line}: {message}"),
+                        None => message,
+                    },
+                )
+            })?;
+        let root = document.as_table();
+        let name = string_of(root.get("name"), "name", file)?;
+        if name.is_empty() {
+            return Err(error(file, "`name` is missing"));
+        }
+        let description = string_of(root.get("description"), "description", file)?;
+        let tags = match root.get("tags") {
+            None => Vec::new(),
+            Some(item) => item
+                .as_table_like()
+                .ok_or_else(|| error(file, "`tags` must be a table"))?
+                .iter()
+                .map(|(key, value)| {
+                    value
+                        .as_str()
+                        .map(|v| (key.to_owned(), v.to_owned()))
+                        .ok_or_else(|| error(file, format!("tags.{key} must be a string")))
+                })
+                .collect::<Result<_, _>>()?,
+        };
+        let cloud_table = root
+            .get("cloud")
+            .and_then(toml_edit::Item::as_table_like)
+            .ok_or_else(|| error(file, "`[cloud]` with a `path` is missing"))?;
+        let cloud_path = string_of(cloud_table.get("path"), "cloud.path", file)?;
+        if cloud_path.is_empty() {
+            return Err(error(file, "`cloud.path` is missing"));
+        }
+        let cloud_path = folder.join(cloud_path);
+        if !cloud_path.is_file() {
+            return Err(error(
+                file,
+                format!("cloud.path: {} does not exist", cloud_path.display()),
+            ));
+        }
+        let topic = match cloud_table.get("topic") {
+            None => None,
+            Some(item) => Some(string_of(Some(item), "cloud.topic", file)?),
+        };
+        let frame = match cloud_table.get("frame") {
+            None => 0,
+            Some(item) => item
+                .as_integer()
+                .filter(|&f| f >= 0)
+                .ok_or_else(|| error(file, "`cloud.frame` must be a whole number >= 0"))?
+                as usize,
+        };
+        let roi_from_camera = match root.get("roi_from_camera") {
+            None => None,
+            Some(item) => {
+                let table = item
+                    .as_table_like()
+                    .ok_or_else(|| error(file, "`roi_from_camera` must be a table"))?;
+                let translation = numbers_of::<3>(
+                    table.get("translation"),
+                    "roi_from_camera.translation",
+                    file,
+                )?;
+                let [roll, pitch, yaw] =
+                    numbers_of::<3>(table.get("rpy"), "roi_from_camera.rpy", file)?;
+                Some(crate::perception::extrinsics::roi_from_camera_pose(
+                    translation,
+                    roll,
+                    pitch,
+                    yaw,
+                ))
+            }
+        };
+        let mut params = Params::default();
+        if let Some(item) = root.get("params") {
+            let table = item
+                .as_table_like()
+                .ok_or_else(|| error(file, "`params` must be a table"))?;
+            for (key, value) in table.iter() {
+                let text = value
+                    .as_value()
+                    .map(|v| v.to_string().trim().to_owned())
+                    .unwrap_or_default();
+                params
+                    .set(key, &text)
+                    .map_err(|e| error(file, format!("params: {e}")))?;
+            }
+        }
+        let hsi_filter = match root.get("hsi_filter") {
+            None => HsiFilter::default(),
+            Some(item) => {
+                let text = item.to_string();
+                let text = match item.as_table() {
+                    Some(table) => {
+                        let mut document = toml_edit::DocumentMut::new();
+                        for (key, value) in table.iter() {
+                            document.insert(key, value.clone());
+                        }
+                        document.to_string()
+                    }
+                    None => text,
+                };
+                HsiFilter::from_toml_str(&text)
+                    .map_err(|e| error(file, format!("hsi_filter: {e}")))?
+            }
+        };
+        let mut targets = Vec::new();
+        if let Some(item) = root.get("targets") {
+            let array = item
+                .as_array_of_tables()
+                .ok_or_else(|| error(file, "`targets` must be [[targets]] tables"))?;
+            for (index, table) in array.iter().enumerate() {
+                let key = |name: &str| format!("targets[{index}].{name}");
+                let id = string_of(table.get("id"), &key("id"), file)?;
+                if id.is_empty() {
+                    return Err(error(file, format!("{} is missing", key("id"))));
+                }
+                if targets.iter().any(|t: &SessionTarget| t.id == id) {
+                    return Err(error(file, format!("target id `{id}` is used twice")));
+                }
+                let center = numbers_of::<3>(table.get("center"), &key("center"), file)?;
+                let size = numbers_of::<3>(table.get("size"), &key("size"), file)?;
+                let target = TargetBox::new(center, size)
+                    .map_err(|e| error(file, format!("target {id}: {e}")))?;
+                let source = string_of(table.get("source"), &key("source"), file)?;
+                let outcome = match table.get("outcome") {
+                    None => None,
+                    Some(item) => Some(parse_outcome(item, &id, file)?),
+                };
+                targets.push(SessionTarget {
+                    id,
+                    target,
+                    source,
+                    outcome,
+                });
+            }
+        }
+        Ok(Session {
+            folder: folder.to_owned(),
+            name,
+            description,
+            tags,
+            cloud: CloudSource {
+                path: cloud_path,
+                topic,
+                frame,
+            },
+            roi_from_camera,
+            params,
+            hsi_filter,
+            targets,
+            document,
+        })
+    }
+
+    /// The session file's path.
+    pub fn file(&self) -> PathBuf {
+        self.folder.join(SESSION_FILE)
+    }
+
+    /// Records a target's outcome in the document (saved by [`Session::save`]).
+    pub fn set_outcome(&mut self, target_id: &str, outcome: &Outcome) -> Result<(), FileError> {
+        let file = self.file();
+        let index = self
+            .targets
+            .iter()
+            .position(|t| t.id == target_id)
+            .ok_or_else(|| error(&file, format!("no target `{target_id}`")))?;
+        let tables = self
+            .document
+            .get_mut("targets")
+            .and_then(toml_edit::Item::as_array_of_tables_mut)
+            .ok_or_else(|| error(&file, "`targets` must be [[targets]] tables"))?;
+        let table = tables
+            .get_mut(index)
+            .ok_or_else(|| error(&file, format!("no target `{target_id}`")))?;
+        let entry = table
+            .entry("outcome")
+            .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
+        let outcome_table = entry.as_table_like_mut().ok_or_else(|| {
+            error(
+                &file,
+                format!("target {target_id}: `outcome` must be a table"),
+            )
+        })?;
+        for (key, value) in [
+            ("horizontal", outcome.horizontal.as_str()),
+            ("vertical", outcome.vertical.as_str()),
+            ("drag", outcome.drag.as_str()),
+            ("whole", outcome.whole.as_str()),
+            ("cause", outcome.cause.as_str()),
+            ("cause_tag", outcome.cause_tag.as_str()),
+            ("note", outcome.note.as_str()),
+            ("by", outcome.by.as_str()),
+            ("at", outcome.at.as_str()),
+        ] {
+            // Keep the decoration (comments) of values that are already there.
+            match outcome_table
+                .get_mut(key)
+                .and_then(toml_edit::Item::as_value_mut)
+            {
+                Some(existing) => {
+                    let decor = existing.decor().clone();
+                    *existing = toml_edit::Value::from(value);
+                    *existing.decor_mut() = decor;
+                }
+                None => {
+                    outcome_table.insert(key, toml_edit::value(value));
+                }
+            }
+        }
+        self.targets[index].outcome = Some(outcome.clone());
+        Ok(())
+    }
+
+    /// The document as it would be saved.
+    pub fn to_toml_string(&self) -> String {
+        self.document.to_string()
+    }
+
+    /// Writes the session file atomically: a temporary file beside it, synced, then renamed
+    /// over it. A failure at any step leaves the old file as it was.
+    pub fn save(&self) -> Result<(), FileError> {
+        write_atomically(&self.file(), self.to_toml_string().as_bytes())
+    }
+}
+
+fn parse_outcome(item: &toml_edit::Item, id: &str, file: &Path) -> Result<Outcome, FileError> {
+    let table = item
+        .as_table_like()
+        .ok_or_else(|| error(file, format!("target {id}: `outcome` must be a table")))?;
+    let stage = |key: &str| -> Result<StageOutcome, FileError> {
+        match table.get(key) {
+            None => Ok(StageOutcome::Unknown),
+            Some(value) => value.as_str().and_then(StageOutcome::parse).ok_or_else(|| {
+                error(
+                    file,
+                    format!("target {id}: outcome.{key} must be success, failure or unknown"),
+                )
+            }),
+        }
+    };
+    let text = |key: &str| string_of(table.get(key), &format!("outcome.{key}"), file);
+    Ok(Outcome {
+        horizontal: stage("horizontal")?,
+        vertical: stage("vertical")?,
+        drag: stage("drag")?,
+        whole: stage("whole")?,
+        cause: text("cause")?,
+        cause_tag: text("cause_tag")?,
+        note: text("note")?,
+        by: text("by")?,
+        at: text("at")?,
+    })
+}
+
+/// Replaces `path` with `bytes` atomically (temporary file, sync, rename).
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    write_atomically_with(path, bytes, |file, bytes| {
+        use std::io::Write;
+        file.write_all(bytes)
+    })
+}
+
+/// [`write_atomically`] with the writing step given, so tests can make it fail midway.
+pub fn write_atomically_with(
+    path: &Path,
+    bytes: &[u8],
+    write: impl FnOnce(&mut std::fs::File, &[u8]) -> std::io::Result<()>,
+) -> Result<(), FileError> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let temporary = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut file = std::fs::File::create(&temporary)?;
+        write(&mut file, bytes)?;
+        file.sync_all()?;
+        std::fs::rename(&temporary, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&temporary);
+        error(path, format!("cannot save: {e}"))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SESSION: &str = r#"# A hand-written session.
+name = "demo"
+description = "two berries"
+owner = "kept though unknown"   # an unknown key with a comment
+
+[tags]
+cultivar = "Murano"
+setting = "separation"
+
+[cloud]
+path = "cloud.pcd"
+
+[params]
+t_h = 5
+a_h = 0.025
+
+[[targets]]
+id = "1"
+center = [0.0, 0.0, 0.0]
+size = [0.03, 0.03, 0.04]
+source = "manual"
+
+[[targets]]
+id = "2"
+center = [0.1, 0.0, 0.0]
+size = [0.03, 0.03, 0.04]
+
+[targets.outcome]
+horizontal = "success" # labelled by hand
+whole = "failure"
+"#;
+
+    fn folder(name: &str) -> PathBuf {
+        let folder =
+            std::env::temp_dir().join(format!("pushdrag-session-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&folder);
+        std::fs::create_dir_all(&folder).expect("folder");
+        std::fs::write(folder.join("cloud.pcd"), b"placeholder").expect("cloud");
+        folder
+    }
+
+    #[test]
+    fn loads_checks_and_round_trips_with_comments() {
+        let folder = folder("round-trip");
+        std::fs::write(folder.join(SESSION_FILE), SESSION).expect("write");
+        let mut session = Session::load(&folder).expect("loads");
+        assert_eq!(session.name, "demo");
+        assert_eq!((session.params.t_h, session.params.a_h), (5, 0.025));
+        assert_eq!(session.targets.len(), 2);
+        assert_eq!(
+            session.tags[0],
+            ("cultivar".to_owned(), "Murano".to_owned())
+        );
+        let outcome = session.targets[1].outcome.clone().expect("an outcome");
+        assert_eq!(
+            (outcome.horizontal, outcome.whole),
+            (StageOutcome::Success, StageOutcome::Failure)
+        );
+        assert_eq!(
+            session.to_toml_string(),
+            SESSION,
+            "untouched, it saves byte for byte"
+        );
+        let edited = Outcome {
+            horizontal: StageOutcome::Failure,
+            drag: StageOutcome::Success,
+            cause: "stem between fingers".to_owned(),
+            cause_tag: "stem".to_owned(),
+            ..outcome
+        };
+        session.set_outcome("2", &edited).expect("sets");
+        session.save().expect("saves");
+        let text = std::fs::read_to_string(folder.join(SESSION_FILE)).expect("read");
+        assert!(text.contains("owner = \"kept though unknown\"   # an unknown key with a comment"));
+        assert!(text.contains("# A hand-written session."));
+        assert!(
+            text.contains("horizontal = \"failure\" # labelled by hand"),
+            "{text}"
+        );
+        let again = Session::load(&folder).expect("reloads");
+        assert_eq!(again.targets[1].outcome.as_ref(), Some(&edited));
+    }
+
+    #[test]
+    fn a_failed_save_leaves_the_old_file() {
+        let folder = folder("failed-save");
+        let file = folder.join(SESSION_FILE);
+        std::fs::write(&file, SESSION).expect("write");
+        let result = write_atomically_with(&file, b"new content", |handle, bytes| {
+            use std::io::Write;
+            handle.write_all(&bytes[..3])?;
+            Err(std::io::Error::other("disk full"))
+        });
+        assert!(result.expect_err("fails").to_string().contains("disk full"));
+        assert_eq!(std::fs::read_to_string(&file).expect("read"), SESSION);
+        let leftovers = std::fs::read_dir(&folder).expect("list").count();
+        assert_eq!(leftovers, 2, "no temporary file left behind");
+    }
+
+    #[test]
+    fn bad_sessions_name_the_file_and_the_key() {
+        let folder = folder("bad");
+        let file = folder.join(SESSION_FILE);
+        for (text, expected) in [
+            ("name = \"x\"\n[cloud\n", "line 2"),
+            ("name = \"x\"\n", "[cloud]"),
+            (
+                "name = \"x\"\n[cloud]\npath = \"gone.pcd\"\n",
+                "does not exist",
+            ),
+            (
+                "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[params]\nbogus = 1\n",
+                "params: unknown parameter `bogus`",
+            ),
+            (
+                "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[params]\nt_h = 9\n",
+                "t_h = 9 is out of range",
+            ),
+            (
+                "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[[targets]]\nid = \"1\"\ncenter = [0, 0]\nsize = [1, 1, 1]\n",
+                "`targets[0].center` has 2 numbers",
+            ),
+            (
+                "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[[targets]]\nid = \"1\"\ncenter = [0, 0, 0]\nsize = [1, 1, 1]\n[targets.outcome]\ndrag = \"meh\"\n",
+                "outcome.drag must be",
+            ),
+        ] {
+            std::fs::write(&file, text).expect("write");
+            let message = Session::load(&folder).expect_err(text).to_string();
+            assert!(message.contains("session.toml"), "{message}");
+            assert!(message.contains(expected), "{text}: {message}");
+            assert!(!message.contains('\n'), "{message}");
+        }
+    }
+}
