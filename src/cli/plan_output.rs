@@ -183,8 +183,7 @@ impl TargetReport<'_> {
     pub fn to_text(&self) -> String {
         let mut text = String::new();
         let target = &self.roi.target;
-        // Rounded to 0.1 mm before printing, so that -1e-18 does not show as -0.0.
-        let mm = |metres: f64| (metres * 10_000.0).round() / 10.0 + 0.0;
+        let mm = crate::model::millimetres;
         let _ = writeln!(
             text,
             "target: centre ({:.1}, {:.1}, {:.1}) mm, size {:.1} x {:.1} x {:.1} mm",

@@ -14,6 +14,11 @@ use nalgebra::{Point3, Vector3};
 use std::fmt;
 use std::str::FromStr;
 
+/// Metres as millimetres rounded to 0.1 mm, without a negative zero (for display).
+pub fn millimetres(metres: f64) -> f64 {
+    (metres * 10_000.0).round() / 10.0 + 0.0
+}
+
 /// Column of a block in a layer's 3x3 grid, along x.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Column {

@@ -6,7 +6,7 @@ use super::{
     DragDecision, DragStrategy, HorizontalDecision, HorizontalStrategy, VerticalDecision,
     VerticalStrategy,
 };
-use crate::model::{BlockCounts, BlockName, Layer, Params};
+use crate::model::{BlockCounts, BlockName, Layer, Params, millimetres};
 use crate::roi::Roi;
 use nalgebra::{Point3, Vector2, Vector3};
 
@@ -271,15 +271,15 @@ fn listed_blocks(counts: &BlockCounts, layers: &[Layer], min_points: u32) -> Str
 
 /// Millimetres with one decimal.
 pub(crate) fn mm(metres: f64) -> String {
-    format!("{:.1} mm", metres * 1000.0 + 0.0)
+    format!("{:.1} mm", millimetres(metres))
 }
 
 /// `(+50.0, -0.0) mm` style, without negative zeros.
 pub(crate) fn vector_text(vector: Vector2<f64>) -> String {
     format!(
         "({:+.1}, {:+.1}) mm",
-        vector.x * 1000.0 + 0.0,
-        vector.y * 1000.0 + 0.0
+        millimetres(vector.x),
+        millimetres(vector.y)
     )
 }
 

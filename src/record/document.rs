@@ -1,11 +1,11 @@
 //! The decision document: everything a bug report needs, as markdown.
 
 use super::{RecordContext, TargetRecord};
-use crate::model::{BlockName, Cloud, Layer, PARAM_SPECS, ParamKind, Row};
+use crate::model::{BlockName, Cloud, Layer, PARAM_SPECS, ParamKind, Row, millimetres};
 use std::fmt::Write;
 
 fn mm(metres: f64) -> String {
-    format!("{:.1}", (metres * 10_000.0).round() / 10.0 + 0.0)
+    format!("{:.1}", millimetres(metres))
 }
 
 /// The markdown of one target's decision document.
