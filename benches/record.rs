@@ -41,6 +41,7 @@ fn record(c: &mut Criterion) {
         frame: None,
         cloud: Some(&cloud),
         targets: &targets,
+        filter: None,
     };
 
     let path = std::env::temp_dir().join("pushdrag-bench-record.rrd");

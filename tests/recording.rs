@@ -268,6 +268,7 @@ fn document_for(cloud: &Cloud, counts_override: Option<BlockCounts>) -> String {
             frame: None,
             cloud: Some(cloud),
             targets: &targets,
+            filter: None,
         },
     )
     .expect("records");
@@ -307,4 +308,70 @@ fn odd_inputs_give_recordings_that_say_so() {
         counts: [[50; 9]; 4],
     };
     assert!(document_for(&far, Some(all)).contains("All 36 blocks are occupied"));
+}
+
+#[test]
+fn a_session_recording_has_the_filtered_points_and_the_outcome() {
+    use pushdrag::formats::pcd::{PcdEncoding, write_pcd};
+    let folder = scratch("session");
+    let session = folder.join("session-b");
+    std::fs::create_dir_all(&session).expect("folder");
+    let mut positions = vec![[0.04f32, 0.0, -0.035]; 12];
+    let mut colours = vec![[205u8, 205, 210]; 12];
+    positions.extend([[0.0, 0.0, 0.035]; 12]);
+    colours.extend([[60, 150, 50]; 12]);
+    positions.push([0.3, 0.3, 0.3]);
+    colours.push([120, 60, 40]);
+    let cloud = Cloud {
+        positions,
+        colours: Some(colours),
+        ..Cloud::default()
+    };
+    std::fs::write(
+        session.join("cloud.pcd"),
+        write_pcd(&cloud, PcdEncoding::Binary),
+    )
+    .expect("cloud");
+    std::fs::write(
+        session.join("session.toml"),
+        "name = \"session-b\"\n[cloud]\npath = \"cloud.pcd\"\n[[targets]]\nid = \"a\"\n\
+         center = [0.0, 0.0, 0.0]\nsize = [0.03, 0.03, 0.04]\n[targets.outcome]\n\
+         drag = \"failure\"\ncause = \"leaf captured\"\ncause_tag = \"leaf\"\n",
+    )
+    .expect("session.toml");
+    let rrd = folder.join("session-b.rrd");
+    let output = pushdrag(&[
+        "record",
+        &session.to_string_lossy(),
+        "-o",
+        &rrd.to_string_lossy(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let chunks = chunks_of(decode_file(&rrd));
+    let filtered: Vec<Vec<rerun::components::Position3D>> = values(
+        &chunks["cloud/filtered"],
+        rerun::Points3D::descriptor_positions(),
+    );
+    assert_eq!(filtered[0].len(), 12, "the silver points");
+    let kept: Vec<Vec<rerun::components::Position3D>> =
+        values(&chunks["cloud"], rerun::Points3D::descriptor_positions());
+    assert_eq!(kept[0].len(), 13);
+    let documents: Vec<Vec<rerun::components::Text>> = values(
+        &chunks["targets/a/decision"],
+        rerun::TextDocument::descriptor_text(),
+    );
+    let document = documents[0][0].as_str();
+    assert!(document.starts_with("# session-b — target a"), "{document}");
+    assert!(
+        document.contains("The HSI filter dropped 12 of 25 points (silver table 12, black tube 0)"),
+        "{document}"
+    );
+    assert!(
+        document.contains("- drag: failure") && document.contains("leaf captured (`leaf`)"),
+        "{document}"
+    );
 }

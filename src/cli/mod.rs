@@ -152,10 +152,10 @@ fn apply_overrides(mut params: Params, overrides: &[String]) -> Result<Params, C
 }
 
 fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
-    let params = effective_params(&args.params)?;
     if let Some(session) = &args.session {
-        return plan_session(args, session, params);
+        return plan_session(args, session);
     }
+    let params = effective_params(&args.params)?;
     if args.cloud.is_some() && args.targets.is_empty() {
         return Err(CliError::Target {
             text: String::new(),
@@ -219,16 +219,11 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
 
 /// Plans a session: its cloud (frame and topic for a bag), in the RoI frame through its
 /// extrinsics, filtered by its HSI filter, then its targets (or those named by --target).
-fn plan_session(args: &PlanArgs, session_path: &Path, params: Params) -> Result<String, CliError> {
+fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError> {
     let session = crate::formats::session::Session::load(session_path)?;
     let session_file = session.file();
-    // A --params file replaces the session's parameters; --set applies on top of either.
-    let params = if args.params.params.is_some() {
-        params
-    } else {
-        apply_overrides(session.params.clone(), &args.params.overrides)?
-    };
-    let analysis = analyse_session(&session, &params)?;
+    let params = session_params(&session, &args.params)?;
+    let analysis = analyse_session(&session, &params)?.targets;
     let kept: Vec<&(String, PlannedTarget)> = analysis
         .iter()
         .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
@@ -262,11 +257,20 @@ fn plan_session(args: &PlanArgs, session_path: &Path, params: Params) -> Result<
     Ok(text)
 }
 
-/// A session's cloud brought into the RoI frame and filtered, and every target planned.
+/// A session's cloud in the RoI frame, what its HSI filter kept, and every target planned
+/// on the kept points.
+pub(crate) struct SessionAnalysis {
+    pub cloud_in_roi: Cloud,
+    pub filter: crate::perception::hsi::FilterResult,
+    pub targets: Vec<(String, PlannedTarget)>,
+}
+
+/// Reads a session's cloud, brings it into the RoI frame, filters it, checks its targets lie
+/// within it, and plans them.
 pub(crate) fn analyse_session(
     session: &crate::formats::session::Session,
     params: &Params,
-) -> Result<Vec<(String, PlannedTarget)>, CliError> {
+) -> Result<SessionAnalysis, CliError> {
     let cloud_in_sensor = read_cloud(
         &session.cloud.path,
         session.cloud.frame,
@@ -279,16 +283,14 @@ pub(crate) fn analyse_session(
         None => cloud_in_sensor,
     };
     let filter = session.hsi_filter.apply(&cloud_in_roi);
-    let kept: Vec<[f32; 3]> = cloud_in_roi
-        .positions
-        .iter()
-        .zip(&filter.kept)
-        .filter(|(_, keep)| **keep)
-        .map(|(p, _)| *p)
-        .collect();
     let kept_cloud = Cloud {
-        positions: kept,
-        colours: None,
+        positions: cloud_in_roi
+            .positions
+            .iter()
+            .zip(&filter.kept)
+            .filter(|(_, keep)| **keep)
+            .map(|(p, _)| *p)
+            .collect(),
         ..Cloud::default()
     };
     if let Some((low, high)) = cloud_in_roi.bounds() {
@@ -310,12 +312,29 @@ pub(crate) fn analyse_session(
     }
     let boxes: Vec<TargetBox> = session.targets.iter().map(|t| t.target).collect();
     let planned = plan_targets(&boxes, Some(&kept_cloud), None, params);
-    Ok(session
-        .targets
-        .iter()
-        .map(|t| t.id.clone())
-        .zip(planned)
-        .collect())
+    Ok(SessionAnalysis {
+        cloud_in_roi,
+        filter,
+        targets: session
+            .targets
+            .iter()
+            .map(|t| t.id.clone())
+            .zip(planned)
+            .collect(),
+    })
+}
+
+/// A session's parameters with the command line's: a `--params` file replaces them, `--set`
+/// applies on top of either.
+pub(crate) fn session_params(
+    session: &crate::formats::session::Session,
+    args: &ParamArgs,
+) -> Result<Params, CliError> {
+    if args.params.is_some() {
+        effective_params(args)
+    } else {
+        apply_overrides(session.params.clone(), &args.overrides)
+    }
 }
 
 /// A target's RoI, block counts and plan.

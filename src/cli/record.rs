@@ -1,17 +1,25 @@
 //! `pushdrag record`: a complete Rerun recording of an analysis, written to an `.rrd` file.
 
-use super::{CliError, ParamArgs, effective_params, parse_target, plan_targets};
+use super::{
+    CliError, ParamArgs, analyse_session, effective_params, parse_target, plan_targets,
+    session_params,
+};
 use crate::formats::mcap_bag::read_bag;
 use crate::formats::occupancy::read_occupancy;
+use crate::formats::session::{Outcome, Session, SessionTarget};
 use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
+use crate::perception::hsi::{FilterResult, HsiFilter};
 use crate::record::{FrameRecord, RecordContext, TargetRecord, log_frame, send_blueprint};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("input").required(true).args(["occupancy", "cloud"])))]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["session", "occupancy", "cloud"])))]
 pub struct RecordArgs {
+    /// A session folder (or its session.toml): its cloud, filter, targets and outcomes.
+    #[arg(value_name = "SESSION")]
+    pub session: Option<PathBuf>,
     /// An occupancy JSON file (no cloud: blocks are occupied or not).
     #[arg(long, value_name = "FILE.json")]
     pub occupancy: Option<PathBuf>,
@@ -19,8 +27,9 @@ pub struct RecordArgs {
     /// every frame is recorded, with its detections as targets when no --target is given.
     #[arg(long, value_name = "FILE")]
     pub cloud: Option<PathBuf>,
-    /// A target box in the cloud, CX,CY,CZ,SX,SY,SZ in metres (repeatable).
-    #[arg(long = "target", value_name = "CX,CY,CZ,SX,SY,SZ", requires = "cloud")]
+    /// With --cloud, a target box CX,CY,CZ,SX,SY,SZ in metres; with SESSION, a target id to
+    /// keep (repeatable).
+    #[arg(long = "target", value_name = "BOX | ID")]
     pub targets: Vec<String>,
     /// The PointCloud2 topic of an MCAP bag (default: its only one).
     #[arg(long)]
@@ -38,6 +47,8 @@ struct InputFrame {
     targets: Vec<(String, TargetBox)>,
     /// Occupancy-only counts (for `--occupancy`), else counted from the cloud.
     counts: Option<Vec<BlockCounts>>,
+    /// What the session's HSI filter kept of `cloud` (sessions only).
+    filter: Option<FilterResult>,
 }
 
 fn numbered(targets: Vec<TargetBox>) -> Vec<(String, TargetBox)> {
@@ -49,6 +60,9 @@ fn numbered(targets: Vec<TargetBox>) -> Vec<(String, TargetBox)> {
 }
 
 fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, CliError> {
+    if args.session.is_some() {
+        return Ok(Vec::new());
+    }
     let targets = args
         .targets
         .iter()
@@ -61,6 +75,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
             cloud: None,
             targets: numbered(vec![input.target]),
             counts: Some(vec![counts]),
+            filter: None,
         }]);
     }
     let Some(path) = &args.cloud else {
@@ -90,6 +105,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
                     cloud: Some(frame.cloud),
                     targets: frame_targets,
                     counts: None,
+                    filter: None,
                 })
             })
             .collect();
@@ -106,6 +122,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
         cloud: Some(cloud),
         targets: numbered(targets),
         counts: None,
+        filter: None,
     }])
 }
 
@@ -120,15 +137,57 @@ fn temporary_beside(path: &Path) -> PathBuf {
 
 /// Writes the recording and returns the line to print.
 pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
-    let params = effective_params(&args.params)?;
-    let frames = input_frames(args, &params)?;
-    let title = args
-        .occupancy
-        .as_ref()
-        .or(args.cloud.as_ref())
-        .and_then(|p| p.file_name())
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let session = match &args.session {
+        Some(path) => Some(Session::load(path)?),
+        None => None,
+    };
+    let params = match &session {
+        Some(session) => session_params(session, &args.params)?,
+        None => effective_params(&args.params)?,
+    };
+    let mut frames = input_frames(args, &params)?;
+    let mut hsi_filter = HsiFilter::default();
+    let mut outcomes: Vec<(String, String)> = Vec::new();
+    if let Some(session) = &session {
+        let analysis = analyse_session(session, &params)?;
+        if let Some(missing) = args
+            .targets
+            .iter()
+            .find(|wanted| !session.targets.iter().any(|t| &t.id == *wanted))
+        {
+            return Err(FileError::new(&session.file(), format!("no target `{missing}`")).into());
+        }
+        let chosen: Vec<&SessionTarget> = session
+            .targets
+            .iter()
+            .filter(|t| args.targets.is_empty() || args.targets.contains(&t.id))
+            .collect();
+        outcomes = chosen
+            .iter()
+            .filter_map(|t| {
+                t.outcome
+                    .as_ref()
+                    .map(|o| (t.id.clone(), outcome_markdown(o)))
+            })
+            .collect();
+        frames.push(InputFrame {
+            cloud: Some(analysis.cloud_in_roi),
+            targets: chosen.iter().map(|t| (t.id.clone(), t.target)).collect(),
+            counts: None,
+            filter: Some(analysis.filter),
+        });
+        hsi_filter = session.hsi_filter.clone();
+    }
+    let title = match &session {
+        Some(session) => session.name.clone(),
+        None => args
+            .occupancy
+            .as_ref()
+            .or(args.cloud.as_ref())
+            .and_then(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+    };
     let output = &args.output;
     let temporary = temporary_beside(output);
     let failed = |error: String| FileError::new(output, error);
@@ -143,7 +202,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let context = RecordContext {
         title: &title,
         params: &params,
-        outcomes: &[],
+        outcomes: &outcomes,
     };
     let multi_frame = frames.len() > 1;
     let result = (|| -> Result<(), crate::record::RecordError> {
@@ -169,6 +228,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                     frame: multi_frame.then_some(index as i64),
                     cloud: frame.cloud.as_ref(),
                     targets: &targets,
+                    filter: frame.filter.as_ref().map(|result| (&hsi_filter, result)),
                 },
             )?;
         }
@@ -198,4 +258,28 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         frames.len(),
         if frames.len() == 1 { "" } else { "s" }
     ))
+}
+
+/// A target's outcome labels as markdown lines, for its decision document.
+fn outcome_markdown(outcome: &Outcome) -> String {
+    let mut text = format!(
+        "- horizontal: {}\n- vertical: {}\n- drag: {}\n- whole: {}\n",
+        outcome.horizontal.as_str(),
+        outcome.vertical.as_str(),
+        outcome.drag.as_str(),
+        outcome.whole.as_str()
+    );
+    if !outcome.cause.is_empty() || !outcome.cause_tag.is_empty() {
+        text.push_str(&format!(
+            "- cause: {} (`{}`)\n",
+            outcome.cause, outcome.cause_tag
+        ));
+    }
+    if !outcome.note.is_empty() {
+        text.push_str(&format!("- note: {}\n", outcome.note));
+    }
+    if !outcome.by.is_empty() || !outcome.at.is_empty() {
+        text.push_str(&format!("- labelled by {} at {}\n", outcome.by, outcome.at));
+    }
+    text
 }

@@ -2,6 +2,7 @@
 
 use super::{RecordContext, TargetRecord};
 use crate::model::{BlockName, Cloud, Layer, PARAM_SPECS, ParamKind, Row, millimetres};
+use crate::perception::hsi::{FilterResult, HsiFilter};
 use std::fmt::Write;
 
 fn mm(metres: f64) -> String {
@@ -13,6 +14,7 @@ pub fn decision_markdown(
     context: &RecordContext<'_>,
     target: &TargetRecord<'_>,
     cloud: Option<&Cloud>,
+    filter: Option<(&HsiFilter, &FilterResult)>,
 ) -> String {
     let params = context.params;
     let plan = target.plan;
@@ -31,7 +33,28 @@ pub fn decision_markdown(
         mm(fruit.size.y),
         mm(fruit.size.z)
     );
-    let notes = notes(target, cloud, params.min_points);
+    let mut notes = notes(target, cloud, params.min_points);
+    match filter {
+        Some((_, result)) if result.colourless => notes.push(
+            "The cloud has no colour: the HSI filter could not run and kept every point."
+                .to_owned(),
+        ),
+        Some((filter, result)) => {
+            let by_rule: Vec<String> = filter
+                .rules
+                .iter()
+                .zip(&result.dropped_by_rule)
+                .map(|(rule, count)| format!("{} {count}", rule.name))
+                .collect();
+            notes.push(format!(
+                "The HSI filter dropped {} of {} points ({}); they are in `cloud/filtered`.",
+                result.dropped(),
+                result.kept.len(),
+                by_rule.join(", ")
+            ));
+        }
+        None => {}
+    }
     if !notes.is_empty() {
         let _ = writeln!(text, "## Notes\n");
         for note in &notes {

@@ -4,6 +4,7 @@
 //! Entity paths (a contract; keep them stable):
 //! - `cloud`: the finite points, in their colours (grey without), once per frame;
 //!   `cloud/obstacles`: the points that fall in an occupied block, recoloured;
+//!   `cloud/filtered`: the points the HSI filter dropped (left out of the default view);
 //! - `targets/{id}/fruit`: the target as an ellipsoid; `targets/{id}/fruit/box`: its box;
 //! - `targets/{id}/roi/layer{1..4}/{name}`: the 36 blocks (`Boxes3D`): free blocks a faint
 //!   wireframe, occupied ones solid, shaded by count relative to `min_points`, labelled
@@ -25,6 +26,7 @@ mod gripper;
 pub use document::decision_markdown;
 
 use crate::model::{BlockCounts, BlockName, Cloud, Layer, Params};
+use crate::perception::hsi::{FilterResult, HsiFilter};
 use crate::planner::Plan;
 use crate::roi::Roi;
 use rerun::{RecordingStream, RecordingStreamError};
@@ -71,6 +73,8 @@ pub struct FrameRecord<'a> {
     pub frame: Option<i64>,
     pub cloud: Option<&'a Cloud>,
     pub targets: &'a [TargetRecord<'a>],
+    /// The HSI filter applied to `cloud` and what it kept, when one was.
+    pub filter: Option<(&'a HsiFilter, &'a FilterResult)>,
 }
 
 const GREY: [u8; 3] = [150, 150, 150];
@@ -109,33 +113,48 @@ fn set_frame_time(rec: &RecordingStream, frame: Option<i64>) {
     rec.set_time(PICK_TIMELINE, Duration::ZERO);
 }
 
-/// Logs the cloud and the points that fall in an occupied block of any target.
+/// Logs the cloud (the points the HSI filter kept, when `kept` is given; those it dropped
+/// go to `cloud/filtered`) and the points that fall in an occupied block of any target.
 pub fn log_cloud(
     rec: &RecordingStream,
     frame: Option<i64>,
     cloud: &Cloud,
     targets: &[TargetRecord<'_>],
     params: &Params,
+    kept: Option<&[bool]>,
 ) -> Result<(), RecordError> {
     set_frame_time(rec, frame);
-    let finite = |p: &&[f32; 3]| p.iter().all(|v| v.is_finite());
-    let positions: Vec<[f32; 3]> = cloud.positions.iter().filter(finite).copied().collect();
-    let colours: Vec<rerun::Color> = match &cloud.colours {
-        Some(colours) => cloud
+    let is_kept = |index: usize| kept.is_none_or(|kept| kept.get(index).copied().unwrap_or(true));
+    let finite = |p: &[f32; 3]| p.iter().all(|v| v.is_finite());
+    let select = |keep: bool| -> (Vec<[f32; 3]>, Vec<rerun::Color>) {
+        let chosen = cloud
             .positions
             .iter()
-            .zip(colours)
-            .filter(|(p, _)| finite(p))
-            .map(|(_, &c)| colour(c))
-            .collect(),
-        None => vec![colour(GREY)],
+            .enumerate()
+            .filter(|&(index, p)| finite(p) && is_kept(index) == keep);
+        match &cloud.colours {
+            Some(colours) => chosen
+                .map(|(index, p)| (*p, colour(colours.get(index).copied().unwrap_or(GREY))))
+                .unzip(),
+            None => (chosen.map(|(_, p)| *p).collect(), vec![colour(GREY)]),
+        }
     };
+    let (positions, colours) = select(true);
     rec.log(
         "cloud",
         &rerun::Points3D::new(positions)
             .with_colors(colours)
             .with_radii([0.0008]),
     )?;
+    if kept.is_some() {
+        let (dropped, _) = select(false);
+        rec.log(
+            "cloud/filtered",
+            &rerun::Points3D::new(dropped)
+                .with_colors([colour([150, 90, 200])])
+                .with_radii([0.0008]),
+        )?;
+    }
     // A point is an obstacle of a target when it lies in one of that target's occupied
     // blocks (and so not in the target's own box).
     let occupied_blocks: Vec<Vec<crate::roi::Block>> = targets
@@ -155,6 +174,9 @@ pub fn log_cloud(
     let obstacles: Vec<[f32; 3]> = cloud
         .positions
         .iter()
+        .enumerate()
+        .filter(|&(index, _)| is_kept(index))
+        .map(|(_, p)| p)
         .filter(|p| {
             let q = nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
             targets
@@ -345,9 +367,10 @@ pub fn log_decision(
     context: &RecordContext<'_>,
     target: &TargetRecord<'_>,
     cloud: Option<&Cloud>,
+    filter: Option<(&HsiFilter, &FilterResult)>,
 ) -> Result<(), RecordError> {
     set_frame_time(rec, frame);
-    let markdown = decision_markdown(context, target, cloud);
+    let markdown = decision_markdown(context, target, cloud, filter);
     rec.log(
         format!("targets/{}/decision", target.id),
         &rerun::TextDocument::from_markdown(markdown),
@@ -366,12 +389,13 @@ pub fn log_frame(
         rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
     }
     if let Some(cloud) = frame.cloud {
-        log_cloud(rec, frame.frame, cloud, frame.targets, context.params)?;
+        let kept = frame.filter.map(|(_, result)| result.kept.as_slice());
+        log_cloud(rec, frame.frame, cloud, frame.targets, context.params, kept)?;
     }
     for target in frame.targets {
         log_blocks(rec, frame.frame, target, context.params)?;
         log_plan(rec, frame.frame, target, context.params)?;
-        log_decision(rec, frame.frame, context, target, frame.cloud)?;
+        log_decision(rec, frame.frame, context, target, frame.cloud, frame.filter)?;
     }
     rec.reset_time();
     Ok(())
