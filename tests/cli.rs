@@ -1,32 +1,11 @@
 //! The real `pushdrag` binary: the paper's cases of DESIGN.md section 12 through
 //! `plan --occupancy`, the JSON contract, `params`, and every kind of bad input.
 
+mod common;
+
+use common::{asset, pushdrag, scratch};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn pushdrag(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pushdrag"))
-        .args(args)
-        .output()
-        .expect("the pushdrag binary runs")
-}
-
-fn asset(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/occupancy")
-        .join(name)
-        .to_string_lossy()
-        .into_owned()
-}
-
-/// A scratch folder for this test's files, removed and made anew.
-fn scratch(test: &str) -> PathBuf {
-    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{test}"));
-    let _ = std::fs::remove_dir_all(&folder);
-    std::fs::create_dir_all(&folder).expect("scratch folder");
-    folder
-}
 
 fn plan_json(args: &[&str]) -> Value {
     let output = pushdrag(args);
@@ -164,7 +143,7 @@ fn json_follows_the_contract() {
 
 #[test]
 fn overrides_and_params_files_change_the_plan() {
-    let folder = scratch("overrides");
+    let folder = scratch("cli-overrides");
     let fig4a = asset("fig4a-single-push.json");
     let plan = plan_json(&["plan", "--occupancy", &fig4a, "--set", "t_h=6", "--json"]);
     assert_eq!(plan["stages"]["horizontal"]["strategy"], "zigzag");
@@ -203,7 +182,7 @@ fn overrides_and_params_files_change_the_plan() {
 
 #[test]
 fn params_prints_toml_that_reads_back() {
-    let folder = scratch("params");
+    let folder = scratch("cli-params");
     let output = pushdrag(&["params", "--set", "a_h=0.025", "--set", "n_vp=6"]);
     assert!(output.status.success());
     let text = String::from_utf8(output.stdout).expect("utf-8");
@@ -249,7 +228,7 @@ fn assert_bad_input(args: &[&str], names: &str, detail: &str) {
 
 #[test]
 fn malformed_inputs_exit_2_with_one_error_line() {
-    let folder = scratch("malformed");
+    let folder = scratch("cli-malformed");
     let target = r#""target": { "center": [0, 0, 0], "size": [0.03, 0.03, 0.04] }"#;
     let cases = [
         ("not-json.json", "this is not json".to_owned(), "expected"),
@@ -359,7 +338,7 @@ fn write_cloud_fixture(folder: &Path) -> PathBuf {
 
 #[test]
 fn plan_from_a_cloud_counts_real_points() {
-    let folder = scratch("plan-cloud");
+    let folder = scratch("cli-plan-cloud");
     let cloud = write_cloud_fixture(&folder);
     let cloud = cloud.to_string_lossy();
     let target = "0,0,0,0.03,0.03,0.04";
@@ -392,7 +371,7 @@ fn plan_from_a_cloud_counts_real_points() {
 
 #[test]
 fn info_describes_a_cloud() {
-    let folder = scratch("info");
+    let folder = scratch("cli-info");
     let cloud = write_cloud_fixture(&folder);
     let output = pushdrag(&["info", "--json", &cloud.to_string_lossy()]);
     assert!(output.status.success());
@@ -419,7 +398,7 @@ fn info_describes_a_cloud() {
 
 #[test]
 fn bad_clouds_and_targets_exit_2_naming_the_place() {
-    let folder = scratch("bad-clouds");
+    let folder = scratch("cli-bad-clouds");
     let header = "VERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4\nTYPE F F F U\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3 4\n";
     let bad = folder.join("cloud.pcd");
     std::fs::write(&bad, header).expect("write");
@@ -497,7 +476,7 @@ fn write_session(folder: &Path, extra: &str) -> PathBuf {
 
 #[test]
 fn plan_a_session_with_its_filter() {
-    let folder = scratch("plan-session");
+    let folder = scratch("cli-plan-session");
     let session = write_session(&folder, "");
     let session = session.to_string_lossy();
     let plan = plan_json(&["plan", &session, "--json"]);
@@ -521,7 +500,7 @@ fn plan_a_session_with_its_filter() {
 
     // Without the filter rules the table points count, and stage 1 pushes.
     let unfiltered = write_session(
-        &scratch("plan-session-unfiltered"),
+        &scratch("cli-plan-session-unfiltered"),
         "[hsi_filter]\nrule = []\n",
     );
     let plan = plan_json(&["plan", &unfiltered.to_string_lossy(), "--json"]);
@@ -534,7 +513,7 @@ fn plan_a_session_with_its_filter() {
 
 #[test]
 fn a_session_target_outside_the_cloud_is_refused() {
-    let folder = scratch("session-outside");
+    let folder = scratch("cli-session-outside");
     let session = write_session(&folder, "");
     let text = std::fs::read_to_string(session.join("session.toml")).expect("read");
     std::fs::write(

@@ -3,6 +3,9 @@
 //! valid recording whose document says what is odd.
 #![cfg(feature = "record")]
 
+mod common;
+
+use common::{asset, pushdrag, scratch};
 use pushdrag::model::{BlockCounts, BlockName, Cloud, Layer, Params, TargetBox};
 use pushdrag::planner;
 use pushdrag::record::{FrameRecord, RecordContext, TargetRecord, log_frame};
@@ -11,30 +14,7 @@ use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 use serde_json::Value;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn pushdrag(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_pushdrag"))
-        .args(args)
-        .output()
-        .expect("the pushdrag binary runs")
-}
-
-fn asset(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/occupancy")
-        .join(name)
-        .to_string_lossy()
-        .into_owned()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("recording-{name}"));
-    let _ = std::fs::remove_dir_all(&folder);
-    std::fs::create_dir_all(&folder).expect("scratch");
-    folder
-}
+use std::path::Path;
 
 /// Every data chunk of a recording, by entity path (blueprint chunks left out).
 fn chunks_of(messages: Vec<LogMsg>) -> BTreeMap<String, Vec<Chunk>> {
@@ -95,7 +75,7 @@ fn close(a: [f32; 3], b: &Value) -> bool {
 }
 
 fn check_case(name: &str) {
-    let folder = scratch(name);
+    let folder = scratch(&format!("recording-{name}"));
     let rrd = folder.join(format!("{name}.rrd"));
     let occupancy = asset(&format!("{name}.json"));
     let output = pushdrag(&[
@@ -313,7 +293,7 @@ fn odd_inputs_give_recordings_that_say_so() {
 #[test]
 fn a_session_recording_has_the_filtered_points_and_the_outcome() {
     use pushdrag::formats::pcd::{PcdEncoding, write_pcd};
-    let folder = scratch("session");
+    let folder = scratch("recording-session");
     let session = folder.join("session-b");
     std::fs::create_dir_all(&session).expect("folder");
     let mut positions = vec![[0.04f32, 0.0, -0.035]; 12];

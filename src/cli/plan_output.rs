@@ -228,24 +228,18 @@ impl TargetReport<'_> {
         }
         let plan = self.plan;
         let _ = writeln!(text);
-        let _ = writeln!(
-            text,
-            "stage 1 horizontal: {}\n  {}",
-            plan.horizontal.strategy.as_str(),
-            plan.horizontal.reason
-        );
-        let _ = writeln!(
-            text,
-            "stage 2 vertical:   {}\n  {}",
-            plan.vertical.strategy.as_str(),
-            plan.vertical.reason
-        );
-        let _ = writeln!(
-            text,
-            "stage 3 drag:       {}\n  {}",
-            plan.drag.strategy.as_str(),
-            plan.drag.reason
-        );
+        for summary in plan.stage_summaries() {
+            let title = format!(
+                "stage {} {}:",
+                summary.stage.number(),
+                summary.stage.as_str()
+            );
+            let _ = writeln!(
+                text,
+                "{title:<19} {}\n  {}",
+                summary.strategy, summary.reason
+            );
+        }
         let _ = writeln!(text);
         let _ = writeln!(
             text,

@@ -118,6 +118,42 @@ pub struct Plan {
     pub waypoints: Vec<Waypoint>,
 }
 
+/// One stage's decision in words: which stage, its layers, the strategy and the reason.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StageSummary<'a> {
+    pub stage: Stage,
+    /// `layer 4`, `layers 2-3`, `layer 1`.
+    pub layers: &'static str,
+    pub strategy: &'static str,
+    pub reason: &'a str,
+}
+
+impl Plan {
+    /// The three stages' decisions, stage 1 first.
+    pub fn stage_summaries(&self) -> [StageSummary<'_>; 3] {
+        [
+            StageSummary {
+                stage: Stage::Horizontal,
+                layers: "layer 4",
+                strategy: self.horizontal.strategy.as_str(),
+                reason: &self.horizontal.reason,
+            },
+            StageSummary {
+                stage: Stage::Vertical,
+                layers: "layers 2-3",
+                strategy: self.vertical.strategy.as_str(),
+                reason: &self.vertical.reason,
+            },
+            StageSummary {
+                stage: Stage::Drag,
+                layers: "layer 1",
+                strategy: self.drag.strategy.as_str(),
+                reason: &self.drag.reason,
+            },
+        ]
+    }
+}
+
 /// Plans the three stages for the target of `roi` from its block counts.
 pub fn plan(roi: &Roi, counts: &BlockCounts, params: &Params) -> Plan {
     let horizontal = stages::horizontal(roi, counts, params);

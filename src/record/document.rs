@@ -63,24 +63,18 @@ pub fn decision_markdown(
         let _ = writeln!(text);
     }
     let _ = writeln!(text, "## Decisions\n");
-    let _ = writeln!(
-        text,
-        "1. **Stage 1, horizontal (layer 4): {}.** {}",
-        plan.horizontal.strategy.as_str(),
-        plan.horizontal.reason
-    );
-    let _ = writeln!(
-        text,
-        "2. **Stage 2, vertical (layers 2-3): {}.** {}",
-        plan.vertical.strategy.as_str(),
-        plan.vertical.reason
-    );
-    let _ = writeln!(
-        text,
-        "3. **Stage 3, drag (layer 1): {}.** {}\n",
-        plan.drag.strategy.as_str(),
-        plan.drag.reason
-    );
+    for summary in plan.stage_summaries() {
+        let _ = writeln!(
+            text,
+            "{n}. **Stage {n}, {} ({}): {}.** {}",
+            summary.stage.as_str(),
+            summary.layers,
+            summary.strategy,
+            summary.reason,
+            n = summary.stage.number()
+        );
+    }
+    let _ = writeln!(text);
     if let Some((_, outcome)) = context.outcomes.iter().find(|(id, _)| id == target.id) {
         let _ = writeln!(text, "## Outcome\n\n{outcome}\n");
     }

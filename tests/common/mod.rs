@@ -1,0 +1,30 @@
+//! Helpers shared by the integration tests that run the real binary.
+#![allow(dead_code)] // each test file uses its own subset
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Runs the real `pushdrag` binary.
+pub fn pushdrag(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+        .args(args)
+        .output()
+        .expect("the pushdrag binary runs")
+}
+
+/// The path of an occupancy file of `assets/occupancy`.
+pub fn asset(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/occupancy")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// A scratch folder for one test's files, removed and made anew.
+pub fn scratch(test: &str) -> PathBuf {
+    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join(test);
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).expect("scratch folder");
+    folder
+}
