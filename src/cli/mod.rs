@@ -6,6 +6,7 @@ mod info;
 mod plan_output;
 #[cfg(feature = "record")]
 mod record;
+mod synth;
 
 use crate::formats::mcap_bag::read_bag;
 use crate::formats::occupancy::read_occupancy;
@@ -36,6 +37,8 @@ pub enum Command {
     Record(record::RecordArgs),
     /// Print the effective parameters as TOML (defaults, then --params, then --set).
     Params(ParamArgs),
+    /// Generate a synthetic session: a strawberry scene seen by a virtual D435.
+    Synth(synth::SynthArgs),
 }
 
 /// Where the parameters come from.
@@ -112,6 +115,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Plan(args) => plan_command(&args)?,
         Command::Params(args) => effective_params(&args)?.to_toml_string(),
         Command::Info(args) => info::info(&args.file, args.topic.as_deref(), args.json)?,
+        Command::Synth(args) => synth::synth_command(&args)?,
         #[cfg(feature = "record")]
         Command::Record(args) => record::record_command(&args)?,
     };
@@ -260,7 +264,10 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
 /// A session's cloud in the RoI frame, what its HSI filter kept, and every target planned
 /// on the kept points.
 pub(crate) struct SessionAnalysis {
+    // Read by `record` only.
+    #[cfg_attr(not(feature = "record"), allow(dead_code))]
     pub cloud_in_roi: Cloud,
+    #[cfg_attr(not(feature = "record"), allow(dead_code))]
     pub filter: crate::perception::hsi::FilterResult,
     pub targets: Vec<(String, PlannedTarget)>,
 }

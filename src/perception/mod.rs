@@ -6,3 +6,4 @@
 pub mod detect;
 pub mod extrinsics;
 pub mod hsi;
+pub mod synth;

@@ -1,0 +1,94 @@
+//! The shipped sessions: `pushdrag plan sessions/X` gives each one's stored expected
+//! decisions, and `pushdrag synth` regenerates each one's files byte for byte from its seed.
+
+mod common;
+
+use common::{pushdrag, scratch};
+use std::path::{Path, PathBuf};
+
+fn shipped_sessions() -> Vec<PathBuf> {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let mut sessions: Vec<PathBuf> = std::fs::read_dir(&folder)
+        .expect("sessions/ exists")
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|path| path.join("session.toml").is_file())
+        .collect();
+    sessions.sort();
+    assert!(sessions.len() >= 7, "{} sessions", sessions.len());
+    sessions
+}
+
+/// The session file read with the toml crate, independently of pushdrag's loader.
+fn session_table(session: &Path) -> toml::Table {
+    let text = std::fs::read_to_string(session.join("session.toml")).expect("session.toml");
+    text.parse().expect("TOML")
+}
+
+#[test]
+fn every_shipped_session_plans_as_stored() {
+    for session in shipped_sessions() {
+        let table = session_table(&session);
+        let output = pushdrag(&["plan", &session.to_string_lossy(), "--json"]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let plan: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON");
+        let targets = table["targets"].as_array().expect("targets");
+        assert_eq!(
+            plan["targets"].as_array().map(Vec::len),
+            Some(targets.len())
+        );
+        for (stored, planned) in targets
+            .iter()
+            .zip(plan["targets"].as_array().into_iter().flatten())
+        {
+            assert_eq!(planned["id"].as_str(), stored["id"].as_str());
+            let expected = stored["expected"].as_table().expect("expected decisions");
+            for stage in ["horizontal", "vertical", "drag"] {
+                assert_eq!(
+                    planned["stages"][stage]["strategy"].as_str(),
+                    expected[stage].as_str(),
+                    "{}: target {}: {stage}",
+                    session.display(),
+                    stored["id"]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn every_shipped_session_regenerates_identically() {
+    for session in shipped_sessions() {
+        let table = session_table(&session);
+        let tags = table["tags"].as_table().expect("tags");
+        let scenario = tags["scenario"].as_str().expect("scenario");
+        let seed = tags["seed"].as_str().expect("seed");
+        let out = scratch(&format!("sessions-regenerated-{scenario}"));
+        let output = pushdrag(&[
+            "synth",
+            "--scenario",
+            scenario,
+            "--seed",
+            seed,
+            "--out",
+            &out.to_string_lossy(),
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        for file in ["cloud.pcd", "labels.bin", "session.toml"] {
+            let shipped = std::fs::read(session.join(file)).expect("shipped file");
+            let fresh = std::fs::read(out.join(file)).expect("regenerated file");
+            assert!(
+                shipped == fresh,
+                "{}: {file} differs from a fresh synth",
+                session.display()
+            );
+        }
+    }
+}

@@ -1,0 +1,119 @@
+//! Synthetic scenes: deterministic, and planned as each scenario intends once the HSI filter
+//! has removed the smeared table points.
+
+use pushdrag::model::Params;
+use pushdrag::perception::extrinsics::transform_cloud;
+use pushdrag::perception::hsi::HsiFilter;
+use pushdrag::perception::synth::{Label, SCENARIOS, render, scene};
+use pushdrag::planner;
+use pushdrag::roi::{Roi, count_points_for_targets};
+
+fn decisions(name: &str, filtered: bool) -> Vec<(String, [String; 3])> {
+    let scene = scene(name).expect("a scenario");
+    let rendered = render(&scene, 7);
+    let cloud = transform_cloud(&scene.roi_from_camera, &rendered.cloud_in_camera);
+    let kept = if filtered {
+        HsiFilter::default().apply(&cloud).kept
+    } else {
+        vec![true; cloud.len()]
+    };
+    let positions: Vec<[f32; 3]> = cloud
+        .positions
+        .iter()
+        .zip(&kept)
+        .filter(|(_, k)| **k)
+        .map(|(p, _)| *p)
+        .collect();
+    let params = Params::default();
+    let rois: Vec<Roi> = scene
+        .targets
+        .iter()
+        .map(|(_, t)| Roi::new(*t, &params))
+        .collect();
+    let counts = count_points_for_targets(&rois, &positions);
+    scene
+        .targets
+        .iter()
+        .zip(rois.iter().zip(&counts))
+        .map(|((id, _), (roi, counts))| {
+            let plan = planner::plan(roi, counts, &params);
+            (
+                id.clone(),
+                [
+                    plan.horizontal.strategy.as_str().to_owned(),
+                    plan.vertical.strategy.as_str().to_owned(),
+                    plan.drag.strategy.as_str().to_owned(),
+                ],
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn every_scenario_plans_as_intended() {
+    for name in SCENARIOS {
+        let scene = scene(name).expect("a scenario");
+        let expected: Vec<(String, [String; 3])> = scene
+            .expected
+            .iter()
+            .map(|(id, e)| (id.clone(), e.map(str::to_owned)))
+            .collect();
+        assert_eq!(decisions(name, true), expected, "{name}");
+    }
+}
+
+#[test]
+fn the_smeared_table_needs_the_filter() {
+    let unfiltered = decisions("smeared-table", false);
+    assert_ne!(
+        unfiltered[0].1,
+        ["none", "straight", "none"].map(str::to_owned)
+    );
+    let scene = scene("smeared-table").expect("scenario");
+    let rendered = render(&scene, 7);
+    let cloud = transform_cloud(&scene.roi_from_camera, &rendered.cloud_in_camera);
+    let kept = HsiFilter::default().apply(&cloud).kept;
+    let share_removed = |wanted: &[Label]| {
+        let (removed, total) = rendered
+            .labels
+            .iter()
+            .zip(&kept)
+            .zip(&cloud.positions)
+            .filter(|((label, _), p)| wanted.contains(label) && p[0].is_finite())
+            .fold((0usize, 0usize), |(removed, total), ((_, keep), _)| {
+                (removed + usize::from(!keep), total + 1)
+            });
+        assert!(total > 0, "{wanted:?} present");
+        removed as f64 / total as f64
+    };
+    let smeared = share_removed(&[Label::FlyingTable]);
+    let crop = share_removed(&[
+        Label::TargetBerry,
+        Label::RipeBerry,
+        Label::UnripeBerry,
+        Label::Leaf,
+    ]);
+    assert!(smeared >= 0.95, "smeared table points removed: {smeared}");
+    assert!(crop <= 0.02, "berry and leaf points removed: {crop}");
+}
+
+#[test]
+fn rendering_is_deterministic() {
+    let scene = scene("fig8a-drag").expect("scenario");
+    let a = render(&scene, 3);
+    let b = render(&scene, 3);
+    let bits = |c: &pushdrag::model::Cloud| -> Vec<u32> {
+        c.positions
+            .iter()
+            .flat_map(|p| p.map(f32::to_bits))
+            .collect()
+    };
+    assert_eq!(bits(&a.cloud_in_camera), bits(&b.cloud_in_camera));
+    assert_eq!(a.cloud_in_camera.colours, b.cloud_in_camera.colours);
+    let c = render(&scene, 4);
+    assert_ne!(
+        bits(&a.cloud_in_camera),
+        bits(&c.cloud_in_camera),
+        "the seed matters"
+    );
+}
