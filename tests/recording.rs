@@ -98,16 +98,21 @@ fn check_case(name: &str) {
     let plan_output = pushdrag(&["plan", "--occupancy", &occupancy, "--json"]);
     let plan: Value = serde_json::from_slice(&plan_output.stdout).expect("plan JSON");
     let chunks = chunks_of(decode_file(&rrd));
+    check_target(&chunks, "1", &plan);
+}
 
+/// Checks one target of a decoded recording against its plan JSON: 36 block entities with
+/// the plan's occupancy, the stage paths, the gripper's poses and the decision document.
+fn check_target(chunks: &BTreeMap<String, Vec<Chunk>>, id: &str, plan: &Value) {
     // 36 block entities, solid exactly where the plan says occupied.
     let blocks: Vec<&String> = chunks
         .keys()
-        .filter(|p| p.starts_with("targets/1/roi/layer"))
+        .filter(|p| p.starts_with(&format!("targets/{id}/roi/layer")))
         .collect();
     assert_eq!(blocks.len(), 36, "{blocks:?}");
     for layer in Layer::ALL {
         for (index, block) in BlockName::ALL.into_iter().enumerate() {
-            let path = format!("targets/1/roi/layer{}/{block}", layer.number());
+            let path = format!("targets/{id}/roi/layer{}/{block}", layer.number());
             let fill: Vec<Vec<rerun::components::FillMode>> =
                 values(&chunks[&path], rerun::Boxes3D::descriptor_fill_mode());
             let occupied = plan["layers"][layer.index()]["blocks"][index]["occupied"] == true;
@@ -136,7 +141,7 @@ fn check_case(name: &str) {
         expected[stage].push(&waypoint["position"]);
     }
     for (stage, expected) in expected.iter().enumerate() {
-        let path = format!("targets/1/plan/stage{}", stage + 1);
+        let path = format!("targets/{id}/plan/stage{}", stage + 1);
         let strips: Vec<Vec<rerun::components::LineStrip3D>> =
             values(&chunks[&path], rerun::LineStrips3D::descriptor_strips());
         let strip = &strips[0][0].0;
@@ -150,7 +155,7 @@ fn check_case(name: &str) {
     }
 
     // Gripper poses on `pick`, the last one at the last waypoint, at >= 30 samples a second.
-    let gripper = &chunks["targets/1/gripper"];
+    let gripper = &chunks[&format!("targets/{id}/gripper")];
     let mut poses: Vec<(i64, [f32; 3])> = Vec::new();
     for chunk in gripper {
         let component = rerun::Transform3D::descriptor_translation().component;
@@ -184,7 +189,7 @@ fn check_case(name: &str) {
 
     // The decision document.
     let documents: Vec<Vec<rerun::components::Text>> = values(
-        &chunks["targets/1/decision"],
+        &chunks[&format!("targets/{id}/decision")],
         rerun::TextDocument::descriptor_text(),
     );
     let document = documents[0][0].as_str();
@@ -354,4 +359,46 @@ fn a_session_recording_has_the_filtered_points_and_the_outcome() {
         document.contains("- drag: failure") && document.contains("leaf captured (`leaf`)"),
         "{document}"
     );
+}
+
+#[test]
+fn every_shipped_session_records_as_it_plans() {
+    let sessions = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let mut folders: Vec<_> = std::fs::read_dir(&sessions)
+        .expect("sessions/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("session.toml").is_file())
+        .collect();
+    folders.sort();
+    assert!(!folders.is_empty());
+    let out = scratch("recording-shipped");
+    for session in folders {
+        let name = session
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let rrd = out.join(format!("{name}.rrd"));
+        let output = pushdrag(&[
+            "record",
+            &session.to_string_lossy(),
+            "-o",
+            &rrd.to_string_lossy(),
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let plan_output = pushdrag(&["plan", &session.to_string_lossy(), "--json"]);
+        let plan: Value = serde_json::from_slice(&plan_output.stdout).expect("plan JSON");
+        let chunks = chunks_of(decode_file(&rrd));
+        assert!(
+            chunks.contains_key("cloud") && chunks.contains_key("cloud/filtered"),
+            "{name}"
+        );
+        for target in plan["targets"].as_array().expect("targets") {
+            let id = target["id"].as_str().expect("id");
+            check_target(&chunks, id, target);
+        }
+    }
 }

@@ -45,7 +45,8 @@ pub struct RecordArgs {
 struct InputFrame {
     cloud: Option<Cloud>,
     targets: Vec<(String, TargetBox)>,
-    /// Occupancy-only counts (for `--occupancy`), else counted from the cloud.
+    /// Counts given (an occupancy file, or a session's filtered cloud), else counted from
+    /// the cloud.
     counts: Option<Vec<BlockCounts>>,
     /// What the session's HSI filter kept of `cloud` (sessions only).
     filter: Option<FilterResult>,
@@ -170,10 +171,21 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                     .map(|o| (t.id.clone(), outcome_markdown(o)))
             })
             .collect();
+        // The counts are those of the points the filter kept, as `plan SESSION` has them.
+        let counts = chosen
+            .iter()
+            .filter_map(|t| {
+                analysis
+                    .targets
+                    .iter()
+                    .find(|(id, _)| *id == t.id)
+                    .map(|(_, planned)| planned.counts)
+            })
+            .collect();
         frames.push(InputFrame {
             cloud: Some(analysis.cloud_in_roi),
             targets: chosen.iter().map(|t| (t.id.clone(), t.target)).collect(),
-            counts: None,
+            counts: Some(counts),
             filter: Some(analysis.filter),
         });
         hsi_filter = session.hsi_filter.clone();
