@@ -352,7 +352,9 @@ fn a_session_recording_has_the_filtered_points_and_the_outcome() {
     let document = documents[0][0].as_str();
     assert!(document.starts_with("# session-b — target a"), "{document}");
     assert!(
-        document.contains("The HSI filter dropped 12 of 25 points (silver table 12, black tube 0)"),
+        document.contains(
+            "The HSI filter dropped 12 of 25 finite points (silver table 12, black tube 0)"
+        ),
         "{document}"
     );
     assert!(

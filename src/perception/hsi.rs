@@ -121,7 +121,7 @@ impl Default for HsiFilter {
 /// The outcome of filtering a cloud.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FilterResult {
-    /// One flag per point: kept (true) or dropped.
+    /// One flag per point: kept (true) or dropped. Points without a finite position are kept.
     pub kept: Vec<bool>,
     /// Points dropped by each rule, in rule order.
     pub dropped_by_rule: Vec<usize>,
@@ -172,7 +172,12 @@ impl HsiFilter {
         };
         let kept = colours
             .iter()
-            .map(|&rgb| {
+            .zip(&cloud.positions)
+            .map(|(&rgb, position)| {
+                // Points without a position are ignored downstream: keep them, uncounted.
+                if !position.iter().all(|v| v.is_finite()) {
+                    return true;
+                }
                 let colour = hsi_from_rgb(rgb);
                 match self.rules.iter().position(|rule| rule.matches(colour)) {
                     Some(index) if self.rules[index].action == Action::Drop => {

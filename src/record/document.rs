@@ -46,10 +46,11 @@ pub fn decision_markdown(
                 .zip(&result.dropped_by_rule)
                 .map(|(rule, count)| format!("{} {count}", rule.name))
                 .collect();
+            let finite = cloud.map_or(result.kept.len(), Cloud::finite_count);
             notes.push(format!(
-                "The HSI filter dropped {} of {} points ({}); they are in `cloud/filtered`.",
+                "The HSI filter dropped {} of {finite} finite points ({}); they are in \
+                 `cloud/filtered`.",
                 result.dropped(),
-                result.kept.len(),
                 by_rule.join(", ")
             ));
         }

@@ -412,7 +412,14 @@ pub fn send_blueprint(
         Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, TextDocumentView,
         TimePanel,
     };
-    let mut contents: Vec<ContainerLike> = vec![Spatial3DView::new("3D").with_origin("/").into()];
+    // The points the HSI filter dropped are left out of the view (add them back in the
+    // viewer's blueprint panel).
+    let mut contents: Vec<ContainerLike> = vec![
+        Spatial3DView::new("3D")
+            .with_origin("/")
+            .with_contents(["+ /**", "- /cloud/filtered"])
+            .into(),
+    ];
     if let Some((id, _)) = first_target {
         contents.push(
             TextDocumentView::new(format!("decision {id}"))
