@@ -66,22 +66,36 @@ fn every_shipped_session_regenerates_identically() {
         let tags = table["tags"].as_table().expect("tags");
         let scenario = tags["scenario"].as_str().expect("scenario");
         let seed = tags["seed"].as_str().expect("seed");
-        let out = scratch(&format!("sessions-regenerated-{scenario}"));
-        let output = pushdrag(&[
+        let name = session
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let out = scratch(&format!("sessions-regenerated/{name}"));
+        let out_text = out.to_string_lossy().into_owned();
+        let mut args = vec![
             "synth",
             "--scenario",
             scenario,
             "--seed",
             seed,
             "--out",
-            &out.to_string_lossy(),
-        ]);
+            &out_text,
+        ];
+        if let Some(frames) = tags.get("frames").and_then(|f| f.as_str()) {
+            args.extend(["--frames", frames]);
+        }
+        let output = pushdrag(&args);
         assert!(
             output.status.success(),
             "{}",
             String::from_utf8_lossy(&output.stderr)
         );
-        for file in ["cloud.pcd", "labels.bin", "session.toml"] {
+        let cloud = if tags.contains_key("frames") {
+            "cloud.mcap"
+        } else {
+            "cloud.pcd"
+        };
+        for file in [cloud, "labels.bin", "session.toml"] {
             let shipped = std::fs::read(session.join(file)).expect("shipped file");
             let fresh = std::fs::read(out.join(file)).expect("regenerated file");
             assert!(

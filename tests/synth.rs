@@ -117,3 +117,51 @@ fn rendering_is_deterministic() {
         "the seed matters"
     );
 }
+
+/// Intersection over union of two boxes.
+fn iou(a: &pushdrag::model::TargetBox, b: &pushdrag::model::TargetBox) -> f64 {
+    let (a_min, a_max, b_min, b_max) = (a.min(), a.max(), b.min(), b.max());
+    let overlap: f64 = (0..3)
+        .map(|axis| (a_max[axis].min(b_max[axis]) - a_min[axis].max(b_min[axis])).max(0.0))
+        .product();
+    let volume = |t: &pushdrag::model::TargetBox| t.size.x * t.size.y * t.size.z;
+    overlap / (volume(a) + volume(b) - overlap)
+}
+
+#[test]
+fn the_detector_finds_every_ripe_berry_and_nothing_else() {
+    use pushdrag::perception::detect::{DetectParams, detect_ripe};
+    let mut scenes = 0;
+    for name in SCENARIOS {
+        for seed in 1..=3 {
+            let scene = scene(name).expect("scenario");
+            let rendered = render(&scene, seed);
+            let cloud = transform_cloud(&scene.roi_from_camera, &rendered.cloud_in_camera);
+            let detected = detect_ripe(&cloud, &DetectParams::default());
+            let truth = scene.ripe_berry_boxes();
+            for berry in &truth {
+                let best = detected
+                    .iter()
+                    .map(|d| iou(&d.target, berry))
+                    .fold(0.0, f64::max);
+                assert!(
+                    best >= 0.7,
+                    "{name} seed {seed}: a ripe berry found with IoU {best}"
+                );
+            }
+            for detection in &detected {
+                let best = truth
+                    .iter()
+                    .map(|t| iou(&detection.target, t))
+                    .fold(0.0, f64::max);
+                assert!(
+                    best >= 0.3,
+                    "{name} seed {seed}: {} is no ripe berry",
+                    detection.id
+                );
+            }
+            scenes += 1;
+        }
+    }
+    assert!(scenes >= 20);
+}

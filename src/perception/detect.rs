@@ -18,6 +18,9 @@ pub struct DetectParams {
     pub cluster_radius: f32,
     /// Clusters with fewer points are noise.
     pub min_cluster_points: usize,
+    /// The camera sees a berry's front only: extend each box away from the camera (+y in
+    /// the RoI frame) until it is as deep as it is wide, as a berry is round.
+    pub complete_depth: bool,
 }
 
 impl Default for DetectParams {
@@ -29,6 +32,7 @@ impl Default for DetectParams {
             min_intensity: 0.10,
             cluster_radius: 0.004,
             min_cluster_points: 40,
+            complete_depth: true,
         }
     }
 }
@@ -120,6 +124,10 @@ pub fn detect_ripe(cloud: &Cloud, params: &DetectParams) -> Vec<DetectedBerry> {
                     high[axis] = high[axis].max(value);
                 }
             }
+            if params.complete_depth {
+                let width = high[0] - low[0];
+                high[1] = high[1].max(low[1] + width);
+            }
             let center = std::array::from_fn(|a| (low[a] + high[a]) / 2.0);
             let size = std::array::from_fn(|a| (high[a] - low[a]).max(1e-4));
             TargetBox::new(center, size)
@@ -195,6 +203,10 @@ mod tests {
         assert!(berries[0].target.center.x < 0.0 && berries[1].target.center.x > 0.0);
         assert_eq!(berries[0].points, 1000);
         assert!((berries[1].target.size.x - 0.018).abs() < 1e-6);
+        assert!(
+            (berries[1].target.size.y - 0.018).abs() < 1e-6,
+            "a cube of points stays a cube"
+        );
         assert!(
             detect_ripe(
                 &Cloud {

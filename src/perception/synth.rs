@@ -92,6 +92,24 @@ pub struct Scene {
     pub description: &'static str,
 }
 
+impl Scene {
+    /// The true boxes of the ripe berries (targets and others), for tests of the detector.
+    pub fn ripe_berry_boxes(&self) -> Vec<TargetBox> {
+        self.objects
+            .iter()
+            .filter(|o| matches!(o.label, Label::TargetBerry | Label::RipeBerry))
+            .filter_map(|o| match &o.shape {
+                Shape::Ellipsoid { center, radii } => TargetBox::new(
+                    [center.x, center.y, center.z],
+                    [2.0 * radii.x, 2.0 * radii.y, 2.0 * radii.z],
+                )
+                .ok(),
+                _ => None,
+            })
+            .collect()
+    }
+}
+
 /// The rendered scene.
 pub struct Rendered {
     /// Organized 848 x 480, in the camera's optical frame.
@@ -250,10 +268,11 @@ pub fn scene(name: &str) -> Option<Scene> {
                     objects.push(leaf_in(&roi, Layer::Below, block));
                 }
             }
+            // Beside the fruit rather than in front of it, so that the camera still sees it.
             for (layer, block) in [
                 (Layer::Upper, BlockName::L_C),
                 (Layer::Upper, BlockName::L_F),
-                (Layer::Lower, BlockName::C_F),
+                (Layer::Lower, BlockName::R_C),
             ] {
                 let b = roi.block(layer, block);
                 objects.push(berry(b.center(), UNRIPE_GREEN, Label::UnripeBerry));
