@@ -106,3 +106,24 @@ fn every_shipped_session_regenerates_identically() {
         }
     }
 }
+
+#[test]
+fn a_session_without_targets_plans_the_detected_berries() {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/fig8a-drag");
+    let copy = scratch("sessions-without-targets");
+    std::fs::copy(shipped.join("cloud.pcd"), copy.join("cloud.pcd")).expect("copy cloud");
+    let text = std::fs::read_to_string(shipped.join("session.toml")).expect("read");
+    let without_targets = &text[..text.find("[[targets]]").expect("targets")];
+    std::fs::write(copy.join("session.toml"), without_targets).expect("write");
+    let output = pushdrag(&["plan", &copy.to_string_lossy(), "--json"]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let plan: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    let targets = plan["targets"].as_array().expect("targets");
+    assert_eq!(targets.len(), 1, "the one ripe berry");
+    assert_eq!(targets[0]["id"], "berry-1");
+    assert_eq!(targets[0]["stages"]["drag"]["strategy"], "drag");
+}

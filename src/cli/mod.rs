@@ -317,17 +317,41 @@ pub(crate) fn analyse_session(
             }
         }
     }
-    let boxes: Vec<TargetBox> = session.targets.iter().map(|t| t.target).collect();
+    // The session's targets (external detections) come first; without any, the built-in
+    // detector finds the ripe berries of the filtered cloud.
+    let targets: Vec<(String, TargetBox)> = if session.targets.is_empty() {
+        let filtered = Cloud {
+            positions: kept_cloud.positions.clone(),
+            colours: cloud_in_roi.colours.as_ref().map(|colours| {
+                colours
+                    .iter()
+                    .zip(&filter.kept)
+                    .filter(|(_, keep)| **keep)
+                    .map(|(c, _)| *c)
+                    .collect()
+            }),
+            ..Cloud::default()
+        };
+        crate::perception::detect::detect_ripe(
+            &filtered,
+            &crate::perception::detect::DetectParams::default(),
+        )
+        .into_iter()
+        .map(|berry| (berry.id, berry.target))
+        .collect()
+    } else {
+        session
+            .targets
+            .iter()
+            .map(|t| (t.id.clone(), t.target))
+            .collect()
+    };
+    let boxes: Vec<TargetBox> = targets.iter().map(|(_, t)| *t).collect();
     let planned = plan_targets(&boxes, Some(&kept_cloud), None, params);
     Ok(SessionAnalysis {
         cloud_in_roi,
         filter,
-        targets: session
-            .targets
-            .iter()
-            .map(|t| t.id.clone())
-            .zip(planned)
-            .collect(),
+        targets: targets.into_iter().map(|(id, _)| id).zip(planned).collect(),
     })
 }
 

@@ -154,38 +154,34 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         if let Some(missing) = args
             .targets
             .iter()
-            .find(|wanted| !session.targets.iter().any(|t| &t.id == *wanted))
+            .find(|wanted| !analysis.targets.iter().any(|(id, _)| id == *wanted))
         {
             return Err(FileError::new(&session.file(), format!("no target `{missing}`")).into());
         }
-        let chosen: Vec<&SessionTarget> = session
+        // The analysed targets: the session's, or the detector's when it lists none.
+        let chosen: Vec<&(String, super::PlannedTarget)> = analysis
             .targets
             .iter()
-            .filter(|t| args.targets.is_empty() || args.targets.contains(&t.id))
+            .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
             .collect();
         outcomes = chosen
             .iter()
-            .filter_map(|t| {
-                t.outcome
+            .filter_map(|(id, _)| {
+                let target: &SessionTarget = session.targets.iter().find(|t| &t.id == id)?;
+                target
+                    .outcome
                     .as_ref()
-                    .map(|o| (t.id.clone(), outcome_markdown(o)))
-            })
-            .collect();
-        // The counts are those of the points the filter kept, as `plan SESSION` has them.
-        let counts = chosen
-            .iter()
-            .filter_map(|t| {
-                analysis
-                    .targets
-                    .iter()
-                    .find(|(id, _)| *id == t.id)
-                    .map(|(_, planned)| planned.counts)
+                    .map(|o| (id.clone(), outcome_markdown(o)))
             })
             .collect();
         frames.push(InputFrame {
+            targets: chosen
+                .iter()
+                .map(|(id, planned)| (id.clone(), planned.roi.target))
+                .collect(),
+            // The counts are those of the points the filter kept, as `plan SESSION` has them.
+            counts: Some(chosen.iter().map(|(_, planned)| planned.counts).collect()),
             cloud: Some(analysis.cloud_in_roi),
-            targets: chosen.iter().map(|t| (t.id.clone(), t.target)).collect(),
-            counts: Some(counts),
             filter: Some(analysis.filter),
         });
         hsi_filter = session.hsi_filter.clone();
