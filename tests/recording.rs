@@ -365,13 +365,7 @@ fn a_session_recording_has_the_filtered_points_and_the_outcome() {
 
 #[test]
 fn every_shipped_session_records_as_it_plans() {
-    let sessions = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
-    let mut folders: Vec<_> = std::fs::read_dir(&sessions)
-        .expect("sessions/")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("session.toml").is_file())
-        .collect();
-    folders.sort();
+    let folders = common::shipped_sessions();
     assert!(!folders.is_empty());
     let out = scratch("recording-shipped");
     for session in folders {

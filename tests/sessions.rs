@@ -7,13 +7,7 @@ use common::{pushdrag, scratch};
 use std::path::{Path, PathBuf};
 
 fn shipped_sessions() -> Vec<PathBuf> {
-    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
-    let mut sessions: Vec<PathBuf> = std::fs::read_dir(&folder)
-        .expect("sessions/ exists")
-        .filter_map(|entry| entry.ok().map(|e| e.path()))
-        .filter(|path| path.join("session.toml").is_file())
-        .collect();
-    sessions.sort();
+    let sessions = common::shipped_sessions();
     assert!(sessions.len() >= 7, "{} sessions", sessions.len());
     sessions
 }

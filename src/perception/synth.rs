@@ -345,6 +345,15 @@ pub fn scene(name: &str) -> Option<Scene> {
     })
 }
 
+/// The real roots of `a t² + b t + c = 0` (`a` > 0), or `None`.
+fn quadratic_roots(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
+    let discriminant = b * b - 4.0 * a * c;
+    (discriminant >= 0.0).then(|| {
+        let root = discriminant.sqrt();
+        ((-b - root) / (2.0 * a), (-b + root) / (2.0 * a))
+    })
+}
+
 /// The nearest hit of a ray (origin, unit direction) with a shape: distance along the ray.
 fn intersect(shape: &Shape, origin: &Point3<f64>, direction: &Vector3<f64>) -> Option<f64> {
     let nearest_positive = |a: f64, b: f64| {
@@ -362,11 +371,8 @@ fn intersect(shape: &Shape, origin: &Point3<f64>, direction: &Vector3<f64>) -> O
             let o = (origin - center).component_div(radii);
             let d = direction.component_div(radii);
             let (a, b, c) = (d.dot(&d), 2.0 * o.dot(&d), o.dot(&o) - 1.0);
-            let discriminant = b * b - 4.0 * a * c;
-            (discriminant >= 0.0).then(|| {
-                let root = discriminant.sqrt();
-                nearest_positive((-b - root) / (2.0 * a), (-b + root) / (2.0 * a))
-            })?
+            let (t1, t2) = quadratic_roots(a, b, c)?;
+            nearest_positive(t1, t2)
         }
         Shape::Disc {
             center,
@@ -396,12 +402,8 @@ fn intersect(shape: &Shape, origin: &Point3<f64>, direction: &Vector3<f64>) -> O
                 2.0 * (oy * dy + oz * dz),
                 oy * oy + oz * oz - radius * radius,
             );
-            let discriminant = b * b - 4.0 * a * c;
-            if discriminant < 0.0 {
-                return None;
-            }
-            let root = discriminant.sqrt();
-            let t = nearest_positive((-b - root) / (2.0 * a), (-b + root) / (2.0 * a))?;
+            let (t1, t2) = quadratic_roots(a, b, c)?;
+            let t = nearest_positive(t1, t2)?;
             ((origin.x + direction.x * t - center.x).abs() <= *half_length).then_some(t)
         }
         Shape::Slab { min, max } => {

@@ -28,3 +28,15 @@ pub fn scratch(test: &str) -> PathBuf {
     std::fs::create_dir_all(&folder).expect("scratch folder");
     folder
 }
+
+/// The shipped session folders of `sessions/`, sorted.
+pub fn shipped_sessions() -> Vec<PathBuf> {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let mut sessions: Vec<PathBuf> = std::fs::read_dir(&folder)
+        .expect("sessions/ exists")
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|path| path.join("session.toml").is_file())
+        .collect();
+    sessions.sort();
+    sessions
+}
