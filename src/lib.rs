@@ -5,9 +5,11 @@
 //! [`model`] (shared types, parameters) <- [`roi`] (the 36 blocks, occupancy counting)
 //! <- [`planner`] (groups, the three stages, the timed trajectory) <- [`perception`] (HSI
 //! filter, detector, extrinsics) <- [`formats`]
-//! (files) <- `record` (Rerun logging, feature `record`) <- [`cli`] (commands). `roi` and
-//! `planner` do no I/O.
+//! (files) <- `record` (Rerun logging, feature `record`) <- `app` (the desktop window, feature
+//! `viewer`) and [`cli`] (commands). `roi` and `planner` do no I/O.
 
+#[cfg(feature = "viewer")]
+pub mod app;
 pub mod cli;
 pub mod formats;
 pub mod model;

@@ -1,15 +1,42 @@
-//! The `pushdrag` binary: parses the command line and dispatches to [`pushdrag::cli`].
+//! The `pushdrag` binary: parses the command line and dispatches to the desktop app
+//! ([`pushdrag::app`]) or a command ([`pushdrag::cli`]).
 
 use clap::Parser;
+use pushdrag::cli::{Cli, Command};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = pushdrag::cli::Cli::parse();
-    match pushdrag::cli::run(cli) {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        #[cfg(feature = "viewer")]
+        Some(Command::View(args)) => view(args),
+        #[cfg(feature = "viewer")]
+        None => view(cli.view),
+        #[cfg(not(feature = "viewer"))]
+        None => Err(
+            "no command given, and this build has no desktop app (feature `viewer`): \
+                     see `pushdrag --help`"
+                .to_owned(),
+        ),
+        Some(command) => pushdrag::cli::run(command).map_err(|e| e.to_string()),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("error: {error}");
             ExitCode::from(2)
         }
     }
+}
+
+#[cfg(feature = "viewer")]
+fn view(args: pushdrag::cli::ViewArgs) -> Result<(), String> {
+    pushdrag::app::run(pushdrag::app::ViewOptions {
+        path: args
+            .path
+            .unwrap_or_else(pushdrag::app::default_sessions_folder),
+        screenshot: args.screenshot,
+        window_size: args.window_size,
+    })
+    .map_err(|e| e.to_string())
 }

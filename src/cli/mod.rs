@@ -12,22 +12,63 @@ use crate::formats::mcap_bag::read_bag;
 use crate::formats::occupancy::read_occupancy;
 use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
 use crate::model::{BlockCounts, Cloud, ParamError, Params, TargetBox};
-use crate::planner;
-use crate::roi::{Roi, count_points_for_targets};
+use crate::perception::pipeline::{
+    FrameAnalysis, PlannedTarget, TargetSource, plan_targets, target_outside_cloud,
+};
 use clap::{Args, Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// pushdrag: plan and inspect push-and-drag obstacle separation for strawberry picking.
+/// Without a command, opens the desktop app (as `pushdrag view`).
 #[derive(Debug, Parser)]
 #[command(name = "pushdrag", version, about, long_about = None)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct Cli {
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
+    #[cfg(feature = "viewer")]
+    #[command(flatten)]
+    pub view: ViewArgs,
+}
+
+/// `pushdrag [view] [PATH]`: the desktop app.
+#[cfg(feature = "viewer")]
+#[derive(Debug, Clone, Args)]
+pub struct ViewArgs {
+    /// A session folder, a folder of sessions, or a cloud file (PCD, PLY, MCAP); default: the
+    /// bundled `sessions/` folder.
+    #[arg(value_name = "PATH")]
+    pub path: Option<PathBuf>,
+    /// Save a screenshot of the whole window once the data is shown, then exit.
+    #[arg(long, value_name = "OUT.png")]
+    pub screenshot: Option<PathBuf>,
+    /// The window's size in points.
+    #[arg(long, value_name = "WxH", default_value = "1400x900", value_parser = parse_window_size)]
+    pub window_size: [f32; 2],
+}
+
+#[cfg(feature = "viewer")]
+fn parse_window_size(text: &str) -> Result<[f32; 2], String> {
+    let (width, height) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{text}` is not WxH (e.g. 1400x900)"))?;
+    let parse = |part: &str| -> Result<f32, String> {
+        part.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|v| (200..=8192).contains(v))
+            .map(|v| v as f32)
+            .ok_or_else(|| format!("`{text}`: each side must be 200..=8192 pixels"))
+    };
+    Ok([parse(width)?, parse(height)?])
 }
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Open the desktop app: the Rerun viewer with the tuning panel (the default command).
+    #[cfg(feature = "viewer")]
+    View(ViewArgs),
     /// Plan the three stages for a target from its block occupancy or from a point cloud.
     Plan(PlanArgs),
     /// Describe a point cloud file (PCD, PLY, or an MCAP bag's topics and frames).
@@ -109,9 +150,11 @@ pub enum CliError {
     Output(std::io::Error),
 }
 
-/// Runs one parsed command line.
-pub fn run(cli: Cli) -> Result<(), CliError> {
-    let output = match cli.command {
+/// Runs one command (all but `view`, which `main` hands to the app).
+pub fn run(command: Command) -> Result<(), CliError> {
+    let output = match command {
+        #[cfg(feature = "viewer")]
+        Command::View(_) => String::new(),
         Command::Plan(args) => plan_command(&args)?,
         Command::Params(args) => effective_params(&args)?.to_toml_string(),
         Command::Info(args) => info::info(&args.file, args.topic.as_deref(), args.json)?,
@@ -174,7 +217,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
                 .map(|text| parse_target(text))
                 .collect::<Result<Vec<_>, _>>()?;
             let cloud = read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
-            plan_targets(&targets, Some(&cloud), None, &params)
+            plan_targets(&targets, Some(&cloud.positions), None, &params)
         }
         (None, Some(occupancy)) => {
             let input = read_occupancy(occupancy)?;
@@ -185,11 +228,11 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
         (None, None) => Vec::new(),
     };
     if let [only] = &planned[..] {
-        let report = only.report(&params);
+        let only = report(only, &params);
         return Ok(if args.json {
-            report.to_json()
+            only.to_json()
         } else {
-            report.to_text()
+            only.to_text()
         });
     }
     if args.json {
@@ -197,9 +240,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
             .iter()
             .enumerate()
             .map(|(index, entry)| {
-                entry
-                    .report(&params)
-                    .to_json_value_with_id(&(index + 1).to_string())
+                report(entry, &params).to_json_value_with_id(&(index + 1).to_string())
             })
             .collect();
         let mut text = serde_json::to_string_pretty(&serde_json::json!({ "targets": targets }))
@@ -214,7 +255,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
             format!(
                 "== target {}\n{}",
                 index + 1,
-                entry.report(&params).to_text()
+                report(entry, &params).to_text()
             )
         })
         .collect::<Vec<_>>()
@@ -242,7 +283,7 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
     if args.json {
         let targets: Vec<serde_json::Value> = kept
             .iter()
-            .map(|(id, planned)| planned.report(&params).to_json_value_with_id(id))
+            .map(|(id, planned)| report(planned, &params).to_json_value_with_id(id))
             .collect();
         let mut text = serde_json::to_string_pretty(
             &serde_json::json!({ "session": session.name, "targets": targets }),
@@ -255,29 +296,18 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
     for (id, planned) in kept {
         text.push_str(&format!(
             "\n== target {id}\n{}",
-            planned.report(&params).to_text()
+            report(planned, &params).to_text()
         ));
     }
     Ok(text)
 }
 
-/// A session's cloud in the RoI frame, what its HSI filter kept, and every target planned
-/// on the kept points.
-pub(crate) struct SessionAnalysis {
-    // Read by `record` only.
-    #[cfg_attr(not(feature = "record"), allow(dead_code))]
-    pub cloud_in_roi: Cloud,
-    #[cfg_attr(not(feature = "record"), allow(dead_code))]
-    pub filter: crate::perception::hsi::FilterResult,
-    pub targets: Vec<(String, PlannedTarget)>,
-}
-
-/// Reads a session's cloud, brings it into the RoI frame, filters it, checks its targets lie
-/// within it, and plans them.
+/// Reads a session's cloud, brings it into the RoI frame, checks its targets lie within it,
+/// filters it and plans its targets (the detector's berries when it lists none).
 pub(crate) fn analyse_session(
     session: &crate::formats::session::Session,
     params: &Params,
-) -> Result<SessionAnalysis, CliError> {
+) -> Result<FrameAnalysis, CliError> {
     let cloud_in_sensor = read_cloud(
         &session.cloud.path,
         session.cloud.frame,
@@ -289,70 +319,18 @@ pub(crate) fn analyse_session(
         }
         None => cloud_in_sensor,
     };
-    let filter = session.hsi_filter.apply(&cloud_in_roi);
-    let kept_cloud = Cloud {
-        positions: cloud_in_roi
-            .positions
-            .iter()
-            .zip(&filter.kept)
-            .filter(|(_, keep)| **keep)
-            .map(|(p, _)| *p)
-            .collect(),
-        ..Cloud::default()
-    };
-    if let Some((low, high)) = cloud_in_roi.bounds() {
-        for target in &session.targets {
-            let c = target.target.center;
-            let inside = (0..3).all(|a| c[a] >= f64::from(low[a]) && c[a] <= f64::from(high[a]));
-            if !inside {
-                return Err(FileError::new(
-                    &session.file(),
-                    format!(
-                        "target {}: centre ({:.3}, {:.3}, {:.3}) is outside the cloud's bounds \
-                         ({:.3}..{:.3}, {:.3}..{:.3}, {:.3}..{:.3})",
-                        target.id, c.x, c.y, c.z, low[0], high[0], low[1], high[1], low[2], high[2]
-                    ),
-                )
-                .into());
-            }
-        }
+    let source = session.target_source();
+    if let TargetSource::Given(targets) = &source
+        && let Some(message) = target_outside_cloud(&cloud_in_roi, targets)
+    {
+        return Err(FileError::new(&session.file(), message).into());
     }
-    // The session's targets (external detections) come first; without any, the built-in
-    // detector finds the ripe berries of the filtered cloud.
-    let targets: Vec<(String, TargetBox)> = if session.targets.is_empty() {
-        let filtered = Cloud {
-            positions: kept_cloud.positions.clone(),
-            colours: cloud_in_roi.colours.as_ref().map(|colours| {
-                colours
-                    .iter()
-                    .zip(&filter.kept)
-                    .filter(|(_, keep)| **keep)
-                    .map(|(c, _)| *c)
-                    .collect()
-            }),
-            ..Cloud::default()
-        };
-        crate::perception::detect::detect_ripe(
-            &filtered,
-            &crate::perception::detect::DetectParams::default(),
-        )
-        .into_iter()
-        .map(|berry| (berry.id, berry.target))
-        .collect()
-    } else {
-        session
-            .targets
-            .iter()
-            .map(|t| (t.id.clone(), t.target))
-            .collect()
-    };
-    let boxes: Vec<TargetBox> = targets.iter().map(|(_, t)| *t).collect();
-    let planned = plan_targets(&boxes, Some(&kept_cloud), None, params);
-    Ok(SessionAnalysis {
+    Ok(FrameAnalysis::new(
         cloud_in_roi,
-        filter,
-        targets: targets.into_iter().map(|(id, _)| id).zip(planned).collect(),
-    })
+        &session.hsi_filter,
+        source,
+        params,
+    ))
 }
 
 /// A session's parameters with the command line's: a `--params` file replaces them, `--set`
@@ -368,45 +346,14 @@ pub(crate) fn session_params(
     }
 }
 
-/// A target's RoI, block counts and plan.
-pub(crate) struct PlannedTarget {
-    pub roi: Roi,
-    pub counts: BlockCounts,
-    pub plan: planner::Plan,
-}
-
-impl PlannedTarget {
-    fn report<'a>(&'a self, params: &'a Params) -> plan_output::TargetReport<'a> {
-        plan_output::TargetReport {
-            roi: &self.roi,
-            counts: &self.counts,
-            params,
-            plan: &self.plan,
-        }
+/// The plan's report (JSON and text) of a planned target.
+fn report<'a>(planned: &'a PlannedTarget, params: &'a Params) -> plan_output::TargetReport<'a> {
+    plan_output::TargetReport {
+        roi: &planned.roi,
+        counts: &planned.counts,
+        params,
+        plan: &planned.plan,
     }
-}
-
-/// Plans each target: with `given` counts (an occupancy input), else counting all targets'
-/// blocks in `cloud` in one pass (no cloud: every block empty).
-pub(crate) fn plan_targets(
-    targets: &[TargetBox],
-    cloud: Option<&Cloud>,
-    given: Option<Vec<BlockCounts>>,
-    params: &Params,
-) -> Vec<PlannedTarget> {
-    let rois: Vec<Roi> = targets.iter().map(|&t| Roi::new(t, params)).collect();
-    let counts = match (given, cloud) {
-        (Some(counts), _) => counts,
-        (None, Some(cloud)) => count_points_for_targets(&rois, &cloud.positions),
-        (None, None) => vec![BlockCounts::default(); rois.len()],
-    };
-    rois.into_iter()
-        .zip(counts)
-        .map(|(roi, counts)| {
-            let plan = planner::plan(&roi, &counts, params);
-            PlannedTarget { roi, counts, plan }
-        })
-        .collect()
 }
 
 /// Parses `CX,CY,CZ,SX,SY,SZ`.

@@ -1,16 +1,16 @@
 //! `pushdrag record`: a complete Rerun recording of an analysis, written to an `.rrd` file.
 
-use super::{
-    CliError, ParamArgs, analyse_session, effective_params, parse_target, plan_targets,
-    session_params,
-};
+use super::{CliError, ParamArgs, analyse_session, effective_params, parse_target, session_params};
 use crate::formats::mcap_bag::read_bag;
 use crate::formats::occupancy::read_occupancy;
-use crate::formats::session::{Outcome, Session, SessionTarget};
+use crate::formats::session::{Session, SessionTarget};
 use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
 use crate::perception::hsi::{FilterResult, HsiFilter};
-use crate::record::{FrameRecord, RecordContext, TargetRecord, log_frame, send_blueprint};
+use crate::perception::pipeline::plan_targets;
+use crate::record::{
+    FrameRecord, RecordContext, TargetRecord, log_frame, outcome_markdown, send_blueprint,
+};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -159,7 +159,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             return Err(FileError::new(&session.file(), format!("no target `{missing}`")).into());
         }
         // The analysed targets: the session's, or the detector's when it lists none.
-        let chosen: Vec<&(String, super::PlannedTarget)> = analysis
+        let chosen: Vec<&(String, crate::perception::pipeline::PlannedTarget)> = analysis
             .targets
             .iter()
             .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
@@ -217,7 +217,12 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         send_blueprint(&rec, first_target.as_ref().map(|(id, c)| (id.as_str(), *c)))?;
         for (index, frame) in frames.iter().enumerate() {
             let boxes: Vec<TargetBox> = frame.targets.iter().map(|(_, t)| *t).collect();
-            let planned = plan_targets(&boxes, frame.cloud.as_ref(), frame.counts.clone(), &params);
+            let planned = plan_targets(
+                &boxes,
+                frame.cloud.as_ref().map(|c| c.positions.as_slice()),
+                frame.counts.clone(),
+                &params,
+            );
             let targets: Vec<TargetRecord<'_>> = frame
                 .targets
                 .iter()
@@ -266,28 +271,4 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         frames.len(),
         if frames.len() == 1 { "" } else { "s" }
     ))
-}
-
-/// A target's outcome labels as markdown lines, for its decision document.
-fn outcome_markdown(outcome: &Outcome) -> String {
-    let mut text = format!(
-        "- horizontal: {}\n- vertical: {}\n- drag: {}\n- whole: {}\n",
-        outcome.horizontal.as_str(),
-        outcome.vertical.as_str(),
-        outcome.drag.as_str(),
-        outcome.whole.as_str()
-    );
-    if !outcome.cause.is_empty() || !outcome.cause_tag.is_empty() {
-        text.push_str(&format!(
-            "- cause: {} (`{}`)\n",
-            outcome.cause, outcome.cause_tag
-        ));
-    }
-    if !outcome.note.is_empty() {
-        text.push_str(&format!("- note: {}\n", outcome.note));
-    }
-    if !outcome.by.is_empty() || !outcome.at.is_empty() {
-        text.push_str(&format!("- labelled by {} at {}\n", outcome.by, outcome.at));
-    }
-    text
 }

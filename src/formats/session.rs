@@ -30,6 +30,7 @@
 use super::FileError;
 use crate::model::{Params, TargetBox};
 use crate::perception::hsi::HsiFilter;
+use crate::perception::pipeline::TargetSource;
 use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
 
@@ -248,9 +249,14 @@ impl Session {
                 .as_table_like()
                 .ok_or_else(|| error(file, "`params` must be a table"))?;
             for (key, value) in table.iter() {
+                // The value alone: a trailing comment is decoration, not part of it.
                 let text = value
                     .as_value()
-                    .map(|v| v.to_string().trim().to_owned())
+                    .map(|v| {
+                        let mut bare = v.clone();
+                        bare.decor_mut().clear();
+                        bare.to_string().trim().to_owned()
+                    })
                     .unwrap_or_default();
                 params
                     .set(key, &text)
@@ -324,6 +330,21 @@ impl Session {
         })
     }
 
+    /// Where the frame's targets come from: the session's own (applied to every frame of a
+    /// bag: the camera stands still during a pick), else the built-in detector.
+    pub fn target_source(&self) -> TargetSource {
+        if self.targets.is_empty() {
+            TargetSource::Detector
+        } else {
+            TargetSource::Given(
+                self.targets
+                    .iter()
+                    .map(|t| (t.id.clone(), t.target))
+                    .collect(),
+            )
+        }
+    }
+
     /// The session file's path.
     pub fn file(&self) -> PathBuf {
         self.folder.join(SESSION_FILE)
@@ -381,6 +402,72 @@ impl Session {
             }
         }
         self.targets[index].outcome = Some(outcome.clone());
+        Ok(())
+    }
+
+    /// Records the parameters in the document's `[params]` table (saved by
+    /// [`Session::save`]): the keys that differ from the defaults, comments kept; keys back at
+    /// their default are removed.
+    pub fn set_params(&mut self, params: &Params) -> Result<(), FileError> {
+        let file = self.file();
+        params
+            .validate()
+            .map_err(|e| error(&file, format!("params: {e}")))?;
+        let defaults = Params::default();
+        let entry = self
+            .document
+            .entry("params")
+            .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
+        let table = entry
+            .as_table_like_mut()
+            .ok_or_else(|| error(&file, "`params` must be a table"))?;
+        for spec in crate::model::PARAM_SPECS {
+            let (Some(value), Some(default)) = (params.get(spec.key), defaults.get(spec.key))
+            else {
+                continue;
+            };
+            if value == default {
+                table.remove(spec.key);
+                continue;
+            }
+            let new_value = match value {
+                crate::model::ParamValue::Count(count) => toml_edit::Value::from(i64::from(count)),
+                crate::model::ParamValue::Positive(real) => toml_edit::Value::from(real),
+            };
+            match table
+                .get_mut(spec.key)
+                .and_then(toml_edit::Item::as_value_mut)
+            {
+                Some(existing) => {
+                    let decor = existing.decor().clone();
+                    *existing = new_value;
+                    *existing.decor_mut() = decor;
+                }
+                None => {
+                    table.insert(spec.key, toml_edit::Item::Value(new_value));
+                }
+            }
+        }
+        self.params = params.clone();
+        Ok(())
+    }
+
+    /// Records the HSI filter as the document's `[[hsi_filter.rule]]` tables (saved by
+    /// [`Session::save`]).
+    pub fn set_hsi_filter(&mut self, filter: &HsiFilter) -> Result<(), FileError> {
+        let file = self.file();
+        let text = toml::to_string(filter)
+            .map_err(|e| error(&file, format!("hsi_filter: cannot write: {e}")))?;
+        let rules: toml_edit::DocumentMut = text
+            .parse()
+            .map_err(|e| error(&file, format!("hsi_filter: cannot write: {e}")))?;
+        let mut table = toml_edit::Table::new();
+        for (key, item) in rules.iter() {
+            table.insert(key, item.clone());
+        }
+        self.document
+            .insert("hsi_filter", toml_edit::Item::Table(table));
+        self.hsi_filter = filter.clone();
         Ok(())
     }
 
@@ -499,6 +586,38 @@ whole = "failure"
         std::fs::create_dir_all(&folder).expect("folder");
         std::fs::write(folder.join("cloud.pcd"), b"placeholder").expect("cloud");
         folder
+    }
+
+    #[test]
+    fn parameters_and_filter_are_saved_and_read_back() {
+        let folder = folder("params");
+        std::fs::write(
+            folder.join(SESSION_FILE),
+            SESSION.replace("t_h = 5", "t_h = 5 # tuned in the field"),
+        )
+        .expect("write");
+        let mut session = Session::load(&folder).expect("loads");
+        let mut params = session.params.clone();
+        params.t_h = 6;
+        params.a_h = Params::default().a_h;
+        params.n_vp = 7;
+        session.set_params(&params).expect("valid");
+        let mut filter = HsiFilter::default();
+        filter.rules[0].intensity = Some([0.5, 1.0]);
+        session.set_hsi_filter(&filter).expect("writes");
+        session.save().expect("saves");
+        let text = std::fs::read_to_string(folder.join(SESSION_FILE)).expect("read");
+        assert!(text.contains("t_h = 6 # tuned in the field"), "{text}");
+        assert!(
+            !text.contains("a_h"),
+            "a key back at its default goes: {text}"
+        );
+        let reloaded = Session::load(&folder).expect("reloads");
+        assert_eq!(reloaded.params, params);
+        assert_eq!(reloaded.hsi_filter, filter);
+        assert_eq!(reloaded.targets[1].outcome, session.targets[1].outcome);
+        params.t_h = 9;
+        assert!(session.set_params(&params).is_err(), "t_h 9 is refused");
     }
 
     #[test]

@@ -1,9 +1,11 @@
 //! Perception: from a raw RGB-D cloud to targets and obstacle points, as in the paper's
 //! pipeline: HSI colour thresholding removes noise points ([`hsi`]), a detector finds ripe
 //! strawberries ([`detect`]), and extrinsics bring the cloud into the RoI frame
-//! ([`extrinsics`]). The block counting itself is [`crate::roi`].
+//! ([`extrinsics`]); [`pipeline`] runs the steps on one frame and redoes only those a change
+//! needs. The block counting itself is [`crate::roi`].
 
 pub mod detect;
 pub mod extrinsics;
 pub mod hsi;
+pub mod pipeline;
 pub mod synth;

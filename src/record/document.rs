@@ -1,6 +1,7 @@
 //! The decision document: everything a bug report needs, as markdown.
 
 use super::{RecordContext, TargetRecord};
+use crate::formats::session::Outcome;
 use crate::model::{BlockName, Cloud, Layer, PARAM_SPECS, ParamKind, Row, millimetres};
 use crate::perception::hsi::{FilterResult, HsiFilter};
 use std::fmt::Write;
@@ -203,4 +204,28 @@ fn notes(target: &TargetRecord<'_>, cloud: Option<&Cloud>, min_points: u32) -> V
         );
     }
     notes
+}
+
+/// A target's outcome labels as markdown lines, for its decision document.
+pub fn outcome_markdown(outcome: &Outcome) -> String {
+    let mut text = format!(
+        "- horizontal: {}\n- vertical: {}\n- drag: {}\n- whole: {}\n",
+        outcome.horizontal.as_str(),
+        outcome.vertical.as_str(),
+        outcome.drag.as_str(),
+        outcome.whole.as_str()
+    );
+    if !outcome.cause.is_empty() || !outcome.cause_tag.is_empty() {
+        text.push_str(&format!(
+            "- cause: {} (`{}`)\n",
+            outcome.cause, outcome.cause_tag
+        ));
+    }
+    if !outcome.note.is_empty() {
+        text.push_str(&format!("- note: {}\n", outcome.note));
+    }
+    if !outcome.by.is_empty() || !outcome.at.is_empty() {
+        text.push_str(&format!("- labelled by {} at {}\n", outcome.by, outcome.at));
+    }
+    text
 }

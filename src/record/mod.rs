@@ -15,7 +15,8 @@
 //!   (seconds, at least 30 samples a second and every waypoint); `targets/{id}/trail`: the path
 //!   travelled so far;
 //! - `targets/{id}/decision`: a markdown document with the stages, reasons, counts grids,
-//!   waypoints and parameters.
+//!   waypoints and parameters;
+//! - `targets/{id}/highlight`: in the app, the block under the pointer in the panel's grids.
 //!
 //! Everything of a frame is logged at `pick` = 0 (and `frame` = N for bags), so it shows
 //! whichever of the two timelines is selected.
@@ -23,7 +24,7 @@
 mod document;
 mod gripper;
 
-pub use document::decision_markdown;
+pub use document::{decision_markdown, outcome_markdown};
 
 use crate::model::{BlockCounts, BlockName, Cloud, Layer, Params};
 use crate::perception::hsi::{FilterResult, HsiFilter};
@@ -155,8 +156,21 @@ pub fn log_cloud(
                 .with_radii([0.0008]),
         )?;
     }
-    // A point is an obstacle of a target when it lies in one of that target's occupied
-    // blocks (and so not in the target's own box).
+    log_obstacles(rec, frame, cloud, targets, params, kept)
+}
+
+/// Logs `cloud/obstacles`: the (kept) points that lie in an occupied block of any target, and
+/// so not in a target's own box. What changes when the blocks move or `min_points` changes.
+pub fn log_obstacles(
+    rec: &RecordingStream,
+    frame: Option<i64>,
+    cloud: &Cloud,
+    targets: &[TargetRecord<'_>],
+    params: &Params,
+    kept: Option<&[bool]>,
+) -> Result<(), RecordError> {
+    set_frame_time(rec, frame);
+    let is_kept = |index: usize| kept.is_none_or(|kept| kept.get(index).copied().unwrap_or(true));
     let occupied_blocks: Vec<Vec<crate::roi::Block>> = targets
         .iter()
         .map(|target| {
@@ -269,6 +283,20 @@ pub fn log_plan(
     target: &TargetRecord<'_>,
     params: &Params,
 ) -> Result<(), RecordError> {
+    log_plan_over(rec, frame, target, params, &[]).map(|_| ())
+}
+
+/// [`log_plan`] over an earlier plan of the same target, whose gripper and trail samples
+/// were at `earlier_times`: those after this plan's end get this plan's last pose, so no
+/// sample of a longer earlier plan outlives it on the `pick` timeline. Returns the times of
+/// the samples logged (for the next plan over this one).
+pub fn log_plan_over(
+    rec: &RecordingStream,
+    frame: Option<i64>,
+    target: &TargetRecord<'_>,
+    params: &Params,
+    earlier_times: &[f64],
+) -> Result<Vec<f64>, RecordError> {
     set_frame_time(rec, frame);
     let base = format!("targets/{}", target.id);
     let plan = target.plan;
@@ -320,7 +348,16 @@ pub fn log_plan(
     let gripper_mesh = gripper::mesh(params);
     rec.log(format!("{base}/gripper"), &gripper_mesh)?;
     // The poses and the growing trail go out as columns: one chunk each, however long the pick.
-    let samples = gripper::samples(plan, PICK_SAMPLES_PER_SECOND);
+    let mut samples = gripper::samples(plan, PICK_SAMPLES_PER_SECOND);
+    if let Some(&(last_time, last_pose)) = samples.last() {
+        samples.extend(
+            earlier_times
+                .iter()
+                .filter(|&&t| t > last_time)
+                .map(|&t| (t, last_pose)),
+        );
+    }
+    let sample_times: Vec<f64> = samples.iter().map(|&(t, _)| t).collect();
     let translations: Vec<[f32; 3]> = samples.iter().map(|&(_, p)| point(p)).collect();
     let trails: Vec<rerun::components::LineStrip3D> = (1..=translations.len())
         .map(|length| {
@@ -357,6 +394,44 @@ pub fn log_plan(
             .with_colors([colour([250, 220, 40])])
             .with_radii([0.0008]),
     )?;
+    Ok(sample_times)
+}
+
+/// The entity path of a target's highlighted block (the app's hover).
+pub fn highlight_path(target_id: &str) -> String {
+    format!("targets/{target_id}/highlight")
+}
+
+/// Draws `block` of a target as a bright outline over its block, or clears the outline.
+pub fn log_highlight(
+    rec: &RecordingStream,
+    frame: Option<i64>,
+    target: &TargetRecord<'_>,
+    block: Option<(Layer, BlockName)>,
+) -> Result<(), RecordError> {
+    set_frame_time(rec, frame);
+    let path = highlight_path(target.id);
+    match block {
+        Some((layer, name)) => {
+            let block = target.roi.block(layer, name);
+            let half_size = (block.max - block.min) / 2.0;
+            rec.log(
+                path,
+                &rerun::Boxes3D::from_centers_and_half_sizes(
+                    [point(block.center())],
+                    [[half_size.x as f32, half_size.y as f32, half_size.z as f32]],
+                )
+                .with_colors([colour([255, 240, 0])])
+                .with_radii([0.0009])
+                .with_labels([format!(
+                    "layer {} {name} {}",
+                    layer.number(),
+                    target.counts.get(layer, name)
+                )]),
+            )?;
+        }
+        None => rec.log(path, &rerun::Clear::flat())?,
+    }
     Ok(())
 }
 
@@ -408,9 +483,19 @@ pub fn send_blueprint(
     rec: &RecordingStream,
     first_target: Option<(&str, nalgebra::Point3<f64>)>,
 ) -> Result<(), RecordError> {
+    send_blueprint_with_panels(rec, first_target, true)
+}
+
+/// [`send_blueprint`], with the viewer's blueprint and selection panels shown or collapsed
+/// (the app collapses them: its own panel sits beside the view).
+pub fn send_blueprint_with_panels(
+    rec: &RecordingStream,
+    first_target: Option<(&str, nalgebra::Point3<f64>)>,
+    side_panels: bool,
+) -> Result<(), RecordError> {
     use rerun::blueprint::{
-        Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial3DView, TextDocumentView,
-        TimePanel,
+        Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
+        Spatial3DView, TextDocumentView, TimePanel, components::PanelState,
     };
     // The points the HSI filter dropped are left out of the view (add them back in the
     // viewer's blueprint panel).
@@ -432,8 +517,13 @@ pub fn send_blueprint(
     } else {
         vec![1.0]
     };
-    let blueprint = Blueprint::new(Horizontal::new(contents).with_column_shares(shares))
+    let mut blueprint = Blueprint::new(Horizontal::new(contents).with_column_shares(shares))
         .with_time_panel(TimePanel::new().with_timeline(PICK_TIMELINE));
+    if !side_panels {
+        blueprint = blueprint
+            .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+            .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed));
+    }
     let activation = BlueprintActivation {
         make_active: true,
         make_default: true,

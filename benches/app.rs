@@ -1,0 +1,105 @@
+//! The app's latency on a D435-sized frame (407,040 points with rgb) with 3 targets: from a
+//! parameter change in the panel to the new plan handed to the viewer (the log messages
+//! flushed into the viewer's channel, as the window feeds it). A threshold (`t_h`) re-plans;
+//! a geometry change (`block_margin`) recounts. Goals: 5 ms and 20 ms.
+
+mod common;
+
+use common::{d435_sized_coloured_cloud, target_at};
+use criterion::{Criterion, criterion_group, criterion_main};
+use pushdrag::app::workbench::{Feed, Workbench};
+use pushdrag::model::{ParamValue, Params};
+use pushdrag::perception::pipeline::TargetSource;
+use rerun::external::re_log_channel::{self, LogSource};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+fn workbench() -> (Workbench, re_log_channel::LogReceiver) {
+    // The window's feed: every message into the channel the viewer reads.
+    let (sender, receiver) = re_log_channel::log_channel(LogSource::Sdk);
+    let feed: Feed = Arc::new(move |messages| {
+        for message in messages {
+            let _ = sender.send(message.clone().into());
+        }
+    });
+    let mut workbench = Workbench::new(feed);
+    let targets = [(300.0, 200.0), (424.0, 240.0), (560.0, 300.0)]
+        .into_iter()
+        .enumerate()
+        .map(|(index, (u, v))| ((index + 1).to_string(), target_at(u, v)))
+        .collect();
+    workbench.open_frame(
+        "benchmark",
+        d435_sized_coloured_cloud(),
+        TargetSource::Given(targets),
+        Params::default(),
+    );
+    (workbench, receiver)
+}
+
+/// Times `change(n)` for the next `iterations` values of the running count `n` (so each
+/// change is a real one); the viewer's channel is drained outside the timing.
+fn time_changes(
+    workbench: &mut Workbench,
+    receiver: &re_log_channel::LogReceiver,
+    changes: &mut u64,
+    iterations: u64,
+    mut change: impl FnMut(&mut Workbench, u64),
+) -> Duration {
+    let mut total = Duration::ZERO;
+    for _ in 0..iterations {
+        *changes += 1;
+        let started = Instant::now();
+        change(workbench, *changes);
+        total += started.elapsed();
+        while receiver.try_recv().is_ok() {}
+    }
+    total
+}
+
+fn latency(c: &mut Criterion) {
+    let (mut workbench, receiver) = workbench();
+    while receiver.try_recv().is_ok() {}
+    let mut changes = 0;
+    let mut group = c.benchmark_group("app change to viewer, 407,040 points, 3 targets");
+    group.bench_function("threshold t_h (re-plan)", |b| {
+        b.iter_custom(|iterations| {
+            time_changes(
+                &mut workbench,
+                &receiver,
+                &mut changes,
+                iterations,
+                |workbench, i| {
+                    let t_h = if i % 2 == 0 { 6 } else { 4 };
+                    workbench
+                        .set_param("t_h", ParamValue::Count(t_h))
+                        .expect("valid");
+                },
+            )
+        });
+    });
+    group.bench_function("geometry block_margin (recount)", |b| {
+        b.iter_custom(|iterations| {
+            time_changes(
+                &mut workbench,
+                &receiver,
+                &mut changes,
+                iterations,
+                |workbench, i| {
+                    let margin = if i % 2 == 0 { 0.006 } else { 0.005 };
+                    workbench
+                        .set_param("block_margin", ParamValue::Positive(margin))
+                        .expect("valid");
+                },
+            )
+        });
+    });
+    group.finish();
+    println!(
+        "last change: {:?}",
+        workbench.last_update.as_ref().map(|u| (u.what, u.elapsed))
+    );
+}
+
+criterion_group!(benches, latency);
+criterion_main!(benches);

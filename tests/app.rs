@@ -1,0 +1,363 @@
+//! The desktop app's behaviour, driven through its state (no window): what a change re-plans
+//! and re-logs, labels kept on disk across a session switch, bad files dropped on the
+//! window, playback commands and bug reports.
+#![cfg(feature = "viewer")]
+
+mod common;
+
+use pushdrag::app::workbench::{EntryKind, ViewerCommand, Workbench};
+use pushdrag::formats::session::{Outcome, Session, StageOutcome};
+use pushdrag::model::ParamValue;
+use pushdrag::planner::Stage;
+use rerun::log::{Chunk, LogMsg};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// A workbench whose viewer feed records the entity paths of every chunk it is handed.
+fn workbench() -> (Workbench, Arc<Mutex<Vec<String>>>) {
+    let logged = Arc::new(Mutex::new(Vec::new()));
+    let sink = logged.clone();
+    let feed: pushdrag::app::workbench::Feed = Arc::new(move |messages: &[LogMsg]| {
+        let mut paths = sink.lock().expect("not poisoned");
+        for message in messages {
+            if let LogMsg::ArrowMsg(store_id, arrow_msg) = message
+                && store_id.is_recording()
+            {
+                let chunk = Chunk::from_arrow_msg(arrow_msg).expect("a chunk");
+                paths.push(chunk.entity_path().to_string());
+            }
+        }
+    });
+    (Workbench::new(feed), logged)
+}
+
+fn take(logged: &Arc<Mutex<Vec<String>>>) -> Vec<String> {
+    std::mem::take(&mut *logged.lock().expect("not poisoned"))
+}
+
+/// Copies shipped sessions into a scratch folder, so tests may label them.
+fn copy_sessions(test: &str, names: &[&str]) -> PathBuf {
+    let folder = common::scratch(test);
+    for name in names {
+        let from = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("sessions")
+            .join(name);
+        let to = folder.join(name);
+        std::fs::create_dir_all(&to).expect("folder");
+        for file in std::fs::read_dir(&from).expect("a shipped session") {
+            let file = file.expect("an entry").path();
+            std::fs::copy(&file, to.join(file.file_name().expect("a name"))).expect("copied");
+        }
+    }
+    folder
+}
+
+fn loaded(workbench: &mut Workbench) {
+    assert!(
+        workbench.wait_for_load(Duration::from_secs(120)),
+        "loads in time"
+    );
+    let errors: Vec<_> = workbench.messages.iter().filter(|m| m.is_error).collect();
+    assert!(errors.is_empty(), "{errors:?}");
+}
+
+fn stage1(workbench: &Workbench) -> &'static str {
+    let view = workbench.view.as_ref().expect("a view");
+    view.target()
+        .expect("a target")
+        .1
+        .plan
+        .horizontal
+        .strategy
+        .as_str()
+}
+
+#[test]
+fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
+    let folder = copy_sessions("app-threshold", &["fig4a-single-push"]);
+    let (mut workbench, logged) = workbench();
+    workbench.open_path(&folder.join("fig4a-single-push"));
+    loaded(&mut workbench);
+    let first = take(&logged);
+    assert!(
+        first.iter().any(|p| p == "/cloud"),
+        "the cloud is logged on open"
+    );
+    assert_eq!(stage1(&workbench), "single");
+    let counts_before = workbench.view.as_ref().expect("a view").analysis.targets[0]
+        .1
+        .counts;
+
+    workbench
+        .set_param("t_h", ParamValue::Count(6))
+        .expect("t_h 6 is valid");
+    assert_eq!(stage1(&workbench), "zigzag", "five free blocks < t_h 6");
+    let relogged = take(&logged);
+    assert!(
+        relogged.iter().any(|p| p == "/targets/1/plan/stage1"),
+        "the plan is re-logged: {relogged:?}"
+    );
+    assert!(relogged.iter().any(|p| p == "/targets/1/decision"));
+    assert!(
+        !relogged.iter().any(|p| p.starts_with("/cloud")),
+        "the cloud is not re-sent: {relogged:?}"
+    );
+    assert!(
+        !relogged.iter().any(|p| p.contains("/roi/")),
+        "the blocks did not change"
+    );
+    let view = workbench.view.as_ref().expect("a view");
+    assert_eq!(
+        view.analysis.targets[0].1.counts, counts_before,
+        "no recount"
+    );
+    assert_eq!(workbench.changed_keys(), vec!["t_h"]);
+    assert_eq!(
+        workbench.last_update.as_ref().map(|u| u.what),
+        Some("re-planned")
+    );
+
+    // A geometry change recounts: the blocks and the obstacle points, still not the cloud.
+    workbench
+        .set_param("block_margin", ParamValue::Positive(0.012))
+        .expect("valid");
+    let relogged = take(&logged);
+    assert!(relogged.iter().any(|p| p == "/targets/1/roi/layer4/R_C"));
+    assert!(relogged.iter().any(|p| p == "/cloud/obstacles"));
+    assert!(!relogged.iter().any(|p| p == "/cloud"));
+    assert_ne!(
+        workbench.view.as_ref().expect("a view").analysis.targets[0]
+            .1
+            .counts,
+        counts_before,
+        "recounted"
+    );
+
+    // Out of range: refused, nothing changes.
+    assert!(workbench.set_param("t_h", ParamValue::Count(9)).is_err());
+    assert_eq!(stage1(&workbench), "zigzag");
+
+    // Revert: back to the saved values, the saved decision.
+    workbench.reset_all(false);
+    assert_eq!(stage1(&workbench), "single");
+    assert!(workbench.changed_keys().is_empty());
+}
+
+#[test]
+fn saved_parameters_reach_the_session_file() {
+    let folder = copy_sessions("app-save-params", &["fig4a-single-push"]);
+    let (mut workbench, _logged) = workbench();
+    workbench.open_path(&folder.join("fig4a-single-push"));
+    loaded(&mut workbench);
+    workbench
+        .set_param("a_h", ParamValue::Positive(0.025))
+        .expect("valid");
+    workbench.save_params();
+    assert!(workbench.changed_keys().is_empty());
+    let session = Session::load(&folder.join("fig4a-single-push")).expect("loads");
+    assert_eq!(session.params.a_h, 0.025);
+}
+
+#[test]
+fn an_outcome_edit_is_on_disk_after_switching_session() {
+    let folder = copy_sessions("app-outcome", &["fig4a-single-push", "fig8a-drag"]);
+    let (mut workbench, _logged) = workbench();
+    workbench.open_path(&folder);
+    loaded(&mut workbench);
+    assert_eq!(workbench.entries.len(), 2);
+    assert_eq!(workbench.entries[0].name, "fig4a-single-push");
+    let outcome = Outcome {
+        horizontal: StageOutcome::Success,
+        vertical: StageOutcome::Failure,
+        whole: StageOutcome::Failure,
+        cause_tag: "leaf-captured".to_owned(),
+        note: "a leaf went up with the berry".to_owned(),
+        ..Outcome::default()
+    };
+    workbench.set_outcome("1", outcome.clone());
+    assert_eq!(
+        workbench.entries[0].badges[0].1,
+        [
+            StageOutcome::Success,
+            StageOutcome::Failure,
+            StageOutcome::Unknown,
+            StageOutcome::Failure
+        ],
+        "the list's badge follows"
+    );
+    workbench.next();
+    loaded(&mut workbench);
+    assert_eq!(workbench.view.as_ref().expect("a view").title, "fig8a-drag");
+
+    let on_disk = Session::load(&folder.join("fig4a-single-push")).expect("loads");
+    let saved = on_disk.targets[0].outcome.clone().expect("an outcome");
+    assert_eq!(
+        (saved.horizontal, saved.vertical, saved.whole),
+        (outcome.horizontal, outcome.vertical, outcome.whole)
+    );
+    assert_eq!(saved.note, outcome.note);
+    assert_eq!(saved.cause_tag, "leaf-captured");
+    assert!(
+        saved.at.ends_with('Z') && saved.at.len() == 20,
+        "{}",
+        saved.at
+    );
+
+    // Back again: the label is shown as saved.
+    workbench.previous();
+    loaded(&mut workbench);
+    let view = workbench.view.as_ref().expect("a view");
+    assert_eq!(view.outcome("1").note, outcome.note);
+}
+
+#[test]
+fn a_malformed_dropped_file_shows_an_error_and_keeps_the_view() {
+    let folder = copy_sessions("app-dropped", &["fig8a-drag"]);
+    let (mut workbench, _logged) = workbench();
+    workbench.open_path(&folder.join("fig8a-drag"));
+    loaded(&mut workbench);
+
+    let broken = folder.join("broken.pcd");
+    std::fs::write(&broken, b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4\n").expect("written");
+    workbench.open_dropped(&broken);
+    assert!(workbench.wait_for_load(Duration::from_secs(30)));
+    let error = workbench
+        .messages
+        .iter()
+        .find(|m| m.is_error)
+        .expect("an error in the panel");
+    assert!(error.text.starts_with("error: "), "{}", error.text);
+    assert!(error.text.contains("broken.pcd"), "{}", error.text);
+    let view = workbench.view.as_ref().expect("the view stays");
+    assert_eq!(view.title, "fig8a-drag");
+    let entry = workbench
+        .entries
+        .iter()
+        .find(|e| e.path == broken)
+        .expect("listed");
+    assert_eq!(entry.kind, EntryKind::Cloud);
+    assert!(entry.problem.is_some(), "marked in the list");
+    assert_eq!(
+        workbench.current,
+        Some(0),
+        "the list points at what is shown"
+    );
+
+    // A path that is nothing at all.
+    workbench.open_dropped(&folder.join("no-such-file.ply"));
+    assert!(
+        workbench
+            .messages
+            .last()
+            .is_some_and(|m| m.is_error && m.text.contains("no-such-file.ply"))
+    );
+    // And the app still works.
+    workbench
+        .set_param("t_h", ParamValue::Count(2))
+        .expect("valid");
+}
+
+#[test]
+fn playback_and_hover_and_report() {
+    let folder = copy_sessions("app-playback", &["fig8a-drag"]);
+    let (mut workbench, logged) = workbench();
+    workbench.reports_folder = folder.join("reports");
+    workbench.open_path(&folder.join("fig8a-drag"));
+    loaded(&mut workbench);
+    take(&logged);
+
+    workbench.play();
+    workbench.seek_stage(Stage::Drag);
+    let commands = workbench.take_viewer_commands();
+    assert!(matches!(
+        commands[0],
+        ViewerCommand::Play { from, .. } if from == 0.0
+    ));
+    let view = workbench.view.as_ref().expect("a view");
+    let drag_start = view
+        .stage_starts()
+        .iter()
+        .find(|(stage, _)| *stage == Stage::Drag)
+        .map(|&(_, t)| t)
+        .expect("fig8a drags");
+    assert_eq!(
+        commands[1],
+        ViewerCommand::Seek {
+            seconds: drag_start
+        }
+    );
+    assert!(drag_start > 0.0);
+
+    workbench.hover(Some((
+        pushdrag::model::Layer::Above,
+        pushdrag::model::BlockName::L_F,
+    )));
+    assert_eq!(take(&logged), vec!["/targets/1/highlight".to_owned()]);
+    workbench.hover(Some((
+        pushdrag::model::Layer::Above,
+        pushdrag::model::BlockName::L_F,
+    )));
+    assert!(take(&logged).is_empty(), "the same block is not re-logged");
+    workbench.hover(None);
+    assert_eq!(take(&logged), vec!["/targets/1/highlight".to_owned()]);
+
+    let report = workbench.write_report().expect("a report");
+    assert!(report.starts_with(folder.join("reports")));
+    let name = report.file_name().expect("a name").to_string_lossy();
+    assert!(
+        name.starts_with("fig8a-drag-") && name.ends_with("Z.rrd"),
+        "{name}"
+    );
+    if let Some(keep) = std::env::var_os("PUSHDRAG_KEEP_REPORT") {
+        // For `.ci/run`, which has the official rerun CLI verify it.
+        std::fs::copy(&report, keep).expect("kept");
+    }
+    let bytes = std::fs::read(&report).expect("written");
+    let messages: Vec<LogMsg> =
+        rerun::external::re_log_encoding::DecoderApp::decode_eager(&bytes[..])
+            .expect("an rrd stream")
+            .collect::<Result<_, _>>()
+            .expect("decodes");
+    let mut paths = Vec::new();
+    let mut report_text = String::new();
+    for message in &messages {
+        if let LogMsg::ArrowMsg(store_id, arrow_msg) = message
+            && store_id.is_recording()
+        {
+            let chunk = Chunk::from_arrow_msg(arrow_msg).expect("a chunk");
+            paths.push(chunk.entity_path().to_string());
+            if chunk.entity_path().to_string() == "/report" {
+                let component = rerun::TextDocument::descriptor_text().component;
+                for texts in chunk.iter_component::<rerun::components::Text>(component) {
+                    for text in texts.iter() {
+                        report_text.push_str(text.as_str());
+                    }
+                }
+            }
+        }
+    }
+    for expected in [
+        "/cloud",
+        "/targets/1/plan/stage3",
+        "/targets/1/decision",
+        "/report",
+    ] {
+        assert!(
+            paths.iter().any(|p| p == expected),
+            "{expected} in {paths:?}"
+        );
+    }
+    assert!(
+        report_text.contains(&format!("pushdrag {}", env!("CARGO_PKG_VERSION"))),
+        "{report_text}"
+    );
+    assert!(
+        report_text.contains("t_h = 4"),
+        "the parameters: {report_text}"
+    );
+    assert!(
+        report_text.contains("**drag**"),
+        "the decisions: {report_text}"
+    );
+}

@@ -1,0 +1,107 @@
+//! The real window: `pushdrag view SESSION --screenshot OUT.png` under Xvfb (Mesa's lavapipe
+//! renders the 3D view), for the paper's three cases and a scene without obstacles, and
+//! checks of the pictures: the size asked for, the panel drawn at the left, and the occupied
+//! blocks in the 3D view. Needs `xvfb-run` and a Vulkan driver, so it is ignored by default;
+//! `.ci/run` runs it (`cargo test --test app_window -- --ignored`). Set
+//! `PUSHDRAG_SCREENSHOTS=DIR` to keep the pictures.
+#![cfg(feature = "viewer")]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const WIDTH: u32 = 1400;
+const HEIGHT: u32 = 900;
+/// The panel's default width in points; the 3D view starts right of it.
+const PANEL_WIDTH: u32 = 390;
+
+fn screenshot(session: &str, folder: &Path) -> image::RgbaImage {
+    let out = folder.join(format!("{session}.png"));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("sessions")
+        .join(session);
+    let output = Command::new("xvfb-run")
+        .args(["-a", "-s", &format!("-screen 0 {WIDTH}x{HEIGHT}x24")])
+        .arg(env!("CARGO_BIN_EXE_pushdrag"))
+        .arg("view")
+        .arg(&path)
+        .arg("--screenshot")
+        .arg(&out)
+        .args(["--window-size", &format!("{WIDTH}x{HEIGHT}")])
+        .output()
+        .expect("xvfb-run runs (apt install xvfb)");
+    assert!(
+        output.status.success(),
+        "{session}: {}\n{}",
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    image::open(&out).expect("a PNG").to_rgba8()
+}
+
+/// Pixels of `image` in the rectangle that satisfy `test`.
+fn count(
+    image: &image::RgbaImage,
+    (x0, x1): (u32, u32),
+    (y0, y1): (u32, u32),
+    test: impl Fn([u8; 4]) -> bool,
+) -> usize {
+    (x0..x1)
+        .flat_map(|x| (y0..y1).map(move |y| (x, y)))
+        .filter(|&(x, y)| test(image.get_pixel(x, y).0))
+        .count()
+}
+
+/// The red of the occupied blocks (and of the fruit, which the obstacle-free scene has too).
+fn is_block_red([r, g, b, _]: [u8; 4]) -> bool {
+    r > 110 && u16::from(r) > 2 * u16::from(g) && u16::from(r) > 2 * u16::from(b)
+}
+
+#[test]
+#[ignore = "needs xvfb-run and a Vulkan driver: .ci/run runs it"]
+fn the_window_shows_the_panel_and_the_occupied_blocks() {
+    let folder = match std::env::var_os("PUSHDRAG_SCREENSHOTS") {
+        Some(folder) => {
+            std::fs::create_dir_all(&folder).expect("the screenshot folder");
+            PathBuf::from(folder)
+        }
+        None => common::scratch("app-window"),
+    };
+    let free = screenshot("isolated-berry", &folder);
+    let view_area = ((PANEL_WIDTH + 30, 1100), (60, 650));
+    let red_without_obstacles = count(&free, view_area.0, view_area.1, is_block_red);
+    for session in ["fig8a-drag", "fig4a-single-push", "fig8b-zigzag"] {
+        let image = screenshot(session, &folder);
+        assert_eq!(image.dimensions(), (WIDTH, HEIGHT), "{session}");
+        // The panel: a dark background with text on it, and its 3x3 grids' occupied cells.
+        let panel = ((0, PANEL_WIDTH - 10), (0, HEIGHT));
+        let dark = count(&image, panel.0, panel.1, |[r, g, b, _]| {
+            r < 40 && g < 40 && b < 40
+        });
+        let text = count(&image, panel.0, panel.1, |[r, g, b, _]| {
+            u16::from(r) + u16::from(g) + u16::from(b) > 500
+        });
+        let area = ((PANEL_WIDTH - 10) * HEIGHT) as usize;
+        assert!(
+            dark > area / 2,
+            "{session}: the panel's background ({dark} of {area})"
+        );
+        assert!(
+            text > 2_000,
+            "{session}: the panel's text ({text} bright pixels)"
+        );
+        let grid_cells = count(&image, panel.0, panel.1, is_block_red);
+        assert!(
+            grid_cells > 1_000,
+            "{session}: occupied grid cells ({grid_cells})"
+        );
+        // The 3D view: the occupied blocks add much red to the fruit's.
+        let red = count(&image, view_area.0, view_area.1, is_block_red);
+        assert!(
+            red > 10_000 && red > 3 * red_without_obstacles,
+            "{session}: {red} red pixels in the 3D view, {red_without_obstacles} without \
+             obstacles"
+        );
+    }
+}
