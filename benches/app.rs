@@ -1,7 +1,8 @@
 //! The app's latency on a D435-sized frame (407,040 points with rgb) with 3 targets: from a
 //! parameter change in the panel to the new plan handed to the viewer (the log messages
 //! flushed into the viewer's channel, as the window feeds it). A threshold (`t_h`) re-plans;
-//! a geometry change (`block_margin`) recounts. Goals: 5 ms and 20 ms.
+//! a geometry change (`block_margin`) recounts. Goals: 5 ms and 20 ms. An HSI filter change
+//! (refilter, recount, the cloud re-sent) is measured too.
 
 mod common;
 
@@ -90,6 +91,21 @@ fn latency(c: &mut Criterion) {
                     workbench
                         .set_param("block_margin", ParamValue::Positive(margin))
                         .expect("valid");
+                },
+            )
+        });
+    });
+    group.bench_function("HSI filter (refilter, recount, re-send the cloud)", |b| {
+        b.iter_custom(|iterations| {
+            time_changes(
+                &mut workbench,
+                &receiver,
+                &mut changes,
+                iterations,
+                |workbench, i| {
+                    let mut filter = pushdrag::perception::hsi::HsiFilter::default();
+                    filter.rules[0].intensity = Some([if i % 2 == 0 { 0.5 } else { 0.45 }, 1.0]);
+                    workbench.set_filter(filter);
                 },
             )
         });

@@ -189,6 +189,11 @@ fn an_outcome_edit_is_on_disk_after_switching_session() {
     workbench.next();
     loaded(&mut workbench);
     assert_eq!(workbench.view.as_ref().expect("a view").title, "fig8a-drag");
+    // A session opened alone lists its siblings, itself selected.
+    let (mut alone, _) = self::workbench();
+    alone.open_path(&folder.join("fig8a-drag"));
+    assert_eq!(alone.entries.len(), 2);
+    assert_eq!(alone.current, Some(1));
 
     let on_disk = Session::load(&folder.join("fig4a-single-push")).expect("loads");
     let saved = on_disk.targets[0].outcome.clone().expect("an outcome");

@@ -465,7 +465,11 @@ fn playback(ui: &mut egui::Ui, workbench: &mut Workbench) {
                     if ui.button("⏸ pause").clicked() {
                         workbench.pause();
                     }
-                } else if ui.button("▶ play").clicked() {
+                } else if ui
+                    .button("▶ play")
+                    .on_hover_text("from the start of the pick, or of the stage last jumped to")
+                    .clicked()
+                {
                     workbench.play();
                 }
                 for stage in [Stage::Horizontal, Stage::Vertical, Stage::Drag] {

@@ -78,6 +78,8 @@ pub struct Update {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Playback {
     pub playing: bool,
+    /// Where play starts: the start of the pick, or of the stage last jumped to.
+    pub from: f64,
     pub speed: f32,
     pub looping: bool,
 }
@@ -440,6 +442,7 @@ impl Workbench {
             messages: Vec::new(),
             playback: Playback {
                 playing: false,
+                from: 0.0,
                 speed: 1.0,
                 looping: true,
             },
@@ -484,12 +487,33 @@ impl Workbench {
     /// Opens a session, a folder of sessions or a cloud file (dropped, chosen in the dialog,
     /// or given on the command line) and starts loading its first entry. A path that cannot
     /// be opened leaves everything as it was and says why.
+    /// A session folder among others is opened with its siblings listed (next and previous
+    /// walk through them).
     pub fn open_path(&mut self, path: &Path) {
-        match entries_of(path) {
-            Ok(entries) => {
+        let folder = if path.file_name().is_some_and(|n| n == SESSION_FILE) {
+            path.parent().unwrap_or(Path::new("."))
+        } else {
+            path
+        };
+        let siblings = is_session_folder(folder)
+            .then(|| folder.canonicalize().ok())
+            .flatten()
+            .and_then(|folder| {
+                let entries = entries_of(folder.parent()?).ok()?;
+                let index = entries
+                    .iter()
+                    .position(|e| e.path.canonicalize().ok().as_ref() == Some(&folder))?;
+                Some((entries, index))
+            });
+        let opened = match siblings {
+            Some(found) => Ok(found),
+            None => entries_of(path).map(|entries| (entries, 0)),
+        };
+        match opened {
+            Ok((entries, index)) => {
                 self.entries = entries;
                 self.current = None;
-                self.select(0);
+                self.select(index);
             }
             Err(error) => self.error(format!("error: {error}")),
         }
@@ -717,6 +741,8 @@ impl Workbench {
         if let Some(entry) = self.entries.get_mut(frame.entry) {
             entry.problem = None;
         }
+        self.last_update = None;
+        self.playback.from = 0.0;
         let LoadedFrame {
             entry,
             session,
@@ -995,10 +1021,11 @@ impl Workbench {
         }
     }
 
+    /// Plays the pick from the stage last jumped to (else from its start).
     pub fn play(&mut self) {
         self.playback.playing = true;
         self.commands.push(ViewerCommand::Play {
-            from: 0.0,
+            from: self.playback.from,
             speed: self.playback.speed,
             looping: self.playback.looping,
         });
@@ -1013,6 +1040,8 @@ impl Workbench {
     pub fn seek_stage(&mut self, stage: Stage) {
         let Some(view) = &self.view else { return };
         if let Some(&(_, seconds)) = view.stage_starts().iter().find(|(s, _)| *s == stage) {
+            self.playback.from = seconds;
+            self.playback.playing = false;
             self.commands.push(ViewerCommand::Seek { seconds });
         }
     }
