@@ -30,6 +30,7 @@ fn record(c: &mut Criterion) {
             roi: &rois[i],
             counts: &counts[i],
             plan: &plans[i],
+            contacts: None,
         })
         .collect();
     let context = RecordContext {

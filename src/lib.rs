@@ -4,8 +4,8 @@
 //! Layers, lowest first; a lower one never imports a higher one:
 //! [`model`] (shared types, parameters) <- [`roi`] (the 36 blocks, occupancy counting)
 //! <- [`planner`] (groups, the three stages, the timed trajectory) <- [`perception`] (HSI
-//! filter, detector, extrinsics) <- [`formats`]
-//! (files) <- `record` (Rerun logging, feature `record`) <- `app` (the desktop window, feature
+//! filter, detector, extrinsics) <- [`formats`] (files) <- [`research`] (success tables,
+//! what-if, sweeps) <- `record` (Rerun logging, feature `record`) <- `app` (the desktop window, feature
 //! `viewer`) and [`cli`] (commands). `roi` and `planner` do no I/O.
 
 #[cfg(feature = "viewer")]
@@ -17,4 +17,5 @@ pub mod perception;
 pub mod planner;
 #[cfg(feature = "record")]
 pub mod record;
+pub mod research;
 pub mod roi;

@@ -2,7 +2,9 @@
 //! ([`pushdrag::app`]) or a command ([`pushdrag::cli`]).
 
 use clap::Parser;
-use pushdrag::cli::{Cli, Command};
+use pushdrag::cli::Cli;
+#[cfg(feature = "viewer")]
+use pushdrag::cli::Command;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {

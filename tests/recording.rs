@@ -245,6 +245,7 @@ fn document_for(cloud: &Cloud, counts_override: Option<BlockCounts>) -> String {
         roi: &roi,
         counts: &counts,
         plan: &plan,
+        contacts: None,
     }];
     log_frame(
         &rec,

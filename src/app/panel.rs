@@ -349,7 +349,34 @@ fn decision(ui: &mut egui::Ui, workbench: &mut Workbench) {
                             .color(stage_colour(summary.stage)),
                     );
                     ui.label(RichText::new(summary.reason).small());
+                    if let Some(contacts) = &target.contacts {
+                        let stage = &contacts.stages[usize::from(summary.stage.number()) - 1];
+                        ui.label(
+                            RichText::new(format!(
+                                "touches {} points ({} pushed, {} swallowed)",
+                                stage.points.len(),
+                                stage.pushed,
+                                stage.swallowed
+                            ))
+                            .small()
+                            .color(if stage.points.is_empty() {
+                                Color32::from_gray(140)
+                            } else {
+                                CHANGED
+                            }),
+                        );
+                    }
                 });
+            }
+            if let Some(contacts) = &target.contacts {
+                ui.label(
+                    RichText::new(format!(
+                        "closing pose: {} obstacle points between the fingers (mis-capture \
+                         risk). Kinematic model: points do not move when touched.",
+                        contacts.mis_capture.len()
+                    ))
+                    .small(),
+                );
             }
             ui.add_space(4.0);
             ui.label(

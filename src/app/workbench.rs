@@ -320,14 +320,24 @@ fn load_entry(
         EntryKind::Session => Some(Session::load(&entry.path)?),
         EntryKind::Cloud => None,
     };
-    let cloud_path = session
+    let cloud_source = match &session {
+        Some(session) => Some(session.cloud.clone().ok_or_else(|| {
+            FileError::new(
+                &session.file(),
+                "no cloud to show: its targets carry their occupied blocks only (plan it with \
+                 `pushdrag plan`)",
+            )
+        })?),
+        None => None,
+    };
+    let cloud_path = cloud_source
         .as_ref()
-        .map_or_else(|| entry.path.clone(), |s| s.cloud.path.clone());
+        .map_or_else(|| entry.path.clone(), |c| c.path.clone());
     say(format!("reading {}", folder_name(&cloud_path)));
     let bytes = read_bytes(&cloud_path, CLOUD_FILE_LIMIT)?;
     let (clouds_in_sensor, detections): (Vec<Cloud>, Vec<TargetSource>) =
         if Format::detect(&cloud_path, &bytes) == Some(Format::Mcap) {
-            let topic = session.as_ref().and_then(|s| s.cloud.topic.as_deref());
+            let topic = cloud_source.as_ref().and_then(|c| c.topic.as_deref());
             let bag = crate::formats::mcap_bag::read_bag(&bytes, topic)
                 .map_err(|error| error.in_file(&cloud_path))?;
             bag.frames
@@ -367,7 +377,7 @@ fn load_entry(
         None => clouds_in_sensor,
     };
     let frame = frame
-        .or_else(|| session.as_ref().map(|s| s.cloud.frame))
+        .or_else(|| cloud_source.as_ref().map(|c| c.frame))
         .unwrap_or(0)
         .min(frames.len() - 1);
     let (params, hsi_filter) = match &session {
@@ -1091,6 +1101,7 @@ fn target_record<'a>(
         roi: &target.roi,
         counts: &target.counts,
         plan: &target.plan,
+        contacts: target.contacts.as_ref(),
     }
 }
 
@@ -1180,6 +1191,7 @@ fn log_view(rec: &RecordingStream, view: &mut View, parts: LogParts) -> Result<(
         }
         if parts.plan {
             *sample_times = record::log_plan_over(rec, frame, target, &view.params, sample_times)?;
+            record::log_contacts(rec, frame, &view.analysis.cloud_in_roi, target)?;
         }
         record::log_decision(
             rec,

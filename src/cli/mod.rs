@@ -6,6 +6,7 @@ mod info;
 mod plan_output;
 #[cfg(feature = "record")]
 mod record;
+mod research;
 mod synth;
 
 use crate::formats::mcap_bag::read_bag;
@@ -80,6 +81,12 @@ pub enum Command {
     Params(ParamArgs),
     /// Generate a synthetic session: a strawberry scene seen by a virtual D435.
     Synth(synth::SynthArgs),
+    /// Success rates per stage and whole pick over labelled sessions (the paper's Fig. 9).
+    Report(research::ReportArgs),
+    /// Re-plan every target under a parameter change and list the decisions it alters.
+    Whatif(research::WhatIfArgs),
+    /// Plan every target for each value of a parameter: strategies and success rates.
+    Sweep(research::SweepArgs),
 }
 
 /// Where the parameters come from.
@@ -148,6 +155,8 @@ pub enum CliError {
     Target { text: String, message: String },
     #[error("cannot write the output: {0}")]
     Output(std::io::Error),
+    #[error("{0}")]
+    Text(String),
 }
 
 /// Runs one command (all but `view`, which `main` hands to the app).
@@ -159,6 +168,9 @@ pub fn run(command: Command) -> Result<(), CliError> {
         Command::Params(args) => effective_params(&args)?.to_toml_string(),
         Command::Info(args) => info::info(&args.file, args.topic.as_deref(), args.json)?,
         Command::Synth(args) => synth::synth_command(&args)?,
+        Command::Report(args) => research::report_command(&args)?,
+        Command::Whatif(args) => research::whatif_command(&args)?,
+        Command::Sweep(args) => research::sweep_command(&args)?,
         #[cfg(feature = "record")]
         Command::Record(args) => record::record_command(&args)?,
     };
@@ -217,7 +229,17 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
                 .map(|text| parse_target(text))
                 .collect::<Result<Vec<_>, _>>()?;
             let cloud = read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
-            plan_targets(&targets, Some(&cloud.positions), None, &params)
+            let mut planned = plan_targets(&targets, Some(&cloud.positions), None, &params);
+            for target in &mut planned {
+                target.contacts = Some(crate::perception::contacts::contacts(
+                    &target.plan,
+                    &target.roi.target,
+                    &cloud.positions,
+                    None,
+                    &params,
+                ));
+            }
+            planned
         }
         (None, Some(occupancy)) => {
             let input = read_occupancy(occupancy)?;
@@ -268,7 +290,7 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
     let session = crate::formats::session::Session::load(session_path)?;
     let session_file = session.file();
     let params = session_params(&session, &args.params)?;
-    let analysis = analyse_session(&session, &params)?.targets;
+    let analysis = plan_session_targets(&session, &params)?;
     let kept: Vec<&(String, PlannedTarget)> = analysis
         .iter()
         .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
@@ -302,17 +324,54 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
     Ok(text)
 }
 
+/// Plans a session's targets: on its cloud (see [`analyse_session`]), or, for a session kept
+/// without a cloud, on its targets' occupied blocks.
+pub(crate) fn plan_session_targets(
+    session: &crate::formats::session::Session,
+    params: &Params,
+) -> Result<Vec<(String, PlannedTarget)>, CliError> {
+    if session.cloud.is_some() {
+        return Ok(analyse_session(session, params)?.targets);
+    }
+    Ok(occupancy_targets(session, params))
+}
+
+/// The targets of a session without a cloud, planned on their occupied blocks.
+pub(crate) fn occupancy_targets(
+    session: &crate::formats::session::Session,
+    params: &Params,
+) -> Vec<(String, PlannedTarget)> {
+    let boxes: Vec<TargetBox> = session.targets.iter().map(|t| t.target).collect();
+    let counts: Vec<BlockCounts> = session
+        .targets
+        .iter()
+        .map(|t| {
+            BlockCounts::from_occupied(t.occupied.as_deref().unwrap_or(&[]), params.min_points)
+        })
+        .collect();
+    let planned = plan_targets(&boxes, None, Some(counts), params);
+    session
+        .targets
+        .iter()
+        .map(|t| t.id.clone())
+        .zip(planned)
+        .collect()
+}
+
 /// Reads a session's cloud, brings it into the RoI frame, checks its targets lie within it,
 /// filters it and plans its targets (the detector's berries when it lists none).
 pub(crate) fn analyse_session(
     session: &crate::formats::session::Session,
     params: &Params,
 ) -> Result<FrameAnalysis, CliError> {
-    let cloud_in_sensor = read_cloud(
-        &session.cloud.path,
-        session.cloud.frame,
-        session.cloud.topic.as_deref(),
-    )?;
+    let Some(cloud) = &session.cloud else {
+        return Err(FileError::new(
+            &session.file(),
+            "no cloud: the session's targets carry their occupied blocks only",
+        )
+        .into());
+    };
+    let cloud_in_sensor = read_cloud(&cloud.path, cloud.frame, cloud.topic.as_deref())?;
     let cloud_in_roi = match &session.roi_from_camera {
         Some(roi_from_camera) => {
             crate::perception::extrinsics::transform_cloud(roi_from_camera, &cloud_in_sensor)
@@ -353,6 +412,7 @@ fn report<'a>(planned: &'a PlannedTarget, params: &'a Params) -> plan_output::Ta
         counts: &planned.counts,
         params,
         plan: &planned.plan,
+        contacts: planned.contacts.as_ref(),
     }
 }
 

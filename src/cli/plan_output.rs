@@ -1,6 +1,7 @@
 //! The `plan` command's output: the JSON of DESIGN.md section 10 and a readable summary.
 
 use crate::model::{BlockCounts, BlockName, Layer, Params, Row};
+use crate::perception::contacts::Contacts;
 use crate::planner::{Group, Plan};
 use crate::roi::Roi;
 use nalgebra::{Point3, Vector2};
@@ -13,6 +14,28 @@ pub struct TargetReport<'a> {
     pub counts: &'a BlockCounts,
     pub params: &'a Params,
     pub plan: &'a Plan,
+    /// What the gripper touches, when planned on a cloud.
+    pub contacts: Option<&'a Contacts>,
+}
+
+/// A stage's contacts in the JSON: the points its fingers sweep through, and how many of
+/// them a lateral move (a push) or a vertical one (a swallow) reached first.
+#[derive(Serialize)]
+struct ContactJson {
+    points: usize,
+    pushed: usize,
+    swallowed: usize,
+    /// Per straight move of the stage's path, the points it touched first.
+    moves: Vec<usize>,
+}
+
+fn contact_json(contacts: Option<&Contacts>, stage: usize) -> Option<ContactJson> {
+    contacts.map(|c| ContactJson {
+        points: c.stages[stage].points.len(),
+        pushed: c.stages[stage].pushed,
+        swallowed: c.stages[stage].swallowed,
+        moves: c.stages[stage].by_move.clone(),
+    })
 }
 
 #[derive(Serialize)]
@@ -22,6 +45,9 @@ struct PlanJson<'a> {
     layers: Vec<LayerJson>,
     stages: StagesJson<'a>,
     waypoints: Vec<WaypointJson>,
+    /// Obstacle points between the fingers at the closing pose (planned on a cloud).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mis_capture: Option<usize>,
 }
 
 #[derive(Serialize)]
@@ -59,6 +85,8 @@ struct HorizontalJson<'a> {
     group: Vec<String>,
     direction: [f64; 2],
     reason: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    contacts: Option<ContactJson>,
 }
 
 #[derive(Serialize)]
@@ -66,6 +94,8 @@ struct VerticalJson<'a> {
     strategy: &'static str,
     axis: [f64; 2],
     reason: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    contacts: Option<ContactJson>,
 }
 
 #[derive(Serialize)]
@@ -74,6 +104,8 @@ struct DragJson<'a> {
     group: Vec<String>,
     direction: [f64; 2],
     reason: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    contacts: Option<ContactJson>,
 }
 
 #[derive(Serialize)]
@@ -136,17 +168,20 @@ impl TargetReport<'_> {
                     group: names(&plan.horizontal.group),
                     direction: pair(plan.horizontal.direction),
                     reason: &plan.horizontal.reason,
+                    contacts: contact_json(self.contacts, 0),
                 },
                 vertical: VerticalJson {
                     strategy: plan.vertical.strategy.as_str(),
                     axis: pair(plan.vertical.axis),
                     reason: &plan.vertical.reason,
+                    contacts: contact_json(self.contacts, 1),
                 },
                 drag: DragJson {
                     strategy: plan.drag.strategy.as_str(),
                     group: names(&plan.drag.group),
                     direction: pair(plan.drag.direction),
                     reason: &plan.drag.reason,
+                    contacts: contact_json(self.contacts, 2),
                 },
             },
             waypoints: plan
@@ -158,6 +193,7 @@ impl TargetReport<'_> {
                     stage: waypoint.stage.as_str(),
                 })
                 .collect(),
+            mis_capture: self.contacts.map(|c| c.mis_capture.len()),
         }
     }
 
@@ -238,6 +274,25 @@ impl TargetReport<'_> {
                 text,
                 "{title:<19} {}\n  {}",
                 summary.strategy, summary.reason
+            );
+            if let Some(contacts) = self.contacts {
+                let stage = &contacts.stages[usize::from(summary.stage.number()) - 1];
+                let _ = writeln!(
+                    text,
+                    "  touches {} obstacle points ({} pushed, {} swallowed; per move {:?})",
+                    stage.points.len(),
+                    stage.pushed,
+                    stage.swallowed,
+                    stage.by_move
+                );
+            }
+        }
+        if let Some(contacts) = self.contacts {
+            let _ = writeln!(
+                text,
+                "closing pose: {} obstacle points between the fingers (mis-capture risk); \
+                 kinematic model: points do not move when touched",
+                contacts.mis_capture.len()
             );
         }
         let _ = writeln!(text);

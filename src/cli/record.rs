@@ -149,7 +149,24 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let mut frames = input_frames(args, &params)?;
     let mut hsi_filter = HsiFilter::default();
     let mut outcomes: Vec<(String, String)> = Vec::new();
-    if let Some(session) = &session {
+    if let Some(session) = session.as_ref().filter(|s| s.cloud.is_none()) {
+        // Kept without a cloud: the blocks as labelled, no points.
+        let planned = super::occupancy_targets(session, &params);
+        let kept: Vec<&(String, crate::perception::pipeline::PlannedTarget)> = planned
+            .iter()
+            .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
+            .collect();
+        frames.push(InputFrame {
+            cloud: None,
+            targets: kept
+                .iter()
+                .map(|(id, planned)| (id.clone(), planned.roi.target))
+                .collect(),
+            counts: Some(kept.iter().map(|(_, planned)| planned.counts).collect()),
+            filter: None,
+        });
+        outcomes = session_outcomes(session, &kept);
+    } else if let Some(session) = &session {
         let analysis = analyse_session(session, &params)?;
         if let Some(missing) = args
             .targets
@@ -164,16 +181,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             .iter()
             .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
             .collect();
-        outcomes = chosen
-            .iter()
-            .filter_map(|(id, _)| {
-                let target: &SessionTarget = session.targets.iter().find(|t| &t.id == id)?;
-                target
-                    .outcome
-                    .as_ref()
-                    .map(|o| (id.clone(), outcome_markdown(o)))
-            })
-            .collect();
+        outcomes = session_outcomes(session, &chosen);
         frames.push(InputFrame {
             targets: chosen
                 .iter()
@@ -223,6 +231,19 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                 frame.counts.clone(),
                 &params,
             );
+            let mut planned = planned;
+            if let Some(cloud) = &frame.cloud {
+                let kept = frame.filter.as_ref().map(|f| f.kept.as_slice());
+                for target in &mut planned {
+                    target.contacts = Some(crate::perception::contacts::contacts(
+                        &target.plan,
+                        &target.roi.target,
+                        &cloud.positions,
+                        kept,
+                        &params,
+                    ));
+                }
+            }
             let targets: Vec<TargetRecord<'_>> = frame
                 .targets
                 .iter()
@@ -232,6 +253,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                     roi: &planned.roi,
                     counts: &planned.counts,
                     plan: &planned.plan,
+                    contacts: planned.contacts.as_ref(),
                 })
                 .collect();
             log_frame(
@@ -271,4 +293,21 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         frames.len(),
         if frames.len() == 1 { "" } else { "s" }
     ))
+}
+
+/// The outcome labels of the chosen targets, as markdown for their decision documents.
+fn session_outcomes(
+    session: &Session,
+    chosen: &[&(String, crate::perception::pipeline::PlannedTarget)],
+) -> Vec<(String, String)> {
+    chosen
+        .iter()
+        .filter_map(|(id, _)| {
+            let target: &SessionTarget = session.targets.iter().find(|t| &t.id == id)?;
+            target
+                .outcome
+                .as_ref()
+                .map(|o| (id.clone(), outcome_markdown(o)))
+        })
+        .collect()
 }

@@ -22,13 +22,18 @@
 //! source = "manual"           # manual, detector, mcap, synthetic
 //! [targets.outcome]           # optional, per stage and whole: success, failure, unknown
 //! horizontal = "success"
+//! [targets.occupied]          # optional: the occupied blocks per layer, instead of a cloud
+//! 1 = ["L_F", "C_F"]
 //! ```
+//!
+//! `[cloud]` may be left out when every target has `occupied` (labelled picks kept without
+//! their clouds, as in a season's summary).
 //!
 //! Loading checks everything and names the file and the key at fault; saving edits the
 //! document in place (unknown keys and comments survive) and replaces the file atomically.
 
 use super::FileError;
-use crate::model::{Params, TargetBox};
+use crate::model::{BlockName, Layer, Params, TargetBox};
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::TargetSource;
 use nalgebra::Isometry3;
@@ -87,6 +92,9 @@ pub struct SessionTarget {
     pub target: TargetBox,
     pub source: String,
     pub outcome: Option<Outcome>,
+    /// The occupied blocks, for a target recorded without a cloud (`[targets.occupied]`,
+    /// layer numbers to block names, as in an occupancy file).
+    pub occupied: Option<Vec<(Layer, BlockName)>>,
 }
 
 /// Where the session's cloud is.
@@ -105,7 +113,8 @@ pub struct Session {
     pub name: String,
     pub description: String,
     pub tags: Vec<(String, String)>,
-    pub cloud: CloudSource,
+    /// None for a session whose targets all carry their occupied blocks.
+    pub cloud: Option<CloudSource>,
     pub roi_from_camera: Option<Isometry3<f64>>,
     /// The defaults with the session's overrides applied.
     pub params: Params,
@@ -195,32 +204,9 @@ impl Session {
                 })
                 .collect::<Result<_, _>>()?,
         };
-        let cloud_table = root
-            .get("cloud")
-            .and_then(toml_edit::Item::as_table_like)
-            .ok_or_else(|| error(file, "`[cloud]` with a `path` is missing"))?;
-        let cloud_path = string_of(cloud_table.get("path"), "cloud.path", file)?;
-        if cloud_path.is_empty() {
-            return Err(error(file, "`cloud.path` is missing"));
-        }
-        let cloud_path = folder.join(cloud_path);
-        if !cloud_path.is_file() {
-            return Err(error(
-                file,
-                format!("cloud.path: {} does not exist", cloud_path.display()),
-            ));
-        }
-        let topic = match cloud_table.get("topic") {
+        let cloud = match root.get("cloud") {
             None => None,
-            Some(item) => Some(string_of(Some(item), "cloud.topic", file)?),
-        };
-        let frame = match cloud_table.get("frame") {
-            None => 0,
-            Some(item) => item
-                .as_integer()
-                .filter(|&f| f >= 0)
-                .ok_or_else(|| error(file, "`cloud.frame` must be a whole number >= 0"))?
-                as usize,
+            Some(item) => Some(parse_cloud(item, folder, file)?),
         };
         let roi_from_camera = match root.get("roi_from_camera") {
             None => None,
@@ -304,24 +290,34 @@ impl Session {
                     None => None,
                     Some(item) => Some(parse_outcome(item, &id, file)?),
                 };
+                let occupied = match table.get("occupied") {
+                    None => None,
+                    Some(item) => Some(parse_occupied(item, &id, file)?),
+                };
                 targets.push(SessionTarget {
                     id,
                     target,
                     source,
                     outcome,
+                    occupied,
                 });
             }
+        }
+        let occupancy_only =
+            !targets.is_empty() && targets.iter().all(|t: &SessionTarget| t.occupied.is_some());
+        if cloud.is_none() && !occupancy_only {
+            return Err(error(
+                file,
+                "`[cloud]` with a `path` is missing (only a session whose every target has \
+                 `occupied` blocks may go without a cloud)",
+            ));
         }
         Ok(Session {
             folder: folder.to_owned(),
             name,
             description,
             tags,
-            cloud: CloudSource {
-                path: cloud_path,
-                topic,
-                frame,
-            },
+            cloud,
             roi_from_camera,
             params,
             hsi_filter,
@@ -481,6 +477,86 @@ impl Session {
     pub fn save(&self) -> Result<(), FileError> {
         write_atomically(&self.file(), self.to_toml_string().as_bytes())
     }
+}
+
+/// The `[cloud]` table.
+fn parse_cloud(
+    item: &toml_edit::Item,
+    folder: &Path,
+    file: &Path,
+) -> Result<CloudSource, FileError> {
+    let cloud_table = item
+        .as_table_like()
+        .ok_or_else(|| error(file, "`cloud` must be a table with a `path`"))?;
+    let cloud_path = string_of(cloud_table.get("path"), "cloud.path", file)?;
+    if cloud_path.is_empty() {
+        return Err(error(file, "`cloud.path` is missing"));
+    }
+    let cloud_path = folder.join(cloud_path);
+    if !cloud_path.is_file() {
+        return Err(error(
+            file,
+            format!("cloud.path: {} does not exist", cloud_path.display()),
+        ));
+    }
+    let topic = match cloud_table.get("topic") {
+        None => None,
+        Some(item) => Some(string_of(Some(item), "cloud.topic", file)?),
+    };
+    let frame = match cloud_table.get("frame") {
+        None => 0,
+        Some(item) => item
+            .as_integer()
+            .filter(|&f| f >= 0)
+            .ok_or_else(|| error(file, "`cloud.frame` must be a whole number >= 0"))?
+            as usize,
+    };
+    Ok(CloudSource {
+        path: cloud_path,
+        topic,
+        frame,
+    })
+}
+
+/// A target's `occupied` table: layer numbers to block names, as in an occupancy file.
+fn parse_occupied(
+    item: &toml_edit::Item,
+    id: &str,
+    file: &Path,
+) -> Result<Vec<(Layer, BlockName)>, FileError> {
+    let table = item
+        .as_table_like()
+        .ok_or_else(|| error(file, format!("target {id}: `occupied` must be a table")))?;
+    let mut occupied = Vec::new();
+    for (key, value) in table.iter() {
+        let layer = key
+            .parse::<u8>()
+            .ok()
+            .and_then(Layer::from_number)
+            .ok_or_else(|| {
+                error(
+                    file,
+                    format!("target {id}: occupied: layer `{key}` is not one of 1, 2, 3, 4"),
+                )
+            })?;
+        let names = value.as_array().ok_or_else(|| {
+            error(
+                file,
+                format!("target {id}: occupied.{key} must be an array of block names"),
+            )
+        })?;
+        for name in names.iter() {
+            let block = name
+                .as_str()
+                .ok_or_else(|| error(file, format!("target {id}: occupied.{key}: not a name")))?
+                .parse::<BlockName>()
+                .map_err(|e| error(file, format!("target {id}: occupied.{key}: {e}")))?;
+            if !occupied.contains(&(layer, block)) {
+                occupied.push((layer, block));
+            }
+        }
+    }
+    Ok(occupied)
 }
 
 fn parse_outcome(item: &toml_edit::Item, id: &str, file: &Path) -> Result<Outcome, FileError> {

@@ -2,8 +2,10 @@
 //! pipeline: HSI colour thresholding removes noise points ([`hsi`]), a detector finds ripe
 //! strawberries ([`detect`]), and extrinsics bring the cloud into the RoI frame
 //! ([`extrinsics`]); [`pipeline`] runs the steps on one frame and redoes only those a change
-//! needs. The block counting itself is [`crate::roi`].
+//! needs; [`contacts`] finds what the gripper touches. The block counting itself is
+//! [`crate::roi`].
 
+pub mod contacts;
 pub mod detect;
 pub mod extrinsics;
 pub mod hsi;

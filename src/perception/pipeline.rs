@@ -4,6 +4,7 @@
 //! filter change refilters, detects again when the targets come from the detector, and
 //! recounts ([`FrameAnalysis::refilter`]). No I/O.
 
+use super::contacts::{Contacts, NearPoints, contacts_near};
 use super::detect::{DetectParams, detect_ripe};
 use super::hsi::{FilterResult, HsiFilter};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
@@ -16,6 +17,8 @@ pub struct PlannedTarget {
     pub roi: Roi,
     pub counts: BlockCounts,
     pub plan: Plan,
+    /// What the gripper touches (when planned on a cloud).
+    pub contacts: Option<Contacts>,
 }
 
 /// Plans each target: with `given` counts (an occupancy input), else counting all targets'
@@ -36,7 +39,12 @@ pub fn plan_targets(
         .zip(counts)
         .map(|(roi, counts)| {
             let plan = planner::plan(&roi, &counts, params);
-            PlannedTarget { roi, counts, plan }
+            PlannedTarget {
+                roi,
+                counts,
+                plan,
+                contacts: None,
+            }
         })
         .collect()
 }
@@ -59,6 +67,8 @@ pub struct FrameAnalysis {
     /// The positions the filter kept: what the blocks count.
     kept_positions: Vec<[f32; 3]>,
     pub targets: Vec<(String, PlannedTarget)>,
+    /// Per target, the points near its gripper paths (for the contacts of the next re-plan).
+    near: Vec<Option<NearPoints>>,
 }
 
 impl FrameAnalysis {
@@ -76,6 +86,7 @@ impl FrameAnalysis {
             source,
             kept_positions: Vec::new(),
             targets: Vec::new(),
+            near: Vec::new(),
         };
         analysis.after_filter(params);
         analysis
@@ -95,12 +106,29 @@ impl FrameAnalysis {
         for ((_, target), planned) in self.targets.iter_mut().zip(planned) {
             *target = planned;
         }
+        self.find_contacts(params);
     }
 
     /// Re-plans on the counts already made (a parameter that moves no block).
     pub fn replan(&mut self, params: &Params) {
         for (_, target) in &mut self.targets {
             target.plan = planner::plan(&target.roi, &target.counts, params);
+        }
+        self.find_contacts(params);
+    }
+
+    /// Every target's contacts on the filtered cloud (indices into `cloud_in_roi`).
+    fn find_contacts(&mut self, params: &Params) {
+        self.near.resize(self.targets.len(), None);
+        for ((_, target), near) in self.targets.iter_mut().zip(&mut self.near) {
+            target.contacts = Some(contacts_near(
+                &target.plan,
+                &target.roi.target,
+                &self.cloud_in_roi.positions,
+                Some(&self.filter.kept),
+                params,
+                near,
+            ));
         }
     }
 
@@ -142,6 +170,9 @@ impl FrameAnalysis {
         let boxes: Vec<TargetBox> = targets.iter().map(|(_, t)| *t).collect();
         let planned = plan_targets(&boxes, Some(&self.kept_positions), None, params);
         self.targets = targets.into_iter().map(|(id, _)| id).zip(planned).collect();
+        // Other kept points: the points near each target are found again.
+        self.near.clear();
+        self.find_contacts(params);
     }
 }
 

@@ -161,15 +161,25 @@ fn berry(center: Point3<f64>, colour: [u8; 3], label: Label) -> Object {
     }
 }
 
-/// A leaf filling most of a block, facing the camera.
+/// A leaf filling most of a block: above the fruit it lies almost flat (the canopy the
+/// gripper lifts the berry into, tilted a little towards the camera); elsewhere it faces the
+/// camera.
 fn leaf_in(roi: &Roi, layer: Layer, block: BlockName) -> Object {
     let b = roi.block(layer, block);
     let height = b.max.z - b.min.z;
+    let (normal, radius) = if layer == Layer::Above {
+        (Vector3::new(0.0, -0.3, 1.0), 0.45 * roi.block_width.x)
+    } else {
+        (
+            Vector3::new(0.0, -1.0, 0.4),
+            (0.4 * height).min(0.45 * roi.block_width.x),
+        )
+    };
     Object {
         shape: Shape::Disc {
             center: b.center(),
-            normal: Vector3::new(0.0, -1.0, 0.4).normalize(),
-            radius: (0.4 * height).min(0.45 * roi.block_width.x),
+            normal: normal.normalize(),
+            radius,
         },
         colour: LEAF,
         texture: 0.15,

@@ -16,11 +16,15 @@
 //!   travelled so far;
 //! - `targets/{id}/decision`: a markdown document with the stages, reasons, counts grids,
 //!   waypoints and parameters;
+//! - `targets/{id}/contacts/stage{1,2,3}`: the obstacle points each stage's fingers sweep
+//!   through; `.../contacts/closing`: those between the fingers at the closing pose
+//!   (kinematic model: points do not move);
 //! - `targets/{id}/highlight`: in the app, the block under the pointer in the panel's grids.
 //!
 //! Everything of a frame is logged at `pick` = 0 (and `frame` = N for bags), so it shows
 //! whichever of the two timelines is selected.
 
+pub mod charts;
 mod document;
 mod gripper;
 
@@ -57,6 +61,8 @@ pub struct TargetRecord<'a> {
     pub roi: &'a Roi,
     pub counts: &'a BlockCounts,
     pub plan: &'a Plan,
+    /// What the gripper touches (indices into the frame's cloud), when planned on a cloud.
+    pub contacts: Option<&'a crate::perception::contacts::Contacts>,
 }
 
 /// What a recording is about, for its documents.
@@ -397,6 +403,42 @@ pub fn log_plan_over(
     Ok(sample_times)
 }
 
+/// Logs the points each stage touches (`targets/{id}/contacts/stage{1,2,3}`, in the stage's
+/// colour) and the mis-capture risks at the closing pose (`.../contacts/closing`, white).
+pub fn log_contacts(
+    rec: &RecordingStream,
+    frame: Option<i64>,
+    cloud: &Cloud,
+    target: &TargetRecord<'_>,
+) -> Result<(), RecordError> {
+    let Some(contacts) = target.contacts else {
+        return Ok(());
+    };
+    set_frame_time(rec, frame);
+    let points_of = |indices: &[usize]| -> Vec<[f32; 3]> {
+        indices
+            .iter()
+            .filter_map(|&i| cloud.positions.get(i).copied())
+            .collect()
+    };
+    let base = format!("targets/{}/contacts", target.id);
+    for (stage, touched) in contacts.stages.iter().enumerate() {
+        rec.log(
+            format!("{base}/stage{}", stage + 1),
+            &rerun::Points3D::new(points_of(&touched.points))
+                .with_colors([colour(STAGE_COLOURS[stage])])
+                .with_radii([0.0016]),
+        )?;
+    }
+    rec.log(
+        format!("{base}/closing"),
+        &rerun::Points3D::new(points_of(&contacts.mis_capture))
+            .with_colors([colour([255, 255, 255])])
+            .with_radii([0.0018]),
+    )?;
+    Ok(())
+}
+
 /// The entity path of a target's highlighted block (the app's hover).
 pub fn highlight_path(target_id: &str) -> String {
     format!("targets/{target_id}/highlight")
@@ -470,6 +512,9 @@ pub fn log_frame(
     for target in frame.targets {
         log_blocks(rec, frame.frame, target, context.params)?;
         log_plan(rec, frame.frame, target, context.params)?;
+        if let Some(cloud) = frame.cloud {
+            log_contacts(rec, frame.frame, cloud, target)?;
+        }
         log_decision(rec, frame.frame, context, target, frame.cloud, frame.filter)?;
     }
     rec.reset_time();

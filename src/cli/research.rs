@@ -1,0 +1,670 @@
+//! `pushdrag report`, `whatif` and `sweep`: success tables, what-if replays and parameter
+//! sweeps over folders of sessions (searched recursively), with a progress bar on a terminal
+//! and a clean stop on Ctrl-C (the partial result is marked as such).
+
+use super::{CliError, analyse_session};
+use crate::formats::FileError;
+use crate::formats::session::{SESSION_FILE, Session, StageOutcome};
+use crate::model::{BlockCounts, Params};
+use crate::research::{
+    self, Change, GroupRow, STAGES, STRATEGIES, StudyTarget, SweepRow, Tally, stage_outcome,
+};
+use clap::Args;
+use std::fmt::Write;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Folders to search for sessions (recursively), or session folders.
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// Group by the value of this tag (e.g. cultivar, setting).
+    #[arg(long, value_name = "TAG")]
+    pub by: Option<String>,
+    /// Print JSON (DESIGN.md section 11).
+    #[arg(long, conflicts_with = "csv")]
+    pub json: bool,
+    /// Print CSV: one line per group and stage.
+    #[arg(long)]
+    pub csv: bool,
+    /// Also write the table as a Rerun bar chart.
+    #[cfg(feature = "record")]
+    #[arg(long, value_name = "OUT.rrd")]
+    pub rrd: Option<PathBuf>,
+    /// Also draw the table as a PNG bar chart.
+    #[arg(long, value_name = "OUT.png")]
+    pub png: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct WhatIfArgs {
+    /// Folders to search for sessions (recursively), or session folders.
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// The change, on top of each session's parameters (repeatable), e.g. --set t_h=3.
+    #[arg(long = "set", value_name = "KEY=VALUE", required = true)]
+    pub overrides: Vec<String>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// Folders to search for sessions (recursively), or session folders.
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// The parameter and its values: KEY=FROM..TO[:STEP], e.g. t_h=0..8.
+    #[arg(long, value_name = "KEY=FROM..TO[:STEP]")]
+    pub param: String,
+    /// Print CSV.
+    #[arg(long)]
+    pub csv: bool,
+    /// Also write the sweep as Rerun line plots.
+    #[cfg(feature = "record")]
+    #[arg(long, value_name = "OUT.rrd")]
+    pub rrd: Option<PathBuf>,
+    /// Also draw the sweep as a PNG line plot.
+    #[arg(long, value_name = "OUT.png")]
+    pub png: Option<PathBuf>,
+}
+
+/// Every `session.toml` under the folders, sorted (hidden folders skipped).
+pub fn find_sessions(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, CliError> {
+    let mut found = Vec::new();
+    for dir in dirs {
+        if !dir.is_dir() {
+            return Err(FileError::new(dir, "not a folder").into());
+        }
+        let mut stack = vec![dir.clone()];
+        while let Some(folder) = stack.pop() {
+            if folder.join(SESSION_FILE).is_file() {
+                found.push(folder.clone());
+            }
+            let listing = std::fs::read_dir(&folder)
+                .map_err(|e| FileError::new(&folder, format!("cannot list the folder: {e}")))?;
+            for entry in listing.filter_map(Result::ok) {
+                let path = entry.path();
+                let hidden = entry.file_name().to_string_lossy().starts_with('.');
+                if !hidden && entry.file_type().is_ok_and(|t| t.is_dir()) {
+                    stack.push(path);
+                }
+            }
+        }
+    }
+    found.sort();
+    found.dedup();
+    Ok(found)
+}
+
+/// A long run's progress: a bar on a terminal, nothing otherwise; and whether Ctrl-C asked
+/// to stop.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Progress {
+    fn new(total: usize, what: &str) -> Progress {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        // A second handler cannot be installed (a second run in one process): then Ctrl-C
+        // keeps its default meaning.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = indicatif::ProgressBar::new(total as u64);
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{msg} {bar:40} {pos}/{len} sessions, {eta} left",
+            ) {
+                bar.set_style(style);
+            }
+            bar.set_message(what.to_owned());
+            bar
+        });
+        Progress { bar, stop }
+    }
+
+    fn tick(&self) {
+        if let Some(bar) = &self.bar {
+            bar.inc(1);
+        }
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Sessions read of sessions found, when a run was stopped early.
+type Partial = Option<(usize, usize)>;
+
+/// The targets of every session under the folders; a session with a cloud is analysed with
+/// its own parameters. Stops early on Ctrl-C: then the second value says how many sessions
+/// of how many were read.
+fn load_targets(dirs: &[PathBuf], what: &str) -> Result<(Vec<StudyTarget>, Partial), CliError> {
+    let folders = find_sessions(dirs)?;
+    if folders.is_empty() {
+        return Err(FileError::new(
+            dirs.first().map_or(Path::new("."), PathBuf::as_path),
+            "no session.toml found",
+        )
+        .into());
+    }
+    let progress = Progress::new(folders.len(), what);
+    load_folders(&folders, &progress)
+}
+
+fn load_folders(
+    folders: &[PathBuf],
+    progress: &Progress,
+) -> Result<(Vec<StudyTarget>, Partial), CliError> {
+    let mut targets = Vec::new();
+    let mut read = 0;
+    for folder in folders {
+        if progress.stopped() {
+            break;
+        }
+        let session = Session::load(folder)?;
+        let counted = |session: &Session| -> Result<Vec<(String, BlockCounts)>, String> {
+            analyse_session(session, &session.params)
+                .map(|analysis| {
+                    analysis
+                        .targets
+                        .into_iter()
+                        .map(|(id, planned)| (id, planned.counts))
+                        .collect()
+                })
+                .map_err(|e| e.to_string())
+        };
+        let study = research::study_targets(&session, counted).map_err(CliError::Text)?;
+        targets.extend(study);
+        read += 1;
+        progress.tick();
+    }
+    progress.finish();
+    let partial = (read < folders.len()).then_some((read, folders.len()));
+    Ok((targets, partial))
+}
+
+fn partial_note(partial: Partial) -> String {
+    match partial {
+        Some((read, total)) => {
+            format!("PARTIAL: interrupted (Ctrl-C) after {read} of {total} sessions\n")
+        }
+        None => String::new(),
+    }
+}
+
+fn percent(value: Option<f64>) -> String {
+    value.map_or_else(|| "-".to_owned(), |v| format!("{:.1}%", v * 100.0))
+}
+
+fn interval(tally: &Tally) -> String {
+    tally.ci95().map_or_else(
+        || "-".to_owned(),
+        |[low, high]| format!("[{:.1}%, {:.1}%]", low * 100.0, high * 100.0),
+    )
+}
+
+const STAGE_TITLES: [&str; 4] = [
+    "stage 1 horizontal (layer 4)",
+    "stage 2 vertical (layers 2-3)",
+    "stage 3 drag (layer 1)",
+    "whole pick",
+];
+
+fn tally_json(tally: &Tally) -> serde_json::Value {
+    serde_json::json!({
+        "attempts": tally.attempts,
+        "successes": tally.successes,
+        "rate": tally.rate(),
+        "ci95": tally.ci95(),
+    })
+}
+
+/// `pushdrag report`.
+pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
+    let (targets, partial) = load_targets(&args.dirs, "report")?;
+    let rows = research::success_table(&targets, args.by.as_deref());
+    #[cfg(feature = "record")]
+    if let Some(path) = &args.rrd {
+        crate::record::charts::write_report_chart(path, &rows)?;
+    }
+    if let Some(path) = &args.png {
+        crate::research::png::write_report_png(path, &rows)?;
+    }
+    if args.json {
+        let groups: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|row| {
+                let mut stages = serde_json::Map::new();
+                for (name, tally) in STAGES.iter().zip(&row.stages) {
+                    stages.insert((*name).to_owned(), tally_json(tally));
+                }
+                serde_json::json!({
+                    "tag": row.tag,
+                    "stages": stages,
+                    "without_obstacles": row.without_obstacles,
+                })
+            })
+            .collect();
+        let mut document = serde_json::json!({ "groups": groups });
+        if let Some((read, total)) = partial {
+            document["partial"] = serde_json::json!({ "sessions_read": read, "sessions": total });
+        }
+        let mut text = serde_json::to_string_pretty(&document).unwrap_or_default();
+        text.push('\n');
+        return Ok(text);
+    }
+    if args.csv {
+        let mut text = String::from("tag,stage,attempts,successes,rate,ci95_low,ci95_high\n");
+        for row in &rows {
+            for (name, tally) in STAGES.iter().zip(&row.stages) {
+                let [low, high] = tally
+                    .ci95()
+                    .map_or([String::new(), String::new()], |[l, h]| {
+                        [format!("{l:.4}"), format!("{h:.4}")]
+                    });
+                let rate = tally.rate().map_or(String::new(), |r| format!("{r:.4}"));
+                let _ = writeln!(
+                    text,
+                    "{},{name},{},{},{rate},{low},{high}",
+                    csv_field(&row.tag),
+                    tally.attempts,
+                    tally.successes
+                );
+            }
+        }
+        if partial.is_some() {
+            text.push_str(&format!("# {}", partial_note(partial)));
+        }
+        return Ok(text);
+    }
+    Ok(report_text(
+        &rows,
+        args.by.as_deref(),
+        targets.len(),
+        partial,
+    ))
+}
+
+fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_owned()
+    }
+}
+
+fn report_text(rows: &[GroupRow], by: Option<&str>, targets: usize, partial: Partial) -> String {
+    let labelled: u64 = rows
+        .iter()
+        .map(|r| r.stages[3].attempts + r.without_obstacles)
+        .sum();
+    let mut text = partial_note(partial);
+    let _ = writeln!(
+        text,
+        "success rates over {targets} targets ({} groups{}); attempts count labelled targets \
+         with obstacles in the stage's layers; 95% Wilson intervals",
+        rows.len(),
+        by.map_or(String::new(), |b| format!(" by {b}"))
+    );
+    if rows.is_empty()
+        || labelled == 0
+            && rows
+                .iter()
+                .all(|r| r.stages.iter().all(|t| t.attempts == 0))
+    {
+        text.push_str("no labelled target with obstacles\n");
+    }
+    for row in rows {
+        let _ = writeln!(
+            text,
+            "\n{}{} ({} labelled without any obstacle, left out)",
+            by.map_or(String::new(), |b| format!("{b} = ")),
+            row.tag,
+            row.without_obstacles
+        );
+        let _ = writeln!(
+            text,
+            "  {:<30} {:>8} {:>9} {:>7}  95% interval",
+            "stage", "attempts", "successes", "rate"
+        );
+        for (title, tally) in STAGE_TITLES.iter().zip(&row.stages) {
+            let _ = writeln!(
+                text,
+                "  {title:<30} {:>8} {:>9} {:>7}  {}",
+                tally.attempts,
+                tally.successes,
+                percent(tally.rate()),
+                interval(tally)
+            );
+        }
+    }
+    text
+}
+
+/// `pushdrag whatif`.
+pub fn whatif_command(args: &WhatIfArgs) -> Result<String, CliError> {
+    // Check the change once against the defaults, for a clear error before any work.
+    let mut check = Params::default();
+    for assignment in &args.overrides {
+        check
+            .apply_override(assignment)
+            .map_err(|error| CliError::Override {
+                assignment: assignment.clone(),
+                error,
+            })?;
+    }
+    let (targets, partial) = load_targets(&args.dirs, "whatif")?;
+    let apply = |params: &mut Params| {
+        for assignment in &args.overrides {
+            // Valid on the defaults, so valid on any valid parameters.
+            let _ = params.apply_override(assignment);
+        }
+    };
+    let mut changed_params = Params::default();
+    apply(&mut changed_params);
+    let recount_needed = targets.iter().any(|t| {
+        let mut params = t.params.clone();
+        apply(&mut params);
+        t.from_cloud && research::moves_blocks(&t.params, &params)
+    });
+    let changes = if recount_needed {
+        recounted_changes(&args.dirs, &apply)?
+    } else {
+        research::what_if(&targets, apply)
+    };
+    let change_text = change_description(&targets, &args.overrides);
+    if args.json {
+        let list: Vec<serde_json::Value> = changes
+            .iter()
+            .map(|change| {
+                let mut stages = serde_json::Map::new();
+                for (index, (old, new)) in change.stages.iter().enumerate() {
+                    stages.insert(
+                        STAGES[index].to_owned(),
+                        serde_json::json!({ "old": old, "new": new, "changed": old != new }),
+                    );
+                }
+                serde_json::json!({
+                    "session": change.session,
+                    "target": change.id,
+                    "stages": stages,
+                    "outcome": change.outcome.as_ref().map(|o| serde_json::json!({
+                        "horizontal": o.horizontal.as_str(),
+                        "vertical": o.vertical.as_str(),
+                        "drag": o.drag.as_str(),
+                        "whole": o.whole.as_str(),
+                    })),
+                })
+            })
+            .collect();
+        let mut document = serde_json::json!({
+            "set": args.overrides,
+            "targets": targets.len(),
+            "changes": list,
+        });
+        if let Some((read, total)) = partial {
+            document["partial"] = serde_json::json!({ "sessions_read": read, "sessions": total });
+        }
+        let mut text = serde_json::to_string_pretty(&document).unwrap_or_default();
+        text.push('\n');
+        return Ok(text);
+    }
+    let mut text = partial_note(partial);
+    for (stage, title) in STAGE_TITLES.iter().take(3).enumerate() {
+        let on: Vec<&Change> = changes
+            .iter()
+            .filter(|c| c.changed_stages().any(|s| s == stage))
+            .collect();
+        if on.is_empty() {
+            continue;
+        }
+        let labelled = on
+            .iter()
+            .filter(|c| {
+                c.outcome
+                    .as_ref()
+                    .is_some_and(|o| stage_outcome(o, stage) != StageOutcome::Unknown)
+            })
+            .count();
+        let failed = on
+            .iter()
+            .filter(|c| {
+                c.outcome
+                    .as_ref()
+                    .is_some_and(|o| stage_outcome(o, stage) == StageOutcome::Failure)
+            })
+            .count();
+        let _ = writeln!(
+            text,
+            "{change_text} changes {title} on {} target{}, {failed} of which failed in that \
+             stage ({labelled} labelled)",
+            on.len(),
+            if on.len() == 1 { "" } else { "s" }
+        );
+    }
+    if changes.is_empty() {
+        let _ = writeln!(
+            text,
+            "{change_text} changes no decision of the {} targets",
+            targets.len()
+        );
+    }
+    for change in &changes {
+        let stages: Vec<String> = change
+            .changed_stages()
+            .map(|s| {
+                let outcome = change
+                    .outcome
+                    .as_ref()
+                    .map_or("unlabelled", |o| stage_outcome(o, s).as_str());
+                format!(
+                    "stage {} {} -> {} (recorded: {outcome})",
+                    s + 1,
+                    change.stages[s].0,
+                    change.stages[s].1
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            text,
+            "  {} target {}: {}",
+            change.session,
+            change.id,
+            stages.join("; ")
+        );
+    }
+    Ok(text)
+}
+
+/// `t_h 4 -> 3` when every target's session had the same old value, else `t_h -> 3`.
+fn change_description(targets: &[StudyTarget], overrides: &[String]) -> String {
+    overrides
+        .iter()
+        .map(|assignment| {
+            let (key, value) = assignment.split_once('=').unwrap_or((assignment, ""));
+            let key = key.trim();
+            let olds: Vec<String> = targets
+                .iter()
+                .filter_map(|t| t.params.get(key).map(|v| v.to_string()))
+                .collect();
+            match olds.first() {
+                Some(first) if olds.iter().all(|o| o == first) => {
+                    format!("{key} {first} -> {}", value.trim())
+                }
+                _ => format!("{key} -> {}", value.trim()),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// A geometry change on cloud sessions: each is analysed again under the new parameters.
+fn recounted_changes(
+    dirs: &[PathBuf],
+    apply: &dyn Fn(&mut Params),
+) -> Result<Vec<Change>, CliError> {
+    let mut changes = Vec::new();
+    for folder in find_sessions(dirs)? {
+        let session = Session::load(&folder)?;
+        let mut params = session.params.clone();
+        apply(&mut params);
+        let old = super::plan_session_targets(&session, &session.params)?;
+        let new = super::plan_session_targets(&session, &params)?;
+        for ((id, old), (_, new)) in old.iter().zip(&new) {
+            let old = research::strategies(&old.plan);
+            let new = research::strategies(&new.plan);
+            if old != new {
+                changes.push(Change {
+                    session: session.name.clone(),
+                    id: id.clone(),
+                    stages: [(old[0], new[0]), (old[1], new[1]), (old[2], new[2])],
+                    outcome: session
+                        .targets
+                        .iter()
+                        .find(|t| &t.id == id)
+                        .and_then(|t| t.outcome.clone()),
+                });
+            }
+        }
+    }
+    Ok(changes)
+}
+
+/// `pushdrag sweep`.
+pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
+    let (key, values) = research::sweep_values(&args.param)
+        .map_err(|message| CliError::Text(format!("--param {}: {message}", args.param)))?;
+    for value in &values {
+        Params::default()
+            .set(&key, value)
+            .map_err(|error| CliError::Override {
+                assignment: format!("{key}={value}"),
+                error,
+            })?;
+    }
+    let (targets, partial) = load_targets(&args.dirs, "sweep")?;
+    if targets.iter().any(|t| t.from_cloud)
+        && crate::model::ParamSpec::find(&key)
+            .is_some_and(|s| s.group == crate::model::ParamGroup::Geometry)
+    {
+        return Err(CliError::Text(format!(
+            "--param {key}: a geometry sweep needs recounting every cloud; sweep it on \
+             occupancy sessions, or use whatif for single values"
+        )));
+    }
+    let rows = research::sweep(&targets, &values, |params, value| {
+        params.set(&key, value).map_err(|e| e.to_string())
+    })
+    .map_err(CliError::Text)?;
+    #[cfg(feature = "record")]
+    if let Some(path) = &args.rrd {
+        crate::record::charts::write_sweep_chart(path, &key, &rows)?;
+    }
+    if let Some(path) = &args.png {
+        crate::research::png::write_sweep_png(path, &rows)?;
+    }
+    if args.csv {
+        let mut text = format!("{key},stage,strategy,targets\n");
+        for row in &rows {
+            for (stage, counts) in row.strategies.iter().enumerate() {
+                for (name, count) in counts {
+                    let _ = writeln!(text, "{},{},{name},{count}", row.value, STAGES[stage]);
+                }
+            }
+        }
+        text.push_str(&format!(
+            "\n{key},stage,unchanged_attempts,unchanged_successes,changed_attempts,changed_successes\n"
+        ));
+        for row in &rows {
+            for ((name, unchanged), changed) in STAGES.iter().zip(&row.unchanged).zip(&row.changed)
+            {
+                let _ = writeln!(
+                    text,
+                    "{},{name},{},{},{},{}",
+                    row.value,
+                    unchanged.attempts,
+                    unchanged.successes,
+                    changed.attempts,
+                    changed.successes
+                );
+            }
+        }
+        if partial.is_some() {
+            text.push_str(&format!("# {}", partial_note(partial)));
+        }
+        return Ok(text);
+    }
+    Ok(sweep_text(&key, &rows, targets.len(), partial))
+}
+
+fn sweep_text(key: &str, rows: &[SweepRow], targets: usize, partial: Partial) -> String {
+    let mut text = partial_note(partial);
+    let _ = writeln!(
+        text,
+        "sweep of {key} over {targets} targets: targets per strategy, and among labelled \
+         targets with obstacles the success rate of those whose strategy is unchanged from \
+         their session's own / changed"
+    );
+    let mut header = format!("{key:>8}");
+    for (stage, names) in STRATEGIES.iter().enumerate() {
+        for name in names.iter() {
+            header.push_str(&format!(" {:>9}", format!("{}:{name}", stage + 1)));
+        }
+    }
+    header.push_str("   success unchanged / changed (stages 1, 2, 3)");
+    let _ = writeln!(text, "{header}");
+    for row in rows {
+        let mut line = format!("{:>8}", row.value);
+        for counts in &row.strategies {
+            for (_, count) in counts {
+                line.push_str(&format!(" {count:>9}"));
+            }
+        }
+        line.push_str("  ");
+        for stage in 0..3 {
+            line.push_str(&format!(
+                " {}/{}",
+                percent(row.unchanged[stage].rate()),
+                percent(row.changed[stage].rate())
+            ));
+        }
+        let _ = writeln!(text, "{line}");
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stopped_run_is_marked_partial() {
+        let sessions = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+        let folders = find_sessions(&[sessions]).expect("the shipped sessions");
+        let progress = Progress {
+            bar: None,
+            stop: Arc::new(AtomicBool::new(true)),
+        };
+        let (targets, partial) = load_folders(&folders, &progress).expect("stops cleanly");
+        assert!(targets.is_empty());
+        assert_eq!(partial, Some((0, folders.len())));
+        let rows = research::success_table(&targets, None);
+        let text = report_text(&rows, None, 0, partial);
+        assert!(
+            text.starts_with("PARTIAL: interrupted (Ctrl-C) after 0 of 8 sessions"),
+            "{text}"
+        );
+    }
+}

@@ -1,0 +1,439 @@
+//! Research tools over sets of sessions: success tables like the paper's Fig. 9 (per stage
+//! and for the whole pick, with Wilson 95 % intervals, grouped by a tag), what-if replays of
+//! a parameter change, and parameter sweeps. The tables are data here; the commands print
+//! them as text, JSON or CSV; [`png`] draws them as PNG charts and `record::charts` as
+//! Rerun recordings.
+
+pub mod png;
+
+use crate::formats::session::{Outcome, Session, StageOutcome};
+use crate::model::{BlockCounts, BlockName, Layer, ParamGroup, Params, TargetBox};
+use crate::planner::{self, Plan};
+use crate::roi::Roi;
+
+/// The three stages and the whole pick, in table order.
+pub const STAGES: [&str; 4] = ["horizontal", "vertical", "drag", "whole"];
+
+/// The layers each stage works in: stage 1 under the fruit, stage 2 beside it, stage 3 above.
+pub fn stage_layers(stage: usize) -> &'static [Layer] {
+    match stage {
+        0 => &[Layer::Below],
+        1 => &[Layer::Upper, Layer::Lower],
+        _ => &[Layer::Above],
+    }
+}
+
+/// Whether any block of the stage's layers is occupied (the fruit's own points are not
+/// counted, so its central blocks only hold obstacles).
+pub fn has_obstacles(counts: &BlockCounts, stage: usize, min_points: u32) -> bool {
+    stage_layers(stage).iter().any(|&layer| {
+        BlockName::ALL
+            .iter()
+            .any(|&name| counts.is_occupied(layer, name, min_points))
+    })
+}
+
+/// The Wilson score interval at 95 % for `successes` of `attempts` (none for no attempt).
+pub fn wilson_95(successes: u64, attempts: u64) -> Option<[f64; 2]> {
+    if attempts == 0 {
+        return None;
+    }
+    let z = 1.959_963_984_540_054_f64;
+    let n = attempts as f64;
+    let p = successes as f64 / n;
+    let z2 = z * z;
+    let centre = p + z2 / (2.0 * n);
+    let spread = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+    let scale = 1.0 + z2 / n;
+    Some([
+        ((centre - spread) / scale).max(0.0),
+        ((centre + spread) / scale).min(1.0),
+    ])
+}
+
+/// Attempts and successes of one stage (or the whole pick) in one group.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Tally {
+    pub attempts: u64,
+    pub successes: u64,
+}
+
+impl Tally {
+    pub fn rate(&self) -> Option<f64> {
+        (self.attempts > 0).then(|| self.successes as f64 / self.attempts as f64)
+    }
+
+    pub fn ci95(&self) -> Option<[f64; 2]> {
+        wilson_95(self.successes, self.attempts)
+    }
+
+    fn add(&mut self, success: bool) {
+        self.attempts += 1;
+        self.successes += u64::from(success);
+    }
+}
+
+/// One target of a session set: where it is, its tags, its box, its counts (as the session's
+/// parameters count them) and its outcome labels.
+#[derive(Clone, Debug)]
+pub struct StudyTarget {
+    pub session: String,
+    pub id: String,
+    pub tags: Vec<(String, String)>,
+    pub target: TargetBox,
+    pub counts: BlockCounts,
+    /// The session's own parameters (its decisions as made).
+    pub params: Params,
+    pub outcome: Option<Outcome>,
+    /// Counted from a cloud (a geometry change needs a recount), or given as occupied blocks.
+    pub from_cloud: bool,
+}
+
+impl StudyTarget {
+    pub fn tag(&self, key: &str) -> &str {
+        self.tags
+            .iter()
+            .find(|(k, _)| k == key)
+            .map_or("(none)", |(_, v)| v.as_str())
+    }
+
+    /// The plan under `params`, on the counts already made.
+    pub fn plan(&self, params: &Params) -> Plan {
+        planner::plan(&Roi::new(self.target, params), &self.counts, params)
+    }
+}
+
+/// The targets of a session whose counts are known: `counted` gives them for a session with a
+/// cloud (the caller reads and analyses it).
+pub fn study_targets(
+    session: &Session,
+    counted: impl FnOnce(&Session) -> Result<Vec<(String, BlockCounts)>, String>,
+) -> Result<Vec<StudyTarget>, String> {
+    let counts: Vec<(String, BlockCounts)> = if session.cloud.is_none() {
+        session
+            .targets
+            .iter()
+            .map(|t| {
+                let occupied = t.occupied.as_deref().unwrap_or(&[]);
+                (
+                    t.id.clone(),
+                    BlockCounts::from_occupied(occupied, session.params.min_points),
+                )
+            })
+            .collect()
+    } else {
+        counted(session)?
+    };
+    Ok(counts
+        .into_iter()
+        .filter_map(|(id, counts)| {
+            let target = session.targets.iter().find(|t| t.id == id);
+            let target_box = target.map(|t| t.target)?;
+            Some(StudyTarget {
+                session: session.name.clone(),
+                id,
+                tags: session.tags.clone(),
+                target: target_box,
+                counts,
+                params: session.params.clone(),
+                outcome: target.and_then(|t| t.outcome.clone()),
+                from_cloud: session.cloud.is_some(),
+            })
+        })
+        .collect())
+}
+
+/// One group of the success table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GroupRow {
+    pub tag: String,
+    /// Horizontal, vertical, drag, whole.
+    pub stages: [Tally; 4],
+    /// Labelled targets left out because no layer had an obstacle.
+    pub without_obstacles: u64,
+}
+
+/// The success table: per group (the value of tag `by`, or one group `all`), per stage the
+/// labelled attempts with obstacles in that stage's layers and their successes (a stage
+/// labelled unknown is left out of that stage); the whole pick counts attempts with an
+/// obstacle somewhere, a success when every stage with obstacles succeeded, a failure when
+/// one failed (unknown otherwise, left out). Attempts without any obstacle are left out, as
+/// in the paper.
+pub fn success_table(targets: &[StudyTarget], by: Option<&str>) -> Vec<GroupRow> {
+    let mut rows: Vec<GroupRow> = Vec::new();
+    for target in targets {
+        let Some(outcome) = &target.outcome else {
+            continue;
+        };
+        let tag = by.map_or("all", |key| target.tag(key)).to_owned();
+        let index = match rows.iter().position(|r| r.tag == tag) {
+            Some(index) => index,
+            None => {
+                rows.push(GroupRow {
+                    tag,
+                    stages: [Tally::default(); 4],
+                    without_obstacles: 0,
+                });
+                rows.len() - 1
+            }
+        };
+        let row = &mut rows[index];
+        let labels = [outcome.horizontal, outcome.vertical, outcome.drag];
+        let min_points = target.params.min_points;
+        let mut any_obstacle = false;
+        let mut failed = false;
+        let mut unknown = false;
+        for (stage, label) in labels.iter().enumerate() {
+            if !has_obstacles(&target.counts, stage, min_points) {
+                continue;
+            }
+            any_obstacle = true;
+            match label {
+                StageOutcome::Success => row.stages[stage].add(true),
+                StageOutcome::Failure => {
+                    row.stages[stage].add(false);
+                    failed = true;
+                }
+                StageOutcome::Unknown => unknown = true,
+            }
+        }
+        if !any_obstacle {
+            row.without_obstacles += 1;
+            continue;
+        }
+        if failed {
+            row.stages[3].add(false);
+        } else if !unknown {
+            row.stages[3].add(true);
+        }
+    }
+    rows.sort_by(|a, b| a.tag.cmp(&b.tag));
+    rows
+}
+
+/// A target's three strategies.
+pub fn strategies(plan: &Plan) -> [&'static str; 3] {
+    [
+        plan.horizontal.strategy.as_str(),
+        plan.vertical.strategy.as_str(),
+        plan.drag.strategy.as_str(),
+    ]
+}
+
+/// Whether a parameter change moves blocks (and so needs a recount of cloud targets).
+pub fn moves_blocks(old: &Params, new: &Params) -> bool {
+    crate::model::PARAM_SPECS
+        .iter()
+        .filter(|spec| spec.group == ParamGroup::Geometry)
+        .any(|spec| old.get(spec.key) != new.get(spec.key))
+}
+
+/// One target whose decisions a change alters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Change {
+    pub session: String,
+    pub id: String,
+    /// Per stage: old and new strategy (equal when unchanged).
+    pub stages: [(&'static str, &'static str); 3],
+    pub outcome: Option<Outcome>,
+}
+
+impl Change {
+    pub fn changed_stages(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..3).filter(|&s| self.stages[s].0 != self.stages[s].1)
+    }
+}
+
+/// Re-plans every target under its session's parameters with `apply` on top, on the counts
+/// already made; returns the targets whose decisions change.
+pub fn what_if(targets: &[StudyTarget], apply: impl Fn(&mut Params)) -> Vec<Change> {
+    targets
+        .iter()
+        .filter_map(|target| {
+            let mut params = target.params.clone();
+            apply(&mut params);
+            let old = strategies(&target.plan(&target.params));
+            let new = strategies(&target.plan(&params));
+            (old != new).then(|| Change {
+                session: target.session.clone(),
+                id: target.id.clone(),
+                stages: [(old[0], new[0]), (old[1], new[1]), (old[2], new[2])],
+                outcome: target.outcome.clone(),
+            })
+        })
+        .collect()
+}
+
+/// The recorded outcome of one stage (0, 1, 2) of a label.
+pub fn stage_outcome(outcome: &Outcome, stage: usize) -> StageOutcome {
+    match stage {
+        0 => outcome.horizontal,
+        1 => outcome.vertical,
+        _ => outcome.drag,
+    }
+}
+
+/// One value of a sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepRow {
+    pub value: String,
+    /// Per stage, each strategy's number of targets, in the planner's order.
+    pub strategies: [Vec<(&'static str, u64)>; 3],
+    /// Per stage, among labelled targets with obstacles in its layers and a known outcome:
+    /// those whose strategy is unchanged from their session's own, and those changed.
+    pub unchanged: [Tally; 3],
+    pub changed: [Tally; 3],
+}
+
+/// The strategies each stage can take, in order.
+pub const STRATEGIES: [&[&str]; 3] = [
+    &["none", "single", "zigzag"],
+    &["straight", "zigzag"],
+    &["none", "drag"],
+];
+
+/// Plans every target with each value of a parameter (`set(params, value)`).
+pub fn sweep(
+    targets: &[StudyTarget],
+    values: &[String],
+    set: impl Fn(&mut Params, &str) -> Result<(), String>,
+) -> Result<Vec<SweepRow>, String> {
+    let own: Vec<[&'static str; 3]> = targets
+        .iter()
+        .map(|t| strategies(&t.plan(&t.params)))
+        .collect();
+    values
+        .iter()
+        .map(|value| {
+            let mut row = SweepRow {
+                value: value.clone(),
+                strategies: std::array::from_fn(|stage| {
+                    STRATEGIES[stage].iter().map(|&name| (name, 0)).collect()
+                }),
+                unchanged: [Tally::default(); 3],
+                changed: [Tally::default(); 3],
+            };
+            for (target, own) in targets.iter().zip(&own) {
+                let mut params = target.params.clone();
+                set(&mut params, value)?;
+                let new = strategies(&target.plan(&params));
+                for stage in 0..3 {
+                    if let Some(entry) = row.strategies[stage]
+                        .iter_mut()
+                        .find(|(n, _)| *n == new[stage])
+                    {
+                        entry.1 += 1;
+                    }
+                    let Some(outcome) = &target.outcome else {
+                        continue;
+                    };
+                    if !has_obstacles(&target.counts, stage, target.params.min_points) {
+                        continue;
+                    }
+                    let success = match stage_outcome(outcome, stage) {
+                        StageOutcome::Success => true,
+                        StageOutcome::Failure => false,
+                        StageOutcome::Unknown => continue,
+                    };
+                    let tally = if new[stage] == own[stage] {
+                        &mut row.unchanged[stage]
+                    } else {
+                        &mut row.changed[stage]
+                    };
+                    tally.add(success);
+                }
+            }
+            Ok(row)
+        })
+        .collect()
+}
+
+/// The values of `KEY=FROM..TO[:STEP]` (whole numbers, or reals for lengths in metres).
+pub fn sweep_values(spec: &str) -> Result<(String, Vec<String>), String> {
+    let (key, range) = spec
+        .split_once('=')
+        .ok_or_else(|| format!("`{spec}` is not KEY=FROM..TO[:STEP]"))?;
+    let key = key.trim();
+    let param =
+        crate::model::ParamSpec::find(key).ok_or_else(|| format!("unknown parameter `{key}`"))?;
+    let (range, step) = match range.split_once(':') {
+        Some((range, step)) => (range, Some(step)),
+        None => (range, None),
+    };
+    let (from, to) = range
+        .split_once("..")
+        .ok_or_else(|| format!("`{spec}` is not KEY=FROM..TO[:STEP]"))?;
+    let number = |text: &str| -> Result<f64, String> {
+        text.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("`{text}` in `{spec}` is not a number"))
+    };
+    let (from, to) = (number(from)?, number(to)?);
+    let is_count = matches!(param.kind, crate::model::ParamKind::Count { .. });
+    let step = match step {
+        Some(step) => number(step)?,
+        None if is_count => 1.0,
+        None => (to - from) / 8.0,
+    };
+    if step <= 0.0 || to < from {
+        return Err(format!(
+            "`{spec}`: FROM must not exceed TO, and STEP must be > 0"
+        ));
+    }
+    let count = ((to - from) / step + 1e-9).floor() as u64 + 1;
+    if count > 1000 {
+        return Err(format!("`{spec}` gives {count} values (at most 1000)"));
+    }
+    let values = (0..count)
+        .map(|i| {
+            let value = from + step * i as f64;
+            if is_count {
+                format!("{}", value.round() as i64)
+            } else {
+                format!("{}", (value * 1e9).round() / 1e9)
+            }
+        })
+        .collect();
+    Ok((key.to_owned(), values))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_known_intervals() {
+        let [low, high] = wilson_95(9, 10).expect("an interval");
+        assert!(
+            (low - 0.596).abs() < 5e-4 && (high - 0.982).abs() < 5e-4,
+            "{low} {high}"
+        );
+        let [low, high] = wilson_95(0, 10).expect("an interval");
+        assert!(low == 0.0 && (high - 0.2775).abs() < 5e-4, "{high}");
+        assert_eq!(wilson_95(0, 0), None);
+    }
+
+    #[test]
+    fn sweep_values_parse() {
+        assert_eq!(
+            sweep_values("t_h=0..8").expect("valid"),
+            (
+                "t_h".to_owned(),
+                (0..=8).map(|v| v.to_string()).collect::<Vec<_>>()
+            )
+        );
+        assert_eq!(
+            sweep_values("t_h=2..8:3").expect("valid").1,
+            vec!["2", "5", "8"]
+        );
+        assert_eq!(
+            sweep_values("a_h=0.01..0.03:0.01").expect("valid").1,
+            vec!["0.01", "0.02", "0.03"]
+        );
+        assert!(sweep_values("bogus=0..1").is_err());
+        assert!(sweep_values("t_h=8..0").is_err());
+        assert!(sweep_values("t_h=0..8:0").is_err());
+    }
+}
