@@ -6,7 +6,7 @@ mod info;
 mod plan_output;
 #[cfg(feature = "record")]
 mod record;
-mod research;
+pub mod research;
 mod synth;
 
 use crate::formats::mcap_bag::read_bag;

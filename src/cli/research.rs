@@ -313,9 +313,10 @@ fn report_text(rows: &[GroupRow], by: Option<&str>, targets: usize, partial: Par
     let mut text = partial_note(partial);
     let _ = writeln!(
         text,
-        "success rates over {targets} targets ({} groups{}); attempts count labelled targets \
+        "success rates over {targets} targets ({} group{}{}); attempts count labelled targets \
          with obstacles in the stage's layers; 95% Wilson intervals",
         rows.len(),
+        if rows.len() == 1 { "" } else { "s" },
         by.map_or(String::new(), |b| format!(" by {b}"))
     );
     if rows.is_empty()
@@ -573,7 +574,7 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
         crate::record::charts::write_sweep_chart(path, &key, &rows)?;
     }
     if let Some(path) = &args.png {
-        crate::research::png::write_sweep_png(path, &rows)?;
+        crate::research::png::write_sweep_png(path, &key, &rows)?;
     }
     if args.csv {
         let mut text = format!("{key},stage,strategy,targets\n");

@@ -189,9 +189,12 @@ fn axis(canvas: &mut Canvas, right: i64, top: f64, ticks: u32, label: impl Fn(f6
 /// The success table: per group, four bars (stages 1-3 and the whole pick) of the success
 /// rate, each with its 95 % interval as a whisker and its attempts under it.
 pub fn write_report_png(path: &Path, rows: &[GroupRow]) -> Result<(), FileError> {
-    let bar = 34;
+    // Wide enough for a 4-digit attempt count under each bar.
+    let bar = 56;
     let group_width = 4 * bar + 60;
-    let width = (LEFT + 40 + group_width * rows.len().max(1) as i64).max(720);
+    let legend: i64 = STAGES.iter().map(|n| 40 + text_width(n)).sum::<i64>()
+        + text_width("(under the bars: attempts)");
+    let width = (LEFT + 40 + group_width * rows.len().max(1) as i64).max(LEFT + legend + 20);
     let height = TOP + PLOT_HEIGHT + 120;
     let mut canvas = Canvas::new(width as u32, height as u32);
     canvas.text(LEFT, 16, "success rate per stage, 95% wilson interval", INK);
@@ -238,7 +241,7 @@ pub fn write_report_png(path: &Path, rows: &[GroupRow]) -> Result<(), FileError>
 }
 
 /// A sweep: per stage and strategy, the number of targets at each value of the parameter.
-pub fn write_sweep_png(path: &Path, rows: &[SweepRow]) -> Result<(), FileError> {
+pub fn write_sweep_png(path: &Path, key: &str, rows: &[SweepRow]) -> Result<(), FileError> {
     let width = 900;
     let height = TOP + PLOT_HEIGHT + 130;
     let mut canvas = Canvas::new(width as u32, height as u32);
@@ -262,6 +265,7 @@ pub fn write_sweep_png(path: &Path, rows: &[SweepRow]) -> Result<(), FileError> 
             INK,
         );
     }
+    canvas.text(right - text_width(key), TOP + PLOT_HEIGHT + 32, key, INK);
     let mut legend_x = LEFT;
     let mut legend_y = height - 70;
     for (stage, names) in STRATEGIES.iter().enumerate() {
