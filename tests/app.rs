@@ -366,3 +366,36 @@ fn playback_and_hover_and_report() {
         "the decisions: {report_text}"
     );
 }
+
+#[test]
+fn the_frame_slider_analyses_another_frame_of_a_bag() {
+    let folder = copy_sessions("app-frames", &["mcap-fig8a-drag"]);
+    let (mut workbench, logged) = workbench();
+    workbench.open_path(&folder.join("mcap-fig8a-drag"));
+    loaded(&mut workbench);
+    let view = workbench.view.as_ref().expect("a view");
+    assert_eq!((view.frame, view.frames.len()), (0, 3));
+    let first_cloud = view.analysis.cloud_in_roi.positions.clone();
+    take(&logged);
+    workbench.set_frame(2);
+    loaded(&mut workbench);
+    let view = workbench.view.as_ref().expect("a view");
+    assert_eq!(view.frame, 2);
+    assert_ne!(
+        view.analysis.cloud_in_roi.positions, first_cloud,
+        "another frame's points"
+    );
+    assert_eq!(
+        view.target().expect("the session's target").1.plan.drag.strategy.as_str(),
+        "drag"
+    );
+    let relogged = take(&logged);
+    assert!(relogged.iter().any(|p| p == "/cloud"), "the new frame's cloud is shown");
+    assert!(
+        workbench
+            .take_viewer_commands()
+            .iter()
+            .any(|c| matches!(c, ViewerCommand::Close(_))),
+        "the previous frame's recording is closed"
+    );
+}
