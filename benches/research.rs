@@ -3,7 +3,9 @@
 //! every session file (goals: 5 s and 10 s on one core; the tools are single-threaded).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use pushdrag::cli::research::{ReportArgs, SweepArgs, report_command, sweep_command};
+use pushdrag::cli::research::{
+    ReportArgs, SessionFolders, SweepArgs, report_command, sweep_command,
+};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -69,7 +71,9 @@ fn research(c: &mut Criterion) {
     group.bench_function("report --by cultivar", |b| {
         b.iter(|| {
             report_command(&ReportArgs {
-                dirs: vec![folder.clone()],
+                folders: SessionFolders {
+                    dirs: vec![folder.clone()],
+                },
                 by: Some("cultivar".to_owned()),
                 json: false,
                 csv: false,
@@ -82,7 +86,9 @@ fn research(c: &mut Criterion) {
     group.bench_function("sweep t_h=0..8", |b| {
         b.iter(|| {
             sweep_command(&SweepArgs {
-                dirs: vec![folder.clone()],
+                folders: SessionFolders {
+                    dirs: vec![folder.clone()],
+                },
                 param: "t_h=0..8".to_owned(),
                 csv: false,
                 rrd: None,

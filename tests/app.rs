@@ -386,11 +386,20 @@ fn the_frame_slider_analyses_another_frame_of_a_bag() {
         "another frame's points"
     );
     assert_eq!(
-        view.target().expect("the session's target").1.plan.drag.strategy.as_str(),
+        view.target()
+            .expect("the session's target")
+            .1
+            .plan
+            .drag
+            .strategy
+            .as_str(),
         "drag"
     );
     let relogged = take(&logged);
-    assert!(relogged.iter().any(|p| p == "/cloud"), "the new frame's cloud is shown");
+    assert!(
+        relogged.iter().any(|p| p == "/cloud"),
+        "the new frame's cloud is shown"
+    );
     assert!(
         workbench
             .take_viewer_commands()

@@ -6,7 +6,7 @@
 
 use crate::formats::session::{Outcome, SESSION_FILE, Session, StageOutcome, write_atomically};
 use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
-use crate::model::{BlockName, Cloud, Layer, ParamGroup, ParamSpec, ParamValue, Params, TargetBox};
+use crate::model::{BlockName, Cloud, Layer, ParamGroup, ParamSpec, ParamValue, Params};
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{FrameAnalysis, TargetSource, target_outside_cloud};
 use crate::planner::Stage;
@@ -130,6 +130,24 @@ impl View {
             }
         }
         starts
+    }
+
+    /// The targets as the recording takes them.
+    fn target_records(&self) -> Vec<TargetRecord<'_>> {
+        self.analysis
+            .targets
+            .iter()
+            .map(|(id, target)| target_record(id, target))
+            .collect()
+    }
+
+    /// What the recording's documents say of the view.
+    fn record_context<'a>(&'a self, outcomes: &'a [(String, String)]) -> RecordContext<'a> {
+        RecordContext {
+            title: &self.title,
+            params: &self.params,
+            outcomes,
+        }
     }
 
     pub fn outcome(&self, target_id: &str) -> Outcome {
@@ -343,15 +361,7 @@ fn load_entry(
             bag.frames
                 .into_iter()
                 .map(|frame| {
-                    let given: Vec<(String, TargetBox)> = frame
-                        .detections
-                        .iter()
-                        .filter_map(|d| {
-                            TargetBox::new(d.center, d.size)
-                                .ok()
-                                .map(|t| (d.id.clone(), t))
-                        })
-                        .collect();
+                    let given = frame.detected_targets();
                     let source = if given.is_empty() {
                         TargetSource::Detector
                     } else {
@@ -1151,19 +1161,23 @@ fn outcomes_of(view: &View) -> Vec<(String, String)> {
 
 /// Logs the chosen parts of the view; the decisions always.
 fn log_view(rec: &RecordingStream, view: &mut View, parts: LogParts) -> Result<(), RecordError> {
+    let mut sample_times = std::mem::take(&mut view.sample_times);
+    let result = log_view_parts(rec, view, &mut sample_times, parts);
+    view.sample_times = sample_times;
+    result
+}
+
+/// [`log_view`], with each target's pick-timeline sample times (updated by its plan's).
+fn log_view_parts(
+    rec: &RecordingStream,
+    view: &View,
+    all_sample_times: &mut Vec<Vec<f64>>,
+    parts: LogParts,
+) -> Result<(), RecordError> {
     let frame = view.frame_time();
     let outcomes = outcomes_of(view);
-    let context = RecordContext {
-        title: &view.title,
-        params: &view.params,
-        outcomes: &outcomes,
-    };
-    let targets: Vec<TargetRecord<'_>> = view
-        .analysis
-        .targets
-        .iter()
-        .map(|(id, target)| target_record(id, target))
-        .collect();
+    let context = view.record_context(&outcomes);
+    let targets = view.target_records();
     let filter = Some((&view.hsi_filter, &view.analysis.filter));
     if parts.cloud {
         record::log_cloud(
@@ -1184,8 +1198,8 @@ fn log_view(rec: &RecordingStream, view: &mut View, parts: LogParts) -> Result<(
             Some(&view.analysis.filter.kept),
         )?;
     }
-    view.sample_times.resize(targets.len(), Vec::new());
-    for (target, sample_times) in targets.iter().zip(&mut view.sample_times) {
+    all_sample_times.resize(targets.len(), Vec::new());
+    for (target, sample_times) in targets.iter().zip(all_sample_times.iter_mut()) {
         if parts.blocks {
             record::log_blocks(rec, frame, target, &view.params)?;
         }
@@ -1219,17 +1233,8 @@ fn write_report_file(path: &Path, view: &View, at: &str) -> Result<(), FileError
         .memory()
         .map_err(|e| failed(e.to_string()))?;
     let outcomes = outcomes_of(view);
-    let context = RecordContext {
-        title: &view.title,
-        params: &view.params,
-        outcomes: &outcomes,
-    };
-    let targets: Vec<TargetRecord<'_>> = view
-        .analysis
-        .targets
-        .iter()
-        .map(|(id, target)| target_record(id, target))
-        .collect();
+    let context = view.record_context(&outcomes);
+    let targets = view.target_records();
     let logged = (|| -> Result<(), RecordError> {
         let first = targets.first().map(|t| (t.id, t.roi.target.center));
         record::send_blueprint(&rec, first)?;

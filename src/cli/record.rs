@@ -90,15 +90,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
             .into_iter()
             .map(|frame| {
                 let frame_targets = if targets.is_empty() {
-                    frame
-                        .detections
-                        .iter()
-                        .filter_map(|d| {
-                            TargetBox::new(d.center, d.size)
-                                .ok()
-                                .map(|t| (d.id.clone(), t))
-                        })
-                        .collect()
+                    frame.detected_targets()
                 } else {
                     numbered(targets.clone())
                 };

@@ -16,11 +16,18 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-#[derive(Debug, Args)]
-pub struct ReportArgs {
+/// Where the sessions are.
+#[derive(Debug, Clone, Args)]
+pub struct SessionFolders {
     /// Folders to search for sessions (recursively), or session folders.
     #[arg(required = true, value_name = "DIR")]
     pub dirs: Vec<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub folders: SessionFolders,
     /// Group by the value of this tag (e.g. cultivar, setting).
     #[arg(long, value_name = "TAG")]
     pub by: Option<String>,
@@ -41,9 +48,8 @@ pub struct ReportArgs {
 
 #[derive(Debug, Args)]
 pub struct WhatIfArgs {
-    /// Folders to search for sessions (recursively), or session folders.
-    #[arg(required = true, value_name = "DIR")]
-    pub dirs: Vec<PathBuf>,
+    #[command(flatten)]
+    pub folders: SessionFolders,
     /// The change, on top of each session's parameters (repeatable), e.g. --set t_h=3.
     #[arg(long = "set", value_name = "KEY=VALUE", required = true)]
     pub overrides: Vec<String>,
@@ -54,9 +60,8 @@ pub struct WhatIfArgs {
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {
-    /// Folders to search for sessions (recursively), or session folders.
-    #[arg(required = true, value_name = "DIR")]
-    pub dirs: Vec<PathBuf>,
+    #[command(flatten)]
+    pub folders: SessionFolders,
     /// The parameter and its values: KEY=FROM..TO[:STEP], e.g. t_h=0..8.
     #[arg(long, value_name = "KEY=FROM..TO[:STEP]")]
     pub param: String,
@@ -233,7 +238,7 @@ fn tally_json(tally: &Tally) -> serde_json::Value {
 
 /// `pushdrag report`.
 pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
-    let (targets, partial) = load_targets(&args.dirs, "report")?;
+    let (targets, partial) = load_targets(&args.folders.dirs, "report")?;
     let rows = research::success_table(&targets, args.by.as_deref());
     #[cfg(feature = "record")]
     if let Some(path) = &args.rrd {
@@ -366,7 +371,7 @@ pub fn whatif_command(args: &WhatIfArgs) -> Result<String, CliError> {
                 error,
             })?;
     }
-    let (targets, partial) = load_targets(&args.dirs, "whatif")?;
+    let (targets, partial) = load_targets(&args.folders.dirs, "whatif")?;
     let apply = |params: &mut Params| {
         for assignment in &args.overrides {
             // Valid on the defaults, so valid on any valid parameters.
@@ -381,7 +386,7 @@ pub fn whatif_command(args: &WhatIfArgs) -> Result<String, CliError> {
         t.from_cloud && research::moves_blocks(&t.params, &params)
     });
     let changes = if recount_needed {
-        recounted_changes(&args.dirs, &apply)?
+        recounted_changes(&args.folders.dirs, &apply)?
     } else {
         research::what_if(&targets, apply)
     };
@@ -555,7 +560,7 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
                 error,
             })?;
     }
-    let (targets, partial) = load_targets(&args.dirs, "sweep")?;
+    let (targets, partial) = load_targets(&args.folders.dirs, "sweep")?;
     if targets.iter().any(|t| t.from_cloud)
         && crate::model::ParamSpec::find(&key)
             .is_some_and(|s| s.group == crate::model::ParamGroup::Geometry)

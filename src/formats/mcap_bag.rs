@@ -45,6 +45,20 @@ pub struct Frame {
     pub detections: Vec<Detection>,
 }
 
+impl Frame {
+    /// The detections as target boxes with their ids (those with a valid size).
+    pub fn detected_targets(&self) -> Vec<(String, crate::model::TargetBox)> {
+        self.detections
+            .iter()
+            .filter_map(|d| {
+                crate::model::TargetBox::new(d.center, d.size)
+                    .ok()
+                    .map(|t| (d.id.clone(), t))
+            })
+            .collect()
+    }
+}
+
 /// A bag's channel table and the frames of its point cloud topic.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bag {

@@ -99,6 +99,11 @@ fn rgba(rgba: [u8; 4]) -> rerun::Color {
     rerun::Color::from_unmultiplied_rgba(rgba[0], rgba[1], rgba[2], rgba[3])
 }
 
+/// Whether the filter kept point `index` (all are kept without a filter).
+fn is_kept(kept: Option<&[bool]>, index: usize) -> bool {
+    kept.is_none_or(|kept| kept.get(index).copied().unwrap_or(true))
+}
+
 /// The fill colour of an occupied block: from orange at `min_points` to deep red at 4x it.
 pub fn occupied_colour(count: u32, min_points: u32) -> [u8; 4] {
     let ratio = (f64::from(count) / f64::from(min_points.max(1))).clamp(1.0, 4.0);
@@ -131,7 +136,7 @@ pub fn log_cloud(
     kept: Option<&[bool]>,
 ) -> Result<(), RecordError> {
     set_frame_time(rec, frame);
-    let is_kept = |index: usize| kept.is_none_or(|kept| kept.get(index).copied().unwrap_or(true));
+    let is_kept = |index: usize| is_kept(kept, index);
     let finite = |p: &[f32; 3]| p.iter().all(|v| v.is_finite());
     let select = |keep: bool| -> (Vec<[f32; 3]>, Vec<rerun::Color>) {
         let chosen = cloud
@@ -176,7 +181,7 @@ pub fn log_obstacles(
     kept: Option<&[bool]>,
 ) -> Result<(), RecordError> {
     set_frame_time(rec, frame);
-    let is_kept = |index: usize| kept.is_none_or(|kept| kept.get(index).copied().unwrap_or(true));
+    let is_kept = |index: usize| is_kept(kept, index);
     let occupied_blocks: Vec<Vec<crate::roi::Block>> = targets
         .iter()
         .map(|target| {
