@@ -8,21 +8,63 @@ mod common;
 
 use common::{d435_sized_coloured_cloud, target_at};
 use criterion::{Criterion, criterion_group, criterion_main};
-use pushdrag::app::workbench::{Feed, Workbench};
+use pushdrag::app::workbench::Workbench;
 use pushdrag::model::{ParamValue, Params};
 use pushdrag::perception::pipeline::TargetSource;
-use rerun::external::re_log_channel::{self, LogSource};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-fn workbench() -> (Workbench, re_log_channel::LogReceiver) {
-    // The window's feed: every message into the channel the viewer reads.
-    let (sender, receiver) = re_log_channel::log_channel(LogSource::Sdk);
-    let feed: Feed = Arc::new(move |messages| {
-        for message in messages {
-            let _ = sender.send(message.clone().into());
+/// The viewer's end of the feed: with the `viewer` feature, the very channel the window gives
+/// `re_viewer::App::add_log_receiver`; without it (`--no-default-features --features record`,
+/// which builds in release without the viewer stack), a standard channel of the same messages.
+#[cfg(feature = "viewer")]
+mod viewer_channel {
+    use rerun::external::re_log_channel::{self, LogReceiver, LogSource};
+
+    pub struct Receiver(LogReceiver);
+
+    pub fn feed() -> (pushdrag::app::workbench::Feed, Receiver) {
+        let (sender, receiver) = re_log_channel::log_channel(LogSource::Sdk);
+        let feed: pushdrag::app::workbench::Feed = std::sync::Arc::new(move |messages| {
+            for message in messages {
+                let _ = sender.send(message.clone().into());
+            }
+        });
+        (feed, Receiver(receiver))
+    }
+
+    impl Receiver {
+        pub fn drain(&self) {
+            while self.0.try_recv().is_ok() {}
         }
-    });
+    }
+}
+
+#[cfg(not(feature = "viewer"))]
+mod viewer_channel {
+    pub struct Receiver(std::sync::mpsc::Receiver<rerun::log::LogMsg>);
+
+    pub fn feed() -> (pushdrag::app::workbench::Feed, Receiver) {
+        let (sender, receiver) = std::sync::mpsc::channel();
+        let sender = std::sync::Mutex::new(sender);
+        let feed: pushdrag::app::workbench::Feed = std::sync::Arc::new(move |messages| {
+            if let Ok(sender) = sender.lock() {
+                for message in messages {
+                    let _ = sender.send(message.clone());
+                }
+            }
+        });
+        (feed, Receiver(receiver))
+    }
+
+    impl Receiver {
+        pub fn drain(&self) {
+            while self.0.try_recv().is_ok() {}
+        }
+    }
+}
+
+fn workbench() -> (Workbench, viewer_channel::Receiver) {
+    let (feed, receiver) = viewer_channel::feed();
     let mut workbench = Workbench::new(feed);
     let targets = [(300.0, 200.0), (424.0, 240.0), (560.0, 300.0)]
         .into_iter()
@@ -42,7 +84,7 @@ fn workbench() -> (Workbench, re_log_channel::LogReceiver) {
 /// change is a real one); the viewer's channel is drained outside the timing.
 fn time_changes(
     workbench: &mut Workbench,
-    receiver: &re_log_channel::LogReceiver,
+    receiver: &viewer_channel::Receiver,
     changes: &mut u64,
     iterations: u64,
     mut change: impl FnMut(&mut Workbench, u64),
@@ -53,14 +95,14 @@ fn time_changes(
         let started = Instant::now();
         change(workbench, *changes);
         total += started.elapsed();
-        while receiver.try_recv().is_ok() {}
+        receiver.drain();
     }
     total
 }
 
 fn latency(c: &mut Criterion) {
     let (mut workbench, receiver) = workbench();
-    while receiver.try_recv().is_ok() {}
+    receiver.drain();
     let mut changes = 0;
     let mut group = c.benchmark_group("app change to viewer, 407,040 points, 3 targets");
     group.bench_function("threshold t_h (re-plan)", |b| {

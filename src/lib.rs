@@ -8,7 +8,7 @@
 //! what-if, sweeps) <- `record` (Rerun logging, feature `record`) <- `app` (the desktop window, feature
 //! `viewer`) and [`cli`] (commands). `roi` and `planner` do no I/O.
 
-#[cfg(feature = "viewer")]
+#[cfg(feature = "record")]
 pub mod app;
 pub mod cli;
 pub mod formats;

@@ -1,7 +1,7 @@
 //! The desktop app's behaviour, driven through its state (no window): what a change re-plans
 //! and re-logs, labels kept on disk across a session switch, bad files dropped on the
 //! window, playback commands and bug reports.
-#![cfg(feature = "viewer")]
+#![cfg(feature = "record")]
 
 mod common;
 

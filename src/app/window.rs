@@ -1,0 +1,349 @@
+//! The window: pushdrag's eframe app with the panel and the embedded Rerun viewer, and the
+//! screenshot mode.
+
+use super::panel;
+use super::workbench::{self, ViewerCommand, Workbench};
+use rerun::external::re_log_channel::{self, LogSource};
+use rerun::external::{eframe, egui, re_viewer};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// How the window is opened.
+#[derive(Clone, Debug)]
+pub struct ViewOptions {
+    /// A session folder, a folder of sessions, or a cloud file.
+    pub path: PathBuf,
+    /// Save a screenshot of the whole window here once the data is shown, then exit.
+    pub screenshot: Option<PathBuf>,
+    /// The window's inner size in points.
+    pub window_size: [f32; 2],
+}
+
+/// A window that could not be opened, or a screenshot that could not be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    #[error("{0}")]
+    Path(String),
+    #[error("the window: {0}")]
+    Window(String),
+    #[error("{path}: cannot save the screenshot: {message}")]
+    Screenshot { path: PathBuf, message: String },
+}
+
+/// The `sessions/` folder to open when no path is given: beside the crate the binary was
+/// built from, else in the current directory.
+pub fn default_sessions_folder() -> PathBuf {
+    let beside_crate = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    if beside_crate.is_dir() {
+        beside_crate
+    } else {
+        PathBuf::from("sessions")
+    }
+}
+
+/// What the screenshot mode waits for.
+struct ScreenshotPlan {
+    path: PathBuf,
+    /// Frames drawn since the viewer first held the data.
+    frames_with_data: u32,
+    requested: bool,
+    started: Instant,
+    result: std::sync::Arc<std::sync::Mutex<Option<Result<(), AppError>>>>,
+}
+
+/// Frames to draw with the data before the screenshot: the viewer uploads and lays out over a
+/// few frames, and lavapipe renders slowly.
+const FRAMES_BEFORE_SCREENSHOT: u32 = 20;
+/// Give up on the screenshot after this long.
+const SCREENSHOT_TIMEOUT: Duration = Duration::from_secs(240);
+
+struct PushdragApp {
+    viewer: re_viewer::App,
+    workbench: Workbench,
+    panel: panel::PanelState,
+    screenshot: Option<ScreenshotPlan>,
+}
+
+/// Opens the window and runs until it is closed (or the screenshot is saved).
+pub fn run(options: ViewOptions) -> Result<(), AppError> {
+    // A path that cannot be opened is said at once, before any window.
+    workbench::entries_of(&options.path).map_err(|e| AppError::Path(e.to_string()))?;
+    let main_thread_token = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
+    let runtime = rerun::external::tokio::runtime::Runtime::new()
+        .map_err(|e| AppError::Window(format!("cannot start the async runtime: {e}")))?;
+    let mut native_options = re_viewer::native::eframe_options(None);
+    native_options.viewport = native_options
+        .viewport
+        .with_app_id("pushdrag")
+        .with_title("pushdrag")
+        .with_inner_size(options.window_size);
+    // A screenshot is of the window as drawn: keep the viewer's saved state out of it.
+    let persist = options.screenshot.is_none();
+    native_options.persist_window = persist;
+    let result = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let screenshot_result = result.clone();
+    let handle = runtime.handle().clone();
+    eframe::run_native(
+        "pushdrag",
+        native_options,
+        Box::new(move |cc| {
+            re_viewer::customize_eframe_and_setup_renderer(cc)?;
+            let startup_options = re_viewer::StartupOptions {
+                persist_state: persist,
+                hide_welcome_screen: true,
+                ..Default::default()
+            };
+            let mut viewer = re_viewer::App::new(
+                main_thread_token,
+                re_viewer::build_info(),
+                re_viewer::AppEnvironment::Custom("pushdrag".to_owned()),
+                startup_options,
+                cc,
+                None,
+                re_viewer::AsyncRuntimeHandle::new_native(handle),
+            );
+            let (sender, receiver) = re_log_channel::log_channel(LogSource::Sdk);
+            viewer.add_log_receiver(receiver);
+            let repaint = cc.egui_ctx.clone();
+            let feed: workbench::Feed = std::sync::Arc::new(move |messages| {
+                for message in messages {
+                    let _ = sender.send(message.clone().into());
+                }
+                repaint.request_repaint();
+            });
+            let mut workbench = Workbench::new(feed);
+            workbench.open_path(&options.path);
+            let screenshot = options.screenshot.map(|path| ScreenshotPlan {
+                path,
+                frames_with_data: 0,
+                requested: false,
+                started: Instant::now(),
+                result: screenshot_result,
+            });
+            Ok(Box::new(PushdragApp {
+                viewer,
+                workbench,
+                panel: panel::PanelState::default(),
+                screenshot,
+            }))
+        }),
+    )
+    .map_err(|e| AppError::Window(e.to_string()))?;
+    drop(runtime);
+    let outcome = result.lock().ok().and_then(|mut r| r.take());
+    outcome.unwrap_or(Ok(()))
+}
+
+impl PushdragApp {
+    fn send_viewer_commands(&mut self) {
+        use rerun::external::re_log_types::{TimeReal, TimelineName};
+        use rerun::external::re_sdk_types::blueprint::components::{LoopMode, PlayState};
+        use rerun::external::re_viewer_context::{
+            SystemCommand, SystemCommandSender as _, TimeControlCommand,
+        };
+        let commands = self.workbench.take_viewer_commands();
+        if commands.is_empty() {
+            return;
+        }
+        for command in commands {
+            if let ViewerCommand::Close(store_id) = &command {
+                self.viewer
+                    .command_sender
+                    .send_system(SystemCommand::CloseRecordingOrTable(
+                        rerun::external::re_viewer_context::RecordingOrTable::Recording {
+                            store_id: store_id.clone(),
+                        },
+                    ));
+                continue;
+            }
+            let Some(store_id) = self.workbench.store_id() else {
+                continue;
+            };
+            let seconds_to_time = |seconds: f64| TimeReal::from(seconds * 1e9);
+            let pick = TimelineName::from_static_str(crate::record::PICK_TIMELINE);
+            let time_commands = match command {
+                ViewerCommand::Play {
+                    from,
+                    speed,
+                    looping,
+                } => vec![
+                    TimeControlCommand::SetActiveTimeline(pick),
+                    TimeControlCommand::SetSpeed(speed),
+                    TimeControlCommand::SetLoopMode(if looping {
+                        LoopMode::All
+                    } else {
+                        LoopMode::Off
+                    }),
+                    TimeControlCommand::SetTime(seconds_to_time(from)),
+                    TimeControlCommand::SetPlayState(PlayState::Playing),
+                ],
+                ViewerCommand::Pause => vec![TimeControlCommand::Pause],
+                ViewerCommand::Seek { seconds } => vec![
+                    TimeControlCommand::SetActiveTimeline(pick),
+                    TimeControlCommand::Pause,
+                    TimeControlCommand::SetTime(seconds_to_time(seconds)),
+                ],
+                ViewerCommand::Close(_) => Vec::new(),
+            };
+            self.viewer
+                .command_sender
+                .send_system(SystemCommand::TimeControlCommands {
+                    store_id,
+                    time_commands,
+                });
+        }
+    }
+
+    /// Screenshot mode: once the viewer holds the data and has drawn it a few times, ask for
+    /// a screenshot; save it when it arrives and close the window.
+    fn screenshot_step(&mut self, ui: &mut egui::Ui) {
+        let Some(plan) = &mut self.screenshot else {
+            return;
+        };
+        ui.ctx().request_repaint();
+        let finish = |plan: &ScreenshotPlan, result: Result<(), AppError>| {
+            if let Ok(mut slot) = plan.result.lock() {
+                *slot = Some(result);
+            }
+        };
+        if plan.started.elapsed() > SCREENSHOT_TIMEOUT {
+            finish(
+                plan,
+                Err(AppError::Screenshot {
+                    path: plan.path.clone(),
+                    message: format!(
+                        "the data was not shown within {} s",
+                        SCREENSHOT_TIMEOUT.as_secs()
+                    ),
+                }),
+            );
+            ui.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        let image = ui.input(|input| {
+            input.events.iter().find_map(|event| match event {
+                egui::Event::Screenshot {
+                    image, user_data, ..
+                } if user_data
+                    .data
+                    .as_ref()
+                    .is_some_and(|d| d.downcast_ref::<PushdragScreenshot>().is_some()) =>
+                {
+                    Some(image.clone())
+                }
+                _ => None,
+            })
+        });
+        if let Some(image) = image {
+            let saved = save_png(&plan.path, &image);
+            finish(plan, saved);
+            ui.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        let store_id = self.workbench.store_id();
+        let has_data = self.workbench.loading.is_none()
+            && store_id.is_some()
+            && self.viewer.recording_db().is_some_and(|db| {
+                Some(db.store_id()) == store_id.as_ref() && db.num_physical_chunks() > 0
+            });
+        if let Some(error) = self.workbench.messages.iter().find(|m| m.is_error)
+            && self.workbench.view.is_none()
+            && self.workbench.loading.is_none()
+        {
+            finish(
+                plan,
+                Err(AppError::Screenshot {
+                    path: plan.path.clone(),
+                    message: error.text.clone(),
+                }),
+            );
+            ui.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        if has_data {
+            plan.frames_with_data += 1;
+        }
+        if plan.frames_with_data >= FRAMES_BEFORE_SCREENSHOT && !plan.requested {
+            plan.requested = true;
+            ui.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::new(
+                PushdragScreenshot,
+            )));
+        }
+    }
+}
+
+/// Marks the screenshot pushdrag asked for (the viewer takes its own).
+#[derive(Clone, Copy, Debug)]
+struct PushdragScreenshot;
+
+fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), AppError> {
+    let failed = |message: String| AppError::Screenshot {
+        path: path.to_path_buf(),
+        message,
+    };
+    let [width, height] = image.size;
+    let rgba: Vec<u8> = image
+        .pixels
+        .iter()
+        .flat_map(|pixel| pixel.to_srgba_unmultiplied())
+        .collect();
+    let buffer = image::RgbaImage::from_raw(width as u32, height as u32, rgba)
+        .ok_or_else(|| failed("the image has the wrong size".to_owned()))?;
+    let mut png = std::io::Cursor::new(Vec::new());
+    buffer
+        .write_to(&mut png, image::ImageFormat::Png)
+        .map_err(|e| failed(e.to_string()))?;
+    crate::formats::session::write_atomically(path, png.get_ref())
+        .map_err(|e| failed(e.to_string()))
+}
+
+impl eframe::App for PushdragApp {
+    /// In screenshot mode the pointer is kept out of the window (Xvfb parks it in the
+    /// middle, where it would raise a hover tooltip over the 3D view).
+    fn raw_input_hook(&mut self, _ctx: &egui::Context, raw_input: &mut egui::RawInput) {
+        if self.screenshot.is_some() {
+            raw_input
+                .events
+                .retain(|event| !matches!(event, egui::Event::PointerMoved(_)));
+            raw_input.events.push(egui::Event::PointerGone);
+        }
+    }
+
+    fn logic(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
+        if self.workbench.poll() {
+            ctx.request_repaint();
+        }
+        if self.workbench.loading.is_some() {
+            // Keep the progress indicator moving and pick up the result promptly.
+            ctx.request_repaint_after(Duration::from_millis(50));
+        }
+        self.viewer.logic(ctx, frame);
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        // Dropped files are pushdrag's to open (the viewer would import them as data).
+        let dropped = ui
+            .ctx()
+            .input_mut(|input| std::mem::take(&mut input.raw.dropped_files));
+        for file in dropped {
+            let path = file.path();
+            if !path.as_os_str().is_empty() {
+                self.workbench.open_dropped(path);
+            }
+        }
+        self.screenshot_step(ui);
+        egui::Panel::left("pushdrag-panel")
+            .resizable(true)
+            .default_size(400.0)
+            .min_size(300.0)
+            .show(ui, |ui| {
+                panel::show(ui, &mut self.workbench, &mut self.panel);
+            });
+        self.send_viewer_commands();
+        self.viewer.ui(ui, frame);
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        self.viewer.save(storage);
+    }
+}
