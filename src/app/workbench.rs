@@ -105,6 +105,8 @@ pub struct View {
     pub hovered: Option<(usize, Layer, BlockName)>,
     /// Per target, the pick timeline's sample times last logged.
     sample_times: Vec<Vec<f64>>,
+    /// The frame's points and finite points, counted once (for the decision documents).
+    cloud_facts: record::CloudFacts,
 }
 
 impl View {
@@ -782,6 +784,7 @@ impl Workbench {
             .filter(|v| v.entry == entry)
             .map_or(0, |v| v.selected_target)
             .min(analysis.targets.len().saturating_sub(1));
+        let cloud_facts = record::CloudFacts::of(&analysis.cloud_in_roi);
         self.view = Some(View {
             entry,
             session,
@@ -797,6 +800,7 @@ impl Workbench {
             selected_target,
             hovered: None,
             sample_times: Vec::new(),
+            cloud_facts,
         });
         if let Err(error) = self.log_new_recording() {
             self.error(format!("error: the viewer: {error}"));
@@ -1207,14 +1211,7 @@ fn log_view_parts(
             *sample_times = record::log_plan_over(rec, frame, target, &view.params, sample_times)?;
             record::log_contacts(rec, frame, &view.analysis.cloud_in_roi, target)?;
         }
-        record::log_decision(
-            rec,
-            frame,
-            &context,
-            target,
-            Some(&view.analysis.cloud_in_roi),
-            filter,
-        )?;
+        record::log_decision(rec, frame, &context, target, Some(view.cloud_facts), filter)?;
     }
     rec.reset_time();
     Ok(())

@@ -320,10 +320,14 @@ mod tests {
                 .collect();
             let counts = BlockCounts::from_occupied(&occupied, params.min_points);
             let plan = crate::planner::plan(&Roi::new(target, &params), &counts, &params);
-            let positions: Vec<[f32; 3]> = points.iter().map(|&(x, y, z)| [x, y, z]).collect();
+            let mut positions: Vec<[f32; 3]> =
+                points.iter().map(|&(x, y, z)| [x, y, z]).collect();
+            // On the first finger's line beside the fruit: every rise sweeps through it, so
+            // the comparison below never runs on contact-free cases only.
+            let finger = finger_offsets(&params)[0];
+            positions.push([finger.x as f32, finger.y as f32, 0.0]);
             let found = contacts(&plan, &target, &positions, None, &params);
-            // Points this close to the gripper are touched by some stage: not a vacuous check.
-            prop_assert!(found.stages.iter().any(|s| !s.points.is_empty()));
+            prop_assert!(found.stages[1].points.contains(&(positions.len() - 1)));
             for stage in 0..3 {
                 for (index, position) in positions.iter().enumerate() {
                     let p = Vector3::new(f64::from(position[0]), f64::from(position[1]), f64::from(position[2]));

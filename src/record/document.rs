@@ -10,11 +10,28 @@ fn mm(metres: f64) -> String {
     format!("{:.1}", millimetres(metres))
 }
 
+/// What the decision documents say of a cloud, counted once per frame (not per target or
+/// per re-plan: a pass over 407,040 points is most of a re-plan's time).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CloudFacts {
+    pub points: usize,
+    pub finite: usize,
+}
+
+impl CloudFacts {
+    pub fn of(cloud: &Cloud) -> CloudFacts {
+        CloudFacts {
+            points: cloud.len(),
+            finite: cloud.finite_count(),
+        }
+    }
+}
+
 /// The markdown of one target's decision document.
 pub fn decision_markdown(
     context: &RecordContext<'_>,
     target: &TargetRecord<'_>,
-    cloud: Option<&Cloud>,
+    cloud: Option<CloudFacts>,
     filter: Option<(&HsiFilter, &FilterResult)>,
 ) -> String {
     let params = context.params;
@@ -47,7 +64,7 @@ pub fn decision_markdown(
                 .zip(&result.dropped_by_rule)
                 .map(|(rule, count)| format!("{} {count}", rule.name))
                 .collect();
-            let finite = cloud.map_or(result.kept.len(), Cloud::finite_count);
+            let finite = cloud.map_or(result.kept.len(), |facts| facts.finite);
             notes.push(format!(
                 "The HSI filter dropped {} of {finite} finite points ({}); they are in \
                  `cloud/filtered`.",
@@ -161,23 +178,23 @@ pub fn decision_markdown(
 }
 
 /// What is unusual about this input, in words.
-fn notes(target: &TargetRecord<'_>, cloud: Option<&Cloud>, min_points: u32) -> Vec<String> {
+fn notes(target: &TargetRecord<'_>, cloud: Option<CloudFacts>, min_points: u32) -> Vec<String> {
     let mut notes = Vec::new();
     match cloud {
         None => notes.push(
             "Planned from an occupancy pattern: occupied blocks count min_points, free ones 0."
                 .to_owned(),
         ),
-        Some(cloud) if cloud.is_empty() => {
+        Some(cloud) if cloud.points == 0 => {
             notes.push("The cloud is empty: every block counts 0 points.".to_owned())
         }
         Some(cloud) => {
-            let finite = cloud.finite_count();
-            if finite < cloud.len() {
+            let finite = cloud.finite;
+            if finite < cloud.points {
                 notes.push(format!(
                     "{} of {} points have no finite position (NaN) and are ignored.",
-                    cloud.len() - finite,
-                    cloud.len()
+                    cloud.points - finite,
+                    cloud.points
                 ));
             }
             if finite == 0 {

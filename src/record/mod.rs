@@ -28,7 +28,7 @@ pub mod charts;
 mod document;
 mod gripper;
 
-pub use document::{decision_markdown, outcome_markdown};
+pub use document::{CloudFacts, decision_markdown, outcome_markdown};
 
 use crate::model::{BlockCounts, BlockName, Cloud, Layer, Params};
 use crate::perception::hsi::{FilterResult, HsiFilter};
@@ -488,7 +488,7 @@ pub fn log_decision(
     frame: Option<i64>,
     context: &RecordContext<'_>,
     target: &TargetRecord<'_>,
-    cloud: Option<&Cloud>,
+    cloud: Option<CloudFacts>,
     filter: Option<(&HsiFilter, &FilterResult)>,
 ) -> Result<(), RecordError> {
     set_frame_time(rec, frame);
@@ -514,13 +514,14 @@ pub fn log_frame(
         let kept = frame.filter.map(|(_, result)| result.kept.as_slice());
         log_cloud(rec, frame.frame, cloud, frame.targets, context.params, kept)?;
     }
+    let facts = frame.cloud.map(CloudFacts::of);
     for target in frame.targets {
         log_blocks(rec, frame.frame, target, context.params)?;
         log_plan(rec, frame.frame, target, context.params)?;
         if let Some(cloud) = frame.cloud {
             log_contacts(rec, frame.frame, cloud, target)?;
         }
-        log_decision(rec, frame.frame, context, target, frame.cloud, frame.filter)?;
+        log_decision(rec, frame.frame, context, target, facts, frame.filter)?;
     }
     rec.reset_time();
     Ok(())
