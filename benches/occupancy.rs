@@ -1,5 +1,9 @@
 //! Occupancy counting on a D435-sized cloud (848 x 480 = 407,040 points, about 10 % NaN)
 //! against a reference loop that only reads every point's x, y, z once.
+//!
+//! Criterion times the three one after the other. On a shared machine whose speed drifts
+//! between those runs, the ratios are also printed from interleaved runs (reference, one
+//! target, ten targets, again and again), each the best and the median of its runs.
 
 mod common;
 
@@ -8,6 +12,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use pushdrag::model::Params;
 use pushdrag::roi::{Roi, count_points, count_points_for_targets};
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 /// The plain loop the counters are measured against: reads x, y and z of every point once.
 fn read_every_point(points: &[[f32; 3]]) -> f32 {
@@ -41,6 +46,56 @@ fn occupancy(c: &mut Criterion) {
         b.iter(|| count_points_for_targets(black_box(&ten), black_box(&points)))
     });
     group.finish();
+
+    let runs = interleaved_runs(&[
+        &|| {
+            black_box(read_every_point(black_box(&points)));
+        },
+        &|| {
+            black_box(count_points(black_box(&one), black_box(&points)));
+        },
+        &|| {
+            black_box(count_points_for_targets(
+                black_box(&ten),
+                black_box(&points),
+            ));
+        },
+    ]);
+    let [reference, one_target, ten_targets] = runs.map(|mut durations| {
+        durations.sort();
+        (durations[0], durations[durations.len() / 2])
+    });
+    let ratio = |of: Duration, to: Duration| of.as_secs_f64() / to.as_secs_f64();
+    println!(
+        "interleaved best: reference {:?}, one target {:?} ({:.2}x), ten targets {:?} ({:.2}x)",
+        reference.0,
+        one_target.0,
+        ratio(one_target.0, reference.0),
+        ten_targets.0,
+        ratio(ten_targets.0, reference.0),
+    );
+    println!(
+        "interleaved median: reference {:?}, one target {:?} ({:.2}x), ten targets {:?} ({:.2}x)",
+        reference.1,
+        one_target.1,
+        ratio(one_target.1, reference.1),
+        ten_targets.1,
+        ratio(ten_targets.1, reference.1),
+    );
+}
+
+/// Each job's durations over 400 rounds that run every job once, in turn.
+fn interleaved_runs<const JOBS: usize>(jobs: &[&dyn Fn(); JOBS]) -> [Vec<Duration>; JOBS] {
+    const ROUNDS: usize = 400;
+    let mut durations = std::array::from_fn(|_| Vec::with_capacity(ROUNDS));
+    for _ in 0..ROUNDS {
+        for (job, durations) in jobs.iter().zip(&mut durations) {
+            let start = Instant::now();
+            job();
+            durations.push(start.elapsed());
+        }
+    }
+    durations
 }
 
 criterion_group!(benches, occupancy);

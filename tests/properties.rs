@@ -244,6 +244,38 @@ proptest! {
 }
 
 /// 36 independent half-open box tests per point, and the target box excluded.
+#[test]
+fn more_targets_than_one_pass_takes_count_like_a_brute_force() {
+    // The counters take 64 RoIs per pass over the cloud; 150 need three passes.
+    let params = Params::default();
+    let rois: Vec<Roi> = (0..150)
+        .map(|index| {
+            let f = index as f64;
+            let center = [(f * 0.37).sin() * 0.08, (f * 0.61).cos() * 0.08, f * 1e-4];
+            Roi::new(
+                TargetBox::new(center, [0.03, 0.03, 0.04]).expect("target"),
+                &params,
+            )
+        })
+        .collect();
+    let points: Vec<[f32; 3]> = (0..5_000)
+        .map(|i| {
+            let f = i as f32;
+            [
+                ((f * 0.618).fract() - 0.5) * 0.3,
+                ((f * 0.414).fract() - 0.5) * 0.3,
+                ((f * 0.732).fract() - 0.5) * 0.2,
+            ]
+        })
+        .collect();
+    let together = roi::count_points_for_targets(&rois, &points);
+    assert_eq!(together.len(), rois.len());
+    for (roi, counts) in rois.iter().zip(&together) {
+        assert_eq!(*counts, brute_force(roi, &points));
+    }
+    assert!(together[149].counts.iter().flatten().sum::<u32>() > 0);
+}
+
 fn brute_force(roi: &Roi, points: &[[f32; 3]]) -> BlockCounts {
     let target_min = roi.target.center - roi.target.size / 2.0;
     let target_max = roi.target.center + roi.target.size / 2.0;
