@@ -23,8 +23,9 @@ use super::Roi;
 use crate::model::BlockCounts;
 
 /// Points per stretch: bounded once, and (when a RoI is near) turned into quads in L1.
-/// (Measured: 32 and 128 were slower for ten targets, 32 also for one.)
-const STRETCH: usize = 64;
+/// (Measured on the benchmark's scene: 64 and 96 count ten targets equally fast, 96 one
+/// target faster; 32 is slower for both, 128 for ten.)
+const STRETCH: usize = 96;
 /// Points per quad: one SIMD register per axis.
 const QUAD: usize = 4;
 /// Floats in which the axis pattern `x y z` lines up with four lanes again (four points).
@@ -209,8 +210,10 @@ impl BoxLanes {
 #[derive(Clone, Debug)]
 struct RoiKernel {
     roi: BoxLanes,
-    /// The target box, whose points are the target's own.
-    target: BoxLanes,
+    /// The target box's x and y bounds `[min, max)`; its points are the target's own. (In z
+    /// the target spans layers 2 and 3, `[z_inner[0], z_inner[2])`.)
+    target_min_xy: [Splat; 2],
+    target_max_xy: [Splat; 2],
     /// The inner block boundaries: two per horizontal axis, three in z.
     x_inner: [Splat; 2],
     y_inner: [Splat; 2],
@@ -223,10 +226,8 @@ impl RoiKernel {
         let up = |bound: f64| splat(round_up_to_f32(bound));
         RoiKernel {
             roi: BoxLanes::new(roi_min.coords.into(), roi_max.coords.into()),
-            target: BoxLanes::new(
-                roi.target.min().coords.into(),
-                roi.target.max().coords.into(),
-            ),
+            target_min_xy: [up(roi.target.min().x), up(roi.target.min().y)],
+            target_max_xy: [up(roi.target.max().x), up(roi.target.max().y)],
             x_inner: [up(roi.x_edges[1]), up(roi.x_edges[2])],
             y_inner: [up(roi.y_edges[1]), up(roi.y_edges[2])],
             z_inner: [up(roi.z_edges[1]), up(roi.z_edges[2]), up(roi.z_edges[3])],
@@ -238,7 +239,23 @@ impl RoiKernel {
     /// register, where inlined into the counting loop the compiler computed it lane by lane.
     #[inline(never)]
     fn slots(&self, inside: MaskQuad, points: &PointQuads) -> [u32; QUAD] {
-        let counted = and_not(inside, self.target.contains(points));
+        let above_bottom = at_least(&points.z, &self.z_inner[0]);
+        let above_centre = at_least(&points.z, &self.z_inner[1]);
+        let above_top = at_least(&points.z, &self.z_inner[2]);
+        let in_target = and(
+            and(
+                and(
+                    at_least(&points.x, &self.target_min_xy[0]),
+                    below(&points.x, &self.target_max_xy[0]),
+                ),
+                and(
+                    at_least(&points.y, &self.target_min_xy[1]),
+                    below(&points.y, &self.target_max_xy[1]),
+                ),
+            ),
+            and_not(above_bottom, above_top),
+        );
+        let counted = and_not(inside, in_target);
         let column = add(
             ones(at_least(&points.x, &self.x_inner[0])),
             ones(at_least(&points.x, &self.x_inner[1])),
@@ -247,13 +264,7 @@ impl RoiKernel {
             ones(at_least(&points.y, &self.y_inner[0])),
             ones(at_least(&points.y, &self.y_inner[1])),
         );
-        let level = add(
-            ones(at_least(&points.z, &self.z_inner[0])),
-            add(
-                ones(at_least(&points.z, &self.z_inner[1])),
-                ones(at_least(&points.z, &self.z_inner[2])),
-            ),
-        );
+        let level = add(ones(above_bottom), add(ones(above_centre), ones(above_top)));
         std::array::from_fn(|lane| {
             // z level 0 is layer 4 (slots 27..36), level 3 is layer 1 (slots 0..9).
             let block_slot = (3 - level[lane]) * 9 + row[lane] * 3 + column[lane];
@@ -437,7 +448,7 @@ fn count_batch(kernels: &[RoiKernel], points_in_roi: &[[f32; 3]], counters: &mut
 }
 
 /// Counts several targets' blocks in one pass over the points (one per 64 targets): the cloud
-/// is read stretch by stretch (64 points), each stretch is bounded once, and only the RoIs
+/// is read stretch by stretch (96 points), each stretch is bounded once, and only the RoIs
 /// its box meets go over it. Points inside a target box are that target's own and are not
 /// counted for it; non-finite points are skipped; blocks are half-open `[min, max)`. The
 /// result is in the order of `rois`.
