@@ -160,6 +160,50 @@ fn saved_parameters_reach_the_session_file() {
 }
 
 #[test]
+fn unsaved_parameters_stay_with_their_session_across_a_switch() {
+    let folder = copy_sessions("app-unsaved", &["fig4a-single-push", "fig8a-drag"]);
+    let (mut workbench, _logged) = workbench();
+    workbench.open_path(&folder);
+    loaded(&mut workbench);
+    assert_eq!(stage1(&workbench), "single");
+    workbench
+        .set_param("t_h", ParamValue::Count(6))
+        .expect("valid");
+    assert_eq!(stage1(&workbench), "zigzag");
+    assert!(workbench.has_unsaved_tuning(0));
+    assert!(!workbench.has_unsaved_tuning(1));
+
+    // The other session opens with its own saved parameters; the tuning is remembered.
+    workbench.next();
+    loaded(&mut workbench);
+    let view = workbench.view.as_ref().expect("a view");
+    assert_eq!(view.title, "fig8a-drag");
+    assert_eq!(view.params.t_h, view.saved_params.t_h);
+    assert!(workbench.changed_keys().is_empty());
+    assert!(workbench.has_unsaved_tuning(0), "marked in the list");
+    assert!(!workbench.has_unsaved_tuning(1));
+
+    // Back again: the tuning is in force, still unsaved, and the plan follows it.
+    workbench.previous();
+    loaded(&mut workbench);
+    assert_eq!(workbench.view.as_ref().expect("a view").params.t_h, 6);
+    assert_eq!(workbench.changed_keys(), vec!["t_h"]);
+    assert_eq!(stage1(&workbench), "zigzag");
+    let on_disk = Session::load(&folder.join("fig4a-single-push")).expect("loads");
+    assert_ne!(on_disk.params.t_h, 6, "nothing was written");
+
+    // Reverted, then switched away and back: the saved parameters again, nothing marked.
+    workbench.reset_all(false);
+    workbench.next();
+    loaded(&mut workbench);
+    assert!(!workbench.has_unsaved_tuning(0));
+    workbench.previous();
+    loaded(&mut workbench);
+    assert!(workbench.changed_keys().is_empty());
+    assert_eq!(stage1(&workbench), "single");
+}
+
+#[test]
 fn an_outcome_edit_is_on_disk_after_switching_session() {
     let folder = copy_sessions("app-outcome", &["fig4a-single-push", "fig8a-drag"]);
     let (mut workbench, _logged) = workbench();

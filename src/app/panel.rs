@@ -225,7 +225,12 @@ fn sessions(ui: &mut egui::Ui, workbench: &mut Workbench, state: &mut PanelState
                 .show(ui, |ui| {
                     for (index, entry) in workbench.entries.iter().enumerate() {
                         let selected = workbench.current == Some(index);
-                        let mut name = RichText::new(&entry.name);
+                        let unsaved = workbench.has_unsaved_tuning(index);
+                        let mut name = RichText::new(if unsaved {
+                            format!("{} *", entry.name)
+                        } else {
+                            entry.name.clone()
+                        });
                         if entry.problem.is_some() {
                             name = name.color(ERROR);
                         }
@@ -234,6 +239,10 @@ fn sessions(ui: &mut egui::Ui, workbench: &mut Workbench, state: &mut PanelState
                             (Some(problem), _) => response.on_hover_text(problem),
                             (None, EntryKind::Cloud) => response.on_hover_text(format!(
                                 "{} (a cloud opened alone: labels and parameters cannot be saved)",
+                                entry.path.display()
+                            )),
+                            (None, EntryKind::Session) if unsaved => response.on_hover_text(format!(
+                                "{} (* parameters tuned here and not saved: kept while the app runs)",
                                 entry.path.display()
                             )),
                             (None, EntryKind::Session) => {

@@ -14,6 +14,7 @@ use crate::record::{
     self, FrameRecord, RecordContext, RecordError, TargetRecord, outcome_markdown,
 };
 use rerun::RecordingStream;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
@@ -87,6 +88,8 @@ pub struct Playback {
 /// The loaded frame and everything tuned on it.
 pub struct View {
     pub entry: usize,
+    /// The entry's path (what unsaved tuning is remembered by).
+    path: PathBuf,
     /// The session, when the entry is one (its outcomes and saved parameters).
     pub session: Option<Session>,
     pub title: String,
@@ -161,6 +164,13 @@ impl View {
     }
 }
 
+/// Parameters and HSI filter, as tuned in the panel.
+#[derive(Clone, Debug, PartialEq)]
+struct Tuning {
+    params: Params,
+    hsi_filter: HsiFilter,
+}
+
 /// A finished background load.
 struct Loaded {
     generation: u64,
@@ -199,6 +209,9 @@ pub struct Workbench {
     pub last_update: Option<Update>,
     /// The folder bug reports go into.
     pub reports_folder: PathBuf,
+    /// Parameters and filter tuned on an entry but not saved, by the entry's path: kept when
+    /// another entry is opened, and in force again when this one is reopened.
+    unsaved_tuning: HashMap<PathBuf, Tuning>,
     feed: Feed,
     rec: Option<RecordingStream>,
     commands: Vec<ViewerCommand>,
@@ -329,6 +342,7 @@ fn load_entry(
     entry_index: usize,
     entry: &Entry,
     frame: Option<usize>,
+    unsaved: Option<Tuning>,
     progress: &Mutex<String>,
 ) -> Result<Box<LoadedFrame>, FileError> {
     let say = |what: String| {
@@ -392,10 +406,14 @@ fn load_entry(
         .or_else(|| cloud_source.as_ref().map(|c| c.frame))
         .unwrap_or(0)
         .min(frames.len() - 1);
-    let (params, hsi_filter) = match &session {
+    let (saved_params, saved_filter) = match &session {
         Some(session) => (session.params.clone(), session.hsi_filter.clone()),
         None => (Params::default(), HsiFilter::default()),
     };
+    let Tuning { params, hsi_filter } = unsaved.unwrap_or_else(|| Tuning {
+        params: saved_params.clone(),
+        hsi_filter: saved_filter.clone(),
+    });
     let source = match &session {
         Some(session) => session.target_source(),
         None => detections[frame].clone(),
@@ -423,8 +441,8 @@ fn load_entry(
         frame_targets: Arc::new(detections),
         frame,
         analysis,
-        saved_params: params.clone(),
-        saved_filter: hsi_filter.clone(),
+        saved_params,
+        saved_filter,
         params,
         hsi_filter,
     }))
@@ -470,6 +488,7 @@ impl Workbench {
             },
             last_update: None,
             reports_folder: PathBuf::from("reports"),
+            unsaved_tuning: HashMap::new(),
             feed,
             rec: None,
             commands: Vec::new(),
@@ -603,10 +622,13 @@ impl Workbench {
             started: Instant::now(),
         });
         let sender = self.sender.clone();
+        self.keep_unsaved_tuning();
+        let unsaved = self.unsaved_tuning.get(&entry.path).cloned();
         let spawned = std::thread::Builder::new()
             .name("pushdrag-loader".to_owned())
             .spawn(move || {
-                let result = load_entry(index, &entry, frame, &what).map_err(|e| e.to_string());
+                let result =
+                    load_entry(index, &entry, frame, unsaved, &what).map_err(|e| e.to_string());
                 let _ = sender.send(Loaded { generation, result });
             });
         if let Err(error) = spawned {
@@ -765,6 +787,7 @@ impl Workbench {
         }
         self.last_update = None;
         self.playback.from = 0.0;
+        self.keep_unsaved_tuning();
         let LoadedFrame {
             entry,
             session,
@@ -785,8 +808,14 @@ impl Workbench {
             .map_or(0, |v| v.selected_target)
             .min(analysis.targets.len().saturating_sub(1));
         let cloud_facts = record::CloudFacts::of(&analysis.cloud_in_roi);
+        let path = self
+            .entries
+            .get(entry)
+            .map(|e| e.path.clone())
+            .unwrap_or_default();
         self.view = Some(View {
             entry,
+            path,
             session,
             title,
             frames,
@@ -806,6 +835,40 @@ impl Workbench {
             self.error(format!("error: the viewer: {error}"));
         }
         true
+    }
+
+    /// Remembers the shown entry's parameters and filter when they differ from the saved ones
+    /// (and forgets them when they do not), for when the entry is opened again.
+    fn keep_unsaved_tuning(&mut self) {
+        let Some(view) = &self.view else {
+            return;
+        };
+        let tuning = Tuning {
+            params: view.params.clone(),
+            hsi_filter: view.hsi_filter.clone(),
+        };
+        let saved = Tuning {
+            params: view.saved_params.clone(),
+            hsi_filter: view.saved_filter.clone(),
+        };
+        if tuning == saved {
+            self.unsaved_tuning.remove(&view.path);
+        } else {
+            self.unsaved_tuning.insert(view.path.clone(), tuning);
+        }
+    }
+
+    /// Whether the entry holds parameters or a filter tuned but not saved (shown or not).
+    pub fn has_unsaved_tuning(&self, index: usize) -> bool {
+        let Some(entry) = self.entries.get(index) else {
+            return false;
+        };
+        match &self.view {
+            Some(view) if view.path == entry.path => {
+                view.params != view.saved_params || view.hsi_filter != view.saved_filter
+            }
+            _ => self.unsaved_tuning.contains_key(&entry.path),
+        }
     }
 
     /// A fresh recording for the view: blueprint, cloud, and every target.
