@@ -61,27 +61,22 @@ fn occupancy(c: &mut Criterion) {
             ));
         },
     ]);
-    let [reference, one_target, ten_targets] = runs.map(|mut durations| {
+    let sorted = runs.map(|mut durations| {
         durations.sort();
-        (durations[0], durations[durations.len() / 2])
+        durations
     });
     let ratio = |of: Duration, to: Duration| of.as_secs_f64() / to.as_secs_f64();
-    println!(
-        "interleaved best: reference {:?}, one target {:?} ({:.2}x), ten targets {:?} ({:.2}x)",
-        reference.0,
-        one_target.0,
-        ratio(one_target.0, reference.0),
-        ten_targets.0,
-        ratio(ten_targets.0, reference.0),
-    );
-    println!(
-        "interleaved median: reference {:?}, one target {:?} ({:.2}x), ten targets {:?} ({:.2}x)",
-        reference.1,
-        one_target.1,
-        ratio(one_target.1, reference.1),
-        ten_targets.1,
-        ratio(ten_targets.1, reference.1),
-    );
+    for (statistic, pick) in [("best", 0.0), ("median", 0.5)] {
+        let [reference, one_target, ten_targets] = sorted
+            .each_ref()
+            .map(|durations| durations[((durations.len() - 1) as f64 * pick) as usize]);
+        println!(
+            "interleaved {statistic}: reference {reference:?}, one target {one_target:?} \
+             ({:.2}x), ten targets {ten_targets:?} ({:.2}x)",
+            ratio(one_target, reference),
+            ratio(ten_targets, reference),
+        );
+    }
 }
 
 /// Each job's durations over 400 rounds that run every job once, in turn.
