@@ -4,7 +4,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use pushdrag::cli::research::{
-    ReportArgs, SessionFolders, SweepArgs, report_command, sweep_command,
+    ChartFiles, ReportArgs, SessionFolders, SweepArgs, report_command, sweep_command,
 };
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -77,8 +77,7 @@ fn research(c: &mut Criterion) {
                 by: Some("cultivar".to_owned()),
                 json: false,
                 csv: false,
-                rrd: None,
-                png: None,
+                charts: ChartFiles::default(),
             })
             .expect("a table")
         });
@@ -91,8 +90,7 @@ fn research(c: &mut Criterion) {
                 },
                 param: "t_h=0..8".to_owned(),
                 csv: false,
-                rrd: None,
-                png: None,
+                charts: ChartFiles::default(),
             })
             .expect("a sweep")
         });

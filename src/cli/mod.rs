@@ -14,7 +14,7 @@ use crate::formats::occupancy::read_occupancy;
 use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
 use crate::model::{BlockCounts, Cloud, ParamError, Params, TargetBox};
 use crate::perception::pipeline::{
-    FrameAnalysis, PlannedTarget, TargetSource, plan_targets, target_outside_cloud,
+    FrameAnalysis, PlannedTarget, TargetSource, add_contacts, plan_targets, target_outside_cloud,
 };
 use clap::{Args, Parser, Subcommand};
 use std::io::Write;
@@ -230,15 +230,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
                 .collect::<Result<Vec<_>, _>>()?;
             let cloud = read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
             let mut planned = plan_targets(&targets, Some(&cloud.positions), None, &params);
-            for target in &mut planned {
-                target.contacts = Some(crate::perception::contacts::contacts(
-                    &target.plan,
-                    &target.roi.target,
-                    &cloud.positions,
-                    None,
-                    &params,
-                ));
-            }
+            add_contacts(&mut planned, &cloud.positions, None, &params);
             planned
         }
         (None, Some(occupancy)) => {

@@ -7,7 +7,7 @@ use crate::formats::session::{Session, SessionTarget};
 use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
 use crate::perception::hsi::{FilterResult, HsiFilter};
-use crate::perception::pipeline::plan_targets;
+use crate::perception::pipeline::{add_contacts, plan_targets};
 use crate::record::{
     FrameRecord, RecordContext, TargetRecord, log_frame, outcome_markdown, send_blueprint,
 };
@@ -217,24 +217,15 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         send_blueprint(&rec, first_target.as_ref().map(|(id, c)| (id.as_str(), *c)))?;
         for (index, frame) in frames.iter().enumerate() {
             let boxes: Vec<TargetBox> = frame.targets.iter().map(|(_, t)| *t).collect();
-            let planned = plan_targets(
+            let mut planned = plan_targets(
                 &boxes,
                 frame.cloud.as_ref().map(|c| c.positions.as_slice()),
                 frame.counts.clone(),
                 &params,
             );
-            let mut planned = planned;
             if let Some(cloud) = &frame.cloud {
                 let kept = frame.filter.as_ref().map(|f| f.kept.as_slice());
-                for target in &mut planned {
-                    target.contacts = Some(crate::perception::contacts::contacts(
-                        &target.plan,
-                        &target.roi.target,
-                        &cloud.positions,
-                        kept,
-                        &params,
-                    ));
-                }
+                add_contacts(&mut planned, &cloud.positions, kept, &params);
             }
             let targets: Vec<TargetRecord<'_>> = frame
                 .targets

@@ -24,6 +24,18 @@ pub struct SessionFolders {
     pub dirs: Vec<PathBuf>,
 }
 
+/// Chart files a research command may also write.
+#[derive(Debug, Clone, Default, Args)]
+pub struct ChartFiles {
+    /// Also write the result as Rerun charts (a bar chart for report, line plots for sweep).
+    #[cfg(feature = "record")]
+    #[arg(long, value_name = "OUT.rrd")]
+    pub rrd: Option<PathBuf>,
+    /// Also draw the result as a PNG chart (bars for report, lines for sweep).
+    #[arg(long, value_name = "OUT.png")]
+    pub png: Option<PathBuf>,
+}
+
 #[derive(Debug, Args)]
 pub struct ReportArgs {
     #[command(flatten)]
@@ -37,13 +49,8 @@ pub struct ReportArgs {
     /// Print CSV: one line per group and stage.
     #[arg(long)]
     pub csv: bool,
-    /// Also write the table as a Rerun bar chart.
-    #[cfg(feature = "record")]
-    #[arg(long, value_name = "OUT.rrd")]
-    pub rrd: Option<PathBuf>,
-    /// Also draw the table as a PNG bar chart.
-    #[arg(long, value_name = "OUT.png")]
-    pub png: Option<PathBuf>,
+    #[command(flatten)]
+    pub charts: ChartFiles,
 }
 
 #[derive(Debug, Args)]
@@ -68,13 +75,8 @@ pub struct SweepArgs {
     /// Print CSV.
     #[arg(long)]
     pub csv: bool,
-    /// Also write the sweep as Rerun line plots.
-    #[cfg(feature = "record")]
-    #[arg(long, value_name = "OUT.rrd")]
-    pub rrd: Option<PathBuf>,
-    /// Also draw the sweep as a PNG line plot.
-    #[arg(long, value_name = "OUT.png")]
-    pub png: Option<PathBuf>,
+    #[command(flatten)]
+    pub charts: ChartFiles,
 }
 
 /// Every `session.toml` under the folders, sorted (hidden folders skipped).
@@ -241,10 +243,10 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
     let (targets, partial) = load_targets(&args.folders.dirs, "report")?;
     let rows = research::success_table(&targets, args.by.as_deref());
     #[cfg(feature = "record")]
-    if let Some(path) = &args.rrd {
+    if let Some(path) = &args.charts.rrd {
         crate::record::charts::write_report_chart(path, &rows)?;
     }
-    if let Some(path) = &args.png {
+    if let Some(path) = &args.charts.png {
         crate::research::png::write_report_png(path, &rows)?;
     }
     if args.json {
@@ -575,10 +577,10 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
     })
     .map_err(CliError::Text)?;
     #[cfg(feature = "record")]
-    if let Some(path) = &args.rrd {
+    if let Some(path) = &args.charts.rrd {
         crate::record::charts::write_sweep_chart(path, &key, &rows)?;
     }
-    if let Some(path) = &args.png {
+    if let Some(path) = &args.charts.png {
         crate::research::png::write_sweep_png(path, &key, &rows)?;
     }
     if args.csv {

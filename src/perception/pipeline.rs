@@ -49,6 +49,25 @@ pub fn plan_targets(
         .collect()
 }
 
+/// Gives every planned target its contacts among `positions` (those `kept` by the filter,
+/// when given).
+pub fn add_contacts(
+    planned: &mut [PlannedTarget],
+    positions: &[[f32; 3]],
+    kept: Option<&[bool]>,
+    params: &Params,
+) {
+    for target in planned {
+        target.contacts = Some(crate::perception::contacts::contacts(
+            &target.plan,
+            &target.roi.target,
+            positions,
+            kept,
+            params,
+        ));
+    }
+}
+
 /// Where a frame's targets come from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum TargetSource {
