@@ -261,6 +261,44 @@ fn whatif_t_h_6_changes_fig4a_stage_1_and_nothing_else() {
     );
 }
 
+#[test]
+fn whatif_a_geometry_change_recounts_the_clouds_and_agrees_with_plan() {
+    // Wider blocks move the block boundaries: the clouds are counted again.
+    let sessions = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let result = json(&pushdrag(&[
+        "whatif",
+        &sessions.to_string_lossy(),
+        "--set",
+        "block_margin=0.03",
+        "--json",
+    ]));
+    let changes = result["changes"].as_array().expect("changes");
+    assert!(!changes.is_empty(), "{result}");
+    for change in changes {
+        let session = sessions.join(change["session"].as_str().expect("a session"));
+        let planned = json(&pushdrag(&[
+            "plan",
+            &session.to_string_lossy(),
+            "--set",
+            "block_margin=0.03",
+            "--json",
+        ]));
+        let target = planned["targets"]
+            .as_array()
+            .expect("targets")
+            .iter()
+            .find(|t| t["id"] == change["target"])
+            .expect("the changed target");
+        for stage in ["horizontal", "vertical", "drag"] {
+            assert_eq!(
+                change["stages"][stage]["new"], target["stages"][stage]["strategy"],
+                "{stage} of {}",
+                change["session"]
+            );
+        }
+    }
+}
+
 /// Whether a target of `plan --json` has an occupied block in layer 4.
 fn has_layer4_obstacles(target: &serde_json::Value) -> bool {
     target["layers"]

@@ -518,7 +518,8 @@ fn change_description(targets: &[StudyTarget], overrides: &[String]) -> String {
         .join(", ")
 }
 
-/// A geometry change on cloud sessions: each is analysed again under the new parameters.
+/// A geometry change on cloud sessions: each is recounted and re-planned under the new
+/// parameters.
 fn recounted_changes(
     dirs: &[PathBuf],
     apply: &dyn Fn(&mut Params),
@@ -528,8 +529,18 @@ fn recounted_changes(
         let session = Session::load(&folder)?;
         let mut params = session.params.clone();
         apply(&mut params);
-        let old = super::plan_session_targets(&session, &session.params)?;
-        let new = super::plan_session_targets(&session, &params)?;
+        let (old, new) = if session.cloud.is_some() {
+            // The cloud is read and filtered once; the new geometry recounts its kept points.
+            let mut analysis = super::analyse_session(&session, &session.params)?;
+            let old = analysis.targets.clone();
+            analysis.recount(&params);
+            (old, analysis.targets)
+        } else {
+            (
+                super::occupancy_targets(&session, &session.params),
+                super::occupancy_targets(&session, &params),
+            )
+        };
         for ((id, old), (_, new)) in old.iter().zip(&new) {
             let old = research::strategies(&old.plan);
             let new = research::strategies(&new.plan);
