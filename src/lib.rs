@@ -19,3 +19,4 @@ pub mod planner;
 pub mod record;
 pub mod research;
 pub mod roi;
+pub mod store;

@@ -293,7 +293,7 @@ fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), AppE
     buffer
         .write_to(&mut png, image::ImageFormat::Png)
         .map_err(|e| failed(e.to_string()))?;
-    crate::formats::session::write_atomically(path, png.get_ref())
+    crate::formats::atomic::write_atomically(path, png.get_ref())
         .map_err(|e| failed(e.to_string()))
 }
 

@@ -4,7 +4,8 @@
 //! window (or a test) decides where they go. A change redoes only what it must and re-logs
 //! only what changed.
 
-use crate::formats::session::{Outcome, SESSION_FILE, Session, StageOutcome, write_atomically};
+use crate::formats::atomic::write_atomically;
+use crate::formats::session::{Outcome, SESSION_FILE, Session, StageOutcome};
 use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
 use crate::model::{BlockName, Cloud, Layer, ParamGroup, ParamSpec, ParamValue, Params};
 use crate::perception::hsi::HsiFilter;

@@ -3,6 +3,7 @@
 //! Every failure becomes one [`CliError`] line; `main` prints it after `error:` and exits 2.
 
 mod info;
+mod label;
 mod plan_output;
 #[cfg(feature = "record")]
 mod record;
@@ -87,6 +88,8 @@ pub enum Command {
     Whatif(research::WhatIfArgs),
     /// Plan every target for each value of a parameter: strategies and success rates.
     Sweep(research::SweepArgs),
+    /// Label outcomes: one target's fields, or a CSV of many, saved safely beside other writers.
+    Label(label::LabelArgs),
 }
 
 /// Where the parameters come from.
@@ -171,6 +174,7 @@ pub fn run(command: Command) -> Result<(), CliError> {
         Command::Report(args) => research::report_command(&args)?,
         Command::Whatif(args) => research::whatif_command(&args)?,
         Command::Sweep(args) => research::sweep_command(&args)?,
+        Command::Label(args) => label::label_command(&args)?,
         #[cfg(feature = "record")]
         Command::Record(args) => record::record_command(&args)?,
     };

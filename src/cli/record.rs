@@ -119,15 +119,6 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
     }])
 }
 
-/// A temporary file beside `path`, renamed over it once complete.
-fn temporary_beside(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "recording.rrd".to_owned());
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
-}
-
 /// Writes the recording and returns the line to print.
 pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let session = match &args.session {
@@ -197,7 +188,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             .unwrap_or_default(),
     };
     let output = &args.output;
-    let temporary = temporary_beside(output);
+    let temporary = crate::formats::atomic::temporary_beside(output);
     let failed = |error: String| FileError::new(output, error);
     let rec = rerun::RecordingStreamBuilder::new("pushdrag")
         .save(&temporary)
@@ -255,19 +246,14 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let flushed = rec.flush_blocking();
     drop(rec);
     if let Err(error) = result {
-        let _ = std::fs::remove_file(&temporary);
+        std::fs::remove_file(&temporary).ok();
         return Err(failed(error.to_string()).into());
     }
     if let Err(error) = flushed {
-        let _ = std::fs::remove_file(&temporary);
+        std::fs::remove_file(&temporary).ok();
         return Err(failed(format!("cannot finish the recording: {error}")).into());
     }
-    std::fs::rename(&temporary, output).map_err(|e| {
-        let _ = std::fs::remove_file(&temporary);
-        failed(format!(
-            "cannot move the finished recording into place: {e}"
-        ))
-    })?;
+    crate::formats::atomic::commit(&temporary, output)?;
     let size = std::fs::metadata(output).map(|m| m.len()).unwrap_or(0);
     Ok(format!(
         "wrote {} ({:.2} MB, {} frame{})\n",

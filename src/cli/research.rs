@@ -5,7 +5,7 @@
 use super::{CliError, analyse_session};
 use crate::formats::FileError;
 use crate::formats::session::{SESSION_FILE, Session, StageOutcome};
-use crate::model::{BlockCounts, Params};
+use crate::model::{BlockCounts, ParamKey, Params};
 use crate::research::{
     self, Change, GroupRow, STAGES, STRATEGIES, StudyTarget, SweepRow, Tally, stage_outcome,
 };
@@ -503,10 +503,13 @@ fn change_description(targets: &[StudyTarget], overrides: &[String]) -> String {
         .map(|assignment| {
             let (key, value) = assignment.split_once('=').unwrap_or((assignment, ""));
             let key = key.trim();
-            let olds: Vec<String> = targets
-                .iter()
-                .filter_map(|t| t.params.get(key).map(|v| v.to_string()))
-                .collect();
+            let olds: Vec<String> = match ParamKey::from_name(key) {
+                Some(param) => targets
+                    .iter()
+                    .map(|t| t.params.value(param).to_string())
+                    .collect(),
+                None => Vec::new(),
+            };
             match olds.first() {
                 Some(first) if olds.iter().all(|o| o == first) => {
                     format!("{key} {first} -> {}", value.trim())
@@ -567,7 +570,7 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
         .map_err(|message| CliError::Text(format!("--param {}: {message}", args.param)))?;
     for value in &values {
         Params::default()
-            .set(&key, value)
+            .set_from_text(key, value)
             .map_err(|error| CliError::Override {
                 assignment: format!("{key}={value}"),
                 error,
@@ -575,8 +578,7 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
     }
     let (targets, partial) = load_targets(&args.folders.dirs, "sweep")?;
     if targets.iter().any(|t| t.from_cloud)
-        && crate::model::ParamSpec::find(&key)
-            .is_some_and(|s| s.group == crate::model::ParamGroup::Geometry)
+        && key.spec().group == crate::model::ParamGroup::Geometry
     {
         return Err(CliError::Text(format!(
             "--param {key}: a geometry sweep needs recounting every cloud; sweep it on \
@@ -584,15 +586,15 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
         )));
     }
     let rows = research::sweep(&targets, &values, |params, value| {
-        params.set(&key, value).map_err(|e| e.to_string())
+        params.set_from_text(key, value).map_err(|e| e.to_string())
     })
     .map_err(CliError::Text)?;
     #[cfg(feature = "record")]
     if let Some(path) = &args.charts.rrd {
-        crate::record::charts::write_sweep_chart(path, &key, &rows)?;
+        crate::record::charts::write_sweep_chart(path, key.name(), &rows)?;
     }
     if let Some(path) = &args.charts.png {
-        crate::research::png::write_sweep_png(path, &key, &rows)?;
+        crate::research::png::write_sweep_png(path, key.name(), &rows)?;
     }
     if args.csv {
         let mut text = format!("{key},stage,strategy,targets\n");
@@ -625,7 +627,7 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
         }
         return Ok(text);
     }
-    Ok(sweep_text(&key, &rows, targets.len(), partial))
+    Ok(sweep_text(key.name(), &rows, targets.len(), partial))
 }
 
 fn sweep_text(key: &str, rows: &[SweepRow], targets: usize, partial: Partial) -> String {

@@ -3,7 +3,7 @@
 use super::CliError;
 use crate::formats::FileError;
 use crate::formats::pcd::{PcdEncoding, write_pcd};
-use crate::formats::session::write_atomically;
+use crate::formats::atomic::write_atomically;
 use crate::perception::synth::{SCENARIOS, render, scene};
 use clap::Args;
 use std::fmt::Write;

@@ -2,6 +2,7 @@
 //! contract. Readers work on bytes in memory and never allocate more than the bytes present
 //! can justify; every failure is one line naming the file and the place.
 
+pub mod atomic;
 pub mod lzf;
 pub mod mcap_bag;
 pub mod occupancy;

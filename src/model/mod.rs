@@ -8,7 +8,9 @@ mod cloud;
 mod params;
 
 pub use cloud::{Cloud, pack_rgb, unpack_rgb};
-pub use params::{PARAM_SPECS, ParamError, ParamGroup, ParamKind, ParamSpec, ParamValue, Params};
+pub use params::{
+    PARAM_SPECS, ParamError, ParamGroup, ParamKey, ParamKind, ParamSpec, ParamValue, Params,
+};
 
 use nalgebra::{Point3, Vector3};
 use std::fmt;

@@ -74,15 +74,43 @@ impl fmt::Display for ParamValue {
 /// A parameter's entry in [`PARAM_SPECS`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ParamSpec {
-    pub key: &'static str,
+    pub key: ParamKey,
     pub kind: ParamKind,
     pub group: ParamGroup,
     pub meaning: &'static str,
 }
 
 impl ParamSpec {
-    pub fn find(key: &str) -> Option<&'static ParamSpec> {
-        PARAM_SPECS.iter().find(|spec| spec.key == key)
+    /// The spec of a key given by name (`"t_h"`), or `None` for an unknown one.
+    pub fn find(name: &str) -> Option<&'static ParamSpec> {
+        ParamKey::from_name(name).map(ParamKey::spec)
+    }
+
+    /// The key's name, as in TOML files and `--set`.
+    pub fn name(&self) -> &'static str {
+        self.key.name()
+    }
+
+    /// A value of this parameter's kind from its text form (`"4"`, `"0.02"`), unchecked.
+    pub fn value_from_text(&self, text: &str) -> Result<ParamValue, ParamError> {
+        let text = text.trim();
+        let parsed = match self.kind {
+            ParamKind::Count { .. } => text.parse().ok().map(ParamValue::Count),
+            ParamKind::Positive { .. } => text.parse().ok().map(ParamValue::Positive),
+        };
+        parsed.ok_or_else(|| self.not_a_number(text))
+    }
+
+    /// The error for a value that is not of this parameter's kind.
+    pub fn not_a_number(&self, text: &str) -> ParamError {
+        ParamError::NotANumber {
+            key: self.name(),
+            text: text.to_owned(),
+            expected: match self.kind {
+                ParamKind::Count { .. } => "a whole number",
+                ParamKind::Positive { .. } => "a number",
+            },
+        }
     }
 
     fn check(&self, value: ParamValue) -> Result<(), ParamError> {
@@ -99,7 +127,7 @@ impl ParamSpec {
             Ok(())
         } else {
             Err(ParamError::OutOfRange {
-                key: self.key,
+                key: self.name(),
                 value: value.to_string(),
                 range: self.range_text(),
             })
@@ -141,28 +169,32 @@ pub enum ParamError {
 fn known_keys() -> String {
     PARAM_SPECS
         .iter()
-        .map(|spec| spec.key)
+        .map(ParamSpec::name)
         .collect::<Vec<_>>()
         .join(", ")
 }
 
-/// Parses one value of a parameter's Rust type from text.
-trait ParseParam: Sized {
-    const EXPECTED: &'static str;
-    fn parse_param(text: &str) -> Option<Self>;
+/// A parameter's Rust type, taken out of a [`ParamValue`] of its kind.
+trait FromParamValue: Sized {
+    fn from_param_value(value: ParamValue) -> Option<Self>;
 }
 
-impl ParseParam for u32 {
-    const EXPECTED: &'static str = "a whole number";
-    fn parse_param(text: &str) -> Option<Self> {
-        text.parse().ok()
+impl FromParamValue for u32 {
+    fn from_param_value(value: ParamValue) -> Option<Self> {
+        match value {
+            ParamValue::Count(count) => Some(count),
+            ParamValue::Positive(_) => None,
+        }
     }
 }
 
-impl ParseParam for f64 {
-    const EXPECTED: &'static str = "a number";
-    fn parse_param(text: &str) -> Option<Self> {
-        text.parse().ok()
+impl FromParamValue for f64 {
+    fn from_param_value(value: ParamValue) -> Option<Self> {
+        match value {
+            ParamValue::Positive(real) => Some(real),
+            // A whole number is a real number too (`r = 1` in TOML).
+            ParamValue::Count(count) => Some(f64::from(count)),
+        }
     }
 }
 
@@ -173,10 +205,10 @@ const LENGTH: ParamKind = ParamKind::Positive {
 };
 const SEGMENTS: ParamKind = ParamKind::Count { min: 1, max: 50 };
 
-/// Declares [`Params`], its defaults and [`PARAM_SPECS`] from one table.
+/// Declares [`Params`], its defaults, [`ParamKey`] and [`PARAM_SPECS`] from one table.
 macro_rules! declare_params {
-    ($( $key:ident : $ty:ty = $default:expr, $kind:expr, $group:ident, $meaning:literal; )*) => {
-        /// Every tunable of the method, in metres and counts (DESIGN.md section 9).
+    ($( $variant:ident $key:ident : $ty:ty = $default:expr, $kind:expr, $group:ident, $meaning:literal; )*) => {
+        /// Every tunable of the method, in metres and counts (see `docs/method.md`).
         #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
         #[serde(deny_unknown_fields, default)]
         pub struct Params {
@@ -189,10 +221,36 @@ macro_rules! declare_params {
             }
         }
 
+        /// A parameter, by its key.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum ParamKey {
+            $( #[doc = $meaning] $variant, )*
+        }
+
+        impl ParamKey {
+            /// Every key in display order (the order of [`PARAM_SPECS`]).
+            pub const ALL: &'static [ParamKey] = &[ $( ParamKey::$variant, )* ];
+
+            /// The key's name in TOML files and `--set` (`t_h`).
+            pub fn name(self) -> &'static str {
+                match self {
+                    $( ParamKey::$variant => stringify!($key), )*
+                }
+            }
+
+            /// The key of a name, or `None` for an unknown one.
+            pub fn from_name(name: &str) -> Option<ParamKey> {
+                match name {
+                    $( stringify!($key) => Some(ParamKey::$variant), )*
+                    _ => None,
+                }
+            }
+        }
+
         /// Every parameter key in display order, with its kind, range, group and meaning.
         pub const PARAM_SPECS: &[ParamSpec] = &[
             $( ParamSpec {
-                key: stringify!($key),
+                key: ParamKey::$variant,
                 kind: $kind,
                 group: ParamGroup::$group,
                 meaning: $meaning,
@@ -200,87 +258,111 @@ macro_rules! declare_params {
         ];
 
         impl Params {
-            /// The value of `key`, or `None` for an unknown key.
-            pub fn get(&self, key: &str) -> Option<ParamValue> {
+            /// The value of `key`.
+            pub fn value(&self, key: ParamKey) -> ParamValue {
                 match key {
-                    $( stringify!($key) => Some(ParamValue::from(self.$key)), )*
-                    _ => None,
+                    $( ParamKey::$variant => ParamValue::from(self.$key), )*
                 }
             }
 
-            /// Sets `key` from its text form without range checks (see [`Params::set`]).
-            fn set_unchecked(&mut self, key: &str, text: &str) -> Result<(), ParamError> {
+            /// Sets `key` without range checks (see [`Params::set_value`]).
+            fn set_value_unchecked(&mut self, key: ParamKey, value: ParamValue) -> Result<(), ParamError> {
                 match key {
-                    $( stringify!($key) => {
-                        self.$key = <$ty as ParseParam>::parse_param(text).ok_or_else(|| {
-                            ParamError::NotANumber {
-                                key: stringify!($key),
-                                text: text.to_owned(),
-                                expected: <$ty as ParseParam>::EXPECTED,
-                            }
-                        })?;
-                        Ok(())
+                    $( ParamKey::$variant => {
+                        self.$key = <$ty as FromParamValue>::from_param_value(value)
+                            .ok_or_else(|| key.spec().not_a_number(&value.to_string()))?;
                     } )*
-                    _ => Err(ParamError::UnknownKey(key.to_owned())),
                 }
+                Ok(())
             }
         }
     };
 }
 
 declare_params! {
-    t_h: u32 = 4, ParamKind::Count { min: 0, max: 8 }, Horizontal,
+    ThresholdH t_h: u32 = 4, ParamKind::Count { min: 0, max: 8 }, Horizontal,
         "single push when the largest free group n_h >= t_h";
-    r: f64 = 0.050, LENGTH, Horizontal, "norm of D_single and D_zigzag";
-    a_h: f64 = 0.020, LENGTH, Horizontal, "horizontal zig-zag amplitude";
-    n_hp: u32 = 5, SEGMENTS, Horizontal, "horizontal zig-zag segments";
-    a_v: f64 = 0.010, LENGTH, Vertical, "vertical zig-zag amplitude";
-    n_vp: u32 = 4, SEGMENTS, Vertical, "vertical zig-zag segments";
-    l: f64 = 0.050, LENGTH, Drag, "norm of D_drag";
-    h_drag: f64 = 0.015, LENGTH, Drag, "rise of each of the drag and the push back";
-    min_points: u32 = 10, ParamKind::Count { min: 1, max: 1_000_000 }, Occupancy,
+    PushNorm r: f64 = 0.050, LENGTH, Horizontal, "norm of D_single and D_zigzag";
+    AmplitudeH a_h: f64 = 0.020, LENGTH, Horizontal, "horizontal zig-zag amplitude";
+    SegmentsH n_hp: u32 = 5, SEGMENTS, Horizontal, "horizontal zig-zag segments";
+    AmplitudeV a_v: f64 = 0.010, LENGTH, Vertical, "vertical zig-zag amplitude";
+    SegmentsV n_vp: u32 = 4, SEGMENTS, Vertical, "vertical zig-zag segments";
+    DragNorm l: f64 = 0.050, LENGTH, Drag, "norm of D_drag";
+    HDrag h_drag: f64 = 0.015, LENGTH, Drag, "rise of each of the drag and the push back";
+    MinPoints min_points: u32 = 10, ParamKind::Count { min: 1, max: 1_000_000 }, Occupancy,
         "points that make a block occupied";
-    block_margin: f64 = 0.005, LENGTH, Geometry, "added to each side of the fruit footprint";
-    layer1_height: f64 = 0.030, LENGTH, Geometry, "height of layer 1, above the fruit";
-    layer4_height: f64 = 0.030, LENGTH, Geometry, "height of layer 4, below the fruit";
-    finger_radius: f64 = 0.004, LENGTH, Gripper, "radius of each of the three fingers";
-    finger_length: f64 = 0.060, LENGTH, Gripper, "length of the fingers below their tips";
-    gripper_radius: f64 = 0.025, LENGTH, Gripper,
+    BlockMargin block_margin: f64 = 0.005, LENGTH, Geometry, "added to each side of the fruit footprint";
+    Layer1Height layer1_height: f64 = 0.030, LENGTH, Geometry, "height of layer 1, above the fruit";
+    Layer4Height layer4_height: f64 = 0.030, LENGTH, Geometry, "height of layer 4, below the fruit";
+    FingerRadius finger_radius: f64 = 0.004, LENGTH, Gripper, "radius of each of the three fingers";
+    FingerLength finger_length: f64 = 0.060, LENGTH, Gripper, "length of the fingers below their tips";
+    GripperRadius gripper_radius: f64 = 0.025, LENGTH, Gripper,
         "radius of the circle the open fingers stand on";
-    speed: f64 = 0.100, ParamKind::Positive { max: 5.0, unit: "m/s" }, Timing,
+    Speed speed: f64 = 0.100, ParamKind::Positive { max: 5.0, unit: "m/s" }, Timing,
         "gripper speed for the waypoint times";
+}
+
+impl ParamKey {
+    /// The key's entry in [`PARAM_SPECS`].
+    pub fn spec(self) -> &'static ParamSpec {
+        // The table and the enum come from one macro, in one order.
+        &PARAM_SPECS[self as usize]
+    }
+}
+
+impl fmt::Display for ParamKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ParamKey {
+    type Err = ParamError;
+    fn from_str(name: &str) -> Result<ParamKey, ParamError> {
+        ParamKey::from_name(name).ok_or_else(|| ParamError::UnknownKey(name.to_owned()))
+    }
 }
 
 impl Params {
     /// Checks every value against its range.
     pub fn validate(&self) -> Result<(), ParamError> {
         for spec in PARAM_SPECS {
-            if let Some(value) = self.get(spec.key) {
-                spec.check(value)?;
-            }
+            spec.check(self.value(spec.key))?;
         }
         Ok(())
     }
 
-    /// Sets one parameter from its text form (`"4"`, `"0.02"`) and checks its range; on error
-    /// the parameters are left as they were.
-    pub fn set(&mut self, key: &str, text: &str) -> Result<(), ParamError> {
-        let spec = ParamSpec::find(key).ok_or_else(|| ParamError::UnknownKey(key.to_owned()))?;
+    /// Sets one parameter and checks its kind and range; on error the parameters are left as
+    /// they were.
+    pub fn set_value(&mut self, key: ParamKey, value: ParamValue) -> Result<(), ParamError> {
         let mut changed = self.clone();
-        changed.set_unchecked(spec.key, text.trim())?;
-        if let Some(value) = changed.get(spec.key) {
-            spec.check(value)?;
-        }
+        changed.set_value_unchecked(key, value)?;
+        key.spec().check(changed.value(key))?;
         *self = changed;
         Ok(())
     }
 
+    /// Sets one parameter from its text form (`"4"`, `"0.02"`), as typed after `--set`.
+    pub fn set_from_text(&mut self, key: ParamKey, text: &str) -> Result<(), ParamError> {
+        let value = key.spec().value_from_text(text)?;
+        self.set_value(key, value)
+    }
+
+    /// The keys whose value differs from `other`'s, in display order.
+    pub fn changed_from(&self, other: &Params) -> Vec<ParamKey> {
+        ParamKey::ALL
+            .iter()
+            .copied()
+            .filter(|&key| self.value(key) != other.value(key))
+            .collect()
+    }
+
     /// Applies a `KEY=VALUE` override, as given to `--set`.
     pub fn apply_override(&mut self, assignment: &str) -> Result<(), ParamError> {
-        let (key, text) = assignment
+        let (name, text) = assignment
             .split_once('=')
             .ok_or_else(|| ParamError::NotKeyValue(assignment.to_owned()))?;
-        self.set(key.trim(), text)
+        self.set_from_text(name.trim().parse()?, text)
     }
 
     /// Parameters from a TOML file's text: any subset of the keys, the rest at their defaults.
@@ -312,14 +394,12 @@ impl Params {
                 text.push_str(&format!("# {}\n", spec.group.title()));
                 current_group = Some(spec.group);
             }
-            let Some(value) = self.get(spec.key) else {
-                continue;
-            };
+            let value = self.value(spec.key);
             let unit = match spec.kind {
                 ParamKind::Count { .. } => String::new(),
                 ParamKind::Positive { unit, .. } => format!(" [{unit}]"),
             };
-            let assignment = format!("{} = {value}", spec.key);
+            let assignment = format!("{} = {value}", spec.name());
             text.push_str(&format!("{assignment:<22} # {}{unit}\n", spec.meaning));
         }
         text
@@ -350,6 +430,10 @@ mod tests {
         assert_eq!((params.finger_radius, params.finger_length), (0.004, 0.060));
         assert_eq!(params.gripper_radius, 0.025);
         assert_eq!(PARAM_SPECS.len(), 16);
+        for &key in ParamKey::ALL {
+            assert_eq!(key.spec().key, key, "{key}: the table and the enum agree");
+            assert_eq!(ParamKey::from_name(key.name()), Some(key));
+        }
     }
 
     #[test]

@@ -136,28 +136,40 @@ impl FilterResult {
 }
 
 impl HsiFilter {
-    /// A filter from TOML (`[[rule]]` tables), checked.
+    /// A filter from TOML (`[[rule]]` tables), checked by [`HsiFilter::validate`].
     pub fn from_toml_str(text: &str) -> Result<HsiFilter, String> {
         let filter: HsiFilter = toml::from_str(text).map_err(|e| e.message().trim().to_owned())?;
-        for rule in &filter.rules {
+        filter.validate()?;
+        Ok(filter)
+    }
+
+    /// Checks every rule's ranges: finite, within 0..360 (hue) or 0..1 (saturation,
+    /// intensity), and low not above high (a hue range may wrap through 0°). The one check
+    /// the session parser, [`Session::set_hsi_filter`](crate::formats::session::Session) and
+    /// the app's panel all use.
+    pub fn validate(&self) -> Result<(), String> {
+        for rule in &self.rules {
             for (what, range, limit) in [
                 ("hue", rule.hue, 360.0),
                 ("saturation", rule.saturation, 1.0),
                 ("intensity", rule.intensity, 1.0),
             ] {
-                if let Some([low, high]) = range {
-                    let valid = low.is_finite() && high.is_finite() && low >= 0.0 && high <= limit;
-                    let ordered = what == "hue" || low <= high;
-                    if !valid || !ordered {
-                        return Err(format!(
-                            "rule `{}`: {what} [{low}, {high}] is not within 0..{limit}",
-                            rule.name
-                        ));
-                    }
+                let Some([low, high]) = range else { continue };
+                if !(low.is_finite() && high.is_finite() && low >= 0.0 && high <= limit) {
+                    return Err(format!(
+                        "rule `{}`: {what} [{low}, {high}] is not within 0..{limit}",
+                        rule.name
+                    ));
+                }
+                if what != "hue" && low > high {
+                    return Err(format!(
+                        "rule `{}`: {what} [{low}, {high}]: low must not exceed high",
+                        rule.name
+                    ));
                 }
             }
         }
-        Ok(filter)
+        Ok(())
     }
 
     /// Which points of `cloud` the filter keeps.

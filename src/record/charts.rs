@@ -4,7 +4,7 @@
 
 use super::RecordError;
 use crate::formats::FileError;
-use crate::formats::session::write_atomically;
+use crate::formats::atomic::write_atomically;
 use crate::research::{GroupRow, STAGES, STRATEGIES, SweepRow};
 use rerun::RecordingStream;
 use std::path::Path;

@@ -155,10 +155,7 @@ pub fn decision_markdown(
         "\n## Parameters\n\n| key | value | meaning |\n|---|---:|---|"
     );
     for spec in PARAM_SPECS {
-        let value = params
-            .get(spec.key)
-            .map(|v| v.to_string())
-            .unwrap_or_default();
+        let value = params.value(spec.key);
         let unit = match spec.kind {
             ParamKind::Count { .. } => String::new(),
             ParamKind::Positive { unit, .. } => format!(" {unit}"),
@@ -166,7 +163,8 @@ pub fn decision_markdown(
         let _ = writeln!(
             text,
             "| `{}` | {value}{unit} | {} |",
-            spec.key, spec.meaning
+            spec.name(),
+            spec.meaning
         );
     }
     let _ = writeln!(

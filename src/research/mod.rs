@@ -7,7 +7,7 @@
 pub mod png;
 
 use crate::formats::session::{Outcome, Session, StageOutcome};
-use crate::model::{BlockCounts, BlockName, Layer, ParamGroup, Params, TargetBox};
+use crate::model::{BlockCounts, BlockName, Layer, ParamGroup, ParamKey, Params, TargetBox};
 use crate::planner::{self, Plan};
 use crate::roi::Roi;
 
@@ -225,7 +225,7 @@ pub fn moves_blocks(old: &Params, new: &Params) -> bool {
     crate::model::PARAM_SPECS
         .iter()
         .filter(|spec| spec.group == ParamGroup::Geometry)
-        .any(|spec| old.get(spec.key) != new.get(spec.key))
+        .any(|spec| old.value(spec.key) != new.value(spec.key))
 }
 
 /// One target whose decisions a change alters.
@@ -349,13 +349,14 @@ pub fn sweep(
 }
 
 /// The values of `KEY=FROM..TO[:STEP]` (whole numbers, or reals for lengths in metres).
-pub fn sweep_values(spec: &str) -> Result<(String, Vec<String>), String> {
+pub fn sweep_values(spec: &str) -> Result<(ParamKey, Vec<String>), String> {
     let (key, range) = spec
         .split_once('=')
         .ok_or_else(|| format!("`{spec}` is not KEY=FROM..TO[:STEP]"))?;
     let key = key.trim();
     let param =
         crate::model::ParamSpec::find(key).ok_or_else(|| format!("unknown parameter `{key}`"))?;
+    let key = param.key;
     let (range, step) = match range.split_once(':') {
         Some((range, step)) => (range, Some(step)),
         None => (range, None),
@@ -396,7 +397,7 @@ pub fn sweep_values(spec: &str) -> Result<(String, Vec<String>), String> {
             }
         })
         .collect();
-    Ok((key.to_owned(), values))
+    Ok((key, values))
 }
 
 #[cfg(test)]
@@ -420,7 +421,7 @@ mod tests {
         assert_eq!(
             sweep_values("t_h=0..8").expect("valid"),
             (
-                "t_h".to_owned(),
+                ParamKey::ThresholdH,
                 (0..=8).map(|v| v.to_string()).collect::<Vec<_>>()
             )
         );

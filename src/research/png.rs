@@ -4,7 +4,7 @@
 
 use super::{GroupRow, STAGES, STRATEGIES, SweepRow};
 use crate::formats::FileError;
-use crate::formats::session::write_atomically;
+use crate::formats::atomic::write_atomically;
 use image::{Rgb, RgbImage};
 use std::path::Path;
 

@@ -32,58 +32,18 @@
 //! Loading checks everything and names the file and the key at fault; saving edits the
 //! document in place (unknown keys and comments survive) and replaces the file atomically.
 
+mod outcome;
+
+pub use outcome::{FieldChange, Outcome, OutcomeField, OutcomePatch, StageOutcome};
+
 use super::FileError;
-use crate::model::{BlockName, Layer, Params, TargetBox};
+use crate::model::{BlockName, Layer, ParamKey, ParamKind, ParamValue, Params, TargetBox};
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::TargetSource;
 use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
 
 pub const SESSION_FILE: &str = "session.toml";
-
-/// One stage's (or the whole pick's) recorded result.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum StageOutcome {
-    Success,
-    Failure,
-    #[default]
-    Unknown,
-}
-
-impl StageOutcome {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            StageOutcome::Success => "success",
-            StageOutcome::Failure => "failure",
-            StageOutcome::Unknown => "unknown",
-        }
-    }
-
-    fn parse(text: &str) -> Option<StageOutcome> {
-        match text {
-            "success" => Some(StageOutcome::Success),
-            "failure" => Some(StageOutcome::Failure),
-            "unknown" => Some(StageOutcome::Unknown),
-            _ => None,
-        }
-    }
-}
-
-/// What happened when a target was picked.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Outcome {
-    pub horizontal: StageOutcome,
-    pub vertical: StageOutcome,
-    pub drag: StageOutcome,
-    pub whole: StageOutcome,
-    /// Free text, and a short tag for grouping (`stem`, `leaf-captured`, ...).
-    pub cause: String,
-    pub cause_tag: String,
-    pub note: String,
-    /// Who labelled it, and when (RFC 3339).
-    pub by: String,
-    pub at: String,
-}
 
 /// A target of a session.
 #[derive(Clone, Debug, PartialEq)]
@@ -234,18 +194,22 @@ impl Session {
             let table = item
                 .as_table_like()
                 .ok_or_else(|| error(file, "`params` must be a table"))?;
-            for (key, value) in table.iter() {
-                // The value alone: a trailing comment is decoration, not part of it.
-                let text = value
+            for (name, item) in table.iter() {
+                let key: ParamKey = name
+                    .parse()
+                    .map_err(|e| error(file, format!("params: {e}")))?;
+                let value = item
                     .as_value()
-                    .map(|v| {
-                        let mut bare = v.clone();
-                        bare.decor_mut().clear();
-                        bare.to_string().trim().to_owned()
-                    })
-                    .unwrap_or_default();
+                    .and_then(|value| param_value_of(value, key))
+                    .ok_or_else(|| {
+                        let text = item.as_value().map_or_else(
+                            || "a table".to_owned(),
+                            |v| v.clone().decorated("", "").to_string(),
+                        );
+                        error(file, format!("params: {}", key.spec().not_a_number(&text)))
+                    })?;
                 params
-                    .set(key, &text)
+                    .set_value(key, value)
                     .map_err(|e| error(file, format!("params: {e}")))?;
             }
         }
@@ -288,7 +252,7 @@ impl Session {
                 let source = string_of(table.get("source"), &key("source"), file)?;
                 let outcome = match table.get("outcome") {
                     None => None,
-                    Some(item) => Some(parse_outcome(item, &id, file)?),
+                    Some(item) => Some(outcome::parse_outcome(item, &id, file)?),
                 };
                 let occupied = match table.get("occupied") {
                     None => None,
@@ -346,61 +310,6 @@ impl Session {
         self.folder.join(SESSION_FILE)
     }
 
-    /// Records a target's outcome in the document (saved by [`Session::save`]).
-    pub fn set_outcome(&mut self, target_id: &str, outcome: &Outcome) -> Result<(), FileError> {
-        let file = self.file();
-        let index = self
-            .targets
-            .iter()
-            .position(|t| t.id == target_id)
-            .ok_or_else(|| error(&file, format!("no target `{target_id}`")))?;
-        let tables = self
-            .document
-            .get_mut("targets")
-            .and_then(toml_edit::Item::as_array_of_tables_mut)
-            .ok_or_else(|| error(&file, "`targets` must be [[targets]] tables"))?;
-        let table = tables
-            .get_mut(index)
-            .ok_or_else(|| error(&file, format!("no target `{target_id}`")))?;
-        let entry = table
-            .entry("outcome")
-            .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
-        let outcome_table = entry.as_table_like_mut().ok_or_else(|| {
-            error(
-                &file,
-                format!("target {target_id}: `outcome` must be a table"),
-            )
-        })?;
-        for (key, value) in [
-            ("horizontal", outcome.horizontal.as_str()),
-            ("vertical", outcome.vertical.as_str()),
-            ("drag", outcome.drag.as_str()),
-            ("whole", outcome.whole.as_str()),
-            ("cause", outcome.cause.as_str()),
-            ("cause_tag", outcome.cause_tag.as_str()),
-            ("note", outcome.note.as_str()),
-            ("by", outcome.by.as_str()),
-            ("at", outcome.at.as_str()),
-        ] {
-            // Keep the decoration (comments) of values that are already there.
-            match outcome_table
-                .get_mut(key)
-                .and_then(toml_edit::Item::as_value_mut)
-            {
-                Some(existing) => {
-                    let decor = existing.decor().clone();
-                    *existing = toml_edit::Value::from(value);
-                    *existing.decor_mut() = decor;
-                }
-                None => {
-                    outcome_table.insert(key, toml_edit::value(value));
-                }
-            }
-        }
-        self.targets[index].outcome = Some(outcome.clone());
-        Ok(())
-    }
-
     /// Records the parameters in the document's `[params]` table (saved by
     /// [`Session::save`]): the keys that differ from the defaults, comments kept; keys back at
     /// their default are removed.
@@ -418,12 +327,9 @@ impl Session {
             .as_table_like_mut()
             .ok_or_else(|| error(&file, "`params` must be a table"))?;
         for spec in crate::model::PARAM_SPECS {
-            let (Some(value), Some(default)) = (params.get(spec.key), defaults.get(spec.key))
-            else {
-                continue;
-            };
+            let (value, default) = (params.value(spec.key), defaults.value(spec.key));
             if value == default {
-                table.remove(spec.key);
+                table.remove(spec.name());
                 continue;
             }
             let new_value = match value {
@@ -431,7 +337,7 @@ impl Session {
                 crate::model::ParamValue::Positive(real) => toml_edit::Value::from(real),
             };
             match table
-                .get_mut(spec.key)
+                .get_mut(spec.name())
                 .and_then(toml_edit::Item::as_value_mut)
             {
                 Some(existing) => {
@@ -440,7 +346,7 @@ impl Session {
                     *existing.decor_mut() = decor;
                 }
                 None => {
-                    table.insert(spec.key, toml_edit::Item::Value(new_value));
+                    table.insert(spec.name(), toml_edit::Item::Value(new_value));
                 }
             }
         }
@@ -452,6 +358,9 @@ impl Session {
     /// [`Session::save`]).
     pub fn set_hsi_filter(&mut self, filter: &HsiFilter) -> Result<(), FileError> {
         let file = self.file();
+        filter
+            .validate()
+            .map_err(|e| error(&file, format!("hsi_filter: {e}")))?;
         let text = toml::to_string(filter)
             .map_err(|e| error(&file, format!("hsi_filter: cannot write: {e}")))?;
         let rules: toml_edit::DocumentMut = text
@@ -475,11 +384,28 @@ impl Session {
     /// Writes the session file atomically: a temporary file beside it, synced, then renamed
     /// over it. A failure at any step leaves the old file as it was.
     pub fn save(&self) -> Result<(), FileError> {
-        write_atomically(&self.file(), self.to_toml_string().as_bytes())
+        super::atomic::write_atomically(&self.file(), self.to_toml_string().as_bytes())
     }
 }
 
 /// The `[cloud]` table.
+/// A TOML value as a parameter's value: an integer for a count (or a real), a float for a
+/// real; whatever the source text's spelling (`1_000`, `5e-2`).
+fn param_value_of(value: &toml_edit::Value, key: ParamKey) -> Option<ParamValue> {
+    match (key.spec().kind, value) {
+        (ParamKind::Count { .. }, toml_edit::Value::Integer(whole)) => {
+            u32::try_from(*whole.value()).ok().map(ParamValue::Count)
+        }
+        (ParamKind::Positive { .. }, toml_edit::Value::Integer(whole)) => {
+            Some(ParamValue::Positive(*whole.value() as f64))
+        }
+        (ParamKind::Positive { .. }, toml_edit::Value::Float(real)) => {
+            Some(ParamValue::Positive(*real.value()))
+        }
+        _ => None,
+    }
+}
+
 fn parse_cloud(
     item: &toml_edit::Item,
     folder: &Path,
@@ -559,69 +485,10 @@ fn parse_occupied(
     Ok(occupied)
 }
 
-fn parse_outcome(item: &toml_edit::Item, id: &str, file: &Path) -> Result<Outcome, FileError> {
-    let table = item
-        .as_table_like()
-        .ok_or_else(|| error(file, format!("target {id}: `outcome` must be a table")))?;
-    let stage = |key: &str| -> Result<StageOutcome, FileError> {
-        match table.get(key) {
-            None => Ok(StageOutcome::Unknown),
-            Some(value) => value.as_str().and_then(StageOutcome::parse).ok_or_else(|| {
-                error(
-                    file,
-                    format!("target {id}: outcome.{key} must be success, failure or unknown"),
-                )
-            }),
-        }
-    };
-    let text = |key: &str| string_of(table.get(key), &format!("outcome.{key}"), file);
-    Ok(Outcome {
-        horizontal: stage("horizontal")?,
-        vertical: stage("vertical")?,
-        drag: stage("drag")?,
-        whole: stage("whole")?,
-        cause: text("cause")?,
-        cause_tag: text("cause_tag")?,
-        note: text("note")?,
-        by: text("by")?,
-        at: text("at")?,
-    })
-}
-
-/// Replaces `path` with `bytes` atomically (temporary file, sync, rename).
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    write_atomically_with(path, bytes, |file, bytes| {
-        use std::io::Write;
-        file.write_all(bytes)
-    })
-}
-
-/// [`write_atomically`] with the writing step given, so tests can make it fail midway.
-pub fn write_atomically_with(
-    path: &Path,
-    bytes: &[u8],
-    write: impl FnOnce(&mut std::fs::File, &[u8]) -> std::io::Result<()>,
-) -> Result<(), FileError> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let temporary = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut file = std::fs::File::create(&temporary)?;
-        write(&mut file, bytes)?;
-        file.sync_all()?;
-        std::fs::rename(&temporary, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&temporary);
-        error(path, format!("cannot save: {e}"))
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::formats::atomic::write_atomically_with;
 
     const SESSION: &str = r#"# A hand-written session.
 name = "demo"

@@ -1,0 +1,168 @@
+//! Replacing a file atomically: the new bytes go to a temporary file beside it (a name no other
+//! thread or process uses), which is synced, given the old file's permissions and renamed over
+//! it; then the folder is synced so the rename itself survives a power cut. A failure at any
+//! step leaves the old file as it was.
+
+use super::FileError;
+use std::fs::{File, OpenOptions};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Tells apart the temporary files of one process's threads.
+static NEXT_TEMPORARY: AtomicU64 = AtomicU64::new(0);
+
+/// A fresh temporary path beside `path` (same folder, so the rename stays on one file
+/// system): `.NAME.PID.N.tmp`, unique per process and call.
+pub fn temporary_beside(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "file".to_owned());
+    let n = NEXT_TEMPORARY.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!(".{name}.{}.{n}.tmp", std::process::id()))
+}
+
+/// Replaces `path` with `bytes` atomically.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    write_atomically_with(path, bytes, |file, bytes| {
+        use std::io::Write;
+        file.write_all(bytes)
+    })
+}
+
+/// [`write_atomically`] with the writing step given, so tests can make it fail midway.
+pub fn write_atomically_with(
+    path: &Path,
+    bytes: &[u8],
+    write: impl FnOnce(&mut File, &[u8]) -> std::io::Result<()>,
+) -> Result<(), FileError> {
+    let temporary = temporary_beside(path);
+    let written = OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&temporary)
+        .and_then(|mut file| write(&mut file, bytes));
+    if let Err(error) = written {
+        std::fs::remove_file(&temporary).ok();
+        return Err(FileError::new(path, format!("cannot save: {error}")));
+    }
+    commit(&temporary, path)
+}
+
+/// Puts a complete temporary file (see [`temporary_beside`]) in the place of `path`: synced,
+/// with `path`'s permissions when it exists, renamed, the folder synced. The temporary file
+/// is removed when this fails.
+pub fn commit(temporary: &Path, path: &Path) -> Result<(), FileError> {
+    let result = (|| -> std::io::Result<()> {
+        let file = OpenOptions::new().write(true).open(temporary)?;
+        file.sync_all()?;
+        if let Ok(old) = std::fs::metadata(path) {
+            file.set_permissions(old.permissions())?;
+        }
+        drop(file);
+        std::fs::rename(temporary, path)?;
+        sync_folder_of(path)
+    })();
+    result.map_err(|error| {
+        std::fs::remove_file(temporary).ok();
+        FileError::new(path, format!("cannot save: {error}"))
+    })
+}
+
+/// Syncs the folder that holds `path` (where its name lives).
+fn sync_folder_of(path: &Path) -> std::io::Result<()> {
+    let folder = match path.parent() {
+        Some(folder) if !folder.as_os_str().is_empty() => folder,
+        _ => Path::new("."),
+    };
+    File::open(folder)?.sync_all()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let folder =
+            std::env::temp_dir().join(format!("pushdrag-atomic-{name}-{}", std::process::id()));
+        std::fs::remove_dir_all(&folder).ok();
+        std::fs::create_dir_all(&folder).expect("scratch folder");
+        folder
+    }
+
+    fn temporaries(folder: &Path) -> Vec<PathBuf> {
+        std::fs::read_dir(folder)
+            .expect("listed")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "tmp"))
+            .collect()
+    }
+
+    #[test]
+    fn temporary_names_differ_between_threads() {
+        let path = Path::new("/nowhere/session.toml");
+        let names: Vec<PathBuf> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..8)
+                .map(|_| scope.spawn(|| temporary_beside(path)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("joined"))
+                .collect()
+        });
+        let mut unique = names.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), names.len(), "{names:?}");
+    }
+
+    #[test]
+    fn threads_writing_one_file_at_once_never_collide() {
+        let folder = scratch("threads");
+        let path = folder.join("session.toml");
+        std::thread::scope(|scope| {
+            for thread in 0..8 {
+                let path = &path;
+                scope.spawn(move || {
+                    for round in 0..20 {
+                        let text = format!("thread {thread} round {round}\n").repeat(200);
+                        write_atomically(path, text.as_bytes()).expect("every write succeeds");
+                    }
+                });
+            }
+        });
+        let text = std::fs::read_to_string(&path).expect("readable");
+        let first = text.lines().next().expect("a line").to_owned();
+        assert!(text.lines().all(|line| line == first), "one whole write");
+        assert!(temporaries(&folder).is_empty(), "no temporary left");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn the_file_keeps_its_permissions() {
+        use std::os::unix::fs::PermissionsExt;
+        let folder = scratch("permissions");
+        let path = folder.join("session.toml");
+        std::fs::write(&path, "old").expect("written");
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o640)).expect("chmod");
+        write_atomically(&path, b"new").expect("saved");
+        let mode = std::fs::metadata(&path).expect("there").permissions().mode();
+        assert_eq!(mode & 0o777, 0o640);
+        assert_eq!(std::fs::read_to_string(&path).expect("read"), "new");
+    }
+
+    #[test]
+    fn a_failed_write_leaves_the_old_file_and_no_temporary() {
+        let folder = scratch("failed");
+        let path = folder.join("session.toml");
+        std::fs::write(&path, "old").expect("written");
+        let result = write_atomically_with(&path, b"new", |file, bytes| {
+            use std::io::Write;
+            file.write_all(&bytes[..1])?;
+            Err(std::io::Error::other("disk full"))
+        });
+        assert!(result.expect_err("fails").to_string().contains("disk full"));
+        assert_eq!(std::fs::read_to_string(&path).expect("read"), "old");
+        assert!(temporaries(&folder).is_empty());
+    }
+}

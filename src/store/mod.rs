@@ -1,0 +1,125 @@
+//! Writing sessions safely, for the app and the `label` command alike: one writer at a time
+//! (an advisory lock on a file beside `session.toml`), each write re-reads the file under the
+//! lock and edits only what it changes (one target's outcome fields, the parameters, the
+//! filter), keeping comments, unknown keys and other targets' labels; then the file is
+//! replaced atomically. The lock is the kernel's (`flock`): a writer that is killed lets go
+//! of it at once, so a stale lock never blocks.
+
+pub mod labels;
+
+use crate::formats::FileError;
+use crate::formats::session::{SESSION_FILE, Session};
+use std::fs::{File, OpenOptions, TryLockError};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// How long a writer waits for another to finish before giving up.
+const LOCK_PATIENCE: Duration = Duration::from_secs(20);
+
+/// The session file of a session folder (or the file itself).
+pub fn session_file_of(folder_or_file: &Path) -> PathBuf {
+    if folder_or_file.is_dir() {
+        folder_or_file.join(SESSION_FILE)
+    } else {
+        folder_or_file.to_owned()
+    }
+}
+
+/// The lock file beside a session file.
+fn lock_path(session_file: &Path) -> PathBuf {
+    let name = session_file
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| SESSION_FILE.to_owned());
+    session_file.with_file_name(format!(".{name}.lock"))
+}
+
+/// An exclusive hold on a session's lock file, released when dropped (or when the process
+/// ends, however it ends).
+pub struct SessionLock {
+    _file: File,
+}
+
+impl SessionLock {
+    /// Waits (at most [`LOCK_PATIENCE`]) until no other writer holds the session.
+    pub fn acquire(session_file: &Path) -> Result<SessionLock, FileError> {
+        let path = lock_path(session_file);
+        let file = OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(|e| FileError::new(session_file, format!("cannot lock for writing: {e}")))?;
+        let started = Instant::now();
+        loop {
+            match file.try_lock() {
+                Ok(()) => return Ok(SessionLock { _file: file }),
+                Err(TryLockError::WouldBlock) if started.elapsed() < LOCK_PATIENCE => {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                Err(TryLockError::WouldBlock) => {
+                    return Err(FileError::new(
+                        session_file,
+                        format!(
+                            "another writer has held the session for {} s; try again",
+                            LOCK_PATIENCE.as_secs()
+                        ),
+                    ));
+                }
+                Err(TryLockError::Error(e)) => {
+                    return Err(FileError::new(
+                        session_file,
+                        format!("cannot lock for writing: {e}"),
+                    ));
+                }
+            }
+        }
+    }
+}
+
+/// Refuses a session file that is marked read-only (before anything is written).
+fn check_writable(session_file: &Path) -> Result<(), FileError> {
+    let metadata = std::fs::metadata(session_file)
+        .map_err(|e| FileError::new(session_file, format!("cannot open: {e}")))?;
+    if metadata.permissions().readonly() {
+        return Err(FileError::new(
+            session_file,
+            "is read-only: nothing was written",
+        ));
+    }
+    Ok(())
+}
+
+/// Edits a session under its lock: the file is read as it is now, `edit` changes the
+/// document, and the result replaces the file atomically (not at all when `edit` fails or
+/// changes nothing). Returns the session as saved and what `edit` returned.
+pub fn edit_session<T>(
+    folder_or_file: &Path,
+    edit: impl FnOnce(&mut Session) -> Result<T, FileError>,
+) -> Result<(Session, T), FileError> {
+    let session_file = session_file_of(folder_or_file);
+    check_writable(&session_file)?;
+    let _lock = SessionLock::acquire(&session_file)?;
+    let mut session = Session::load(&session_file)?;
+    let before = session.to_toml_string();
+    let result = edit(&mut session)?;
+    if session.to_toml_string() != before {
+        session.save()?;
+    }
+    Ok((session, result))
+}
+
+/// The time now in UTC, RFC 3339 to the second (`2026-12-16T06:07:48Z`), as labels carry it.
+pub fn now_rfc3339() -> String {
+    jiff::Timestamp::now()
+        .strftime("%Y-%m-%dT%H:%M:%SZ")
+        .to_string()
+}
+
+/// Who is labelling: `$USER` (or `$LOGNAME`), else `pushdrag`.
+pub fn current_user() -> String {
+    ["USER", "LOGNAME"]
+        .iter()
+        .find_map(|key| std::env::var(key).ok().filter(|v| !v.is_empty()))
+        .unwrap_or_else(|| "pushdrag".to_owned())
+}
