@@ -656,4 +656,52 @@ whole = "failure"
             assert!(!message.contains('\n'), "{message}");
         }
     }
+
+    /// Defect: values were parsed from their source text, so TOML's own spellings failed.
+    #[test]
+    fn parameter_values_are_read_as_toml_values_whatever_their_spelling() {
+        let folder = folder("spellings");
+        std::fs::write(
+            folder.join(SESSION_FILE),
+            "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[params]\nmin_points = 1_000\nr = 5e-2\n\
+             a_h = 0.0_25 # a comment\nspeed = 1\n",
+        )
+        .expect("write");
+        let session = Session::load(&folder).expect("valid TOML values");
+        assert_eq!(session.params.min_points, 1000);
+        assert_eq!(session.params.r, 0.05);
+        assert_eq!(session.params.a_h, 0.025);
+        assert_eq!(session.params.speed, 1.0);
+        std::fs::write(
+            folder.join(SESSION_FILE),
+            "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[params]\nt_h = 4.5\n",
+        )
+        .expect("write");
+        let message = Session::load(&folder).expect_err("t_h is a count").to_string();
+        assert!(message.contains("params: t_h: `4.5` is not a whole number"), "{message}");
+    }
+
+    /// Defect: a filter with low above high was saved and the session no longer opened.
+    #[test]
+    fn a_filter_range_low_above_high_is_refused_before_saving() {
+        let folder = folder("filter-order");
+        std::fs::write(folder.join(SESSION_FILE), SESSION).expect("write");
+        let mut session = Session::load(&folder).expect("loads");
+        let mut filter = HsiFilter::default();
+        filter.rules[0].saturation = Some([0.5, 0.2]);
+        let message = session
+            .set_hsi_filter(&filter)
+            .expect_err("refused")
+            .to_string();
+        assert!(message.contains("low must not exceed high"), "{message}");
+        assert_eq!(session.hsi_filter, HsiFilter::default(), "the filter stays");
+        let text = std::fs::read_to_string(session.file()).expect("read");
+        std::fs::write(
+            session.file(),
+            format!("{text}\n[[hsi_filter.rule]]\nname = \"x\"\naction = \"drop\"\nintensity = [0.5, 0.2]\n"),
+        )
+        .expect("write");
+        let message = Session::load(&folder).expect_err("refused").to_string();
+        assert!(message.contains("low must not exceed high"), "{message}");
+    }
 }
