@@ -8,9 +8,10 @@ mod common;
 
 use common::{d435_sized_coloured_cloud, target_at};
 use criterion::{Criterion, criterion_group, criterion_main};
+use pushdrag::app::Action;
 use pushdrag::app::workbench::Workbench;
-use pushdrag::model::{ParamValue, Params};
-use pushdrag::perception::pipeline::TargetSource;
+use pushdrag::formats::pcd::{PcdEncoding, write_pcd};
+use pushdrag::model::{ParamKey, ParamValue};
 use std::time::{Duration, Instant};
 
 /// The viewer's end of the feed: with the `viewer` feature, the very channel the window gives
@@ -63,20 +64,35 @@ mod viewer_channel {
     }
 }
 
+/// A session of the D435-sized cloud with three berries, opened as the app opens one.
 fn workbench() -> (Workbench, viewer_channel::Receiver) {
     let (feed, receiver) = viewer_channel::feed();
     let mut workbench = Workbench::new(feed);
-    let targets = [(300.0, 200.0), (424.0, 240.0), (560.0, 300.0)]
+    let folder = std::env::temp_dir().join(format!("pushdrag-bench-app-{}", std::process::id()));
+    std::fs::create_dir_all(&folder).expect("a scratch folder");
+    let cloud = d435_sized_coloured_cloud();
+    std::fs::write(folder.join("cloud.pcd"), write_pcd(&cloud, PcdEncoding::Binary))
+        .expect("the cloud written");
+    let mut session = String::from("name = \"benchmark\"\n[cloud]\npath = \"cloud.pcd\"\n");
+    for (index, (u, v)) in [(300.0, 200.0), (424.0, 240.0), (560.0, 300.0)]
         .into_iter()
         .enumerate()
-        .map(|(index, (u, v))| ((index + 1).to_string(), target_at(u, v)))
-        .collect();
-    workbench.open_frame(
-        "benchmark",
-        d435_sized_coloured_cloud(),
-        TargetSource::Given(targets),
-        Params::default(),
-    );
+    {
+        let target = target_at(u, v);
+        session.push_str(&format!(
+            "\n[[targets]]\nid = \"{}\"\ncenter = [{}, {}, {}]\nsize = [{}, {}, {}]\nsource = \"manual\"\n",
+            index + 1,
+            target.center.x,
+            target.center.y,
+            target.center.z,
+            target.size.x,
+            target.size.y,
+            target.size.z
+        ));
+    }
+    std::fs::write(folder.join("session.toml"), session).expect("the session written");
+    workbench.apply(Action::OpenPath(folder));
+    assert!(workbench.wait_for_load(Duration::from_secs(300)), "opened");
     (workbench, receiver)
 }
 
@@ -115,7 +131,7 @@ fn latency(c: &mut Criterion) {
                 |workbench, i| {
                     let t_h = if i % 2 == 0 { 6 } else { 4 };
                     workbench
-                        .set_param("t_h", ParamValue::Count(t_h))
+                        .set_param(ParamKey::ThresholdH, ParamValue::Count(t_h))
                         .expect("valid");
                 },
             )
@@ -131,7 +147,7 @@ fn latency(c: &mut Criterion) {
                 |workbench, i| {
                     let margin = if i % 2 == 0 { 0.006 } else { 0.005 };
                     workbench
-                        .set_param("block_margin", ParamValue::Positive(margin))
+                        .set_param(ParamKey::BlockMargin, ParamValue::Positive(margin))
                         .expect("valid");
                 },
             )

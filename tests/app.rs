@@ -5,9 +5,10 @@
 
 mod common;
 
+use pushdrag::app::Action;
 use pushdrag::app::workbench::{EntryKind, ViewerCommand, Workbench};
 use pushdrag::formats::session::{Outcome, Session, StageOutcome};
-use pushdrag::model::ParamValue;
+use pushdrag::model::{ParamKey, ParamValue};
 use pushdrag::planner::Stage;
 use rerun::log::{Chunk, LogMsg};
 use std::path::{Path, PathBuf};
@@ -90,7 +91,7 @@ fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
         .counts;
 
     workbench
-        .set_param("t_h", ParamValue::Count(6))
+        .set_param(ParamKey::ThresholdH, ParamValue::Count(6))
         .expect("t_h 6 is valid");
     assert_eq!(stage1(&workbench), "zigzag", "five free blocks < t_h 6");
     let relogged = take(&logged);
@@ -112,7 +113,7 @@ fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
         view.analysis.targets[0].1.counts, counts_before,
         "no recount"
     );
-    assert_eq!(workbench.changed_keys(), vec!["t_h"]);
+    assert_eq!(workbench.changed_keys(), vec![ParamKey::ThresholdH]);
     assert_eq!(
         workbench.last_update.as_ref().map(|u| u.what),
         Some("re-planned")
@@ -120,7 +121,7 @@ fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
 
     // A geometry change recounts: the blocks and the obstacle points, still not the cloud.
     workbench
-        .set_param("block_margin", ParamValue::Positive(0.012))
+        .set_param(ParamKey::BlockMargin, ParamValue::Positive(0.012))
         .expect("valid");
     let relogged = take(&logged);
     assert!(relogged.iter().any(|p| p == "/targets/1/roi/layer4/R_C"));
@@ -135,7 +136,7 @@ fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
     );
 
     // Out of range: refused, nothing changes.
-    assert!(workbench.set_param("t_h", ParamValue::Count(9)).is_err());
+    assert!(workbench.set_param(ParamKey::ThresholdH, ParamValue::Count(9)).is_err());
     assert_eq!(stage1(&workbench), "zigzag");
 
     // Revert: back to the saved values, the saved decision.
@@ -151,7 +152,7 @@ fn saved_parameters_reach_the_session_file() {
     workbench.open_path(&folder.join("fig4a-single-push"));
     loaded(&mut workbench);
     workbench
-        .set_param("a_h", ParamValue::Positive(0.025))
+        .set_param(ParamKey::AmplitudeH, ParamValue::Positive(0.025))
         .expect("valid");
     workbench.save_params();
     assert!(workbench.changed_keys().is_empty());
@@ -167,7 +168,7 @@ fn unsaved_parameters_stay_with_their_session_across_a_switch() {
     loaded(&mut workbench);
     assert_eq!(stage1(&workbench), "single");
     workbench
-        .set_param("t_h", ParamValue::Count(6))
+        .set_param(ParamKey::ThresholdH, ParamValue::Count(6))
         .expect("valid");
     assert_eq!(stage1(&workbench), "zigzag");
     assert!(workbench.has_unsaved_tuning(0));
@@ -187,7 +188,7 @@ fn unsaved_parameters_stay_with_their_session_across_a_switch() {
     workbench.previous();
     loaded(&mut workbench);
     assert_eq!(workbench.view.as_ref().expect("a view").params.t_h, 6);
-    assert_eq!(workbench.changed_keys(), vec!["t_h"]);
+    assert_eq!(workbench.changed_keys(), vec![ParamKey::ThresholdH]);
     assert_eq!(stage1(&workbench), "zigzag");
     let on_disk = Session::load(&folder.join("fig4a-single-push")).expect("loads");
     assert_ne!(on_disk.params.t_h, 6, "nothing was written");
@@ -303,7 +304,7 @@ fn a_malformed_dropped_file_shows_an_error_and_keeps_the_view() {
     );
     // And the app still works.
     workbench
-        .set_param("t_h", ParamValue::Count(2))
+        .set_param(ParamKey::ThresholdH, ParamValue::Count(2))
         .expect("valid");
 }
 
@@ -451,4 +452,164 @@ fn the_frame_slider_analyses_another_frame_of_a_bag() {
             .any(|c| matches!(c, ViewerCommand::Close(_))),
         "the previous frame's recording is closed"
     );
+}
+
+/// Defect: a frame analysed in the background used to put back the parameters and the
+/// session it was started with, so a slider moved and an outcome typed while it ran were lost
+/// (and the next save rewrote the file without that outcome).
+#[test]
+fn a_frame_loading_keeps_what_the_user_changed_meanwhile() {
+    let folder = copy_sessions("app-frame-meanwhile", &["mcap-fig8a-drag"]);
+    let (mut workbench, _logged) = workbench();
+    workbench.apply(Action::OpenPath(folder.join("mcap-fig8a-drag")));
+    loaded(&mut workbench);
+    let typed = Outcome {
+        drag: StageOutcome::Failure,
+        note: "typed while frame 2 loaded".to_owned(),
+        ..Outcome::default()
+    };
+    workbench.apply_all([
+        Action::SetFrame(2),
+        Action::SetParam(ParamKey::MinPoints, ParamValue::Count(100_000)),
+        Action::EditOutcome {
+            target: "1".to_owned(),
+            outcome: typed.clone(),
+            typing: false,
+        },
+    ]);
+    loaded(&mut workbench);
+    let view = workbench.view.as_ref().expect("a view");
+    assert_eq!(view.frame, 2);
+    assert_eq!(view.params.min_points, 100_000, "the slider stays where it was moved");
+    assert_eq!(
+        view.target().expect("a target").1.plan.drag.strategy.as_str(),
+        "none",
+        "frame 2 is planned under the new min_points: no block is occupied"
+    );
+    assert_eq!(view.outcome("1").note, typed.note, "the outcome stays in the view");
+    workbench.apply(Action::SaveParams);
+    let on_disk = Session::load(&folder.join("mcap-fig8a-drag")).expect("loads");
+    assert_eq!(on_disk.outcome("1").note, typed.note, "and on disk after the next save");
+    assert_eq!(on_disk.params.min_points, 100_000);
+}
+
+/// Defect: two writers on one session each saved their in-memory document over the file.
+#[test]
+fn two_windows_on_one_session_keep_each_others_labels_and_hand_edits() {
+    let folder = copy_sessions("app-two-windows", &["two-targets"]);
+    let session = folder.join("two-targets");
+    let (mut first, _) = workbench();
+    let (mut second, _) = workbench();
+    first.apply(Action::OpenPath(session.clone()));
+    second.apply(Action::OpenPath(session.clone()));
+    loaded(&mut first);
+    loaded(&mut second);
+    let ids: Vec<String> = first
+        .view
+        .as_ref()
+        .expect("a view")
+        .analysis
+        .targets
+        .iter()
+        .map(|(id, _)| id.clone())
+        .collect();
+    assert!(ids.len() >= 2, "{ids:?}");
+    // Someone edits the file by hand while both windows are open.
+    let file = session.join("session.toml");
+    let text = std::fs::read_to_string(&file).expect("read");
+    std::fs::write(&file, format!("# checked by hand\n{text}")).expect("written");
+    first.set_outcome(
+        &ids[0],
+        Outcome {
+            whole: StageOutcome::Success,
+            note: "first window".to_owned(),
+            ..Outcome::default()
+        },
+    );
+    second.set_outcome(
+        &ids[1],
+        Outcome {
+            whole: StageOutcome::Failure,
+            note: "second window".to_owned(),
+            ..Outcome::default()
+        },
+    );
+    let errors: Vec<_> = first.messages.iter().chain(&second.messages).filter(|m| m.is_error).collect();
+    assert!(errors.is_empty(), "{errors:?}");
+    let on_disk = Session::load(&session).expect("loads");
+    assert_eq!(on_disk.outcome(&ids[0]).note, "first window");
+    assert_eq!(on_disk.outcome(&ids[1]).note, "second window");
+    let text = std::fs::read_to_string(&file).expect("read");
+    assert!(text.starts_with("# checked by hand\n"), "the hand edit is kept");
+    // The second window's list shows the first window's label (it saved into the file as is).
+    let view = second.view.as_ref().expect("a view");
+    assert_eq!(view.outcome(&ids[0]).note, "first window");
+    assert_eq!(second.entries[second.current.expect("one")].badges[0].1[3], StageOutcome::Success);
+}
+
+/// Defect: every keystroke in the cause or note field saved and fsynced the file and
+/// re-logged the decision. Typed text is saved once typing pauses.
+#[test]
+fn typing_is_saved_once_it_pauses_not_on_every_keystroke() {
+    let folder = copy_sessions("app-typing", &["fig8a-drag", "fig4a-single-push"]);
+    let (mut workbench, logged) = workbench();
+    workbench.apply(Action::OpenPath(folder.join("fig8a-drag")));
+    loaded(&mut workbench);
+    let file = folder.join("fig8a-drag").join("session.toml");
+    let before = std::fs::read_to_string(&file).expect("read");
+    take(&logged);
+    let start = std::time::Instant::now();
+    let mut typed = Outcome::default();
+    for (step, text) in ["a", "a le", "a leaf"].into_iter().enumerate() {
+        typed.note = text.to_owned();
+        workbench.edit_outcome_at("1", typed.clone(), true, start + Duration::from_millis(100 * step as u64));
+        assert_eq!(std::fs::read_to_string(&file).expect("read"), before, "not saved while typing");
+    }
+    assert!(take(&logged).is_empty(), "nothing re-logged while typing");
+    assert_eq!(workbench.shown_outcome("1").note, "a leaf", "the panel shows what is typed");
+    assert!(!workbench.flush_outcome_if_due(start + Duration::from_millis(400)), "too soon");
+    assert!(workbench.flush_outcome_if_due(start + Duration::from_millis(200) + pushdrag::app::SAVE_PAUSE));
+    assert_eq!(Session::load(&folder.join("fig8a-drag")).expect("loads").outcome("1").note, "a leaf");
+    assert!(take(&logged).iter().any(|p| p == "/targets/1/decision"), "re-logged once saved");
+
+    // Typing, then switching session before the pause: saved on the switch.
+    typed.note = "a leaf and a stem".to_owned();
+    workbench.apply(Action::EditOutcome { target: "1".to_owned(), outcome: typed.clone(), typing: true });
+    workbench.apply(Action::Next);
+    loaded(&mut workbench);
+    assert_eq!(Session::load(&folder.join("fig8a-drag")).expect("loads").outcome("1").note, typed.note);
+}
+
+/// `pushdrag label` while the app has the session open: the app's next save keeps the
+/// command's label, and the app's list shows it.
+#[test]
+fn a_label_written_by_the_command_while_the_app_is_open_is_kept_and_shown() {
+    let folder = copy_sessions("app-and-label", &["two-targets"]);
+    let session = folder.join("two-targets");
+    let (mut workbench, _) = workbench();
+    workbench.apply(Action::OpenPath(session.clone()));
+    loaded(&mut workbench);
+    let ids: Vec<String> = workbench.view.as_ref().expect("a view").analysis.targets.iter().map(|(id, _)| id.clone()).collect();
+    let label = |args: &[&str]| {
+        let output = std::process::Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+            .arg("label")
+            .arg(&session)
+            .args(args)
+            .output()
+            .expect("runs");
+        assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    };
+    label(&["--target", &ids[1], "--whole", "failure", "--note", "from the robot"]);
+    workbench.set_outcome(&ids[0], Outcome { whole: StageOutcome::Success, ..Outcome::default() });
+    let on_disk = Session::load(&session).expect("loads");
+    assert_eq!(on_disk.outcome(&ids[1]).note, "from the robot", "not overwritten by the app");
+    assert_eq!(on_disk.outcome(&ids[0]).whole, StageOutcome::Success);
+    assert_eq!(workbench.view.as_ref().expect("a view").outcome(&ids[1]).note, "from the robot");
+
+    // Labelled again while the app only shows it: reading the labels again shows it.
+    label(&["--target", &ids[1], "--drag", "success"]);
+    workbench.apply(Action::ReloadLabels);
+    let entry = &workbench.entries[workbench.current.expect("one")];
+    let badge = entry.badges.iter().find(|(id, _)| *id == ids[1]).expect("a badge");
+    assert_eq!(badge.1[2], StageOutcome::Success, "the list shows the command's label");
 }

@@ -2,14 +2,25 @@
 //! panel that tunes, labels and replays the pick. The viewer is fed in-process (a
 //! `CallbackSink` forwarding each message into the channel given to
 //! `re_viewer::App::add_log_receiver`; no network port), so every change in the panel shows
-//! at once. The state and its actions are [`workbench`] (no window needed: built with the
+//! at once. The state ([`workbench`]) and its [`action`]s need no window (built with the
 //! `record` feature); the window ([`run`]) and the panel's widgets need the `viewer` feature.
 
+pub mod action;
+mod bug_report;
+mod labels;
+mod loader;
 #[cfg(feature = "viewer")]
 mod panel;
+mod sessions;
+mod tuning;
+mod viewer_log;
 #[cfg(feature = "viewer")]
 mod window;
 pub mod workbench;
 
+pub use action::Action;
+pub use labels::SAVE_PAUSE;
+pub use loader::Loading;
+pub use sessions::{Entry, EntryKind, entries_of};
 #[cfg(feature = "viewer")]
 pub use window::{AppError, ViewOptions, default_sessions_folder, run};

@@ -3,6 +3,7 @@
 
 use super::panel;
 use super::workbench::{self, ViewerCommand, Workbench};
+use super::Action;
 use rerun::external::re_log_channel::{self, LogSource};
 use rerun::external::{eframe, egui, re_viewer};
 use std::path::PathBuf;
@@ -57,17 +58,21 @@ const FRAMES_BEFORE_SCREENSHOT: u32 = 20;
 /// Give up on the screenshot after this long.
 const SCREENSHOT_TIMEOUT: Duration = Duration::from_secs(240);
 
+/// How often the shown session's labels are read again (another writer may have saved).
+const LABELS_CHECK: Duration = Duration::from_secs(2);
+
 struct PushdragApp {
     viewer: re_viewer::App,
     workbench: Workbench,
     panel: panel::PanelState,
     screenshot: Option<ScreenshotPlan>,
+    labels_checked: Instant,
 }
 
 /// Opens the window and runs until it is closed (or the screenshot is saved).
 pub fn run(options: ViewOptions) -> Result<(), AppError> {
     // A path that cannot be opened is said at once, before any window.
-    workbench::entries_of(&options.path).map_err(|e| AppError::Path(e.to_string()))?;
+    super::entries_of(&options.path).map_err(|e| AppError::Path(e.to_string()))?;
     let main_thread_token = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
     let runtime = rerun::external::tokio::runtime::Runtime::new()
         .map_err(|e| AppError::Window(format!("cannot start the async runtime: {e}")))?;
@@ -125,6 +130,7 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
                 workbench,
                 panel: panel::PanelState::default(),
                 screenshot,
+                labels_checked: Instant::now(),
             }))
         }),
     )
@@ -313,6 +319,16 @@ impl eframe::App for PushdragApp {
         if self.workbench.poll() {
             ctx.request_repaint();
         }
+        // Save typed text once typing pauses, even if nothing else moves.
+        if let Some(left) = self.workbench.outcome_due_in(Instant::now()) {
+            ctx.request_repaint_after(left);
+        }
+        // Labels written meanwhile by `pushdrag label` or another window show up.
+        if self.labels_checked.elapsed() >= LABELS_CHECK && !self.workbench.has_unsaved_outcome() {
+            self.labels_checked = Instant::now();
+            self.workbench.apply(Action::ReloadLabels);
+        }
+        ctx.request_repaint_after(LABELS_CHECK);
         if self.workbench.loading.is_some() {
             // Keep the progress indicator moving and pick up the result promptly.
             ctx.request_repaint_after(Duration::from_millis(50));
@@ -328,7 +344,7 @@ impl eframe::App for PushdragApp {
         for file in dropped {
             let path = file.path();
             if !path.as_os_str().is_empty() {
-                self.workbench.open_dropped(path);
+                self.workbench.apply(Action::OpenDropped(path.to_path_buf()));
             }
         }
         self.screenshot_step(ui);
@@ -337,7 +353,8 @@ impl eframe::App for PushdragApp {
             .default_size(400.0)
             .min_size(300.0)
             .show(ui, |ui| {
-                panel::show(ui, &mut self.workbench, &mut self.panel);
+                let actions = panel::panel_ui(ui, &self.workbench, &mut self.panel);
+                self.workbench.apply_all(actions);
             });
         self.send_viewer_commands();
         self.viewer.ui(ui, frame);
@@ -345,5 +362,10 @@ impl eframe::App for PushdragApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         self.viewer.save(storage);
+    }
+
+    /// Nothing typed is lost on closing the window.
+    fn on_exit(&mut self) {
+        self.workbench.flush_outcome();
     }
 }

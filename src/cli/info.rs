@@ -1,7 +1,7 @@
 //! `pushdrag info`: what a point cloud file holds (DESIGN.md section 11).
 
-use crate::formats::mcap_bag::{Bag, read_bag};
-use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
+use crate::formats::mcap_bag::Bag;
+use crate::formats::{FileError, Format};
 use crate::model::Cloud;
 use serde::Serialize;
 use std::fmt::Write;
@@ -56,12 +56,10 @@ fn bounds_of(cloud: &Cloud) -> Option<Bounds> {
 }
 
 fn describe(path: &Path, topic: Option<&str>) -> Result<CloudInfo, FileError> {
-    let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
-    if Format::detect(path, &bytes) == Some(Format::Mcap) {
-        let bag = read_bag(&bytes, topic).map_err(|error| error.in_file(path))?;
-        return Ok(describe_bag(bag));
-    }
-    let file = read_cloud_bytes(path, &bytes)?;
+    let file = match crate::input::read_cloud_file(path, topic)? {
+        crate::input::CloudContents::Bag(bag) => return Ok(describe_bag(bag)),
+        crate::input::CloudContents::Cloud(file) => file,
+    };
     let (width, height) = file.cloud.dimensions();
     Ok(CloudInfo {
         format: file.format.as_str(),

@@ -10,13 +10,10 @@ mod record;
 pub mod research;
 mod synth;
 
-use crate::formats::mcap_bag::read_bag;
+use crate::formats::FileError;
 use crate::formats::occupancy::read_occupancy;
-use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
-use crate::model::{BlockCounts, Cloud, ParamError, Params, TargetBox};
-use crate::perception::pipeline::{
-    FrameAnalysis, PlannedTarget, TargetSource, add_contacts, plan_targets, target_outside_cloud,
-};
+use crate::model::{BlockCounts, ParamError, Params, TargetBox};
+use crate::perception::pipeline::{PlannedTarget, add_contacts, plan_targets};
 use clap::{Args, Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -232,7 +229,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
                 .iter()
                 .map(|text| parse_target(text))
                 .collect::<Result<Vec<_>, _>>()?;
-            let cloud = read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
+            let cloud = crate::input::read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
             let mut planned = plan_targets(&targets, Some(&cloud.positions), None, &params);
             add_contacts(&mut planned, &cloud.positions, None, &params);
             planned
@@ -320,73 +317,7 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
     Ok(text)
 }
 
-/// Plans a session's targets: on its cloud (see [`analyse_session`]), or, for a session kept
-/// without a cloud, on its targets' occupied blocks.
-pub(crate) fn plan_session_targets(
-    session: &crate::formats::session::Session,
-    params: &Params,
-) -> Result<Vec<(String, PlannedTarget)>, CliError> {
-    if session.cloud.is_some() {
-        return Ok(analyse_session(session, params)?.targets);
-    }
-    Ok(occupancy_targets(session, params))
-}
-
-/// The targets of a session without a cloud, planned on their occupied blocks.
-pub(crate) fn occupancy_targets(
-    session: &crate::formats::session::Session,
-    params: &Params,
-) -> Vec<(String, PlannedTarget)> {
-    let boxes: Vec<TargetBox> = session.targets.iter().map(|t| t.target).collect();
-    let counts: Vec<BlockCounts> = session
-        .targets
-        .iter()
-        .map(|t| {
-            BlockCounts::from_occupied(t.occupied.as_deref().unwrap_or(&[]), params.min_points)
-        })
-        .collect();
-    let planned = plan_targets(&boxes, None, Some(counts), params);
-    session
-        .targets
-        .iter()
-        .map(|t| t.id.clone())
-        .zip(planned)
-        .collect()
-}
-
-/// Reads a session's cloud, brings it into the RoI frame, checks its targets lie within it,
-/// filters it and plans its targets (the detector's berries when it lists none).
-pub(crate) fn analyse_session(
-    session: &crate::formats::session::Session,
-    params: &Params,
-) -> Result<FrameAnalysis, CliError> {
-    let Some(cloud) = &session.cloud else {
-        return Err(FileError::new(
-            &session.file(),
-            "no cloud: the session's targets carry their occupied blocks only",
-        )
-        .into());
-    };
-    let cloud_in_sensor = read_cloud(&cloud.path, cloud.frame, cloud.topic.as_deref())?;
-    let cloud_in_roi = match &session.roi_from_camera {
-        Some(roi_from_camera) => {
-            crate::perception::extrinsics::transform_cloud(roi_from_camera, &cloud_in_sensor)
-        }
-        None => cloud_in_sensor,
-    };
-    let source = session.target_source();
-    if let TargetSource::Given(targets) = &source
-        && let Some(message) = target_outside_cloud(&cloud_in_roi, targets)
-    {
-        return Err(FileError::new(&session.file(), message).into());
-    }
-    Ok(FrameAnalysis::new(
-        cloud_in_roi,
-        &session.hsi_filter,
-        source,
-        params,
-    ))
-}
+pub(crate) use crate::input::{analyse_session, occupancy_targets, plan_session_targets};
 
 /// A session's parameters with the command line's: a `--params` file replaces them, `--set`
 /// applies on top of either.
@@ -430,32 +361,4 @@ fn parse_target(text: &str) -> Result<TargetBox, CliError> {
         )));
     };
     TargetBox::new([cx, cy, cz], [sx, sy, sz]).map_err(|error| fail(error.to_string()))
-}
-
-/// Reads a PCD or PLY cloud, or frame `frame` of an MCAP bag's point cloud topic.
-pub fn read_cloud(
-    path: &std::path::Path,
-    frame: usize,
-    topic: Option<&str>,
-) -> Result<Cloud, FileError> {
-    let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
-    if Format::detect(path, &bytes) == Some(Format::Mcap) {
-        let bag = read_bag(&bytes, topic).map_err(|error| error.in_file(path))?;
-        let frames = bag.frames.len();
-        return bag
-            .frames
-            .into_iter()
-            .nth(frame)
-            .map(|f| f.cloud)
-            .ok_or_else(|| {
-                FileError::new(
-                    path,
-                    format!(
-                        "topic {}: no frame {frame} (the bag has {frames})",
-                        bag.cloud_topic
-                    ),
-                )
-            });
-    }
-    Ok(read_cloud_bytes(path, &bytes)?.cloud)
 }

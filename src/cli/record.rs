@@ -1,10 +1,10 @@
 //! `pushdrag record`: a complete Rerun recording of an analysis, written to an `.rrd` file.
 
 use super::{CliError, ParamArgs, analyse_session, effective_params, parse_target, session_params};
-use crate::formats::mcap_bag::read_bag;
+use crate::formats::FileError;
 use crate::formats::occupancy::read_occupancy;
 use crate::formats::session::{Session, SessionTarget};
-use crate::formats::{CLOUD_FILE_LIMIT, FileError, Format, read_bytes, read_cloud_bytes};
+use crate::input::CloudContents;
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
 use crate::perception::hsi::{FilterResult, HsiFilter};
 use crate::perception::pipeline::{add_contacts, plan_targets};
@@ -12,7 +12,7 @@ use crate::record::{
     FrameRecord, RecordContext, TargetRecord, log_frame, outcome_markdown, send_blueprint,
 };
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["session", "occupancy", "cloud"])))]
@@ -82,27 +82,25 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
     let Some(path) = &args.cloud else {
         return Ok(Vec::new());
     };
-    let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
-    if Format::detect(path, &bytes) == Some(Format::Mcap) {
-        let bag = read_bag(&bytes, args.topic.as_deref()).map_err(|e| e.in_file(path))?;
-        return bag
-            .frames
-            .into_iter()
-            .map(|frame| {
-                let frame_targets = if targets.is_empty() {
-                    frame.detected_targets()
-                } else {
-                    numbered(targets.clone())
-                };
-                Ok(InputFrame {
+    let cloud = match crate::input::read_cloud_file(path, args.topic.as_deref())? {
+        CloudContents::Bag(bag) => {
+            return Ok(bag
+                .frames
+                .into_iter()
+                .map(|frame| InputFrame {
+                    targets: if targets.is_empty() {
+                        frame.detected_targets()
+                    } else {
+                        numbered(targets.clone())
+                    },
                     cloud: Some(frame.cloud),
-                    targets: frame_targets,
                     counts: None,
                     filter: None,
                 })
-            })
-            .collect();
-    }
+                .collect());
+        }
+        CloudContents::Cloud(file) => file.cloud,
+    };
     if targets.is_empty() {
         return Err(FileError::new(
             path,
@@ -110,7 +108,6 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
         )
         .into());
     }
-    let cloud = read_cloud_bytes(path, &bytes)?.cloud;
     Ok(vec![InputFrame {
         cloud: Some(cloud),
         targets: numbered(targets),

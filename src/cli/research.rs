@@ -6,6 +6,7 @@ use super::{CliError, analyse_session};
 use crate::formats::FileError;
 use crate::formats::session::{SESSION_FILE, Session, StageOutcome};
 use crate::model::{BlockCounts, ParamKey, Params};
+use crate::perception::pipeline::PlannedTarget;
 use crate::research::{
     self, Change, GroupRow, STAGES, STRATEGIES, StudyTarget, SweepRow, Tally, stage_outcome,
 };
@@ -158,6 +159,18 @@ type Partial = Option<(usize, usize)>;
 /// its own parameters. Stops early on Ctrl-C: then the second value says how many sessions
 /// of how many were read.
 fn load_targets(dirs: &[PathBuf], what: &str) -> Result<(Vec<StudyTarget>, Partial), CliError> {
+    let (targets, _, partial) = load_targets_recounted(dirs, what, None)?;
+    Ok((targets, partial))
+}
+
+/// [`load_targets`]; with `recount` (a geometry change), each cloud session's kept points
+/// are also recounted under its parameters so changed, and the decisions that change are
+/// collected in the same pass: every cloud is read once, and Ctrl-C stops the whole pass.
+fn load_targets_recounted(
+    dirs: &[PathBuf],
+    what: &str,
+    recount: Option<&dyn Fn(&mut Params)>,
+) -> Result<(Vec<StudyTarget>, Vec<Change>, Partial), CliError> {
     let folders = find_sessions(dirs)?;
     if folders.is_empty() {
         return Err(FileError::new(
@@ -167,39 +180,57 @@ fn load_targets(dirs: &[PathBuf], what: &str) -> Result<(Vec<StudyTarget>, Parti
         .into());
     }
     let progress = Progress::new(folders.len(), what);
-    load_folders(&folders, &progress)
+    load_folders(&folders, &progress, recount)
 }
 
 fn load_folders(
     folders: &[PathBuf],
     progress: &Progress,
-) -> Result<(Vec<StudyTarget>, Partial), CliError> {
+    recount: Option<&dyn Fn(&mut Params)>,
+) -> Result<(Vec<StudyTarget>, Vec<Change>, Partial), CliError> {
     let mut targets = Vec::new();
+    let mut changes = Vec::new();
     let mut read = 0;
     for folder in folders {
         if progress.stopped() {
             break;
         }
         let session = Session::load(folder)?;
-        let counted = |session: &Session| -> Result<Vec<(String, BlockCounts)>, String> {
-            analyse_session(session, &session.params)
-                .map(|analysis| {
-                    analysis
-                        .targets
-                        .into_iter()
-                        .map(|(id, planned)| (id, planned.counts))
-                        .collect()
-                })
-                .map_err(|e| e.to_string())
+        let mut analysis = match session.cloud {
+            Some(_) => Some(analyse_session(&session, &session.params)?),
+            None => None,
+        };
+        let counted = |_: &Session| -> Result<Vec<(String, BlockCounts)>, String> {
+            Ok(analysis
+                .iter()
+                .flat_map(|a| &a.targets)
+                .map(|(id, planned)| (id.clone(), planned.counts))
+                .collect())
         };
         let study = research::study_targets(&session, counted).map_err(CliError::Text)?;
         targets.extend(study);
+        if let Some(apply) = recount {
+            let mut params = session.params.clone();
+            apply(&mut params);
+            let (old, new) = match &mut analysis {
+                Some(analysis) => {
+                    let old = analysis.targets.clone();
+                    analysis.recount(&params);
+                    (old, analysis.targets.clone())
+                }
+                None => (
+                    super::occupancy_targets(&session, &session.params),
+                    super::occupancy_targets(&session, &params),
+                ),
+            };
+            changes.extend(session_changes(&session, &old, &new));
+        }
         read += 1;
         progress.tick();
     }
     progress.finish();
     let partial = (read < folders.len()).then_some((read, folders.len()));
-    Ok((targets, partial))
+    Ok((targets, changes, partial))
 }
 
 fn partial_note(partial: Partial) -> String {
@@ -373,22 +404,26 @@ pub fn whatif_command(args: &WhatIfArgs) -> Result<String, CliError> {
                 error,
             })?;
     }
-    let (targets, partial) = load_targets(&args.folders.dirs, "whatif")?;
     let apply = |params: &mut Params| {
         for assignment in &args.overrides {
             // Valid on the defaults, so valid on any valid parameters.
-            let _ = params.apply_override(assignment);
+            params.apply_override(assignment).ok();
         }
     };
-    let mut changed_params = Params::default();
-    apply(&mut changed_params);
-    let recount_needed = targets.iter().any(|t| {
-        let mut params = t.params.clone();
-        apply(&mut params);
-        t.from_cloud && research::moves_blocks(&t.params, &params)
+    // A change of the blocks' geometry needs the clouds recounted, in the loading pass.
+    let moves_blocks = args.overrides.iter().any(|assignment| {
+        assignment
+            .split_once('=')
+            .and_then(|(key, _)| ParamKey::from_name(key.trim()))
+            .is_some_and(|key| key.spec().group == crate::model::ParamGroup::Geometry)
     });
-    let changes = if recount_needed {
-        recounted_changes(&args.folders.dirs, &apply)?
+    let (targets, recounted, partial) = load_targets_recounted(
+        &args.folders.dirs,
+        "whatif",
+        moves_blocks.then_some(&apply as &dyn Fn(&mut Params)),
+    )?;
+    let changes = if moves_blocks {
+        recounted
     } else {
         research::what_if(&targets, apply)
     };
@@ -521,47 +556,30 @@ fn change_description(targets: &[StudyTarget], overrides: &[String]) -> String {
         .join(", ")
 }
 
-/// A geometry change on cloud sessions: each is recounted and re-planned under the new
-/// parameters.
-fn recounted_changes(
-    dirs: &[PathBuf],
-    apply: &dyn Fn(&mut Params),
-) -> Result<Vec<Change>, CliError> {
+/// The targets of one session whose strategies differ between two plans of it.
+fn session_changes(
+    session: &Session,
+    old: &[(String, PlannedTarget)],
+    new: &[(String, PlannedTarget)],
+) -> Vec<Change> {
     let mut changes = Vec::new();
-    for folder in find_sessions(dirs)? {
-        let session = Session::load(&folder)?;
-        let mut params = session.params.clone();
-        apply(&mut params);
-        let (old, new) = if session.cloud.is_some() {
-            // The cloud is read and filtered once; the new geometry recounts its kept points.
-            let mut analysis = super::analyse_session(&session, &session.params)?;
-            let old = analysis.targets.clone();
-            analysis.recount(&params);
-            (old, analysis.targets)
-        } else {
-            (
-                super::occupancy_targets(&session, &session.params),
-                super::occupancy_targets(&session, &params),
-            )
-        };
-        for ((id, old), (_, new)) in old.iter().zip(&new) {
-            let old = research::strategies(&old.plan);
-            let new = research::strategies(&new.plan);
-            if old != new {
-                changes.push(Change {
-                    session: session.name.clone(),
-                    id: id.clone(),
-                    stages: [(old[0], new[0]), (old[1], new[1]), (old[2], new[2])],
-                    outcome: session
-                        .targets
-                        .iter()
-                        .find(|t| &t.id == id)
-                        .and_then(|t| t.outcome.clone()),
-                });
-            }
+    for ((id, old), (_, new)) in old.iter().zip(new) {
+        let old = research::strategies(&old.plan);
+        let new = research::strategies(&new.plan);
+        if old != new {
+            changes.push(Change {
+                session: session.name.clone(),
+                id: id.clone(),
+                stages: [(old[0], new[0]), (old[1], new[1]), (old[2], new[2])],
+                outcome: session
+                    .targets
+                    .iter()
+                    .find(|t| &t.id == id)
+                    .and_then(|t| t.outcome.clone()),
+            });
         }
     }
-    Ok(changes)
+    changes
 }
 
 /// `pushdrag sweep`.
@@ -678,7 +696,7 @@ mod tests {
             bar: None,
             stop: Arc::new(AtomicBool::new(true)),
         };
-        let (targets, partial) = load_folders(&folders, &progress).expect("stops cleanly");
+        let (targets, _, partial) = load_folders(&folders, &progress, None).expect("stops cleanly");
         assert!(targets.is_empty());
         assert_eq!(partial, Some((0, folders.len())));
         let rows = research::success_table(&targets, None);

@@ -220,14 +220,6 @@ pub fn strategies(plan: &Plan) -> [&'static str; 3] {
     ]
 }
 
-/// Whether a parameter change moves blocks (and so needs a recount of cloud targets).
-pub fn moves_blocks(old: &Params, new: &Params) -> bool {
-    crate::model::PARAM_SPECS
-        .iter()
-        .filter(|spec| spec.group == ParamGroup::Geometry)
-        .any(|spec| old.value(spec.key) != new.value(spec.key))
-}
-
 /// One target whose decisions a change alters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Change {

@@ -1,0 +1,100 @@
+//! What the panel (or a test) asks of the workbench. Drawing code only collects actions; the
+//! window applies them in one place after the panel is drawn, so no state changes while it is
+//! drawn and no disk I/O happens inside a widget.
+
+use super::workbench::Workbench;
+use crate::formats::session::Outcome;
+use crate::model::{BlockName, Layer, ParamKey, ParamValue};
+use crate::perception::hsi::HsiFilter;
+use crate::planner::Stage;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// One thing to do.
+#[derive(Clone, Debug, PartialEq)]
+#[must_use]
+pub enum Action {
+    /// Open a session, a folder of sessions or a cloud file, replacing the list.
+    OpenPath(PathBuf),
+    /// Open what was dropped or chosen: a folder replaces the list, a file joins it.
+    OpenDropped(PathBuf),
+    Select(usize),
+    Next,
+    Previous,
+    SetFrame(usize),
+    SelectTarget(usize),
+    SetParam(ParamKey, ParamValue),
+    ResetParam(ParamKey),
+    /// Every parameter and the filter back to the saved values (`defaults`: the built-in ones).
+    ResetAll {
+        defaults: bool,
+    },
+    SaveParams,
+    SetFilter(HsiFilter),
+    /// The outcome of a target as edited; `typing`: saved once typing pauses.
+    EditOutcome {
+        target: String,
+        outcome: Outcome,
+        typing: bool,
+    },
+    /// Save the outcome being typed now (the field lost focus).
+    FlushOutcome,
+    /// Read the shown session's labels again (another writer saved it).
+    ReloadLabels,
+    Hover(Option<(Layer, BlockName)>),
+    Play,
+    Pause,
+    SetSpeed(f32),
+    SetLooping(bool),
+    SeekStage(Stage),
+    WriteReport,
+    DismissMessage(usize),
+}
+
+impl Workbench {
+    /// Applies actions in order.
+    pub fn apply_all(&mut self, actions: impl IntoIterator<Item = Action>) {
+        for action in actions {
+            self.apply(action);
+        }
+    }
+
+    /// Applies one action; what fails is said in the panel's messages.
+    pub fn apply(&mut self, action: Action) {
+        match action {
+            Action::OpenPath(path) => self.open_path(&path),
+            Action::OpenDropped(path) => self.open_dropped(&path),
+            Action::Select(index) => self.select(index),
+            Action::Next => self.next(),
+            Action::Previous => self.previous(),
+            Action::SetFrame(frame) => self.set_frame(frame),
+            Action::SelectTarget(index) => self.select_target(index),
+            Action::SetParam(key, value) => {
+                if let Err(error) = self.set_param(key, value) {
+                    self.error(format!("error: {error}"));
+                }
+            }
+            Action::ResetParam(key) => self.reset_param(key),
+            Action::ResetAll { defaults } => self.reset_all(defaults),
+            Action::SaveParams => self.save_params(),
+            Action::SetFilter(filter) => self.set_filter(filter),
+            Action::EditOutcome {
+                target,
+                outcome,
+                typing,
+            } => self.edit_outcome_at(&target, outcome, typing, Instant::now()),
+            Action::FlushOutcome => self.flush_outcome(),
+            Action::ReloadLabels => self.reload_labels(),
+            Action::Hover(block) => self.hover(block),
+            Action::Play => self.play(),
+            Action::Pause => self.pause(),
+            Action::SetSpeed(speed) => self.set_speed(speed),
+            Action::SetLooping(looping) => self.set_looping(looping),
+            Action::SeekStage(stage) => self.seek_stage(stage),
+            Action::WriteReport => {
+                self.write_report();
+            }
+            Action::DismissMessage(index) => self.dismiss_message(index),
+        }
+    }
+}

@@ -1,0 +1,183 @@
+//! Outcome labels in the app: an edit becomes a draft, saved at once for a choice (a stage's
+//! outcome, the cause tag) and when typing pauses for text (cause, note), on focus loss, on a
+//! session switch and on exit. A save goes through the session store: under the session's
+//! lock, into the file as it is now, only the fields this edit changed; so a label written
+//! meanwhile by `pushdrag label` or another window is kept, and shown.
+
+use super::viewer_log::LogParts;
+use super::workbench::Workbench;
+use crate::formats::session::{Outcome, OutcomeField, OutcomePatch};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// How long typing must pause before the text is saved.
+pub const SAVE_PAUSE: Duration = Duration::from_millis(500);
+
+/// An outcome edited and not saved yet.
+pub(crate) struct Draft {
+    /// The session file it belongs to (the view may have moved on).
+    session_file: PathBuf,
+    target: String,
+    /// The outcome as it was when the edit began.
+    base: Outcome,
+    edited: Outcome,
+    last_edit: Instant,
+}
+
+impl Workbench {
+    /// The outcome the panel shows for a target: the one being edited, else the saved one.
+    pub fn shown_outcome(&self, target_id: &str) -> Outcome {
+        let Some(view) = &self.view else {
+            return Outcome::default();
+        };
+        match &self.draft {
+            Some(draft)
+                if draft.target == target_id
+                    && view.session.as_ref().is_some_and(|s| s.file() == draft.session_file) =>
+            {
+                draft.edited.clone()
+            }
+            _ => view.outcome(target_id),
+        }
+    }
+
+    /// Whether an edit waits to be saved.
+    pub fn has_unsaved_outcome(&self) -> bool {
+        self.draft.is_some()
+    }
+
+    /// Edits a target's outcome; `typing`: text typed, saved once typing pauses, else saved
+    /// now.
+    pub fn edit_outcome(&mut self, target_id: &str, outcome: Outcome, typing: bool) {
+        self.edit_outcome_at(target_id, outcome, typing, Instant::now());
+    }
+
+    /// [`Workbench::edit_outcome`] at a given moment (tests replay a typist's timing).
+    pub fn edit_outcome_at(&mut self, target_id: &str, outcome: Outcome, typing: bool, now: Instant) {
+        let Some(session_file) = self
+            .view
+            .as_ref()
+            .and_then(|v| v.session.as_ref())
+            .map(|s| s.file())
+        else {
+            self.error("error: a cloud opened alone has no session to label");
+            return;
+        };
+        let same = self
+            .draft
+            .as_ref()
+            .is_some_and(|d| d.target == target_id && d.session_file == session_file);
+        if !same {
+            self.flush_outcome();
+        }
+        match &mut self.draft {
+            Some(draft) if same => {
+                draft.edited = outcome;
+                draft.last_edit = now;
+            }
+            _ => {
+                let base = self
+                    .view
+                    .as_ref()
+                    .map(|v| v.outcome(target_id))
+                    .unwrap_or_default();
+                self.draft = Some(Draft {
+                    session_file,
+                    target: target_id.to_owned(),
+                    base,
+                    edited: outcome,
+                    last_edit: now,
+                });
+            }
+        }
+        if !typing {
+            self.flush_outcome();
+        }
+    }
+
+    /// Records a target's outcome and saves it at once (a choice, not typing).
+    pub fn set_outcome(&mut self, target_id: &str, outcome: Outcome) {
+        self.edit_outcome(target_id, outcome, false);
+    }
+
+    /// How long until the draft is due to be saved (for the window's repaint timer).
+    pub fn outcome_due_in(&self, now: Instant) -> Option<Duration> {
+        self.draft
+            .as_ref()
+            .map(|d| (d.last_edit + SAVE_PAUSE).saturating_duration_since(now))
+    }
+
+    /// Saves the draft when typing has paused long enough; returns whether it saved.
+    pub fn flush_outcome_if_due(&mut self, now: Instant) -> bool {
+        if self.outcome_due_in(now).is_some_and(|left| left.is_zero()) {
+            self.flush_outcome();
+            return true;
+        }
+        false
+    }
+
+    /// Saves the draft now: its changed fields, stamped with who and when, merged into the
+    /// session file as it is on disk. On failure the draft (the typed text) stays.
+    pub fn flush_outcome(&mut self) {
+        let Some(draft) = self.draft.take() else {
+            return;
+        };
+        let mut patch = OutcomePatch::between(&draft.base, &draft.edited);
+        patch.fields.retain(|(field, _)| !matches!(field, OutcomeField::By | OutcomeField::At));
+        if patch.is_empty() {
+            return;
+        }
+        let by = if draft.edited.by.is_empty() || draft.edited.by == draft.base.by {
+            crate::store::current_user()
+        } else {
+            draft.edited.by.clone()
+        };
+        patch.fields.push((OutcomeField::By, by));
+        patch
+            .fields
+            .push((OutcomeField::At, crate::store::now_rfc3339()));
+        let result = crate::store::edit_session(&draft.session_file, |session| {
+            session.apply_outcome_patch(&draft.target, &patch)
+        });
+        match result {
+            Ok((saved, _)) => {
+                let started = Instant::now();
+                if let Some(view) = &mut self.view
+                    && view.session.as_ref().is_some_and(|s| s.file() == draft.session_file)
+                {
+                    view.session = Some(saved);
+                    self.refresh_badges();
+                    self.relog("outcome saved", LogParts::DECISION, started);
+                }
+            }
+            Err(error) => {
+                self.error(format!("error: the label was not saved: {error}"));
+                self.draft = Some(draft);
+            }
+        }
+    }
+
+    /// Reads the shown session's labels again from disk (after another writer), keeping a
+    /// draft being typed.
+    pub fn reload_labels(&mut self) {
+        let Some(view) = &mut self.view else { return };
+        let Some(session) = &view.session else { return };
+        match crate::formats::session::Session::load(&session.file()) {
+            Ok(fresh) => {
+                let changed = fresh.targets != session.targets;
+                view.session = Some(fresh);
+                if changed {
+                    self.refresh_badges();
+                    self.relog("labels read again", LogParts::DECISION, Instant::now());
+                }
+            }
+            Err(error) => {
+                let text = format!("error: {error}");
+                // Checked every few seconds: say a broken file once.
+                if self.messages.last().is_none_or(|m| m.text != text) {
+                    self.error(text);
+                }
+            }
+        }
+    }
+}

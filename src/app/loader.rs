@@ -1,0 +1,306 @@
+//! Background jobs: opening an entry (read, bring into the RoI frame, filter, detect, plan)
+//! and analysing another frame of a bag. A job carries its inputs and hands back only what
+//! it computed; installing it never overwrites what the user changed meanwhile (parameters
+//! tuned or outcomes typed while it ran).
+
+use super::sessions::Entry;
+use crate::record::CloudFacts;
+use super::workbench::{Tuning, View, Workbench};
+use crate::formats::FileError;
+use crate::formats::session::Session;
+use crate::model::{Cloud, Params};
+use crate::perception::hsi::HsiFilter;
+use crate::perception::pipeline::{FrameAnalysis, TargetSource};
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A job in progress: what it is doing now, for the progress indicator.
+pub struct Loading {
+    pub(super) generation: u64,
+    pub what: Arc<Mutex<String>>,
+    pub started: Instant,
+}
+
+/// A finished job.
+pub(super) struct Finished {
+    generation: u64,
+    result: Result<JobResult, String>,
+}
+
+/// What a job computed.
+enum JobResult {
+    Entry(Box<LoadedEntry>),
+    Frame(Box<AnalysedFrame>),
+}
+
+/// An entry opened from disk, with the tuning it was analysed under.
+struct LoadedEntry {
+    entry: usize,
+    session: Option<Session>,
+    title: String,
+    frames: Arc<Vec<Cloud>>,
+    frame_targets: Arc<Vec<TargetSource>>,
+    frame: usize,
+    analysis: FrameAnalysis,
+    tuning: Tuning,
+    saved: Tuning,
+}
+
+/// Another frame of the view's input, analysed under the tuning it was given.
+struct AnalysedFrame {
+    /// The entry it belongs to (the view may have moved on).
+    path: PathBuf,
+    frame: usize,
+    analysis: FrameAnalysis,
+    tuning: Tuning,
+}
+
+/// Opens an entry and analyses `frame` (the session's own when `None`).
+fn load_entry(
+    entry_index: usize,
+    entry: &Entry,
+    frame: Option<usize>,
+    unsaved: Option<Tuning>,
+    progress: &Mutex<String>,
+) -> Result<Box<LoadedEntry>, FileError> {
+    let say = |what: String| {
+        if let Ok(mut text) = progress.lock() {
+            *text = what;
+        }
+    };
+    say(format!("reading {}", entry.name));
+    let input = crate::input::open_input(&entry.path)?;
+    let frame = frame
+        .unwrap_or(input.default_frame)
+        .min(input.frames.len().saturating_sub(1));
+    let saved = match &input.session {
+        Some(session) => Tuning {
+            params: session.params.clone(),
+            hsi_filter: session.hsi_filter.clone(),
+        },
+        None => Tuning {
+            params: Params::default(),
+            hsi_filter: HsiFilter::default(),
+        },
+    };
+    let tuning = unsaved.unwrap_or_else(|| saved.clone());
+    say(match input.target_source(frame) {
+        TargetSource::Detector => "filtering, detecting and planning".to_owned(),
+        TargetSource::Given(_) => "filtering and planning".to_owned(),
+    });
+    let analysis = input.analyse(frame, &tuning.hsi_filter, &tuning.params)?;
+    let title = match input.session {
+        Some(_) => input.title(),
+        None => entry.name.clone(),
+    };
+    let (session, frames, frame_targets) = input.into_parts();
+    Ok(Box::new(LoadedEntry {
+        entry: entry_index,
+        session,
+        title,
+        frames: Arc::new(frames),
+        frame_targets: Arc::new(frame_targets),
+        frame,
+        analysis,
+        tuning,
+        saved,
+    }))
+}
+
+impl Workbench {
+    /// Runs `job` on a background thread as the current job (a newer one supersedes it).
+    fn spawn_job(
+        &mut self,
+        what: String,
+        job: impl FnOnce(&Mutex<String>) -> Result<JobResult, String> + Send + 'static,
+    ) {
+        self.generation += 1;
+        let generation = self.generation;
+        let what = Arc::new(Mutex::new(what));
+        self.loading = Some(Loading {
+            generation,
+            what: what.clone(),
+            started: Instant::now(),
+        });
+        let sender = self.sender.clone();
+        let spawned = std::thread::Builder::new()
+            .name("pushdrag-loader".to_owned())
+            .spawn(move || {
+                let result = job(&what);
+                sender.send(Finished { generation, result }).ok();
+            });
+        if let Err(error) = spawned {
+            self.loading = None;
+            self.error(format!("error: cannot start a background job: {error}"));
+        }
+    }
+
+    /// Starts opening entry `index` (the current view stays until the new one is ready).
+    pub(super) fn start_load(&mut self, index: usize, entry: Entry, frame: Option<usize>) {
+        self.keep_unsaved_tuning();
+        let unsaved = self.unsaved_tuning.get(&entry.path).cloned();
+        self.spawn_job(format!("opening {}", entry.name), move |progress| {
+            load_entry(index, &entry, frame, unsaved, progress)
+                .map(JobResult::Entry)
+                .map_err(|e| e.to_string())
+        });
+    }
+
+    /// Switches to another frame of a bag, analysed on the background thread under the
+    /// tuning of now; the session, its outcomes and the tuning stay the view's own.
+    pub fn set_frame(&mut self, frame: usize) {
+        let Some(view) = &self.view else { return };
+        if frame >= view.frames.len() || frame == view.frame {
+            return;
+        }
+        let frames = view.frames.clone();
+        let source = match &view.session {
+            Some(session) => session.target_source(),
+            None => view.frame_targets[frame].clone(),
+        };
+        let tuning = Tuning {
+            params: view.params.clone(),
+            hsi_filter: view.hsi_filter.clone(),
+        };
+        let path = view.path.clone();
+        self.spawn_job(format!("analysing frame {frame}"), move |_| {
+            let analysis = FrameAnalysis::new(
+                frames[frame].clone(),
+                &tuning.hsi_filter,
+                source,
+                &tuning.params,
+            );
+            Ok(JobResult::Frame(Box::new(AnalysedFrame {
+                path,
+                frame,
+                analysis,
+                tuning,
+            })))
+        });
+    }
+
+    /// Takes finished loads; returns whether anything changed.
+    pub fn poll(&mut self) -> bool {
+        let mut changed = false;
+        while let Ok(finished) = self.receiver.try_recv() {
+            changed |= self.install(finished);
+        }
+        changed | self.flush_outcome_if_due(Instant::now())
+    }
+
+    /// Waits (at most `timeout`) for the load in progress; returns whether none is left.
+    pub fn wait_for_load(&mut self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while self.loading.is_some() {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return false;
+            }
+            match self.receiver.recv_timeout(left) {
+                Ok(finished) => {
+                    self.install(finished);
+                }
+                Err(_) => return false,
+            }
+        }
+        true
+    }
+
+    fn install(&mut self, finished: Finished) -> bool {
+        let is_current = self
+            .loading
+            .as_ref()
+            .is_some_and(|l| l.generation == finished.generation);
+        if !is_current {
+            return false;
+        }
+        self.loading = None;
+        match finished.result {
+            Ok(JobResult::Entry(loaded)) => self.install_entry(*loaded),
+            Ok(JobResult::Frame(analysed)) => self.install_frame(*analysed),
+            Err(error) => {
+                if let Some(entry) = self.current.and_then(|i| self.entries.get_mut(i)) {
+                    entry.problem = Some(error.clone());
+                }
+                // The list points at what is shown.
+                self.current = self.view.as_ref().map(|v| v.entry);
+                self.error(format!("error: {error}"));
+            }
+        }
+        true
+    }
+
+    fn install_entry(&mut self, loaded: LoadedEntry) {
+        if let Some(entry) = self.entries.get_mut(loaded.entry) {
+            entry.problem = None;
+        }
+        self.last_update = None;
+        self.playback.from = 0.0;
+        self.keep_unsaved_tuning();
+        let LoadedEntry {
+            entry,
+            session,
+            title,
+            frames,
+            frame_targets,
+            frame,
+            analysis,
+            tuning,
+            saved,
+        } = loaded;
+        let selected_target = self
+            .view
+            .as_ref()
+            .filter(|v| v.entry == entry)
+            .map_or(0, |v| v.selected_target)
+            .min(analysis.targets.len().saturating_sub(1));
+        let cloud_facts = CloudFacts::of(&analysis.cloud_in_roi);
+        let path = self
+            .entries
+            .get(entry)
+            .map(|e| e.path.clone())
+            .unwrap_or_default();
+        self.view = Some(View {
+            entry,
+            path,
+            session,
+            title,
+            frames,
+            frame_targets,
+            frame,
+            analysis,
+            params: tuning.params,
+            hsi_filter: tuning.hsi_filter,
+            saved_params: saved.params,
+            saved_filter: saved.hsi_filter,
+            selected_target,
+            hovered: None,
+            sample_times: Vec::new(),
+            cloud_facts,
+        });
+        self.log_new_recording_or_say();
+    }
+
+    /// Puts another frame's analysis into the view it was made for; a parameter or the
+    /// filter changed while it ran are applied to it before it is shown.
+    fn install_frame(&mut self, analysed: AnalysedFrame) {
+        let Some(view) = &mut self.view else { return };
+        if view.path != analysed.path {
+            return;
+        }
+        view.frame = analysed.frame;
+        view.analysis = analysed.analysis;
+        if view.params != analysed.tuning.params || view.hsi_filter != analysed.tuning.hsi_filter {
+            view.analysis.refilter(&view.hsi_filter, &view.params);
+        }
+        view.selected_target = view
+            .selected_target
+            .min(view.analysis.targets.len().saturating_sub(1));
+        view.hovered = None;
+        view.cloud_facts = CloudFacts::of(&view.analysis.cloud_in_roi);
+        self.last_update = None;
+        self.playback.from = 0.0;
+        self.log_new_recording_or_say();
+    }
+}

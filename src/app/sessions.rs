@@ -1,0 +1,207 @@
+//! The session list: which entries a path opens (a session, every session under a folder, a
+//! cloud file), their outcome badges, and moving through them.
+
+use super::workbench::Workbench;
+use crate::formats::FileError;
+use crate::formats::session::{SESSION_FILE, Session, StageOutcome};
+use std::path::{Path, PathBuf};
+
+/// What a session entry is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EntryKind {
+    Session,
+    /// A cloud file opened alone: no session to save labels or parameters into.
+    Cloud,
+}
+
+/// One line of the session list.
+#[derive(Clone, Debug)]
+pub struct Entry {
+    pub path: PathBuf,
+    pub name: String,
+    pub kind: EntryKind,
+    /// Per target: its id and the outcome of stages 1, 2, 3 and the whole pick.
+    pub badges: Vec<(String, [StageOutcome; 4])>,
+    /// Why it could not be opened, once it failed to.
+    pub problem: Option<String>,
+}
+
+/// Whether a folder holds a session.
+pub(super) fn is_session_folder(path: &Path) -> bool {
+    path.join(SESSION_FILE).is_file()
+}
+
+pub(super) fn badges_of(session: &Session) -> Vec<(String, [StageOutcome; 4])> {
+    session
+        .targets
+        .iter()
+        .map(|target| {
+            let outcome = target.outcome.clone().unwrap_or_default();
+            (
+                target.id.clone(),
+                [
+                    outcome.horizontal,
+                    outcome.vertical,
+                    outcome.drag,
+                    outcome.whole,
+                ],
+            )
+        })
+        .collect()
+}
+
+/// The entries a path opens: a session, every session under a folder, or a cloud file.
+pub fn entries_of(path: &Path) -> Result<Vec<Entry>, FileError> {
+    if path.is_file() && path.file_name().is_some_and(|n| n == SESSION_FILE) {
+        return entries_of(path.parent().unwrap_or(Path::new(".")));
+    }
+    if path.is_dir() {
+        if is_session_folder(path) {
+            let session = Session::load(path)?;
+            return Ok(vec![Entry {
+                path: path.to_path_buf(),
+                name: session.name.clone(),
+                kind: EntryKind::Session,
+                badges: badges_of(&session),
+                problem: None,
+            }]);
+        }
+        let listing = std::fs::read_dir(path)
+            .map_err(|e| FileError::new(path, format!("cannot list the folder: {e}")))?;
+        let mut folders: Vec<PathBuf> = listing
+            .filter_map(Result::ok)
+            .map(|e| e.path())
+            .filter(|p| p.is_dir() && is_session_folder(p))
+            .collect();
+        folders.sort();
+        let mut entries = Vec::new();
+        for folder in folders {
+            // A broken session is listed with its name only; opening it says what is wrong.
+            let (name, badges, problem) = match Session::load(&folder) {
+                Ok(session) => (session.name.clone(), badges_of(&session), None),
+                Err(error) => (folder_name(&folder), Vec::new(), Some(error.to_string())),
+            };
+            entries.push(Entry {
+                path: folder,
+                name,
+                kind: EntryKind::Session,
+                badges,
+                problem,
+            });
+        }
+        if entries.is_empty() {
+            return Err(FileError::new(
+                path,
+                "no session.toml in this folder or the folders in it",
+            ));
+        }
+        return Ok(entries);
+    }
+    if path.is_file() {
+        return Ok(vec![Entry {
+            path: path.to_path_buf(),
+            name: folder_name(path),
+            kind: EntryKind::Cloud,
+            badges: Vec::new(),
+            problem: None,
+        }]);
+    }
+    Err(FileError::new(path, "no such file or folder"))
+}
+
+pub(super) fn folder_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string())
+}
+
+impl Workbench {
+    /// Opens a session, a folder of sessions or a cloud file (dropped, chosen in the dialog,
+    /// or given on the command line) and starts loading its first entry. A path that cannot
+    /// be opened leaves everything as it was and says why.
+    /// A session folder among others is opened with its siblings listed (next and previous
+    /// walk through them).
+    pub fn open_path(&mut self, path: &Path) {
+        let folder = if path.file_name().is_some_and(|n| n == SESSION_FILE) {
+            path.parent().unwrap_or(Path::new("."))
+        } else {
+            path
+        };
+        let siblings = is_session_folder(folder)
+            .then(|| folder.canonicalize().ok())
+            .flatten()
+            .and_then(|folder| {
+                let entries = entries_of(folder.parent()?).ok()?;
+                let index = entries
+                    .iter()
+                    .position(|e| e.path.canonicalize().ok().as_ref() == Some(&folder))?;
+                Some((entries, index))
+            });
+        let opened = match siblings {
+            Some(found) => Ok(found),
+            None => entries_of(path).map(|entries| (entries, 0)),
+        };
+        match opened {
+            Ok((entries, index)) => {
+                self.entries = entries;
+                self.current = None;
+                self.select(index);
+            }
+            Err(error) => self.error(format!("error: {error}")),
+        }
+    }
+
+    /// Opens what was dropped on the window (or chosen in a dialog): a folder replaces the
+    /// session list; a file joins it and is selected. The current view stays until the new
+    /// one is ready, and stays for good when it cannot be opened.
+    pub fn open_dropped(&mut self, path: &Path) {
+        let is_session_file = path.file_name().is_some_and(|n| n == SESSION_FILE);
+        if path.is_dir() || is_session_file && self.entries.is_empty() {
+            self.open_path(path);
+            return;
+        }
+        match entries_of(path) {
+            Ok(entries) => {
+                for entry in entries {
+                    let index = match self.entries.iter().position(|e| e.path == entry.path) {
+                        Some(index) => index,
+                        None => {
+                            self.entries.push(entry);
+                            self.entries.len() - 1
+                        }
+                    };
+                    self.select(index);
+                }
+            }
+            Err(error) => self.error(format!("error: {error}")),
+        }
+    }
+
+    /// Starts loading entry `index` on a background thread (the current view stays until the
+    /// new one is ready).
+    pub fn select(&mut self, index: usize) {
+        let Some(entry) = self.entries.get(index).cloned() else {
+            return;
+        };
+        self.flush_outcome();
+        self.current = Some(index);
+        self.start_load(index, entry, None);
+    }
+
+    pub fn next(&mut self) {
+        if let Some(current) = self.current
+            && current + 1 < self.entries.len()
+        {
+            self.select(current + 1);
+        }
+    }
+
+    pub fn previous(&mut self) {
+        if let Some(current) = self.current
+            && current > 0
+        {
+            self.select(current - 1);
+        }
+    }
+
+}

@@ -1,0 +1,201 @@
+//! Tuning: parameters and the HSI filter changed in the panel, what each change redoes
+//! (re-plan, recolour, recount, refilter), reverting, saving into the session, and tuning kept
+//! per entry while the app runs.
+
+use super::viewer_log::LogParts;
+use super::workbench::Workbench;
+use crate::model::{ParamGroup, ParamKey, ParamSpec, ParamValue, Params};
+use crate::perception::hsi::HsiFilter;
+use std::time::Instant;
+
+/// Parameters and HSI filter, as tuned in the panel.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct Tuning {
+    pub(super) params: Params,
+    pub(super) hsi_filter: HsiFilter,
+}
+
+/// How a parameter's change propagates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Redo {
+    /// Only the paths change.
+    Plan,
+    /// Blocks change colour (which are occupied), the paths may change.
+    Occupancy,
+    /// Blocks move: recount.
+    Geometry,
+}
+
+fn redo_for(spec: &ParamSpec) -> Redo {
+    match spec.group {
+        ParamGroup::Occupancy => Redo::Occupancy,
+        ParamGroup::Geometry => Redo::Geometry,
+        ParamGroup::Horizontal
+        | ParamGroup::Vertical
+        | ParamGroup::Drag
+        | ParamGroup::Gripper
+        | ParamGroup::Timing => Redo::Plan,
+    }
+}
+
+impl Workbench {
+    /// Remembers the shown entry's parameters and filter when they differ from the saved ones
+    /// (and forgets them when they do not), for when the entry is opened again.
+    pub(super) fn keep_unsaved_tuning(&mut self) {
+        let Some(view) = &self.view else {
+            return;
+        };
+        let tuning = Tuning {
+            params: view.params.clone(),
+            hsi_filter: view.hsi_filter.clone(),
+        };
+        let saved = Tuning {
+            params: view.saved_params.clone(),
+            hsi_filter: view.saved_filter.clone(),
+        };
+        if tuning == saved {
+            self.unsaved_tuning.remove(&view.path);
+        } else {
+            self.unsaved_tuning.insert(view.path.clone(), tuning);
+        }
+    }
+
+    /// Whether the entry holds parameters or a filter tuned but not saved (shown or not).
+    pub fn has_unsaved_tuning(&self, index: usize) -> bool {
+        let Some(entry) = self.entries.get(index) else {
+            return false;
+        };
+        match &self.view {
+            Some(view) if view.path == entry.path => {
+                view.params != view.saved_params || view.hsi_filter != view.saved_filter
+            }
+            _ => self.unsaved_tuning.contains_key(&entry.path),
+        }
+    }
+
+    /// Sets a parameter from the panel and re-plans: the paths only, the block colours too
+    /// (`min_points`), or a recount (geometry).
+    pub fn set_param(&mut self, key: ParamKey, value: ParamValue) -> Result<(), String> {
+        let started = Instant::now();
+        let Some(view) = &mut self.view else {
+            return Err("nothing is open".to_owned());
+        };
+        if view.params.value(key) == value {
+            return Ok(());
+        }
+        view.params
+            .set_value(key, value)
+            .map_err(|e| e.to_string())?;
+        let (what, parts) = match redo_for(key.spec()) {
+            Redo::Plan => {
+                view.analysis.replan(&view.params);
+                ("re-planned", LogParts::PLAN)
+            }
+            Redo::Occupancy => {
+                view.analysis.replan(&view.params);
+                ("re-planned, blocks recoloured", LogParts::BLOCKS)
+            }
+            Redo::Geometry => {
+                view.analysis.recount(&view.params);
+                ("recounted and re-planned", LogParts::BLOCKS)
+            }
+        };
+        self.relog(what, parts, started);
+        Ok(())
+    }
+
+    /// Changes the HSI filter: refilters, detects again when the targets are detected,
+    /// recounts and re-plans.
+    pub fn set_filter(&mut self, filter: HsiFilter) {
+        let started = Instant::now();
+        if let Err(error) = filter.validate() {
+            self.error(format!("error: HSI filter: {error}"));
+            return;
+        }
+        let Some(view) = &mut self.view else { return };
+        if view.hsi_filter == filter {
+            return;
+        }
+        let ids_before: Vec<String> = view
+            .analysis
+            .target_ids()
+            .into_iter()
+            .map(str::to_owned)
+            .collect();
+        view.hsi_filter = filter;
+        view.analysis.refilter(&view.hsi_filter, &view.params);
+        if view.analysis.target_ids() != ids_before {
+            // Other targets: start the recording over, so no old one stays in the view.
+            view.selected_target = 0;
+            self.log_new_recording_or_say();
+            self.last_update = Some(Update {
+                what: "refiltered, targets detected again",
+                elapsed: started.elapsed(),
+            });
+            return;
+        }
+        self.relog("refiltered and recounted", LogParts::ALL, started);
+    }
+
+    /// Puts a parameter back to its saved value.
+    pub fn reset_param(&mut self, key: ParamKey) {
+        let Some(saved) = self.view.as_ref().map(|v| v.saved_params.value(key)) else {
+            return;
+        };
+        if let Err(error) = self.set_param(key, saved) {
+            self.error(format!("error: {error}"));
+        }
+    }
+
+    /// Puts every parameter and the filter back to their saved values (`defaults`: to the
+    /// built-in defaults).
+    pub fn reset_all(&mut self, defaults: bool) {
+        let Some(view) = &self.view else { return };
+        let (target, filter) = if defaults {
+            (Params::default(), HsiFilter::default())
+        } else {
+            (view.saved_params.clone(), view.saved_filter.clone())
+        };
+        let started = Instant::now();
+        if let Some(view) = &mut self.view {
+            view.params = target;
+            view.hsi_filter = filter;
+            view.analysis.refilter(&view.hsi_filter, &view.params);
+        }
+        self.relog("reset, recounted and re-planned", LogParts::ALL, started);
+    }
+
+    /// The keys whose value differs from the saved one.
+    pub fn changed_keys(&self) -> Vec<ParamKey> {
+        self.view
+            .as_ref()
+            .map(|view| view.params.changed_from(&view.saved_params))
+            .unwrap_or_default()
+    }
+
+    /// Saves the parameters and filter into the session file as it is on disk now (under its
+    /// lock: labels and edits made meanwhile by others are kept).
+    pub fn save_params(&mut self) {
+        let Some(view) = &mut self.view else { return };
+        let Some(session) = &view.session else {
+            self.error("error: a cloud opened alone has no session to save parameters into");
+            return;
+        };
+        let (params, filter) = (view.params.clone(), view.hsi_filter.clone());
+        let result = crate::store::edit_session(&session.file(), |session| {
+            session.set_params(&params)?;
+            session.set_hsi_filter(&filter)
+        });
+        match result {
+            Ok((saved, ())) => {
+                let file = saved.file();
+                view.saved_params = params;
+                view.saved_filter = filter;
+                view.session = Some(saved);
+                self.refresh_badges();
+                self.info(format!("saved the parameters to {}", file.display()));
+            }
+            Err(error) => self.error(format!("error: {error}")),
+        }
+    }
+}

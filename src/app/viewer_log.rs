@@ -1,0 +1,225 @@
+//! What the app logs to the embedded viewer: a fresh recording per view, and after a change
+//! only the parts it touched (the cloud, the blocks, the plans; the decisions always).
+
+use super::workbench::{View, ViewerCommand, Workbench};
+use crate::record::{self, RecordContext, RecordError, TargetRecord, outcome_markdown};
+use crate::model::{BlockName, Layer};
+use rerun::RecordingStream;
+use std::time::Instant;
+
+impl View {
+    /// The targets as the recording takes them.
+    pub(super) fn target_records(&self) -> Vec<TargetRecord<'_>> {
+        self.analysis
+            .targets
+            .iter()
+            .map(|(id, target)| target_record(id, target))
+            .collect()
+    }
+
+    /// What the recording's documents say of the view.
+    pub(super) fn record_context<'a>(&'a self, outcomes: &'a [(String, String)]) -> RecordContext<'a> {
+        RecordContext {
+            title: &self.title,
+            params: &self.params,
+            outcomes,
+        }
+    }
+}
+
+impl Workbench {
+    /// A fresh recording for the view: blueprint, cloud, and every target.
+    pub(super) fn log_new_recording(&mut self) -> Result<(), RecordError> {
+        let Some(view) = &mut self.view else {
+            return Ok(());
+        };
+        if let Some(old) = self.rec.take()
+            && let Some(info) = old.store_info()
+        {
+            let _ = old.flush_blocking();
+            self.commands.push(ViewerCommand::Close(info.store_id));
+        }
+        let feed = self.feed.clone();
+        let rec = rerun::RecordingStreamBuilder::new("pushdrag")
+            .recording_name(format!("{} frame {}", view.title, view.frame))
+            .buffered()?;
+        rec.set_sink(Box::new(rerun::sink::CallbackSink::new(move |messages| {
+            feed(messages)
+        })));
+        let first = view
+            .analysis
+            .targets
+            .get(view.selected_target)
+            .map(|(id, t)| (id.as_str(), t.roi.target.center));
+        record::send_blueprint_with_panels(&rec, first, false)?;
+        rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        view.sample_times = vec![Vec::new(); view.analysis.targets.len()];
+        log_view(&rec, view, LogParts::ALL)?;
+        rec.flush_blocking()?;
+        self.rec = Some(rec);
+        Ok(())
+    }
+
+    /// [`Workbench::log_new_recording`], an error said in the panel.
+    pub(super) fn log_new_recording_or_say(&mut self) {
+        if let Err(error) = self.log_new_recording() {
+            self.error(format!("error: the viewer: {error}"));
+        }
+    }
+
+    pub(super)     fn relog(&mut self, what: &'static str, parts: LogParts, started: Instant) {
+        let (Some(view), Some(rec)) = (&mut self.view, &self.rec) else {
+            return;
+        };
+        let result = log_view(rec, view, parts).and_then(|()| Ok(rec.flush_blocking()?));
+        if let Err(error) = result {
+            self.error(format!("error: the viewer: {error}"));
+        }
+        self.last_update = Some(Update {
+            what,
+            elapsed: started.elapsed(),
+        });
+    }
+
+    /// Highlights a block of the selected target in the 3D view (or none).
+    pub fn hover(&mut self, block: Option<(Layer, BlockName)>) {
+        let (Some(view), Some(rec)) = (&mut self.view, &self.rec) else {
+            return;
+        };
+        let hovered = block.map(|(layer, name)| (view.selected_target, layer, name));
+        if view.hovered == hovered {
+            return;
+        }
+        // The previous highlight goes first (it may be another target's).
+        let mut result = Ok(());
+        if let Some((index, _, _)) = view.hovered
+            && let Some((id, target)) = view.analysis.targets.get(index)
+        {
+            result = record::log_highlight(rec, None, &target_record(id, target), None);
+        }
+        if let Some((id, target)) = view.analysis.targets.get(view.selected_target)
+            && block.is_some()
+        {
+            result = result
+                .and_then(|()| record::log_highlight(rec, None, &target_record(id, target), block));
+        }
+        view.hovered = hovered;
+        if let Err(error) = result.and_then(|()| Ok(rec.flush_blocking()?)) {
+            self.error(format!("error: the viewer: {error}"));
+        }
+    }
+
+}
+
+pub(super) fn target_record<'a>(
+    id: &'a str,
+    target: &'a crate::perception::pipeline::PlannedTarget,
+) -> TargetRecord<'a> {
+    TargetRecord {
+        id,
+        roi: &target.roi,
+        counts: &target.counts,
+        plan: &target.plan,
+        contacts: target.contacts.as_ref(),
+    }
+}
+
+/// Which parts of the view to log.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct LogParts {
+    cloud: bool,
+    blocks: bool,
+    plan: bool,
+}
+
+impl LogParts {
+    pub(super) const ALL: LogParts = LogParts {
+        cloud: true,
+        blocks: true,
+        plan: true,
+    };
+    /// Blocks, the points in occupied blocks, plans and decisions.
+    pub(super) const BLOCKS: LogParts = LogParts {
+        cloud: false,
+        blocks: true,
+        plan: true,
+    };
+    pub(super) const PLAN: LogParts = LogParts {
+        cloud: false,
+        blocks: false,
+        plan: true,
+    };
+    pub(super) const DECISION: LogParts = LogParts {
+        cloud: false,
+        blocks: false,
+        plan: false,
+    };
+}
+
+pub(super) fn outcomes_of(view: &View) -> Vec<(String, String)> {
+    view.session
+        .iter()
+        .flat_map(|s| &s.targets)
+        .filter_map(|t| {
+            t.outcome
+                .as_ref()
+                .map(|o| (t.id.clone(), outcome_markdown(o)))
+        })
+        .collect()
+}
+
+/// Logs the chosen parts of the view; the decisions always.
+pub(super) fn log_view(rec: &RecordingStream, view: &mut View, parts: LogParts) -> Result<(), RecordError> {
+    let mut sample_times = std::mem::take(&mut view.sample_times);
+    let result = log_view_parts(rec, view, &mut sample_times, parts);
+    view.sample_times = sample_times;
+    result
+}
+
+/// [`log_view`], with each target's pick-timeline sample times (updated by its plan's).
+fn log_view_parts(
+    rec: &RecordingStream,
+    view: &View,
+    all_sample_times: &mut Vec<Vec<f64>>,
+    parts: LogParts,
+) -> Result<(), RecordError> {
+    // A bag frame's own timeline comes with the robot-recordings work; a view logs one frame.
+    let frame = None;
+    let outcomes = outcomes_of(view);
+    let context = view.record_context(&outcomes);
+    let targets = view.target_records();
+    let filter = Some((&view.hsi_filter, &view.analysis.filter));
+    if parts.cloud {
+        record::log_cloud(
+            rec,
+            frame,
+            &view.analysis.cloud_in_roi,
+            &targets,
+            &view.params,
+            Some(&view.analysis.filter.kept),
+        )?;
+    } else if parts.blocks {
+        record::log_obstacles(
+            rec,
+            frame,
+            &view.analysis.cloud_in_roi,
+            &targets,
+            &view.params,
+            Some(&view.analysis.filter.kept),
+        )?;
+    }
+    all_sample_times.resize(targets.len(), Vec::new());
+    for (target, sample_times) in targets.iter().zip(all_sample_times.iter_mut()) {
+        if parts.blocks {
+            record::log_blocks(rec, frame, target, &view.params)?;
+        }
+        if parts.plan {
+            *sample_times = record::log_plan_over(rec, frame, target, &view.params, sample_times)?;
+            record::log_contacts(rec, frame, &view.analysis.cloud_in_roi, target)?;
+        }
+        record::log_decision(rec, frame, &context, target, Some(view.cloud_facts), filter)?;
+    }
+    rec.reset_time();
+    Ok(())
+}
+

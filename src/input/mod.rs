@@ -1,0 +1,247 @@
+//! Opening an input, the one way every command, the app and the research tools do it: a
+//! session folder (its cloud or bag, extrinsics, filter and targets), a cloud file (PCD, PLY)
+//! or a bag (MCAP). The result holds every frame in the RoI frame, where each frame's targets
+//! come from, and the session when there is one; [`Input::analyse`] filters, counts and plans
+//! a frame.
+
+use crate::formats::mcap_bag::{Bag, read_bag};
+use crate::formats::session::Session;
+use crate::formats::{CLOUD_FILE_LIMIT, CloudFile, FileError, Format, read_bytes, read_cloud_bytes};
+use crate::model::{BlockCounts, Cloud, Params, TargetBox};
+use crate::perception::hsi::HsiFilter;
+use crate::perception::pipeline::{
+    FrameAnalysis, PlannedTarget, TargetSource, plan_targets, target_outside_cloud,
+};
+use std::path::{Path, PathBuf};
+
+/// What a cloud file holds once read: one cloud, or a bag's frames.
+pub enum CloudContents {
+    Cloud(CloudFile),
+    Bag(Bag),
+}
+
+/// Reads a PCD, PLY or MCAP file (`topic`: a bag's PointCloud2 topic, default its only one).
+pub fn read_cloud_file(path: &Path, topic: Option<&str>) -> Result<CloudContents, FileError> {
+    let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
+    if Format::detect(path, &bytes) == Some(Format::Mcap) {
+        let bag = read_bag(&bytes, topic).map_err(|error| error.in_file(path))?;
+        return Ok(CloudContents::Bag(bag));
+    }
+    Ok(CloudContents::Cloud(read_cloud_bytes(path, &bytes)?))
+}
+
+/// Reads one cloud: a PCD or PLY file's, or frame `frame` of a bag's point cloud topic.
+pub fn read_cloud(path: &Path, frame: usize, topic: Option<&str>) -> Result<Cloud, FileError> {
+    match read_cloud_file(path, topic)? {
+        CloudContents::Cloud(file) => Ok(file.cloud),
+        CloudContents::Bag(bag) => {
+            let frames = bag.frames.len();
+            let topic = bag.cloud_topic;
+            bag.frames.into_iter().nth(frame).map(|f| f.cloud).ok_or_else(|| {
+                FileError::new(
+                    path,
+                    format!("topic {topic}: no frame {frame} (the bag has {frames})"),
+                )
+            })
+        }
+    }
+}
+
+/// One frame of an input, in the RoI frame, with the targets that came with it.
+pub struct InputFrame {
+    pub cloud_in_roi: Cloud,
+    /// A bag's detections of this frame (empty for PCD and PLY).
+    pub detections: Vec<(String, TargetBox)>,
+}
+
+/// An opened input.
+pub struct Input {
+    /// The session, when the input is one.
+    pub session: Option<Session>,
+    /// The cloud or bag file read.
+    pub cloud_path: PathBuf,
+    /// Every frame, in the RoI frame (one for PCD and PLY).
+    pub frames: Vec<InputFrame>,
+    /// The frame the session names (0 without a session).
+    pub default_frame: usize,
+}
+
+impl Input {
+    /// The name shown for the input: the session's, else the file's.
+    pub fn title(&self) -> String {
+        match &self.session {
+            Some(session) => session.name.clone(),
+            None => file_name(&self.cloud_path),
+        }
+    }
+
+    /// Where frame `frame`'s targets come from: the session's own (applied to every frame:
+    /// the camera stands still during a pick), else the frame's detections, else the
+    /// built-in detector.
+    pub fn target_source(&self, frame: usize) -> TargetSource {
+        if let Some(session) = &self.session {
+            return session.target_source();
+        }
+        match self.frames.get(frame) {
+            Some(f) if !f.detections.is_empty() => TargetSource::Given(f.detections.clone()),
+            _ => TargetSource::Detector,
+        }
+    }
+
+    /// The file a problem with the targets is reported against.
+    fn targets_file(&self) -> PathBuf {
+        self.session
+            .as_ref()
+            .map_or_else(|| self.cloud_path.clone(), Session::file)
+    }
+
+    /// Checks that given targets lie within frame `frame`'s cloud, then filters, counts and
+    /// plans it.
+    pub fn analyse(
+        &self,
+        frame: usize,
+        hsi_filter: &HsiFilter,
+        params: &Params,
+    ) -> Result<FrameAnalysis, FileError> {
+        let cloud = self.frame_cloud(frame)?;
+        let source = self.target_source(frame);
+        check_targets(&self.targets_file(), cloud, &source)?;
+        Ok(FrameAnalysis::new(cloud.clone(), hsi_filter, source, params))
+    }
+
+    /// Frame `frame`'s cloud in the RoI frame.
+    pub fn frame_cloud(&self, frame: usize) -> Result<&Cloud, FileError> {
+        self.frames
+            .get(frame)
+            .map(|f| &f.cloud_in_roi)
+            .ok_or_else(|| {
+                FileError::new(
+                    &self.cloud_path,
+                    format!("no frame {frame} (the input has {})", self.frames.len()),
+                )
+            })
+    }
+
+    /// The frames' clouds and target sources, apart (what the app keeps of an input).
+    pub fn into_parts(self) -> (Option<Session>, Vec<Cloud>, Vec<TargetSource>) {
+        let sources: Vec<TargetSource> = (0..self.frames.len())
+            .map(|frame| self.target_source(frame))
+            .collect();
+        let clouds = self.frames.into_iter().map(|f| f.cloud_in_roi).collect();
+        (self.session, clouds, sources)
+    }
+}
+
+/// Refuses given targets that lie outside the cloud (a target typed in the wrong frame).
+pub fn check_targets(file: &Path, cloud: &Cloud, source: &TargetSource) -> Result<(), FileError> {
+    if let TargetSource::Given(targets) = source
+        && let Some(message) = target_outside_cloud(cloud, targets)
+    {
+        return Err(FileError::new(file, message));
+    }
+    Ok(())
+}
+
+fn file_name(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.display().to_string())
+}
+
+/// Opens a session folder (or its `session.toml`), or a cloud or bag file alone (taken to be
+/// in the RoI frame already).
+pub fn open_input(path: &Path) -> Result<Input, FileError> {
+    let is_session = path.is_dir()
+        || path
+            .file_name()
+            .is_some_and(|n| n == crate::formats::session::SESSION_FILE);
+    if is_session {
+        session_input(Session::load(path)?)
+    } else {
+        open_cloud(path, None, None)
+    }
+}
+
+/// A session's input: its cloud or bag through its `roi_from_camera`.
+pub fn session_input(session: Session) -> Result<Input, FileError> {
+    let Some(cloud) = session.cloud.clone() else {
+        return Err(FileError::new(
+            &session.file(),
+            "no cloud: the session's targets carry their occupied blocks only",
+        ));
+    };
+    let mut input = open_cloud(&cloud.path, cloud.topic.as_deref(), Some(&session))?;
+    input.default_frame = cloud.frame.min(input.frames.len().saturating_sub(1));
+    input.session = Some(session);
+    Ok(input)
+}
+
+/// Reads a session's cloud, brings it into the RoI frame, checks its targets lie within it,
+/// filters it and plans its targets (the detector's berries when it lists none).
+pub fn analyse_session(session: &Session, params: &Params) -> Result<FrameAnalysis, FileError> {
+    let input = session_input(session.clone())?;
+    input.analyse(input.default_frame, &session.hsi_filter, params)
+}
+
+/// Plans a session's targets: on its cloud (see [`analyse_session`]), or, for a session kept
+/// without a cloud, on its targets' occupied blocks.
+pub fn plan_session_targets(
+    session: &Session,
+    params: &Params,
+) -> Result<Vec<(String, PlannedTarget)>, FileError> {
+    if session.cloud.is_some() {
+        return Ok(analyse_session(session, params)?.targets);
+    }
+    Ok(occupancy_targets(session, params))
+}
+
+/// The targets of a session without a cloud, planned on their occupied blocks.
+pub fn occupancy_targets(session: &Session, params: &Params) -> Vec<(String, PlannedTarget)> {
+    let boxes: Vec<TargetBox> = session.targets.iter().map(|t| t.target).collect();
+    let counts: Vec<BlockCounts> = session
+        .targets
+        .iter()
+        .map(|t| {
+            BlockCounts::from_occupied(t.occupied.as_deref().unwrap_or(&[]), params.min_points)
+        })
+        .collect();
+    let planned = plan_targets(&boxes, None, Some(counts), params);
+    session
+        .targets
+        .iter()
+        .map(|t| t.id.clone())
+        .zip(planned)
+        .collect()
+}
+
+/// Opens a cloud or bag file, through a session's extrinsics when given.
+fn open_cloud(path: &Path, topic: Option<&str>, session: Option<&Session>) -> Result<Input, FileError> {
+    let roi_from_camera = session.and_then(|s| s.roi_from_camera);
+    let into_roi = |cloud: Cloud| match &roi_from_camera {
+        Some(roi_from_camera) => crate::perception::extrinsics::transform_cloud(roi_from_camera, &cloud),
+        None => cloud,
+    };
+    let frames: Vec<InputFrame> = match read_cloud_file(path, topic)? {
+        CloudContents::Cloud(file) => vec![InputFrame {
+            cloud_in_roi: into_roi(file.cloud),
+            detections: Vec::new(),
+        }],
+        CloudContents::Bag(bag) => bag
+            .frames
+            .into_iter()
+            .map(|frame| InputFrame {
+                detections: frame.detected_targets(),
+                cloud_in_roi: into_roi(frame.cloud),
+            })
+            .collect(),
+    };
+    if frames.is_empty() {
+        return Err(FileError::new(path, "no point cloud frame"));
+    }
+    Ok(Input {
+        session: None,
+        cloud_path: path.to_owned(),
+        frames,
+        default_frame: 0,
+    })
+}
