@@ -71,8 +71,11 @@ fn workbench() -> (Workbench, viewer_channel::Receiver) {
     let folder = std::env::temp_dir().join(format!("pushdrag-bench-app-{}", std::process::id()));
     std::fs::create_dir_all(&folder).expect("a scratch folder");
     let cloud = d435_sized_coloured_cloud();
-    std::fs::write(folder.join("cloud.pcd"), write_pcd(&cloud, PcdEncoding::Binary))
-        .expect("the cloud written");
+    std::fs::write(
+        folder.join("cloud.pcd"),
+        write_pcd(&cloud, PcdEncoding::Binary),
+    )
+    .expect("the cloud written");
     let mut session = String::from("name = \"benchmark\"\n[cloud]\npath = \"cloud.pcd\"\n");
     for (index, (u, v)) in [(300.0, 200.0), (424.0, 240.0), (560.0, 300.0)]
         .into_iter()

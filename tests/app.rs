@@ -136,7 +136,11 @@ fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
     );
 
     // Out of range: refused, nothing changes.
-    assert!(workbench.set_param(ParamKey::ThresholdH, ParamValue::Count(9)).is_err());
+    assert!(
+        workbench
+            .set_param(ParamKey::ThresholdH, ParamValue::Count(9))
+            .is_err()
+    );
     assert_eq!(stage1(&workbench), "zigzag");
 
     // Revert: back to the saved values, the saved decision.
@@ -480,16 +484,33 @@ fn a_frame_loading_keeps_what_the_user_changed_meanwhile() {
     loaded(&mut workbench);
     let view = workbench.view.as_ref().expect("a view");
     assert_eq!(view.frame, 2);
-    assert_eq!(view.params.min_points, 100_000, "the slider stays where it was moved");
     assert_eq!(
-        view.target().expect("a target").1.plan.drag.strategy.as_str(),
+        view.params.min_points, 100_000,
+        "the slider stays where it was moved"
+    );
+    assert_eq!(
+        view.target()
+            .expect("a target")
+            .1
+            .plan
+            .drag
+            .strategy
+            .as_str(),
         "none",
         "frame 2 is planned under the new min_points: no block is occupied"
     );
-    assert_eq!(view.outcome("1").note, typed.note, "the outcome stays in the view");
+    assert_eq!(
+        view.outcome("1").note,
+        typed.note,
+        "the outcome stays in the view"
+    );
     workbench.apply(Action::SaveParams);
     let on_disk = Session::load(&folder.join("mcap-fig8a-drag")).expect("loads");
-    assert_eq!(on_disk.outcome("1").note, typed.note, "and on disk after the next save");
+    assert_eq!(
+        on_disk.outcome("1").note,
+        typed.note,
+        "and on disk after the next save"
+    );
     assert_eq!(on_disk.params.min_points, 100_000);
 }
 
@@ -534,17 +555,28 @@ fn two_windows_on_one_session_keep_each_others_labels_and_hand_edits() {
             ..Outcome::default()
         },
     );
-    let errors: Vec<_> = first.messages.iter().chain(&second.messages).filter(|m| m.is_error).collect();
+    let errors: Vec<_> = first
+        .messages
+        .iter()
+        .chain(&second.messages)
+        .filter(|m| m.is_error)
+        .collect();
     assert!(errors.is_empty(), "{errors:?}");
     let on_disk = Session::load(&session).expect("loads");
     assert_eq!(on_disk.outcome(&ids[0]).note, "first window");
     assert_eq!(on_disk.outcome(&ids[1]).note, "second window");
     let text = std::fs::read_to_string(&file).expect("read");
-    assert!(text.starts_with("# checked by hand\n"), "the hand edit is kept");
+    assert!(
+        text.starts_with("# checked by hand\n"),
+        "the hand edit is kept"
+    );
     // The second window's list shows the first window's label (it saved into the file as is).
     let view = second.view.as_ref().expect("a view");
     assert_eq!(view.outcome(&ids[0]).note, "first window");
-    assert_eq!(second.entries[second.current.expect("one")].badges[0].1[3], StageOutcome::Success);
+    assert_eq!(
+        second.entries[second.current.expect("one")].badges[0].1[3],
+        StageOutcome::Success
+    );
 }
 
 /// Defect: every keystroke in the cause or note field saved and fsynced the file and
@@ -562,22 +594,60 @@ fn typing_is_saved_once_it_pauses_not_on_every_keystroke() {
     let mut typed = Outcome::default();
     for (step, text) in ["a", "a le", "a leaf"].into_iter().enumerate() {
         typed.note = text.to_owned();
-        workbench.edit_outcome_at("1", typed.clone(), true, start + Duration::from_millis(100 * step as u64));
-        assert_eq!(std::fs::read_to_string(&file).expect("read"), before, "not saved while typing");
+        workbench.edit_outcome_at(
+            "1",
+            typed.clone(),
+            true,
+            start + Duration::from_millis(100 * step as u64),
+        );
+        assert_eq!(
+            std::fs::read_to_string(&file).expect("read"),
+            before,
+            "not saved while typing"
+        );
     }
     assert!(take(&logged).is_empty(), "nothing re-logged while typing");
-    assert_eq!(workbench.shown_outcome("1").note, "a leaf", "the panel shows what is typed");
-    assert!(!workbench.flush_outcome_if_due(start + Duration::from_millis(400)), "too soon");
-    assert!(workbench.flush_outcome_if_due(start + Duration::from_millis(200) + pushdrag::app::SAVE_PAUSE));
-    assert_eq!(Session::load(&folder.join("fig8a-drag")).expect("loads").outcome("1").note, "a leaf");
-    assert!(take(&logged).iter().any(|p| p == "/targets/1/decision"), "re-logged once saved");
+    assert_eq!(
+        workbench.shown_outcome("1").note,
+        "a leaf",
+        "the panel shows what is typed"
+    );
+    assert!(
+        !workbench.flush_outcome_if_due(start + Duration::from_millis(400)),
+        "too soon"
+    );
+    assert!(
+        workbench
+            .flush_outcome_if_due(start + Duration::from_millis(200) + pushdrag::app::SAVE_PAUSE)
+    );
+    assert_eq!(
+        Session::load(&folder.join("fig8a-drag"))
+            .expect("loads")
+            .outcome("1")
+            .note,
+        "a leaf"
+    );
+    assert!(
+        take(&logged).iter().any(|p| p == "/targets/1/decision"),
+        "re-logged once saved"
+    );
 
     // Typing, then switching session before the pause: saved on the switch.
     typed.note = "a leaf and a stem".to_owned();
-    workbench.apply(Action::EditOutcome { target: "1".to_owned(), outcome: typed.clone(), typing: true });
-    workbench.apply(Action::Next);
+    workbench.apply(Action::EditOutcome {
+        target: "1".to_owned(),
+        outcome: typed.clone(),
+        typing: true,
+    });
+    workbench.apply(Action::Previous);
     loaded(&mut workbench);
-    assert_eq!(Session::load(&folder.join("fig8a-drag")).expect("loads").outcome("1").note, typed.note);
+    assert_eq!(
+        Session::load(&folder.join("fig8a-drag"))
+            .expect("loads")
+            .outcome("1")
+            .note,
+        typed.note
+    );
 }
 
 /// `pushdrag label` while the app has the session open: the app's next save keeps the
@@ -589,7 +659,15 @@ fn a_label_written_by_the_command_while_the_app_is_open_is_kept_and_shown() {
     let (mut workbench, _) = workbench();
     workbench.apply(Action::OpenPath(session.clone()));
     loaded(&mut workbench);
-    let ids: Vec<String> = workbench.view.as_ref().expect("a view").analysis.targets.iter().map(|(id, _)| id.clone()).collect();
+    let ids: Vec<String> = workbench
+        .view
+        .as_ref()
+        .expect("a view")
+        .analysis
+        .targets
+        .iter()
+        .map(|(id, _)| id.clone())
+        .collect();
     let label = |args: &[&str]| {
         let output = std::process::Command::new(env!("CARGO_BIN_EXE_pushdrag"))
             .arg("label")
@@ -597,19 +675,56 @@ fn a_label_written_by_the_command_while_the_app_is_open_is_kept_and_shown() {
             .args(args)
             .output()
             .expect("runs");
-        assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
     };
-    label(&["--target", &ids[1], "--whole", "failure", "--note", "from the robot"]);
-    workbench.set_outcome(&ids[0], Outcome { whole: StageOutcome::Success, ..Outcome::default() });
+    label(&[
+        "--target",
+        &ids[1],
+        "--whole",
+        "failure",
+        "--note",
+        "from the robot",
+    ]);
+    workbench.set_outcome(
+        &ids[0],
+        Outcome {
+            whole: StageOutcome::Success,
+            ..Outcome::default()
+        },
+    );
     let on_disk = Session::load(&session).expect("loads");
-    assert_eq!(on_disk.outcome(&ids[1]).note, "from the robot", "not overwritten by the app");
+    assert_eq!(
+        on_disk.outcome(&ids[1]).note,
+        "from the robot",
+        "not overwritten by the app"
+    );
     assert_eq!(on_disk.outcome(&ids[0]).whole, StageOutcome::Success);
-    assert_eq!(workbench.view.as_ref().expect("a view").outcome(&ids[1]).note, "from the robot");
+    assert_eq!(
+        workbench
+            .view
+            .as_ref()
+            .expect("a view")
+            .outcome(&ids[1])
+            .note,
+        "from the robot"
+    );
 
     // Labelled again while the app only shows it: reading the labels again shows it.
     label(&["--target", &ids[1], "--drag", "success"]);
     workbench.apply(Action::ReloadLabels);
     let entry = &workbench.entries[workbench.current.expect("one")];
-    let badge = entry.badges.iter().find(|(id, _)| *id == ids[1]).expect("a badge");
-    assert_eq!(badge.1[2], StageOutcome::Success, "the list shows the command's label");
+    let badge = entry
+        .badges
+        .iter()
+        .find(|(id, _)| *id == ids[1])
+        .expect("a badge");
+    assert_eq!(
+        badge.1[2],
+        StageOutcome::Success,
+        "the list shows the command's label"
+    );
 }

@@ -36,14 +36,23 @@ fn text_of(folder: &Path) -> String {
 
 /// The comments and unknown keys every test expects to survive.
 fn assert_kept(text: &str) {
-    assert!(text.starts_with("# Labelled in the field, 2026-06-03.\n"), "{text}");
+    assert!(
+        text.starts_with("# Labelled in the field, 2026-06-03.\n"),
+        "{text}"
+    );
     assert!(
         text.contains("operator = \"kept though unknown\" # an unknown key with a comment"),
         "{text}"
     );
     for id in 1..=TARGETS {
-        assert!(text.contains(&format!("# pick {id}\n")), "comment of pick {id}");
-        assert!(text.contains(&format!("row = {id} # unknown, kept")), "row of pick {id}");
+        assert!(
+            text.contains(&format!("# pick {id}\n")),
+            "comment of pick {id}"
+        );
+        assert!(
+            text.contains(&format!("row = {id} # unknown, kept")),
+            "row of pick {id}"
+        );
     }
 }
 
@@ -62,21 +71,52 @@ fn one_target_sets_only_the_fields_given_and_says_what_changed() {
     let folder = session_of_24("label-one");
     let session = folder.to_string_lossy().into_owned();
     let printed = run_ok(&[
-        "label", &session, "--target", "3", "--horizontal", "success", "--note", "first", "--by",
+        "label",
+        &session,
+        "--target",
+        "3",
+        "--horizontal",
+        "success",
+        "--note",
+        "first",
+        "--by",
         "ana",
     ]);
     assert!(
         printed.contains("target 3: horizontal \"unknown\" -> \"success\", note \"\" -> \"first\""),
         "{printed}"
     );
-    run_ok(&["label", &session, "--target", "3", "--whole", "failure", "--cause-tag", "stem"]);
+    run_ok(&[
+        "label",
+        &session,
+        "--target",
+        "3",
+        "--whole",
+        "failure",
+        "--cause-tag",
+        "stem",
+    ]);
     let loaded = Session::load(&folder).expect("loads");
     let outcome = loaded.outcome("3");
-    assert_eq!(outcome.horizontal, StageOutcome::Success, "kept from the first label");
+    assert_eq!(
+        outcome.horizontal,
+        StageOutcome::Success,
+        "kept from the first label"
+    );
     assert_eq!(outcome.whole, StageOutcome::Failure);
-    assert_eq!((outcome.note.as_str(), outcome.cause_tag.as_str()), ("first", "stem"));
-    assert!(!outcome.by.is_empty() && outcome.at.ends_with('Z'), "{outcome:?}");
-    assert_eq!(loaded.outcome("4"), Default::default(), "other targets untouched");
+    assert_eq!(
+        (outcome.note.as_str(), outcome.cause_tag.as_str()),
+        ("first", "stem")
+    );
+    assert!(
+        !outcome.by.is_empty() && outcome.at.ends_with('Z'),
+        "{outcome:?}"
+    );
+    assert_eq!(
+        loaded.outcome("4"),
+        Default::default(),
+        "other targets untouched"
+    );
     assert_kept(&text_of(&folder));
 }
 
@@ -98,7 +138,11 @@ fn twenty_four_writers_at_once_keep_all_twenty_four_labels() {
         .collect();
     for child in children {
         let output = child.wait_with_output().expect("waited");
-        assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
     }
     let loaded = Session::load(&folder).expect("loads");
     for id in 1..=TARGETS {
@@ -128,7 +172,12 @@ fn a_csv_with_quoted_commas_labels_every_row_exactly() {
     }
     let file = folder.with_file_name("labels.csv");
     std::fs::write(&file, csv).expect("written");
-    let printed = run_ok(&["label", &folder.to_string_lossy(), "--csv", &file.to_string_lossy()]);
+    let printed = run_ok(&[
+        "label",
+        &folder.to_string_lossy(),
+        "--csv",
+        &file.to_string_lossy(),
+    ]);
     assert!(printed.contains("24 of 24 targets labelled"), "{printed}");
     let loaded = Session::load(&folder).expect("loads");
     for id in 1..=TARGETS {
@@ -139,8 +188,16 @@ fn a_csv_with_quoted_commas_labels_every_row_exactly() {
         } else {
             (StageOutcome::Success, "")
         };
-        assert_eq!((outcome.whole, outcome.cause_tag.as_str()), (whole, tag), "target {id}");
-        assert_eq!(outcome.horizontal, StageOutcome::Unknown, "an empty cell sets nothing");
+        assert_eq!(
+            (outcome.whole, outcome.cause_tag.as_str()),
+            (whole, tag),
+            "target {id}"
+        );
+        assert_eq!(
+            outcome.horizontal,
+            StageOutcome::Unknown,
+            "an empty cell sets nothing"
+        );
     }
     assert_kept(&text_of(&folder));
 }
@@ -157,13 +214,25 @@ fn writers_killed_at_random_moments_never_break_the_file_or_lose_a_saved_label()
         state ^= state << 17;
         let id = (round % TARGETS + 1).to_string();
         let note = format!("saved in round {round}");
-        run_ok(&["label", &folder.to_string_lossy(), "--target", &id, "--note", &note]);
+        run_ok(&[
+            "label",
+            &folder.to_string_lossy(),
+            "--target",
+            &id,
+            "--note",
+            &note,
+        ]);
         saved.push((id, note));
         let victim = ((round + 7) % TARGETS + 1).to_string();
         let mut child = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
             .arg("label")
             .arg(&folder)
-            .args(["--target", &victim, "--cause", &format!("killed in round {round}")])
+            .args([
+                "--target",
+                &victim,
+                "--cause",
+                &format!("killed in round {round}"),
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -191,16 +260,37 @@ fn bad_input_is_one_error_line_and_leaves_the_file_untouched() {
         path.to_string_lossy().into_owned()
     };
     let no_target = csv("no-target.csv", "note,whole\nx,success\n");
-    let too_many = csv("too-many.csv", "target,whole\n1,success\n2,failure,surplus\n");
+    let too_many = csv(
+        "too-many.csv",
+        "target,whole\n1,success\n2,failure,surplus\n",
+    );
     let unknown_in_csv = csv("unknown.csv", "target,whole\n1,success\n99,failure\n");
     let bad_value = csv("bad-value.csv", "target,drag\n1,maybe\n");
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["label", &session, "--target", "99", "--whole", "success"], "no target `99`"),
-        (vec!["label", &session, "--target", "1", "--whole", "maybe"], "maybe"),
-        (vec!["label", &session, "--csv", &no_target], "no `target` column"),
-        (vec!["label", &session, "--csv", &too_many], "row 3: 3 cells, but the header has 2"),
-        (vec!["label", &session, "--csv", &unknown_in_csv], "row 3, column target: no target `99`"),
-        (vec!["label", &session, "--csv", &bad_value], "row 2, column drag"),
+        (
+            vec!["label", &session, "--target", "99", "--whole", "success"],
+            "no target `99`",
+        ),
+        (
+            vec!["label", &session, "--target", "1", "--whole", "maybe"],
+            "maybe",
+        ),
+        (
+            vec!["label", &session, "--csv", &no_target],
+            "no `target` column",
+        ),
+        (
+            vec!["label", &session, "--csv", &too_many],
+            "row 3: 3 cells, but the header has 2",
+        ),
+        (
+            vec!["label", &session, "--csv", &unknown_in_csv],
+            "row 3, column target: no target `99`",
+        ),
+        (
+            vec!["label", &session, "--csv", &bad_value],
+            "row 2, column drag",
+        ),
     ];
     for (args, expected) in cases {
         let output = pushdrag(&args);
@@ -219,7 +309,10 @@ fn bad_input_is_one_error_line_and_leaves_the_file_untouched() {
         let output = pushdrag(&["label", &session, "--target", "1", "--whole", "success"]);
         let stderr = String::from_utf8_lossy(&output.stderr);
         assert_eq!(output.status.code(), Some(2), "{stderr}");
-        assert!(stderr.starts_with("error: ") && stderr.contains("read-only"), "{stderr}");
+        assert!(
+            stderr.starts_with("error: ") && stderr.contains("read-only"),
+            "{stderr}"
+        );
         assert_eq!(text_of(&folder), before);
         std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o644)).expect("chmod");
     }

@@ -491,3 +491,77 @@ fn the_push_back_of_fig8a_touches_the_layer_1_leaf_and_an_isolated_berry_nothing
         );
     }
 }
+
+/// Defect: with a geometry change, `whatif` read every cloud a second time for the recount,
+/// ignored Ctrl-C there, and printed PARTIAL over a result that covered every session.
+#[test]
+fn whatif_with_a_geometry_change_stops_at_ctrl_c_and_reports_only_what_it_read() {
+    let folder = scratch("whatif-interrupted");
+    let mut names = Vec::new();
+    for copy in 0..4 {
+        for session in shipped_sessions() {
+            let name = format!(
+                "{copy}-{}",
+                session.file_name().expect("a name").to_string_lossy()
+            );
+            let to = folder.join(&name);
+            std::fs::create_dir_all(&to).expect("folder");
+            for file in std::fs::read_dir(&session).expect("listed") {
+                let file = file.expect("an entry").path();
+                std::fs::copy(&file, to.join(file.file_name().expect("a name"))).expect("copied");
+            }
+            let toml = to.join("session.toml");
+            let text = std::fs::read_to_string(&toml).expect("read");
+            let original = session
+                .file_name()
+                .expect("a name")
+                .to_string_lossy()
+                .into_owned();
+            std::fs::write(
+                &toml,
+                text.replacen(
+                    &format!("name = \"{original}\""),
+                    &format!("name = \"{name}\""),
+                    1,
+                ),
+            )
+            .expect("renamed");
+            names.push(name);
+        }
+    }
+    names.sort();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+        .args(["whatif"])
+        .arg(&folder)
+        .args(["--set", "block_margin=0.03", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawned");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let interrupted = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(interrupted.success());
+    let output = child.wait_with_output().expect("waited");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    let read = json["partial"]["sessions_read"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("stopped before the end: {json}")) as usize;
+    assert!(read < names.len(), "{json}");
+    let read_names = &names[..read];
+    for change in json["changes"].as_array().expect("a list") {
+        let session = change["session"].as_str().expect("a name");
+        assert!(
+            read_names.iter().any(|n| n == session),
+            "{session} was not read before Ctrl-C, yet reported ({read} of {})",
+            names.len()
+        );
+    }
+}

@@ -1,6 +1,8 @@
 //! Synthetic scenes: deterministic, and planned as each scenario intends once the HSI filter
 //! has removed the smeared table points.
 
+mod common;
+
 use pushdrag::model::Params;
 use pushdrag::perception::extrinsics::transform_cloud;
 use pushdrag::perception::hsi::HsiFilter;
@@ -164,4 +166,25 @@ fn the_detector_finds_every_ripe_berry_and_nothing_else() {
         }
     }
     assert!(scenes >= 20);
+}
+
+/// Defect: `synth` wrote `session.toml` with `format!`, so a `"` in the folder's name (the
+/// session's name) made a file that did not parse.
+#[test]
+fn a_quote_in_the_session_name_stays_valid_toml() {
+    let folder = common::scratch("synth-quoted").join("berry \"A\" \\ 1");
+    let output = common::pushdrag(&[
+        "synth",
+        "--scenario",
+        "isolated-berry",
+        "--out",
+        &folder.to_string_lossy(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let session = pushdrag::formats::session::Session::load(&folder).expect("valid TOML");
+    assert_eq!(session.name, "berry \"A\" \\ 1");
 }

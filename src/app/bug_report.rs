@@ -24,6 +24,7 @@ impl Workbench {
         match write_report_file(&path, view, &at) {
             Ok(()) => {
                 self.info(format!("wrote the bug report {}", path.display()));
+                self.last_report = Some(path.clone());
                 Some(path)
             }
             Err(error) => {
@@ -32,8 +33,6 @@ impl Workbench {
             }
         }
     }
-}
-
 }
 
 fn sanitize(name: &str) -> String {

@@ -33,7 +33,10 @@ impl Workbench {
         match &self.draft {
             Some(draft)
                 if draft.target == target_id
-                    && view.session.as_ref().is_some_and(|s| s.file() == draft.session_file) =>
+                    && view
+                        .session
+                        .as_ref()
+                        .is_some_and(|s| s.file() == draft.session_file) =>
             {
                 draft.edited.clone()
             }
@@ -53,7 +56,13 @@ impl Workbench {
     }
 
     /// [`Workbench::edit_outcome`] at a given moment (tests replay a typist's timing).
-    pub fn edit_outcome_at(&mut self, target_id: &str, outcome: Outcome, typing: bool, now: Instant) {
+    pub fn edit_outcome_at(
+        &mut self,
+        target_id: &str,
+        outcome: Outcome,
+        typing: bool,
+        now: Instant,
+    ) {
         let Some(session_file) = self
             .view
             .as_ref()
@@ -123,7 +132,9 @@ impl Workbench {
             return;
         };
         let mut patch = OutcomePatch::between(&draft.base, &draft.edited);
-        patch.fields.retain(|(field, _)| !matches!(field, OutcomeField::By | OutcomeField::At));
+        patch
+            .fields
+            .retain(|(field, _)| !matches!(field, OutcomeField::By | OutcomeField::At));
         if patch.is_empty() {
             return;
         }
@@ -143,7 +154,10 @@ impl Workbench {
             Ok((saved, _)) => {
                 let started = Instant::now();
                 if let Some(view) = &mut self.view
-                    && view.session.as_ref().is_some_and(|s| s.file() == draft.session_file)
+                    && view
+                        .session
+                        .as_ref()
+                        .is_some_and(|s| s.file() == draft.session_file)
                 {
                     view.session = Some(saved);
                     self.refresh_badges();

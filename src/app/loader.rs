@@ -4,13 +4,13 @@
 //! tuned or outcomes typed while it ran).
 
 use super::sessions::Entry;
-use crate::record::CloudFacts;
 use super::workbench::{Tuning, View, Workbench};
 use crate::formats::FileError;
 use crate::formats::session::Session;
 use crate::model::{Cloud, Params};
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{FrameAnalysis, TargetSource};
+use crate::record::CloudFacts;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};

@@ -203,5 +203,4 @@ impl Workbench {
             self.select(current - 1);
         }
     }
-
 }

@@ -3,7 +3,7 @@
 //! per entry while the app runs.
 
 use super::viewer_log::LogParts;
-use super::workbench::Workbench;
+use super::workbench::{Update, Workbench};
 use crate::model::{ParamGroup, ParamKey, ParamSpec, ParamValue, Params};
 use crate::perception::hsi::HsiFilter;
 use std::time::Instant;

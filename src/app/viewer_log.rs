@@ -1,9 +1,9 @@
 //! What the app logs to the embedded viewer: a fresh recording per view, and after a change
 //! only the parts it touched (the cloud, the blocks, the plans; the decisions always).
 
-use super::workbench::{View, ViewerCommand, Workbench};
-use crate::record::{self, RecordContext, RecordError, TargetRecord, outcome_markdown};
+use super::workbench::{Update, View, ViewerCommand, Workbench};
 use crate::model::{BlockName, Layer};
+use crate::record::{self, RecordContext, RecordError, TargetRecord, outcome_markdown};
 use rerun::RecordingStream;
 use std::time::Instant;
 
@@ -18,7 +18,10 @@ impl View {
     }
 
     /// What the recording's documents say of the view.
-    pub(super) fn record_context<'a>(&'a self, outcomes: &'a [(String, String)]) -> RecordContext<'a> {
+    pub(super) fn record_context<'a>(
+        &'a self,
+        outcomes: &'a [(String, String)],
+    ) -> RecordContext<'a> {
         RecordContext {
             title: &self.title,
             params: &self.params,
@@ -67,7 +70,7 @@ impl Workbench {
         }
     }
 
-    pub(super)     fn relog(&mut self, what: &'static str, parts: LogParts, started: Instant) {
+    pub(super) fn relog(&mut self, what: &'static str, parts: LogParts, started: Instant) {
         let (Some(view), Some(rec)) = (&mut self.view, &self.rec) else {
             return;
         };
@@ -108,7 +111,6 @@ impl Workbench {
             self.error(format!("error: the viewer: {error}"));
         }
     }
-
 }
 
 pub(super) fn target_record<'a>(
@@ -169,7 +171,11 @@ pub(super) fn outcomes_of(view: &View) -> Vec<(String, String)> {
 }
 
 /// Logs the chosen parts of the view; the decisions always.
-pub(super) fn log_view(rec: &RecordingStream, view: &mut View, parts: LogParts) -> Result<(), RecordError> {
+pub(super) fn log_view(
+    rec: &RecordingStream,
+    view: &mut View,
+    parts: LogParts,
+) -> Result<(), RecordError> {
     let mut sample_times = std::mem::take(&mut view.sample_times);
     let result = log_view_parts(rec, view, &mut sample_times, parts);
     view.sample_times = sample_times;
@@ -222,4 +228,3 @@ fn log_view_parts(
     rec.reset_time();
     Ok(())
 }
-

@@ -1,9 +1,9 @@
 //! The window: pushdrag's eframe app with the panel and the embedded Rerun viewer, and the
 //! screenshot mode.
 
+use super::Action;
 use super::panel;
 use super::workbench::{self, ViewerCommand, Workbench};
-use super::Action;
 use rerun::external::re_log_channel::{self, LogSource};
 use rerun::external::{eframe, egui, re_viewer};
 use std::path::PathBuf;
@@ -299,8 +299,7 @@ fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), AppE
     buffer
         .write_to(&mut png, image::ImageFormat::Png)
         .map_err(|e| failed(e.to_string()))?;
-    crate::formats::atomic::write_atomically(path, png.get_ref())
-        .map_err(|e| failed(e.to_string()))
+    crate::formats::atomic::write_atomically(path, png.get_ref()).map_err(|e| failed(e.to_string()))
 }
 
 impl eframe::App for PushdragApp {
@@ -344,7 +343,8 @@ impl eframe::App for PushdragApp {
         for file in dropped {
             let path = file.path();
             if !path.as_os_str().is_empty() {
-                self.workbench.apply(Action::OpenDropped(path.to_path_buf()));
+                self.workbench
+                    .apply(Action::OpenDropped(path.to_path_buf()));
             }
         }
         self.screenshot_step(ui);

@@ -5,8 +5,8 @@
 
 use super::labels::Draft;
 use super::loader::{Finished, Loading};
-use super::sessions::{Entry, badges_of};
-use super::tuning::Tuning;
+use super::sessions::badges_of;
+pub(super) use super::tuning::Tuning;
 use crate::formats::session::{Outcome, Session};
 use crate::model::{BlockName, Cloud, Layer, Params};
 use crate::perception::hsi::HsiFilter;

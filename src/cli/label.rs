@@ -75,9 +75,9 @@ fn request_from_flags(target: &str, args: &LabelArgs) -> Result<LabelRequest, Cl
     ];
     for (field, value) in fields {
         if let Some(value) = value {
-            patch
-                .set(field, value)
-                .map_err(|message| CliError::Text(format!("--{}: {message}", field.key().replace('_', "-"))))?;
+            patch.set(field, value).map_err(|message| {
+                CliError::Text(format!("--{}: {message}", field.key().replace('_', "-")))
+            })?;
         }
     }
     Ok(LabelRequest {

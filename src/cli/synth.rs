@@ -2,8 +2,8 @@
 
 use super::CliError;
 use crate::formats::FileError;
-use crate::formats::pcd::{PcdEncoding, write_pcd};
 use crate::formats::atomic::write_atomically;
+use crate::formats::pcd::{PcdEncoding, write_pcd};
 use crate::perception::synth::{SCENARIOS, render, scene};
 use clap::Args;
 use std::fmt::Write;
@@ -83,8 +83,9 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| args.scenario.clone());
-    let _ = writeln!(toml, "name = \"{name}\"");
-    let _ = writeln!(toml, "description = \"{}\"\n", scene.description);
+    // Values through toml_edit, so any name (a `"` in a folder's name) stays valid TOML.
+    let _ = writeln!(toml, "name = {}", toml_string(&name));
+    let _ = writeln!(toml, "description = {}\n", toml_string(scene.description));
     let _ = writeln!(
         toml,
         "[tags]\nsite = \"synthetic\"\ncultivar = \"synthetic\"\nsetting = \"separation\"\n\
@@ -143,6 +144,8 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
         let _ = writeln!(toml);
     }
     let session_path = args.out.join("session.toml");
+    toml.parse::<toml_edit::DocumentMut>()
+        .map_err(|e| FileError::new(&session_path, format!("would not be valid TOML: {e}")))?;
     write_atomically(&session_path, toml.as_bytes())?;
     Ok(format!(
         "wrote {} ({} points, {} targets)\n",
@@ -195,4 +198,9 @@ fn bag_of(
         .collect();
     write_bag(&frames, "/camera/depth/color/points", "/detections")
         .map_err(|error| error.in_file(path).into())
+}
+
+/// A string as a TOML value, quoted and escaped as TOML needs.
+fn toml_string(text: &str) -> String {
+    toml_edit::Value::from(text).to_string()
 }

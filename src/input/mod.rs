@@ -6,7 +6,9 @@
 
 use crate::formats::mcap_bag::{Bag, read_bag};
 use crate::formats::session::Session;
-use crate::formats::{CLOUD_FILE_LIMIT, CloudFile, FileError, Format, read_bytes, read_cloud_bytes};
+use crate::formats::{
+    CLOUD_FILE_LIMIT, CloudFile, FileError, Format, read_bytes, read_cloud_bytes,
+};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{
@@ -37,12 +39,16 @@ pub fn read_cloud(path: &Path, frame: usize, topic: Option<&str>) -> Result<Clou
         CloudContents::Bag(bag) => {
             let frames = bag.frames.len();
             let topic = bag.cloud_topic;
-            bag.frames.into_iter().nth(frame).map(|f| f.cloud).ok_or_else(|| {
-                FileError::new(
-                    path,
-                    format!("topic {topic}: no frame {frame} (the bag has {frames})"),
-                )
-            })
+            bag.frames
+                .into_iter()
+                .nth(frame)
+                .map(|f| f.cloud)
+                .ok_or_else(|| {
+                    FileError::new(
+                        path,
+                        format!("topic {topic}: no frame {frame} (the bag has {frames})"),
+                    )
+                })
         }
     }
 }
@@ -106,7 +112,12 @@ impl Input {
         let cloud = self.frame_cloud(frame)?;
         let source = self.target_source(frame);
         check_targets(&self.targets_file(), cloud, &source)?;
-        Ok(FrameAnalysis::new(cloud.clone(), hsi_filter, source, params))
+        Ok(FrameAnalysis::new(
+            cloud.clone(),
+            hsi_filter,
+            source,
+            params,
+        ))
     }
 
     /// Frame `frame`'s cloud in the RoI frame.
@@ -215,10 +226,16 @@ pub fn occupancy_targets(session: &Session, params: &Params) -> Vec<(String, Pla
 }
 
 /// Opens a cloud or bag file, through a session's extrinsics when given.
-fn open_cloud(path: &Path, topic: Option<&str>, session: Option<&Session>) -> Result<Input, FileError> {
+fn open_cloud(
+    path: &Path,
+    topic: Option<&str>,
+    session: Option<&Session>,
+) -> Result<Input, FileError> {
     let roi_from_camera = session.and_then(|s| s.roi_from_camera);
     let into_roi = |cloud: Cloud| match &roi_from_camera {
-        Some(roi_from_camera) => crate::perception::extrinsics::transform_cloud(roi_from_camera, &cloud),
+        Some(roi_from_camera) => {
+            crate::perception::extrinsics::transform_cloud(roi_from_camera, &cloud)
+        }
         None => cloud,
     };
     let frames: Vec<InputFrame> = match read_cloud_file(path, topic)? {

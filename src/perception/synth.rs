@@ -244,6 +244,7 @@ pub fn scene(name: &str) -> Option<Scene> {
     };
     let mut objects = target_berry();
     let mut targets = vec![("1".to_owned(), target)];
+    let mut more_expected: Vec<(String, [&'static str; 3])> = Vec::new();
     let (expected, description): ([&'static str; 3], &'static str) = match name {
         "isolated-berry" => (
             ["none", "straight", "none"],
@@ -328,20 +329,19 @@ pub fn scene(name: &str) -> Option<Scene> {
                 BlockName::C_C,
             ));
             targets.push(("2".to_owned(), second));
+            // Each berry lies in the other's central layers (zig-zag rise); the first, lower
+            // berry's bottom also reaches into the second's layer 4 (single push from the
+            // right).
+            more_expected.push(("2".to_owned(), ["single", "zigzag", "drag"]));
             (
-                ["none", "straight", "none"],
+                ["none", "zigzag", "none"],
                 "two ripe berries side by side, a leaf above the second",
             )
         }
         _ => return None,
     };
     let mut expectations = vec![("1".to_owned(), expected)];
-    if name == "two-targets" {
-        // Each berry lies in the other's central layers (zig-zag rise); the first, lower
-        // berry's bottom also reaches into the second's layer 4 (single push from the right).
-        expectations[0].1 = ["none", "zigzag", "none"];
-        expectations.push(("2".to_owned(), ["single", "zigzag", "drag"]));
-    }
+    expectations.extend(more_expected);
     if name != "smeared-table" {
         objects.extend(table_and_tube(0.15));
     }

@@ -7,7 +7,7 @@
 pub mod png;
 
 use crate::formats::session::{Outcome, Session, StageOutcome};
-use crate::model::{BlockCounts, BlockName, Layer, ParamGroup, ParamKey, Params, TargetBox};
+use crate::model::{BlockCounts, BlockName, Layer, ParamKey, Params, TargetBox};
 use crate::planner::{self, Plan};
 use crate::roi::Roi;
 

@@ -154,10 +154,9 @@ mod tests {
 
     #[test]
     fn columns_in_any_order_quoted_cells_and_empty_cells() {
-        let requests = parse(
-            "note,target,whole\n\"a leaf, then \"\"the stem\"\"\",3,failure\n,4,\n",
-        )
-        .expect("valid");
+        let requests =
+            parse("note,target,whole\n\"a leaf, then \"\"the stem\"\"\",3,failure\n,4,\n")
+                .expect("valid");
         assert_eq!(requests.len(), 2);
         assert_eq!(requests[0].target, "3");
         assert_eq!(
@@ -173,10 +172,19 @@ mod tests {
     #[test]
     fn bad_files_name_the_row_and_column() {
         for (text, expected) in [
-            ("note,whole\nx,success\n", "row 1: the header has no `target` column"),
+            (
+                "note,whole\nx,success\n",
+                "row 1: the header has no `target` column",
+            ),
             ("target,colour\n1,red\n", "row 1: unknown column `colour`"),
-            ("target,whole\n1,maybe\n", "row 2, column whole: whole: `maybe` is not"),
-            ("target,whole\n1,success\n2,failure,extra\n", "row 3: 3 cells, but the header has 2"),
+            (
+                "target,whole\n1,maybe\n",
+                "row 2, column whole: whole: `maybe` is not",
+            ),
+            (
+                "target,whole\n1,success\n2,failure,extra\n",
+                "row 3: 3 cells, but the header has 2",
+            ),
             ("target,whole\n,success\n", "row 2, column target: empty"),
         ] {
             let error = parse(text).expect_err(text);

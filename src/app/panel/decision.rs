@@ -158,4 +158,3 @@ fn grid_ui(
     }
     hovered
 }
-

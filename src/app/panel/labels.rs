@@ -132,8 +132,7 @@ pub(super) fn outcome_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
                     left_field |= cause.lost_focus();
                     ui.end_row();
                     ui.label("note");
-                    let note =
-                        ui.add(egui::TextEdit::multiline(&mut editing.note).desired_rows(2));
+                    let note = ui.add(egui::TextEdit::multiline(&mut editing.note).desired_rows(2));
                     typed |= note.changed();
                     left_field |= note.lost_focus();
                     ui.end_row();
@@ -151,8 +150,8 @@ pub(super) fn outcome_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
                 } else {
                     "saved to session.toml as you edit"
                 })
-                    .small()
-                    .weak(),
+                .small()
+                .weak(),
             );
         });
     if changed || typed {
@@ -165,7 +164,6 @@ pub(super) fn outcome_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
         actions.push(Action::FlushOutcome);
     }
 }
-
 
 pub(super) fn report_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {
     if workbench.view.is_none() {

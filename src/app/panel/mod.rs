@@ -9,10 +9,8 @@ mod sessions;
 
 use super::action::Action;
 use super::workbench::Workbench;
-use crate::formats::session::{Outcome, StageOutcome};
-use crate::model::{BlockName, Layer, PARAM_SPECS, ParamGroup, ParamKind, ParamValue, Params, Row};
-use crate::perception::hsi::HsiFilter;
-use crate::planner::Stage;
+use crate::formats::session::StageOutcome;
+use crate::model::ParamGroup;
 use rerun::external::egui::{self, Color32, RichText};
 use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, channel};
@@ -186,4 +184,3 @@ pub(super) fn open_dialog(state: &mut PanelState, folder: bool) {
         state.dialog = Some(receiver);
     }
 }
-

@@ -94,7 +94,11 @@ pub(super) fn parameters_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &
                 ui.label(
                     RichText::new(format!(
                         "changed from the saved values: {}",
-                        changed.iter().map(|k| k.name()).collect::<Vec<_>>().join(", ")
+                        changed
+                            .iter()
+                            .map(|k| k.name())
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ))
                     .small()
                     .color(CHANGED),
@@ -199,4 +203,3 @@ pub(super) fn parameters_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &
         actions.push(Action::SetFilter(filter));
     }
 }
-

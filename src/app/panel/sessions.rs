@@ -172,4 +172,3 @@ pub(super) fn targets_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
         actions.push(Action::SetFrame(frame));
     }
 }
-

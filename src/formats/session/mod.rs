@@ -677,8 +677,13 @@ whole = "failure"
             "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[params]\nt_h = 4.5\n",
         )
         .expect("write");
-        let message = Session::load(&folder).expect_err("t_h is a count").to_string();
-        assert!(message.contains("params: t_h: `4.5` is not a whole number"), "{message}");
+        let message = Session::load(&folder)
+            .expect_err("t_h is a count")
+            .to_string();
+        assert!(
+            message.contains("params: t_h: `4.5` is not a whole number"),
+            "{message}"
+        );
     }
 
     /// Defect: a filter with low above high was saved and the session no longer opened.

@@ -135,9 +135,8 @@ impl Outcome {
     /// Sets a field from its text; a stage field takes `success|failure|unknown` only.
     pub fn set(&mut self, field: OutcomeField, text: &str) -> Result<(), String> {
         let stage = |text: &str| {
-            StageOutcome::parse(text).ok_or_else(|| {
-                format!("{field}: `{text}` is not success, failure or unknown")
-            })
+            StageOutcome::parse(text)
+                .ok_or_else(|| format!("{field}: `{text}` is not success, failure or unknown"))
         };
         match field {
             OutcomeField::Horizontal => self.horizontal = stage(text)?,
@@ -304,12 +303,15 @@ pub(super) fn parse_outcome(
             let Some(value) = table.get(field.key()) else {
                 continue;
             };
-            let stage = value.as_str().and_then(StageOutcome::parse).ok_or_else(|| {
-                error(
-                    file,
-                    format!("target {id}: {key} must be success, failure or unknown"),
-                )
-            })?;
+            let stage = value
+                .as_str()
+                .and_then(StageOutcome::parse)
+                .ok_or_else(|| {
+                    error(
+                        file,
+                        format!("target {id}: {key} must be success, failure or unknown"),
+                    )
+                })?;
             outcome.set(field, stage.as_str()).ok();
         } else {
             let text = string_of(table.get(field.key()), &key, file)?;
