@@ -1,4 +1,4 @@
-//! The real `pushdrag` binary: the paper's cases of DESIGN.md section 12 through
+//! The real `pushdrag` binary: the paper's cases of docs/method.md section 13 through
 //! `plan --occupancy`, the JSON contract, `params`, and every kind of bad input.
 
 mod common;

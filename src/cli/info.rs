@@ -1,4 +1,4 @@
-//! `pushdrag info`: what a point cloud file holds (DESIGN.md section 11).
+//! `pushdrag info`: what a point cloud file holds (docs/method.md section 11).
 
 use crate::formats::mcap_bag::Bag;
 use crate::formats::{FileError, Format};

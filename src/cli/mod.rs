@@ -136,7 +136,7 @@ pub struct InfoArgs {
     /// The PointCloud2 topic of an MCAP bag (default: its only one).
     #[arg(long)]
     pub topic: Option<String>,
-    /// Print JSON (DESIGN.md section 11) instead of a readable summary.
+    /// Print JSON (docs/method.md section 11) instead of a readable summary.
     #[arg(long)]
     pub json: bool,
 }

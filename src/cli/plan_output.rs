@@ -1,4 +1,4 @@
-//! The `plan` command's output: the JSON of DESIGN.md section 10 and a readable summary.
+//! The `plan` command's output: the JSON of docs/method.md section 10 and a readable summary.
 
 use crate::model::{BlockCounts, BlockName, Layer, Params, Row};
 use crate::perception::contacts::Contacts;
@@ -207,7 +207,7 @@ impl TargetReport<'_> {
         serde_json::Value::Object(object)
     }
 
-    /// The JSON of DESIGN.md section 10, pretty-printed, with a final newline.
+    /// The JSON of docs/method.md section 10, pretty-printed, with a final newline.
     pub fn to_json(&self) -> String {
         let mut text = serde_json::to_string_pretty(&self.json_value())
             .unwrap_or_else(|error| format!("{{\"error\": \"{error}\"}}"));

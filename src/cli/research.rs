@@ -44,7 +44,7 @@ pub struct ReportArgs {
     /// Group by the value of this tag (e.g. cultivar, setting).
     #[arg(long, value_name = "TAG")]
     pub by: Option<String>,
-    /// Print JSON (DESIGN.md section 11).
+    /// Print JSON (docs/method.md section 11).
     #[arg(long, conflicts_with = "csv")]
     pub json: bool,
     /// Print CSV: one line per group and stage.

@@ -1,4 +1,4 @@
-//! The three stages' rules (DESIGN.md sections 5-7), each returning its decision, reason and path.
+//! The three stages' rules (docs/method.md sections 5-7), each returning its decision, reason and path.
 
 use super::groups::{Group, Topology, largest_group};
 use super::trajectory::zigzag_path;

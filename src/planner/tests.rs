@@ -1,4 +1,4 @@
-//! Unit tests of every planner rule of DESIGN.md sections 4-8.
+//! Unit tests of every planner rule of docs/method.md sections 4-8.
 
 use super::*;
 use crate::model::{BlockName as B, Layer, TargetBox};

@@ -12,7 +12,7 @@
 //! - `targets/{id}/plan/stage{1,2,3}`: each stage's path (`LineStrips3D`, the paper's paths 1,
 //!   2, 3); `targets/{id}/plan/stage1/direction` and `.../stage3/direction`: `D` as an arrow;
 //! - `targets/{id}/gripper`: the gripper mesh, posed by a `Transform3D` on the `pick` timeline
-//!   (seconds, at least 30 samples a second and every waypoint); `targets/{id}/trail`: the path
+//!   (seconds, [`PICK_SAMPLES_PER_SECOND`] samples a second and every waypoint); `targets/{id}/trail`: the path
 //!   travelled so far;
 //! - `targets/{id}/decision`: a markdown document with the stages, reasons, counts grids,
 //!   waypoints and parameters;
