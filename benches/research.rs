@@ -3,9 +3,9 @@
 //! every session file (goals: 5 s and 10 s on one core; the tools are single-threaded).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use pushdrag::cli::research::{
-    ChartFiles, ReportArgs, SessionFolders, SweepArgs, report_command, sweep_command,
-};
+use pushdrag::model::{ParamKey, Params};
+use pushdrag::research::season::{find_sessions, read_season};
+use pushdrag::research::{success_table, sweep, sweep_values};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -68,29 +68,22 @@ fn research(c: &mut Criterion) {
     let mut group = c.benchmark_group("research over 10,000 sessions");
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(20));
+    // As `report` and `sweep` do: find the sessions, read every file, then tally.
+    let read = || {
+        let folders = find_sessions(std::slice::from_ref(&folder)).expect("the season");
+        read_season(&folders, None, &|| false, &|| {})
+            .expect("read")
+            .targets
+    };
     group.bench_function("report --by cultivar", |b| {
-        b.iter(|| {
-            report_command(&ReportArgs {
-                folders: SessionFolders {
-                    dirs: vec![folder.clone()],
-                },
-                by: Some("cultivar".to_owned()),
-                json: false,
-                csv: false,
-                charts: ChartFiles::default(),
-            })
-            .expect("a table")
-        });
+        b.iter(|| success_table(&read(), Some("cultivar")));
     });
     group.bench_function("sweep t_h=0..8", |b| {
         b.iter(|| {
-            sweep_command(&SweepArgs {
-                folders: SessionFolders {
-                    dirs: vec![folder.clone()],
-                },
-                param: "t_h=0..8".to_owned(),
-                csv: false,
-                charts: ChartFiles::default(),
+            let (key, values) = sweep_values("t_h=0..8").expect("a sweep");
+            assert_eq!(key, ParamKey::ThresholdH);
+            sweep(&read(), &values, |params: &mut Params, value| {
+                params.set_from_text(key, value).map_err(|e| e.to_string())
             })
             .expect("a sweep")
         });

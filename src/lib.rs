@@ -6,11 +6,10 @@
 //! <- [`planner`] (groups, the three stages, the timed trajectory) <- [`perception`] (HSI
 //! filter, detector, extrinsics) <- [`formats`] (files) <- [`research`] (success tables,
 //! what-if, sweeps) <- `record` (Rerun logging, feature `record`) <- `app` (the desktop window, feature
-//! `viewer`) and [`cli`] (commands). `roi` and `planner` do no I/O.
+//! `viewer`) and the command line, which is the binary's own. `roi` and `planner` do no I/O.
 
 #[cfg(feature = "record")]
 pub mod app;
-pub mod cli;
 pub mod formats;
 pub mod input;
 pub mod model;

@@ -1,10 +1,12 @@
 //! The `pushdrag` binary: parses the command line and dispatches to the desktop app
-//! ([`pushdrag::app`]) or a command ([`pushdrag::cli`]).
+//! ([`pushdrag::app`]) or a command ([`cli`], private to the binary).
+
+mod cli;
 
 use clap::Parser;
-use pushdrag::cli::Cli;
+use cli::Cli;
 #[cfg(feature = "viewer")]
-use pushdrag::cli::Command;
+use cli::Command;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -20,7 +22,7 @@ fn main() -> ExitCode {
                      see `pushdrag --help`"
                 .to_owned(),
         ),
-        Some(command) => pushdrag::cli::run(command).map_err(|e| e.to_string()),
+        Some(command) => cli::run(command).map_err(|e| e.to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -32,7 +34,7 @@ fn main() -> ExitCode {
 }
 
 #[cfg(feature = "viewer")]
-fn view(args: pushdrag::cli::ViewArgs) -> Result<(), String> {
+fn view(args: cli::ViewArgs) -> Result<(), String> {
     pushdrag::app::run(pushdrag::app::ViewOptions {
         path: args
             .path

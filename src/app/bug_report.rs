@@ -20,7 +20,7 @@ impl Workbench {
         let stamp: String = at.chars().filter(|c| *c != '-' && *c != ':').collect();
         let path = self
             .reports_folder
-            .join(format!("{}-{stamp}.rrd", sanitize(&view.title)));
+            .join(format!("{}-{stamp}.rrd", record::safe_name(&view.title)));
         match write_report_file(&path, view, &at) {
             Ok(()) => {
                 self.info(format!("wrote the bug report {}", path.display()));
@@ -33,18 +33,6 @@ impl Workbench {
             }
         }
     }
-}
-
-fn sanitize(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }
 
 fn write_report_file(path: &Path, view: &View, at: &str) -> Result<(), FileError> {

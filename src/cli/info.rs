@@ -1,8 +1,8 @@
 //! `pushdrag info`: what a point cloud file holds (docs/method.md section 11).
 
-use crate::formats::mcap_bag::Bag;
-use crate::formats::{FileError, Format};
-use crate::model::Cloud;
+use pushdrag::formats::mcap_bag::Bag;
+use pushdrag::formats::{FileError, Format};
+use pushdrag::model::Cloud;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
@@ -56,9 +56,9 @@ fn bounds_of(cloud: &Cloud) -> Option<Bounds> {
 }
 
 fn describe(path: &Path, topic: Option<&str>) -> Result<CloudInfo, FileError> {
-    let file = match crate::input::read_cloud_file(path, topic)? {
-        crate::input::CloudContents::Bag(bag) => return Ok(describe_bag(bag)),
-        crate::input::CloudContents::Cloud(file) => file,
+    let file = match pushdrag::input::read_cloud_file(path, topic)? {
+        pushdrag::input::CloudContents::Bag(bag) => return Ok(describe_bag(bag)),
+        pushdrag::input::CloudContents::Cloud(file) => file,
     };
     let (width, height) = file.cloud.dimensions();
     Ok(CloudInfo {

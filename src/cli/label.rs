@@ -1,9 +1,9 @@
 //! `pushdrag label`: outcome labels from a script or a CSV, saved safely beside other writers.
 
 use super::CliError;
-use crate::formats::session::{OutcomeField, OutcomePatch};
-use crate::store::labels::{LabelRequest, Labelled, label_session, parse_label_csv};
 use clap::Args;
+use pushdrag::formats::session::{OutcomeField, OutcomePatch};
+use pushdrag::store::labels::{LabelRequest, Labelled, label_session, parse_label_csv};
 use std::fmt::Write;
 use std::path::PathBuf;
 
@@ -49,15 +49,18 @@ pub struct LabelArgs {
 pub fn label_command(args: &LabelArgs) -> Result<String, CliError> {
     let requests = match (&args.target, &args.csv) {
         (_, Some(csv)) => {
-            let text = crate::formats::read_text(csv, 64 * 1024 * 1024)?;
+            let text = pushdrag::formats::read_text(csv, 64 * 1024 * 1024)?;
             parse_label_csv(csv, &text)?
         }
         (Some(target), None) => vec![request_from_flags(target, args)?],
         // clap requires one of the two.
         (None, None) => Vec::new(),
     };
-    let by = args.by.clone().unwrap_or_else(crate::store::current_user);
-    let at = crate::store::now_rfc3339();
+    let by = args
+        .by
+        .clone()
+        .unwrap_or_else(pushdrag::store::current_user);
+    let at = pushdrag::store::now_rfc3339();
     let (session, labelled) = label_session(&args.session, &requests, &by, &at)?;
     Ok(describe(&session.name, &labelled, &by, &at))
 }

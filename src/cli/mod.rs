@@ -10,11 +10,11 @@ mod record;
 pub mod research;
 mod synth;
 
-use crate::formats::FileError;
-use crate::formats::occupancy::read_occupancy;
-use crate::model::{BlockCounts, ParamError, Params, TargetBox};
-use crate::perception::pipeline::{PlannedTarget, add_contacts, plan_targets};
 use clap::{Args, Parser, Subcommand};
+use pushdrag::formats::FileError;
+use pushdrag::formats::occupancy::read_occupancy;
+use pushdrag::model::{BlockCounts, ParamError, Params, TargetBox};
+use pushdrag::perception::pipeline::{PlannedTarget, add_contacts, plan_targets};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -190,7 +190,7 @@ pub fn run(command: Command) -> Result<(), CliError> {
 pub fn effective_params(args: &ParamArgs) -> Result<Params, CliError> {
     let base = match &args.params {
         Some(path) => {
-            let text = crate::formats::read_text(path, 1024 * 1024)?;
+            let text = pushdrag::formats::read_text(path, 1024 * 1024)?;
             Params::from_toml_str(&text).map_err(|error| FileError::new(path, error.to_string()))?
         }
         None => Params::default(),
@@ -229,7 +229,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
                 .iter()
                 .map(|text| parse_target(text))
                 .collect::<Result<Vec<_>, _>>()?;
-            let cloud = crate::input::read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
+            let cloud = pushdrag::input::read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
             let mut planned = plan_targets(&targets, Some(&cloud.positions), None, &params);
             add_contacts(&mut planned, &cloud.positions, None, &params);
             planned
@@ -280,7 +280,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
 /// Plans a session: its cloud (frame and topic for a bag), in the RoI frame through its
 /// extrinsics, filtered by its HSI filter, then its targets (or those named by --target).
 fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError> {
-    let session = crate::formats::session::Session::load(session_path)?;
+    let session = pushdrag::formats::session::Session::load(session_path)?;
     let session_file = session.file();
     let params = session_params(&session, &args.params)?;
     let analysis = plan_session_targets(&session, &params)?;
@@ -317,12 +317,12 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
     Ok(text)
 }
 
-pub(crate) use crate::input::{analyse_session, occupancy_targets, plan_session_targets};
+use pushdrag::input::plan_session_targets;
 
 /// A session's parameters with the command line's: a `--params` file replaces them, `--set`
 /// applies on top of either.
 pub(crate) fn session_params(
-    session: &crate::formats::session::Session,
+    session: &pushdrag::formats::session::Session,
     args: &ParamArgs,
 ) -> Result<Params, CliError> {
     if args.params.is_some() {

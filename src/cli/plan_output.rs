@@ -1,10 +1,10 @@
 //! The `plan` command's output: the JSON of docs/method.md section 10 and a readable summary.
 
-use crate::model::{BlockCounts, BlockName, Layer, Params, Row};
-use crate::perception::contacts::Contacts;
-use crate::planner::{Group, Plan};
-use crate::roi::Roi;
 use nalgebra::{Point3, Vector2};
+use pushdrag::model::{BlockCounts, BlockName, Layer, Params, Row};
+use pushdrag::perception::contacts::Contacts;
+use pushdrag::planner::{Group, Plan};
+use pushdrag::roi::Roi;
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -219,7 +219,7 @@ impl TargetReport<'_> {
     pub fn to_text(&self) -> String {
         let mut text = String::new();
         let target = &self.roi.target;
-        let mm = crate::model::millimetres;
+        let mm = pushdrag::model::millimetres;
         let _ = writeln!(
             text,
             "target: centre ({:.1}, {:.1}, {:.1}) mm, size {:.1} x {:.1} x {:.1} mm",

@@ -1,17 +1,18 @@
 //! `pushdrag record`: a complete Rerun recording of an analysis, written to an `.rrd` file.
 
-use super::{CliError, ParamArgs, analyse_session, effective_params, parse_target, session_params};
-use crate::formats::FileError;
-use crate::formats::occupancy::read_occupancy;
-use crate::formats::session::{Session, SessionTarget};
-use crate::input::CloudContents;
-use crate::model::{BlockCounts, Cloud, Params, TargetBox};
-use crate::perception::hsi::{FilterResult, HsiFilter};
-use crate::perception::pipeline::{add_contacts, plan_targets};
-use crate::record::{
+use super::{CliError, ParamArgs, effective_params, parse_target, session_params};
+use clap::Args;
+use pushdrag::formats::FileError;
+use pushdrag::formats::occupancy::read_occupancy;
+use pushdrag::formats::session::{Session, SessionTarget};
+use pushdrag::input::CloudContents;
+use pushdrag::input::{analyse_session, occupancy_targets};
+use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
+use pushdrag::perception::hsi::{FilterResult, HsiFilter};
+use pushdrag::perception::pipeline::{add_contacts, plan_targets};
+use pushdrag::record::{
     FrameRecord, RecordContext, TargetRecord, log_frame, outcome_markdown, send_blueprint,
 };
-use clap::Args;
 use std::path::PathBuf;
 
 #[derive(Debug, Args)]
@@ -82,7 +83,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
     let Some(path) = &args.cloud else {
         return Ok(Vec::new());
     };
-    let cloud = match crate::input::read_cloud_file(path, args.topic.as_deref())? {
+    let cloud = match pushdrag::input::read_cloud_file(path, args.topic.as_deref())? {
         CloudContents::Bag(bag) => {
             return Ok(bag
                 .frames
@@ -131,8 +132,8 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let mut outcomes: Vec<(String, String)> = Vec::new();
     if let Some(session) = session.as_ref().filter(|s| s.cloud.is_none()) {
         // Kept without a cloud: the blocks as labelled, no points.
-        let planned = super::occupancy_targets(session, &params);
-        let kept: Vec<&(String, crate::perception::pipeline::PlannedTarget)> = planned
+        let planned = occupancy_targets(session, &params);
+        let kept: Vec<&(String, pushdrag::perception::pipeline::PlannedTarget)> = planned
             .iter()
             .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
             .collect();
@@ -156,7 +157,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             return Err(FileError::new(&session.file(), format!("no target `{missing}`")).into());
         }
         // The analysed targets: the session's, or the detector's when it lists none.
-        let chosen: Vec<&(String, crate::perception::pipeline::PlannedTarget)> = analysis
+        let chosen: Vec<&(String, pushdrag::perception::pipeline::PlannedTarget)> = analysis
             .targets
             .iter()
             .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
@@ -185,7 +186,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             .unwrap_or_default(),
     };
     let output = &args.output;
-    let temporary = crate::formats::atomic::temporary_beside(output);
+    let temporary = pushdrag::formats::atomic::temporary_beside(output);
     let failed = |error: String| FileError::new(output, error);
     let rec = rerun::RecordingStreamBuilder::new("pushdrag")
         .save(&temporary)
@@ -201,7 +202,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         outcomes: &outcomes,
     };
     let multi_frame = frames.len() > 1;
-    let result = (|| -> Result<(), crate::record::RecordError> {
+    let result = (|| -> Result<(), pushdrag::record::RecordError> {
         send_blueprint(&rec, first_target.as_ref().map(|(id, c)| (id.as_str(), *c)))?;
         for (index, frame) in frames.iter().enumerate() {
             let boxes: Vec<TargetBox> = frame.targets.iter().map(|(_, t)| *t).collect();
@@ -250,7 +251,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         std::fs::remove_file(&temporary).ok();
         return Err(failed(format!("cannot finish the recording: {error}")).into());
     }
-    crate::formats::atomic::commit(&temporary, output)?;
+    pushdrag::formats::atomic::commit(&temporary, output)?;
     let size = std::fs::metadata(output).map(|m| m.len()).unwrap_or(0);
     Ok(format!(
         "wrote {} ({:.2} MB, {} frame{})\n",
@@ -264,7 +265,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
 /// The outcome labels of the chosen targets, as markdown for their decision documents.
 fn session_outcomes(
     session: &Session,
-    chosen: &[&(String, crate::perception::pipeline::PlannedTarget)],
+    chosen: &[&(String, pushdrag::perception::pipeline::PlannedTarget)],
 ) -> Vec<(String, String)> {
     chosen
         .iter()

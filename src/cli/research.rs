@@ -2,15 +2,15 @@
 //! sweeps over folders of sessions (searched recursively), with a progress bar on a terminal
 //! and a clean stop on Ctrl-C (the partial result is marked as such).
 
-use super::{CliError, analyse_session};
-use crate::formats::FileError;
-use crate::formats::session::{SESSION_FILE, Session, StageOutcome};
-use crate::model::{BlockCounts, ParamKey, Params};
-use crate::perception::pipeline::PlannedTarget;
-use crate::research::{
+use super::CliError;
+use clap::Args;
+use pushdrag::formats::FileError;
+use pushdrag::formats::session::StageOutcome;
+use pushdrag::model::{ParamKey, Params};
+use pushdrag::research::season::{find_sessions, read_season};
+use pushdrag::research::{
     self, Change, GroupRow, STAGES, STRATEGIES, StudyTarget, SweepRow, Tally, stage_outcome,
 };
-use clap::Args;
 use std::fmt::Write;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -78,34 +78,6 @@ pub struct SweepArgs {
     pub csv: bool,
     #[command(flatten)]
     pub charts: ChartFiles,
-}
-
-/// Every `session.toml` under the folders, sorted (hidden folders skipped).
-pub fn find_sessions(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, CliError> {
-    let mut found = Vec::new();
-    for dir in dirs {
-        if !dir.is_dir() {
-            return Err(FileError::new(dir, "not a folder").into());
-        }
-        let mut stack = vec![dir.clone()];
-        while let Some(folder) = stack.pop() {
-            if folder.join(SESSION_FILE).is_file() {
-                found.push(folder.clone());
-            }
-            let listing = std::fs::read_dir(&folder)
-                .map_err(|e| FileError::new(&folder, format!("cannot list the folder: {e}")))?;
-            for entry in listing.filter_map(Result::ok) {
-                let path = entry.path();
-                let hidden = entry.file_name().to_string_lossy().starts_with('.');
-                if !hidden && entry.file_type().is_ok_and(|t| t.is_dir()) {
-                    stack.push(path);
-                }
-            }
-        }
-    }
-    found.sort();
-    found.dedup();
-    Ok(found)
 }
 
 /// A long run's progress: a bar on a terminal, nothing otherwise; and whether Ctrl-C asked
@@ -180,57 +152,13 @@ fn load_targets_recounted(
         .into());
     }
     let progress = Progress::new(folders.len(), what);
-    load_folders(&folders, &progress, recount)
-}
-
-fn load_folders(
-    folders: &[PathBuf],
-    progress: &Progress,
-    recount: Option<&dyn Fn(&mut Params)>,
-) -> Result<(Vec<StudyTarget>, Vec<Change>, Partial), CliError> {
-    let mut targets = Vec::new();
-    let mut changes = Vec::new();
-    let mut read = 0;
-    for folder in folders {
-        if progress.stopped() {
-            break;
-        }
-        let session = Session::load(folder)?;
-        let mut analysis = match session.cloud {
-            Some(_) => Some(analyse_session(&session, &session.params)?),
-            None => None,
-        };
-        let counted = |_: &Session| -> Result<Vec<(String, BlockCounts)>, String> {
-            Ok(analysis
-                .iter()
-                .flat_map(|a| &a.targets)
-                .map(|(id, planned)| (id.clone(), planned.counts))
-                .collect())
-        };
-        let study = research::study_targets(&session, counted).map_err(CliError::Text)?;
-        targets.extend(study);
-        if let Some(apply) = recount {
-            let mut params = session.params.clone();
-            apply(&mut params);
-            let (old, new) = match &mut analysis {
-                Some(analysis) => {
-                    let old = analysis.targets.clone();
-                    analysis.recount(&params);
-                    (old, analysis.targets.clone())
-                }
-                None => (
-                    super::occupancy_targets(&session, &session.params),
-                    super::occupancy_targets(&session, &params),
-                ),
-            };
-            changes.extend(session_changes(&session, &old, &new));
-        }
-        read += 1;
-        progress.tick();
-    }
+    let season = read_season(&folders, recount, &|| progress.stopped(), &|| {
+        progress.tick()
+    });
     progress.finish();
-    let partial = (read < folders.len()).then_some((read, folders.len()));
-    Ok((targets, changes, partial))
+    let season = season?;
+    let partial = (season.read < season.total).then_some((season.read, season.total));
+    Ok((season.targets, season.changes, partial))
 }
 
 fn partial_note(partial: Partial) -> String {
@@ -275,10 +203,10 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
     let rows = research::success_table(&targets, args.by.as_deref());
     #[cfg(feature = "record")]
     if let Some(path) = &args.charts.rrd {
-        crate::record::charts::write_report_chart(path, &rows)?;
+        pushdrag::record::charts::write_report_chart(path, &rows)?;
     }
     if let Some(path) = &args.charts.png {
-        crate::research::png::write_report_png(path, &rows)?;
+        pushdrag::research::png::write_report_png(path, &rows)?;
     }
     if args.json {
         let groups: Vec<serde_json::Value> = rows
@@ -415,7 +343,7 @@ pub fn whatif_command(args: &WhatIfArgs) -> Result<String, CliError> {
         assignment
             .split_once('=')
             .and_then(|(key, _)| ParamKey::from_name(key.trim()))
-            .is_some_and(|key| key.spec().group == crate::model::ParamGroup::Geometry)
+            .is_some_and(|key| key.spec().group == pushdrag::model::ParamGroup::Geometry)
     });
     let (targets, recounted, partial) = load_targets_recounted(
         &args.folders.dirs,
@@ -556,32 +484,6 @@ fn change_description(targets: &[StudyTarget], overrides: &[String]) -> String {
         .join(", ")
 }
 
-/// The targets of one session whose strategies differ between two plans of it.
-fn session_changes(
-    session: &Session,
-    old: &[(String, PlannedTarget)],
-    new: &[(String, PlannedTarget)],
-) -> Vec<Change> {
-    let mut changes = Vec::new();
-    for ((id, old), (_, new)) in old.iter().zip(new) {
-        let old = research::strategies(&old.plan);
-        let new = research::strategies(&new.plan);
-        if old != new {
-            changes.push(Change {
-                session: session.name.clone(),
-                id: id.clone(),
-                stages: [(old[0], new[0]), (old[1], new[1]), (old[2], new[2])],
-                outcome: session
-                    .targets
-                    .iter()
-                    .find(|t| &t.id == id)
-                    .and_then(|t| t.outcome.clone()),
-            });
-        }
-    }
-    changes
-}
-
 /// `pushdrag sweep`.
 pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
     let (key, values) = research::sweep_values(&args.param)
@@ -596,7 +498,7 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
     }
     let (targets, partial) = load_targets(&args.folders.dirs, "sweep")?;
     if targets.iter().any(|t| t.from_cloud)
-        && key.spec().group == crate::model::ParamGroup::Geometry
+        && key.spec().group == pushdrag::model::ParamGroup::Geometry
     {
         return Err(CliError::Text(format!(
             "--param {key}: a geometry sweep needs recounting every cloud; sweep it on \
@@ -609,10 +511,10 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
     .map_err(CliError::Text)?;
     #[cfg(feature = "record")]
     if let Some(path) = &args.charts.rrd {
-        crate::record::charts::write_sweep_chart(path, key.name(), &rows)?;
+        pushdrag::record::charts::write_sweep_chart(path, key.name(), &rows)?;
     }
     if let Some(path) = &args.charts.png {
-        crate::research::png::write_sweep_png(path, key.name(), &rows)?;
+        pushdrag::research::png::write_sweep_png(path, key.name(), &rows)?;
     }
     if args.csv {
         let mut text = format!("{key},stage,strategy,targets\n");
@@ -692,11 +594,8 @@ mod tests {
     fn a_stopped_run_is_marked_partial() {
         let sessions = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
         let folders = find_sessions(&[sessions]).expect("the shipped sessions");
-        let progress = Progress {
-            bar: None,
-            stop: Arc::new(AtomicBool::new(true)),
-        };
-        let (targets, _, partial) = load_folders(&folders, &progress, None).expect("stops cleanly");
+        let season = read_season(&folders, None, &|| true, &|| {}).expect("stops cleanly");
+        let (targets, partial) = (season.targets, Some((season.read, season.total)));
         assert!(targets.is_empty());
         assert_eq!(partial, Some((0, folders.len())));
         let rows = research::success_table(&targets, None);

@@ -1,11 +1,11 @@
 //! `pushdrag synth`: a synthetic session folder from a scenario and a seed.
 
 use super::CliError;
-use crate::formats::FileError;
-use crate::formats::atomic::write_atomically;
-use crate::formats::pcd::{PcdEncoding, write_pcd};
-use crate::perception::synth::{SCENARIOS, render, scene};
 use clap::Args;
+use pushdrag::formats::FileError;
+use pushdrag::formats::atomic::write_atomically;
+use pushdrag::formats::pcd::{PcdEncoding, write_pcd};
+use pushdrag::perception::synth::{SCENARIOS, render, scene};
 use std::fmt::Write;
 use std::path::PathBuf;
 
@@ -65,7 +65,7 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
         }
     };
     let labels: Vec<u8> = rendered.labels.iter().map(|&l| l as u8).collect();
-    let packed = crate::formats::lzf::compress(&labels);
+    let packed = pushdrag::formats::lzf::compress(&labels);
     let mut labels_file = LABELS_MAGIC.to_vec();
     labels_file.extend_from_slice(&(labels.len() as u32).to_le_bytes());
     labels_file.extend_from_slice(&(packed.len() as u32).to_le_bytes());
@@ -158,12 +158,12 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
 /// A ROS 2 bag of `frames` renderings (seeds `seed`, `seed + 1`, ...), 100 ms apart, each
 /// with a Detection3DArray of the scene's targets in the camera's optical frame.
 fn bag_of(
-    scene: &crate::perception::synth::Scene,
+    scene: &pushdrag::perception::synth::Scene,
     seed: u64,
     frames: u32,
     path: &std::path::Path,
 ) -> Result<Vec<u8>, CliError> {
-    use crate::formats::mcap_bag::{Detection, FrameToWrite, write_bag};
+    use pushdrag::formats::mcap_bag::{Detection, FrameToWrite, write_bag};
     let camera_from_roi = scene.roi_from_camera.inverse();
     let rotation = camera_from_roi.rotation.to_rotation_matrix();
     let detections: Vec<Detection> = scene
@@ -182,7 +182,7 @@ fn bag_of(
             }
         })
         .collect();
-    let clouds: Vec<crate::model::Cloud> = (0..frames)
+    let clouds: Vec<pushdrag::model::Cloud> = (0..frames)
         .map(|index| {
             let mut cloud = render(scene, seed + u64::from(index)).cloud_in_camera;
             cloud.timestamp_ns = Some(1_760_000_000_000_000_000 + u64::from(index) * 100_000_000);

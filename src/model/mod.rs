@@ -21,6 +21,11 @@ pub fn millimetres(metres: f64) -> f64 {
     (metres * 10_000.0).round() / 10.0 + 0.0
 }
 
+/// Millimetres with one decimal, as text without the unit (`12.5`).
+pub fn millimetres_text(metres: f64) -> String {
+    format!("{:.1}", millimetres(metres))
+}
+
 /// Column of a block in a layer's 3x3 grid, along x.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Column {
@@ -244,6 +249,18 @@ impl TargetBox {
     pub fn max(&self) -> Point3<f64> {
         self.center + self.size / 2.0
     }
+
+    /// Whether the box holds `point`, half-open like the blocks (a point on its max face
+    /// lies outside).
+    pub fn contains(&self, point: &Point3<f64>) -> bool {
+        within_half_open(&self.min(), &self.max(), point)
+    }
+}
+
+/// Half-open containment `[min, max)` on each axis: the one box test of counting, recording
+/// and contacts, so a point belongs to at most one of two boxes that touch.
+pub fn within_half_open(min: &Point3<f64>, max: &Point3<f64>, point: &Point3<f64>) -> bool {
+    (0..3).all(|axis| point[axis] >= min[axis] && point[axis] < max[axis])
 }
 
 /// Points counted in each of the 36 blocks, `[layer.index()][block.index()]`.

@@ -111,8 +111,11 @@ fn sweep(tip: Point3<f64>, step: Vector3<f64>, length: f64, radius: f64) -> Swee
 }
 
 fn inside_box(target: &TargetBox, p: &parry3d::math::Point<f32>) -> bool {
-    let (low, high) = (target.min(), target.max());
-    (0..3).all(|a| f64::from(p[a]) >= low[a] && f64::from(p[a]) < high[a])
+    target.contains(&nalgebra::Point3::new(
+        f64::from(p.x),
+        f64::from(p.y),
+        f64::from(p.z),
+    ))
 }
 
 /// The points near a target's gripper paths, kept between re-plans: a re-plan whose sweeps

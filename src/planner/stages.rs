@@ -271,7 +271,7 @@ fn listed_blocks(counts: &BlockCounts, layers: &[Layer], min_points: u32) -> Str
 
 /// Millimetres with one decimal.
 pub(crate) fn mm(metres: f64) -> String {
-    format!("{:.1} mm", millimetres(metres))
+    format!("{} mm", crate::model::millimetres_text(metres))
 }
 
 /// `(+50.0, -0.0) mm` style, without negative zeros.

@@ -30,25 +30,12 @@ fn write(
     write_atomically(path, &bytes)
 }
 
-/// Entity paths of a group: its tag with the characters an entity path reserves replaced.
-fn group_path(tag: &str) -> String {
-    tag.chars()
-        .map(|c| {
-            if c.is_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
 /// `report/{group}/rate`, `.../ci95_low`, `.../ci95_high` (bar charts over the four stages,
 /// in percent) and `report/{group}/table` (the counts as markdown).
 pub fn write_report_chart(path: &Path, rows: &[GroupRow]) -> Result<(), FileError> {
     write(path, |rec| {
         for row in rows {
-            let base = format!("report/{}", group_path(&row.tag));
+            let base = format!("report/{}", crate::record::safe_name(&row.tag));
             let measure = |f: &dyn Fn(&crate::research::Tally) -> Option<f64>| -> Vec<f64> {
                 row.stages
                     .iter()

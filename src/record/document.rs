@@ -2,13 +2,11 @@
 
 use super::{RecordContext, TargetRecord};
 use crate::formats::session::Outcome;
-use crate::model::{BlockName, Cloud, Layer, PARAM_SPECS, ParamKind, Row, millimetres};
+use crate::model::{BlockName, Cloud, Layer, PARAM_SPECS, ParamKind, Row};
 use crate::perception::hsi::{FilterResult, HsiFilter};
 use std::fmt::Write;
 
-fn mm(metres: f64) -> String {
-    format!("{:.1}", millimetres(metres))
-}
+use crate::model::millimetres_text as mm;
 
 /// What the decision documents say of a cloud, counted once per frame (not per target or
 /// per re-plan: a pass over 407,040 points is most of a re-plan's time).

@@ -209,8 +209,8 @@ pub fn log_obstacles(
                 .zip(&occupied_blocks)
                 .any(|(target, blocks)| {
                     let (low, high) = target.roi.bounds();
-                    (0..3).all(|a| q[a] >= low[a] && q[a] < high[a])
-                        && !inside_target(target.roi, &q)
+                    crate::model::within_half_open(&low, &high, &q)
+                        && !target.roi.target.contains(&q)
                         && blocks.iter().any(|block| block.contains(&q))
                 })
         })
@@ -225,9 +225,18 @@ pub fn log_obstacles(
     Ok(())
 }
 
-fn inside_target(roi: &Roi, q: &nalgebra::Point3<f64>) -> bool {
-    let (low, high) = (roi.target.min(), roi.target.max());
-    (0..3).all(|a| q[a] >= low[a] && q[a] < high[a])
+/// A name as an entity path part or a file name: letters, digits, `-` and `_` kept, every
+/// other character (which paths reserve) replaced by `_`.
+pub fn safe_name(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }
 
 /// The entity path of a block.

@@ -5,6 +5,7 @@
 //! Rerun recordings.
 
 pub mod png;
+pub mod season;
 
 use crate::formats::session::{Outcome, Session, StageOutcome};
 use crate::model::{BlockCounts, BlockName, Layer, ParamKey, Params, TargetBox};

@@ -31,7 +31,7 @@ impl Block {
 
     /// Half-open containment, the rule the counters use.
     pub fn contains(&self, point: &Point3<f64>) -> bool {
-        (0..3).all(|axis| point[axis] >= self.min[axis] && point[axis] < self.max[axis])
+        crate::model::within_half_open(&self.min, &self.max, point)
     }
 }
 

@@ -336,19 +336,7 @@ impl Session {
                 crate::model::ParamValue::Count(count) => toml_edit::Value::from(i64::from(count)),
                 crate::model::ParamValue::Positive(real) => toml_edit::Value::from(real),
             };
-            match table
-                .get_mut(spec.name())
-                .and_then(toml_edit::Item::as_value_mut)
-            {
-                Some(existing) => {
-                    let decor = existing.decor().clone();
-                    *existing = new_value;
-                    *existing.decor_mut() = decor;
-                }
-                None => {
-                    table.insert(spec.name(), toml_edit::Item::Value(new_value));
-                }
-            }
+            set_keeping_decor(table, spec.name(), new_value);
         }
         self.params = params.clone();
         Ok(())
@@ -403,6 +391,24 @@ fn param_value_of(value: &toml_edit::Value, key: ParamKey) -> Option<ParamValue>
             Some(ParamValue::Positive(*real.value()))
         }
         _ => None,
+    }
+}
+
+/// Sets `key` in a table, keeping the comments around a value that is already there.
+pub(super) fn set_keeping_decor(
+    table: &mut dyn toml_edit::TableLike,
+    key: &str,
+    value: toml_edit::Value,
+) {
+    match table.get_mut(key).and_then(toml_edit::Item::as_value_mut) {
+        Some(existing) => {
+            let decor = existing.decor().clone();
+            *existing = value;
+            *existing.decor_mut() = decor;
+        }
+        None => {
+            table.insert(key, toml_edit::Item::Value(value));
+        }
     }
 }
 

@@ -2,7 +2,7 @@
 //! who labelled it and when. Edits are field by field ([`OutcomePatch`]), so two writers that
 //! label different fields (or targets) never undo each other.
 
-use super::{FileError, Session, error, string_of};
+use super::{FileError, Session, error, set_keeping_decor, string_of};
 use std::fmt;
 use std::path::Path;
 
@@ -266,21 +266,8 @@ impl Session {
             )
         })?;
         for (field, _) in &patch.fields {
-            let value = outcome.get(*field);
-            // Keep the decoration (comments) of values that are already there.
-            match outcome_table
-                .get_mut(field.key())
-                .and_then(toml_edit::Item::as_value_mut)
-            {
-                Some(existing) => {
-                    let decor = existing.decor().clone();
-                    *existing = toml_edit::Value::from(value);
-                    *existing.decor_mut() = decor;
-                }
-                None => {
-                    outcome_table.insert(field.key(), toml_edit::value(value));
-                }
-            }
+            let value = toml_edit::Value::from(outcome.get(*field));
+            set_keeping_decor(outcome_table, field.key(), value);
         }
         self.targets[index].outcome = Some(outcome);
         Ok(changes)

@@ -1,0 +1,133 @@
+//! A season of sessions: every session folder under some folders, and their labelled targets
+//! read in one pass (with a recount under changed geometry when asked), stoppable between
+//! sessions. `report`, `whatif`, `sweep` and their benchmarks all read seasons this way.
+
+use super::{Change, StudyTarget, strategies, study_targets};
+use crate::formats::FileError;
+use crate::formats::session::{SESSION_FILE, Session};
+use crate::input::{analyse_session, occupancy_targets};
+use crate::model::{BlockCounts, Params};
+use crate::perception::pipeline::PlannedTarget;
+use std::path::PathBuf;
+
+/// Every `session.toml` under the folders, sorted (hidden folders skipped).
+pub fn find_sessions(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, FileError> {
+    let mut found = Vec::new();
+    for dir in dirs {
+        if !dir.is_dir() {
+            return Err(FileError::new(dir, "not a folder"));
+        }
+        let mut stack = vec![dir.clone()];
+        while let Some(folder) = stack.pop() {
+            if folder.join(SESSION_FILE).is_file() {
+                found.push(folder.clone());
+            }
+            let listing = std::fs::read_dir(&folder)
+                .map_err(|e| FileError::new(&folder, format!("cannot list the folder: {e}")))?;
+            for entry in listing.filter_map(Result::ok) {
+                let path = entry.path();
+                let hidden = entry.file_name().to_string_lossy().starts_with('.');
+                if !hidden && entry.file_type().is_ok_and(|t| t.is_dir()) {
+                    stack.push(path);
+                }
+            }
+        }
+    }
+    found.sort();
+    found.dedup();
+    Ok(found)
+}
+
+/// What a pass over a season read.
+pub struct Season {
+    pub targets: Vec<StudyTarget>,
+    /// With a recount: the targets whose decisions the changed parameters alter.
+    pub changes: Vec<Change>,
+    /// Sessions read, of those found (fewer when stopped).
+    pub read: usize,
+    pub total: usize,
+}
+
+/// Reads the sessions in `folders`: their study targets (a cloud session counted once) and,
+/// with `recount`, the changes its parameters so altered make (each cloud recounted, not read
+/// again). `stop` is asked before each session; `tick` is told after each.
+pub fn read_season(
+    folders: &[PathBuf],
+    recount: Option<&dyn Fn(&mut Params)>,
+    stop: &dyn Fn() -> bool,
+    tick: &dyn Fn(),
+) -> Result<Season, FileError> {
+    let mut targets = Vec::new();
+    let mut changes = Vec::new();
+    let mut read = 0;
+    for folder in folders {
+        if stop() {
+            break;
+        }
+        let session = Session::load(folder)?;
+        let mut analysis = match session.cloud {
+            Some(_) => Some(analyse_session(&session, &session.params)?),
+            None => None,
+        };
+        let counted = |_: &Session| -> Result<Vec<(String, BlockCounts)>, String> {
+            Ok(analysis
+                .iter()
+                .flat_map(|a| &a.targets)
+                .map(|(id, planned)| (id.clone(), planned.counts))
+                .collect())
+        };
+        let study =
+            study_targets(&session, counted).map_err(|message| FileError::new(folder, message))?;
+        targets.extend(study);
+        if let Some(apply) = recount {
+            let mut params = session.params.clone();
+            apply(&mut params);
+            let (old, new) = match &mut analysis {
+                Some(analysis) => {
+                    let old = analysis.targets.clone();
+                    analysis.recount(&params);
+                    (old, analysis.targets.clone())
+                }
+                None => (
+                    occupancy_targets(&session, &session.params),
+                    occupancy_targets(&session, &params),
+                ),
+            };
+            changes.extend(session_changes(&session, &old, &new));
+        }
+        read += 1;
+        tick();
+    }
+    Ok(Season {
+        targets,
+        changes,
+        read,
+        total: folders.len(),
+    })
+}
+
+/// The targets of one session whose strategies differ between two plans of it.
+fn session_changes(
+    session: &Session,
+    old: &[(String, PlannedTarget)],
+    new: &[(String, PlannedTarget)],
+) -> Vec<Change> {
+    let mut changes = Vec::new();
+    for ((id, old), (_, new)) in old.iter().zip(new) {
+        let old = strategies(&old.plan);
+        let new = strategies(&new.plan);
+        if old != new {
+            changes.push(Change {
+                session: session.name.clone(),
+                id: id.clone(),
+                stages: [(old[0], new[0]), (old[1], new[1]), (old[2], new[2])],
+                outcome: session
+                    .targets
+                    .iter()
+                    .find(|t| &t.id == id)
+                    .and_then(|t| t.outcome.clone()),
+            });
+        }
+    }
+    changes
+}
