@@ -1,0 +1,226 @@
+//! Loading, checking, editing and saving sessions.
+
+use super::*;
+use crate::formats::atomic::write_atomically_with;
+
+const SESSION: &str = r#"# A hand-written session.
+name = "demo"
+description = "two berries"
+owner = "kept though unknown"   # an unknown key with a comment
+
+[tags]
+cultivar = "Murano"
+setting = "separation"
+
+[cloud]
+path = "cloud.pcd"
+
+[params]
+t_h = 5
+a_h = 0.025
+
+[[targets]]
+id = "1"
+center = [0.0, 0.0, 0.0]
+size = [0.03, 0.03, 0.04]
+source = "manual"
+
+[[targets]]
+id = "2"
+center = [0.1, 0.0, 0.0]
+size = [0.03, 0.03, 0.04]
+
+[targets.outcome]
+horizontal = "success" # labelled by hand
+whole = "failure"
+"#;
+
+fn folder(name: &str) -> PathBuf {
+    let folder =
+        std::env::temp_dir().join(format!("pushdrag-session-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).expect("folder");
+    std::fs::write(folder.join("cloud.pcd"), b"placeholder").expect("cloud");
+    folder
+}
+
+#[test]
+fn parameters_and_filter_are_saved_and_read_back() {
+    let folder = folder("params");
+    std::fs::write(
+        folder.join(SESSION_FILE),
+        SESSION.replace("t_h = 5", "t_h = 5 # tuned in the field"),
+    )
+    .expect("write");
+    let mut session = Session::load(&folder).expect("loads");
+    let mut params = session.params.clone();
+    params.t_h = 6;
+    params.a_h = Params::default().a_h;
+    params.n_vp = 7;
+    session.set_params(&params).expect("valid");
+    let mut filter = HsiFilter::default();
+    filter.rules[0].intensity = Some([0.5, 1.0]);
+    session.set_hsi_filter(&filter).expect("writes");
+    session.save().expect("saves");
+    let text = std::fs::read_to_string(folder.join(SESSION_FILE)).expect("read");
+    assert!(text.contains("t_h = 6 # tuned in the field"), "{text}");
+    assert!(
+        !text.contains("a_h"),
+        "a key back at its default goes: {text}"
+    );
+    let reloaded = Session::load(&folder).expect("reloads");
+    assert_eq!(reloaded.params, params);
+    assert_eq!(reloaded.hsi_filter, filter);
+    assert_eq!(reloaded.targets[1].outcome, session.targets[1].outcome);
+    params.t_h = 9;
+    assert!(session.set_params(&params).is_err(), "t_h 9 is refused");
+}
+
+#[test]
+fn loads_checks_and_round_trips_with_comments() {
+    let folder = folder("round-trip");
+    std::fs::write(folder.join(SESSION_FILE), SESSION).expect("write");
+    let mut session = Session::load(&folder).expect("loads");
+    assert_eq!(session.name, "demo");
+    assert_eq!((session.params.t_h, session.params.a_h), (5, 0.025));
+    assert_eq!(session.targets.len(), 2);
+    assert_eq!(
+        session.tags[0],
+        ("cultivar".to_owned(), "Murano".to_owned())
+    );
+    let outcome = session.targets[1].outcome.clone().expect("an outcome");
+    assert_eq!(
+        (outcome.horizontal, outcome.whole),
+        (StageOutcome::Success, StageOutcome::Failure)
+    );
+    assert_eq!(
+        session.to_toml_string(),
+        SESSION,
+        "untouched, it saves byte for byte"
+    );
+    let edited = Outcome {
+        horizontal: StageOutcome::Failure,
+        drag: StageOutcome::Success,
+        cause: "stem between fingers".to_owned(),
+        cause_tag: "stem".to_owned(),
+        ..outcome
+    };
+    session.set_outcome("2", &edited).expect("sets");
+    session.save().expect("saves");
+    let text = std::fs::read_to_string(folder.join(SESSION_FILE)).expect("read");
+    assert!(text.contains("owner = \"kept though unknown\"   # an unknown key with a comment"));
+    assert!(text.contains("# A hand-written session."));
+    assert!(
+        text.contains("horizontal = \"failure\" # labelled by hand"),
+        "{text}"
+    );
+    let again = Session::load(&folder).expect("reloads");
+    assert_eq!(again.targets[1].outcome.as_ref(), Some(&edited));
+}
+
+#[test]
+fn a_failed_save_leaves_the_old_file() {
+    let folder = folder("failed-save");
+    let file = folder.join(SESSION_FILE);
+    std::fs::write(&file, SESSION).expect("write");
+    let result = write_atomically_with(&file, b"new content", |handle, bytes| {
+        use std::io::Write;
+        handle.write_all(&bytes[..3])?;
+        Err(std::io::Error::other("disk full"))
+    });
+    assert!(result.expect_err("fails").to_string().contains("disk full"));
+    assert_eq!(std::fs::read_to_string(&file).expect("read"), SESSION);
+    let leftovers = std::fs::read_dir(&folder).expect("list").count();
+    assert_eq!(leftovers, 2, "no temporary file left behind");
+}
+
+#[test]
+fn bad_sessions_name_the_file_and_the_key() {
+    let folder = folder("bad");
+    let file = folder.join(SESSION_FILE);
+    for (text, expected) in [
+        ("name = \"x\"\n[cloud\n", "line 2"),
+        ("name = \"x\"\n", "[cloud]"),
+        (
+            "name = \"x\"\n[cloud]\npath = \"gone.pcd\"\n",
+            "does not exist",
+        ),
+        (
+            "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[params]\nbogus = 1\n",
+            "params: unknown parameter `bogus`",
+        ),
+        (
+            "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[params]\nt_h = 9\n",
+            "t_h = 9 is out of range",
+        ),
+        (
+            "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[[targets]]\nid = \"1\"\ncenter = [0, 0]\nsize = [1, 1, 1]\n",
+            "`targets[0].center` has 2 numbers",
+        ),
+        (
+            "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[[targets]]\nid = \"1\"\ncenter = [0, 0, 0]\nsize = [1, 1, 1]\n[targets.outcome]\ndrag = \"meh\"\n",
+            "outcome.drag must be",
+        ),
+    ] {
+        std::fs::write(&file, text).expect("write");
+        let message = Session::load(&folder).expect_err(text).to_string();
+        assert!(message.contains("session.toml"), "{message}");
+        assert!(message.contains(expected), "{text}: {message}");
+        assert!(!message.contains('\n'), "{message}");
+    }
+}
+
+/// Defect: values were parsed from their source text, so TOML's own spellings failed.
+#[test]
+fn parameter_values_are_read_as_toml_values_whatever_their_spelling() {
+    let folder = folder("spellings");
+    std::fs::write(
+        folder.join(SESSION_FILE),
+        "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[params]\nmin_points = 1_000\nr = 5e-2\n\
+         a_h = 0.0_25 # a comment\nspeed = 1\n",
+    )
+    .expect("write");
+    let session = Session::load(&folder).expect("valid TOML values");
+    assert_eq!(session.params.min_points, 1000);
+    assert_eq!(session.params.r, 0.05);
+    assert_eq!(session.params.a_h, 0.025);
+    assert_eq!(session.params.speed, 1.0);
+    std::fs::write(
+        folder.join(SESSION_FILE),
+        "name = \"x\"\n[cloud]\npath = \"cloud.pcd\"\n[params]\nt_h = 4.5\n",
+    )
+    .expect("write");
+    let message = Session::load(&folder)
+        .expect_err("t_h is a count")
+        .to_string();
+    assert!(
+        message.contains("params: t_h: `4.5` is not a whole number"),
+        "{message}"
+    );
+}
+
+/// Defect: a filter with low above high was saved and the session no longer opened.
+#[test]
+fn a_filter_range_low_above_high_is_refused_before_saving() {
+    let folder = folder("filter-order");
+    std::fs::write(folder.join(SESSION_FILE), SESSION).expect("write");
+    let mut session = Session::load(&folder).expect("loads");
+    let mut filter = HsiFilter::default();
+    filter.rules[0].saturation = Some([0.5, 0.2]);
+    let message = session
+        .set_hsi_filter(&filter)
+        .expect_err("refused")
+        .to_string();
+    assert!(message.contains("low must not exceed high"), "{message}");
+    assert_eq!(session.hsi_filter, HsiFilter::default(), "the filter stays");
+    let text = std::fs::read_to_string(session.file()).expect("read");
+    std::fs::write(
+        session.file(),
+        format!(
+            "{text}\n[[hsi_filter.rule]]\nname = \"x\"\naction = \"drop\"\nintensity = [0.5, 0.2]\n"
+        ),
+    )
+    .expect("write");
+    let message = Session::load(&folder).expect_err("refused").to_string();
+    assert!(message.contains("low must not exceed high"), "{message}");
+}

@@ -1,0 +1,128 @@
+//! The default layout of a recording: the 3D view framed on the first target's fruit, its
+//! decision document beside it and the pick timeline below.
+
+use super::RecordError;
+use rerun::RecordingStream;
+
+/// Sends the default layout: a large 3D view looking at `first_target`'s fruit from the
+/// front and below (the camera's side), beside that target's decision document, with the
+/// timeline on `pick` below.
+pub fn send_blueprint(
+    rec: &RecordingStream,
+    first_target: Option<(&str, nalgebra::Point3<f64>)>,
+) -> Result<(), RecordError> {
+    send_blueprint_with_panels(rec, first_target, true)
+}
+
+/// [`send_blueprint`], with the viewer's blueprint and selection panels shown or collapsed
+/// (the app collapses them: its own panel sits beside the view).
+pub fn send_blueprint_with_panels(
+    rec: &RecordingStream,
+    first_target: Option<(&str, nalgebra::Point3<f64>)>,
+    side_panels: bool,
+) -> Result<(), RecordError> {
+    use rerun::blueprint::{
+        Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
+        Spatial3DView, TextDocumentView, TimePanel, components::PanelState,
+    };
+    // The points the HSI filter dropped are left out of the view (add them back in the
+    // viewer's blueprint panel).
+    let mut contents: Vec<ContainerLike> = vec![
+        Spatial3DView::new("3D")
+            .with_origin("/")
+            .with_contents(["+ /**", "- /cloud/filtered"])
+            .into(),
+    ];
+    if let Some((id, _)) = first_target {
+        contents.push(
+            TextDocumentView::new(format!("decision {id}"))
+                .with_origin(format!("/targets/{id}/decision"))
+                .into(),
+        );
+    }
+    let shares = if contents.len() > 1 {
+        vec![2.6, 1.0]
+    } else {
+        vec![1.0]
+    };
+    let mut blueprint = Blueprint::new(Horizontal::new(contents).with_column_shares(shares))
+        .with_time_panel(TimePanel::new().with_timeline(PICK_TIMELINE));
+    if !side_panels {
+        blueprint = blueprint
+            .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+            .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed));
+    }
+    let activation = BlueprintActivation {
+        make_active: true,
+        make_default: true,
+    };
+    // The SDK's blueprint API has no eye position for a 3D view: capture the blueprint's
+    // messages, add an EyeControls3D property to the 3D view, and send them on.
+    let (capture, storage) = rerun::RecordingStreamBuilder::new("pushdrag").memory()?;
+    blueprint.send(&capture, activation)?;
+    capture.flush_blocking()?;
+    let mut messages: Vec<rerun::log::LogMsg> = storage
+        .take()
+        .into_iter()
+        .filter(|message| {
+            message.store_id().is_blueprint()
+                && !matches!(message, rerun::log::LogMsg::BlueprintActivationCommand(_))
+        })
+        .collect();
+    let Some(blueprint_id) = messages.first().map(|m| m.store_id().clone()) else {
+        return Ok(());
+    };
+    if let Some((_, center)) = first_target
+        && let Some(view_path) = view_path_of_class(&messages, "3D")
+    {
+        let target = [center.x as f32, center.y as f32, center.z as f32];
+        let eye = rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D::new()
+            .with_position([target[0] + 0.07, target[1] - 0.23, target[2] - 0.11])
+            .with_look_target([target[0], target[1], target[2] + 0.005])
+            .with_eye_up([0.0, 0.0, 1.0]);
+        let timepoint = rerun::TimePoint::from([(rerun::Timeline::new_sequence("blueprint"), 0)]);
+        let chunk = rerun::log::Chunk::builder(format!("{view_path}/EyeControls3D"))
+            .with_archetype(rerun::log::RowId::new(), timepoint, &eye)
+            .build()
+            .and_then(|chunk| chunk.to_arrow_msg());
+        if let Ok(arrow_msg) = chunk {
+            messages.push(rerun::log::LogMsg::ArrowMsg(
+                blueprint_id.clone(),
+                arrow_msg,
+            ));
+        }
+    }
+    rec.send_blueprint(
+        messages,
+        rerun::external::re_log_types::BlueprintActivationCommand {
+            blueprint_id,
+            make_active: activation.make_active,
+            make_default: activation.make_default,
+        },
+    );
+    Ok(())
+}
+
+/// The entity path of the blueprint's view of class `class` (`3D`, `TextDocument`, ...).
+fn view_path_of_class(messages: &[rerun::log::LogMsg], class: &str) -> Option<String> {
+    use rerun::external::re_sdk_types::blueprint::{
+        archetypes::ViewBlueprint, components::ViewClass,
+    };
+    let component = ViewBlueprint::descriptor_class_identifier().component;
+    messages.iter().find_map(|message| {
+        let rerun::log::LogMsg::ArrowMsg(_, arrow_msg) = message else {
+            return None;
+        };
+        let chunk = rerun::log::Chunk::from_arrow_msg(arrow_msg).ok()?;
+        let is_class = chunk
+            .iter_component::<ViewClass>(component)
+            .any(|batch| batch.iter().any(|view_class| view_class.as_str() == class));
+        is_class.then(|| {
+            chunk
+                .entity_path()
+                .to_string()
+                .trim_start_matches('/')
+                .to_owned()
+        })
+    })
+}
