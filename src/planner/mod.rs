@@ -16,7 +16,7 @@ use crate::roi::Roi;
 use nalgebra::{Point3, Vector2};
 
 /// Stage 1's choice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum HorizontalStrategy {
     /// Layer 4 is clear.
     None,
@@ -27,14 +27,14 @@ pub enum HorizontalStrategy {
 }
 
 /// Stage 2's choice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum VerticalStrategy {
     Straight,
     Zigzag,
 }
 
 /// Stage 3's choice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum DragStrategy {
     /// Layer 1's `C_C` is clear: straight up.
     None,
@@ -67,6 +67,57 @@ impl DragStrategy {
             DragStrategy::None => "none",
             DragStrategy::Drag => "drag",
         }
+    }
+}
+
+/// A stage's strategy, of whichever stage.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Strategy {
+    Horizontal(HorizontalStrategy),
+    Vertical(VerticalStrategy),
+    Drag(DragStrategy),
+}
+
+impl Strategy {
+    /// The strategies `stage` can take, in the planner's order.
+    pub fn options(stage: Stage) -> &'static [Strategy] {
+        match stage {
+            Stage::Horizontal => &[
+                Strategy::Horizontal(HorizontalStrategy::None),
+                Strategy::Horizontal(HorizontalStrategy::Single),
+                Strategy::Horizontal(HorizontalStrategy::Zigzag),
+            ],
+            Stage::Vertical => &[
+                Strategy::Vertical(VerticalStrategy::Straight),
+                Strategy::Vertical(VerticalStrategy::Zigzag),
+            ],
+            Stage::Drag => &[
+                Strategy::Drag(DragStrategy::None),
+                Strategy::Drag(DragStrategy::Drag),
+            ],
+        }
+    }
+
+    pub fn stage(self) -> Stage {
+        match self {
+            Strategy::Horizontal(_) => Stage::Horizontal,
+            Strategy::Vertical(_) => Stage::Vertical,
+            Strategy::Drag(_) => Stage::Drag,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Strategy::Horizontal(strategy) => strategy.as_str(),
+            Strategy::Vertical(strategy) => strategy.as_str(),
+            Strategy::Drag(strategy) => strategy.as_str(),
+        }
+    }
+}
+
+impl std::fmt::Display for Strategy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
     }
 }
 
@@ -118,6 +169,22 @@ pub struct Plan {
     pub waypoints: Vec<Waypoint>,
 }
 
+impl Plan {
+    /// The strategy chosen for `stage`.
+    pub fn strategy(&self, stage: Stage) -> Strategy {
+        match stage {
+            Stage::Horizontal => Strategy::Horizontal(self.horizontal.strategy),
+            Stage::Vertical => Strategy::Vertical(self.vertical.strategy),
+            Stage::Drag => Strategy::Drag(self.drag.strategy),
+        }
+    }
+
+    /// The three stages' strategies, in stage order.
+    pub fn strategies(&self) -> [Strategy; 3] {
+        Stage::ALL.map(|stage| self.strategy(stage))
+    }
+}
+
 /// One stage's decision in words: which stage, its layers, the strategy and the reason.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StageSummary<'a> {
@@ -134,19 +201,19 @@ impl Plan {
         [
             StageSummary {
                 stage: Stage::Horizontal,
-                layers: "layer 4",
+                layers: Stage::Horizontal.layers_text(),
                 strategy: self.horizontal.strategy.as_str(),
                 reason: &self.horizontal.reason,
             },
             StageSummary {
                 stage: Stage::Vertical,
-                layers: "layers 2-3",
+                layers: Stage::Vertical.layers_text(),
                 strategy: self.vertical.strategy.as_str(),
                 reason: &self.vertical.reason,
             },
             StageSummary {
                 stage: Stage::Drag,
-                layers: "layer 1",
+                layers: Stage::Drag.layers_text(),
                 strategy: self.drag.strategy.as_str(),
                 reason: &self.drag.reason,
             },

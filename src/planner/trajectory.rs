@@ -1,5 +1,6 @@
 //! Zig-zag paths and the joining of the three stages into one timed polyline.
 
+use crate::model::Layer;
 use nalgebra::{Point3, Vector3};
 
 /// The stage a waypoint belongs to.
@@ -8,6 +9,12 @@ pub enum Stage {
     Horizontal,
     Vertical,
     Drag,
+}
+
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 impl Stage {
@@ -27,6 +34,39 @@ impl Stage {
             Stage::Horizontal => 1,
             Stage::Vertical => 2,
             Stage::Drag => 3,
+        }
+    }
+
+    /// 0, 1 or 2: the stage's place in per-stage arrays.
+    pub fn index(self) -> usize {
+        usize::from(self.number()) - 1
+    }
+
+    /// The layers the stage looks at: stage 1 under the fruit, stage 2 beside it, stage 3
+    /// above it.
+    pub fn layers(self) -> &'static [Layer] {
+        match self {
+            Stage::Horizontal => &[Layer::Below],
+            Stage::Vertical => &[Layer::Upper, Layer::Lower],
+            Stage::Drag => &[Layer::Above],
+        }
+    }
+
+    /// The layers in words: `layer 4`, `layers 2-3`, `layer 1`.
+    pub fn layers_text(self) -> &'static str {
+        match self {
+            Stage::Horizontal => "layer 4",
+            Stage::Vertical => "layers 2-3",
+            Stage::Drag => "layer 1",
+        }
+    }
+
+    /// `stage 1 horizontal (layer 4)`, as tables head their columns.
+    pub fn title(self) -> &'static str {
+        match self {
+            Stage::Horizontal => "stage 1 horizontal (layer 4)",
+            Stage::Vertical => "stage 2 vertical (layers 2-3)",
+            Stage::Drag => "stage 3 drag (layer 1)",
         }
     }
 }

@@ -1,7 +1,7 @@
 //! The default layout of a recording: the 3D view framed on the first target's fruit, its
 //! decision document beside it and the pick timeline below.
 
-use super::RecordError;
+use super::{PICK_TIMELINE, RecordError};
 use rerun::RecordingStream;
 
 /// Sends the default layout: a large 3D view looking at `first_target`'s fruit from the

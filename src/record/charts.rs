@@ -5,7 +5,8 @@
 use super::RecordError;
 use crate::formats::FileError;
 use crate::formats::atomic::write_atomically;
-use crate::research::{GroupRow, STAGES, STRATEGIES, SweepRow};
+use crate::planner::{Stage, Strategy};
+use crate::research::{Column, GroupRow, SweepRow};
 use rerun::RecordingStream;
 use std::path::Path;
 
@@ -62,9 +63,9 @@ pub fn write_report_chart(path: &Path, rows: &[GroupRow]) -> Result<(), FileErro
                 "# {}\n\nBars, left to right: {}. Rates in percent.\n\n| stage | attempts | \
                  successes | rate | 95% interval |\n|---|---|---|---|---|\n",
                 row.tag,
-                STAGES.join(", ")
+                Column::ALL.map(Column::key).join(", ")
             );
-            for (name, tally) in STAGES.iter().zip(&row.stages) {
+            for (name, tally) in Column::ALL.map(Column::key).iter().zip(&row.stages) {
                 let rate = tally
                     .rate()
                     .map_or("-".to_owned(), |r| format!("{:.1}%", r * 100.0));
@@ -103,7 +104,8 @@ pub fn write_sweep_chart(path: &Path, key: &str, rows: &[SweepRow]) -> Result<()
             "sweep/values",
             &rerun::TextDocument::from_markdown(values.join("\n")),
         )?;
-        for (stage, names) in STRATEGIES.iter().enumerate() {
+        for stage in Stage::ALL.map(Stage::index) {
+            let names = Strategy::options(Stage::ALL[stage]);
             for (strategy, name) in names.iter().enumerate() {
                 let colour = SERIES[stage];
                 let shade = 1.0 - 0.35 * strategy as f32;

@@ -8,26 +8,50 @@ pub mod png;
 pub mod season;
 
 use crate::formats::session::{Outcome, Session, StageOutcome};
-use crate::model::{BlockCounts, BlockName, Layer, ParamKey, Params, TargetBox};
-use crate::planner::{self, Plan};
+use crate::model::{BlockCounts, BlockName, ParamKey, Params, TargetBox};
+use crate::planner::{self, Plan, Stage, Strategy};
 use crate::roi::Roi;
 
-/// The three stages and the whole pick, in table order.
-pub const STAGES: [&str; 4] = ["horizontal", "vertical", "drag", "whole"];
+/// A column of a success table: one of the three stages, or the whole pick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Column {
+    Stage(Stage),
+    Whole,
+}
 
-/// The layers each stage works in: stage 1 under the fruit, stage 2 beside it, stage 3 above.
-pub fn stage_layers(stage: usize) -> &'static [Layer] {
-    match stage {
-        0 => &[Layer::Below],
-        1 => &[Layer::Upper, Layer::Lower],
-        _ => &[Layer::Above],
+/// The whole pick's place in a row's per-column tallies (after the three stages).
+pub const WHOLE: usize = 3;
+
+impl Column {
+    /// The three stages and the whole pick, in table order.
+    pub const ALL: [Column; 4] = [
+        Column::Stage(Stage::Horizontal),
+        Column::Stage(Stage::Vertical),
+        Column::Stage(Stage::Drag),
+        Column::Whole,
+    ];
+
+    /// The key in JSON and CSV: `horizontal`, `vertical`, `drag`, `whole`.
+    pub fn key(self) -> &'static str {
+        match self {
+            Column::Stage(stage) => stage.as_str(),
+            Column::Whole => "whole",
+        }
+    }
+
+    /// The heading in text tables.
+    pub fn title(self) -> &'static str {
+        match self {
+            Column::Stage(stage) => stage.title(),
+            Column::Whole => "whole pick",
+        }
     }
 }
 
 /// Whether any block of the stage's layers is occupied (the fruit's own points are not
 /// counted, so its central blocks only hold obstacles).
-pub fn has_obstacles(counts: &BlockCounts, stage: usize, min_points: u32) -> bool {
-    stage_layers(stage).iter().any(|&layer| {
+pub fn has_obstacles(counts: &BlockCounts, stage: Stage, min_points: u32) -> bool {
+    stage.layers().iter().any(|&layer| {
         BlockName::ALL
             .iter()
             .any(|&name| counts.is_occupied(layer, name, min_points))
@@ -179,20 +203,19 @@ pub fn success_table(targets: &[StudyTarget], by: Option<&str>) -> Vec<GroupRow>
             }
         };
         let row = &mut rows[index];
-        let labels = [outcome.horizontal, outcome.vertical, outcome.drag];
         let min_points = target.params.min_points;
         let mut any_obstacle = false;
         let mut failed = false;
         let mut unknown = false;
-        for (stage, label) in labels.iter().enumerate() {
+        for stage in Stage::ALL {
             if !has_obstacles(&target.counts, stage, min_points) {
                 continue;
             }
             any_obstacle = true;
-            match label {
-                StageOutcome::Success => row.stages[stage].add(true),
+            match stage_outcome(outcome, stage) {
+                StageOutcome::Success => row.stages[stage.index()].add(true),
                 StageOutcome::Failure => {
-                    row.stages[stage].add(false);
+                    row.stages[stage.index()].add(false);
                     failed = true;
                 }
                 StageOutcome::Unknown => unknown = true,
@@ -202,10 +225,11 @@ pub fn success_table(targets: &[StudyTarget], by: Option<&str>) -> Vec<GroupRow>
             row.without_obstacles += 1;
             continue;
         }
+        let whole = &mut row.stages[WHOLE];
         if failed {
-            row.stages[3].add(false);
+            whole.add(false);
         } else if !unknown {
-            row.stages[3].add(true);
+            whole.add(true);
         }
     }
     rows.sort_by(|a, b| a.tag.cmp(&b.tag));
@@ -213,12 +237,8 @@ pub fn success_table(targets: &[StudyTarget], by: Option<&str>) -> Vec<GroupRow>
 }
 
 /// A target's three strategies.
-pub fn strategies(plan: &Plan) -> [&'static str; 3] {
-    [
-        plan.horizontal.strategy.as_str(),
-        plan.vertical.strategy.as_str(),
-        plan.drag.strategy.as_str(),
-    ]
+pub fn strategies(plan: &Plan) -> [Strategy; 3] {
+    plan.strategies()
 }
 
 /// One target whose decisions a change alters.
@@ -227,13 +247,15 @@ pub struct Change {
     pub session: String,
     pub id: String,
     /// Per stage: old and new strategy (equal when unchanged).
-    pub stages: [(&'static str, &'static str); 3],
+    pub stages: [(Strategy, Strategy); 3],
     pub outcome: Option<Outcome>,
 }
 
 impl Change {
-    pub fn changed_stages(&self) -> impl Iterator<Item = usize> + '_ {
-        (0..3).filter(|&s| self.stages[s].0 != self.stages[s].1)
+    pub fn changed_stages(&self) -> impl Iterator<Item = Stage> + '_ {
+        Stage::ALL
+            .into_iter()
+            .filter(|s| self.stages[s.index()].0 != self.stages[s.index()].1)
     }
 }
 
@@ -258,11 +280,11 @@ pub fn what_if(targets: &[StudyTarget], apply: impl Fn(&mut Params)) -> Vec<Chan
 }
 
 /// The recorded outcome of one stage (0, 1, 2) of a label.
-pub fn stage_outcome(outcome: &Outcome, stage: usize) -> StageOutcome {
+pub fn stage_outcome(outcome: &Outcome, stage: Stage) -> StageOutcome {
     match stage {
-        0 => outcome.horizontal,
-        1 => outcome.vertical,
-        _ => outcome.drag,
+        Stage::Horizontal => outcome.horizontal,
+        Stage::Vertical => outcome.vertical,
+        Stage::Drag => outcome.drag,
     }
 }
 
@@ -271,19 +293,12 @@ pub fn stage_outcome(outcome: &Outcome, stage: usize) -> StageOutcome {
 pub struct SweepRow {
     pub value: String,
     /// Per stage, each strategy's number of targets, in the planner's order.
-    pub strategies: [Vec<(&'static str, u64)>; 3],
+    pub strategies: [Vec<(Strategy, u64)>; 3],
     /// Per stage, among labelled targets with obstacles in its layers and a known outcome:
     /// those whose strategy is unchanged from their session's own, and those changed.
     pub unchanged: [Tally; 3],
     pub changed: [Tally; 3],
 }
-
-/// The strategies each stage can take, in order.
-pub const STRATEGIES: [&[&str]; 3] = [
-    &["none", "single", "zigzag"],
-    &["straight", "zigzag"],
-    &["none", "drag"],
-];
 
 /// Plans every target with each value of a parameter (`set(params, value)`).
 pub fn sweep(
@@ -291,7 +306,7 @@ pub fn sweep(
     values: &[String],
     set: impl Fn(&mut Params, &str) -> Result<(), String>,
 ) -> Result<Vec<SweepRow>, String> {
-    let own: Vec<[&'static str; 3]> = targets
+    let own: Vec<[Strategy; 3]> = targets
         .iter()
         .map(|t| strategies(&t.plan(&t.params)))
         .collect();
@@ -300,9 +315,8 @@ pub fn sweep(
         .map(|value| {
             let mut row = SweepRow {
                 value: value.clone(),
-                strategies: std::array::from_fn(|stage| {
-                    STRATEGIES[stage].iter().map(|&name| (name, 0)).collect()
-                }),
+                strategies: Stage::ALL
+                    .map(|stage| Strategy::options(stage).iter().map(|&s| (s, 0)).collect()),
                 unchanged: [Tally::default(); 3],
                 changed: [Tally::default(); 3],
             };
@@ -310,10 +324,11 @@ pub fn sweep(
                 let mut params = target.params.clone();
                 set(&mut params, value)?;
                 let new = strategies(&target.plan(&params));
-                for stage in 0..3 {
-                    if let Some(entry) = row.strategies[stage]
+                for stage in Stage::ALL {
+                    let index = stage.index();
+                    if let Some(entry) = row.strategies[index]
                         .iter_mut()
-                        .find(|(n, _)| *n == new[stage])
+                        .find(|(n, _)| *n == new[index])
                     {
                         entry.1 += 1;
                     }
@@ -328,10 +343,10 @@ pub fn sweep(
                         StageOutcome::Failure => false,
                         StageOutcome::Unknown => continue,
                     };
-                    let tally = if new[stage] == own[stage] {
-                        &mut row.unchanged[stage]
+                    let tally = if new[index] == own[index] {
+                        &mut row.unchanged[index]
                     } else {
-                        &mut row.changed[stage]
+                        &mut row.changed[index]
                     };
                     tally.add(success);
                 }

@@ -2,9 +2,10 @@
 //! intervals, a sweep as lines of targets per strategy. Drawn pixel by pixel with a built-in
 //! 5x7 font (no font files), written atomically.
 
-use super::{GroupRow, STAGES, STRATEGIES, SweepRow};
+use super::{Column, GroupRow, SweepRow};
 use crate::formats::FileError;
 use crate::formats::atomic::write_atomically;
+use crate::planner::{Stage, Strategy};
 use image::{Rgb, RgbImage};
 use std::path::Path;
 
@@ -192,7 +193,10 @@ pub fn write_report_png(path: &Path, rows: &[GroupRow]) -> Result<(), FileError>
     // Wide enough for a 4-digit attempt count under each bar.
     let bar = 56;
     let group_width = 4 * bar + 60;
-    let legend: i64 = STAGES.iter().map(|n| 40 + text_width(n)).sum::<i64>()
+    let legend: i64 = Column::ALL
+        .iter()
+        .map(|c| 40 + text_width(c.key()))
+        .sum::<i64>()
         + text_width("(under the bars: attempts)");
     let width = (LEFT + 40 + group_width * rows.len().max(1) as i64).max(LEFT + legend + 20);
     let height = TOP + PLOT_HEIGHT + 120;
@@ -232,9 +236,9 @@ pub fn write_report_png(path: &Path, rows: &[GroupRow]) -> Result<(), FileError>
         canvas.text(left, TOP + PLOT_HEIGHT + 36, &tag, INK);
     }
     let mut x = LEFT;
-    for (stage, name) in STAGES.iter().enumerate() {
-        canvas.rect(x, height - 34, x + 14, height - 20, SERIES[stage]);
-        x += 20 + canvas.text(x + 20, height - 34, name, INK) + 20;
+    for (index, column) in Column::ALL.iter().enumerate() {
+        canvas.rect(x, height - 34, x + 14, height - 20, SERIES[index]);
+        x += 20 + canvas.text(x + 20, height - 34, column.key(), INK) + 20;
     }
     canvas.text(x, height - 34, "(under the bars: attempts)", INK);
     canvas.save(path)
@@ -268,7 +272,8 @@ pub fn write_sweep_png(path: &Path, key: &str, rows: &[SweepRow]) -> Result<(), 
     canvas.text(right - text_width(key), TOP + PLOT_HEIGHT + 32, key, INK);
     let mut legend_x = LEFT;
     let mut legend_y = height - 70;
-    for (stage, names) in STRATEGIES.iter().enumerate() {
+    for stage in Stage::ALL.map(Stage::index) {
+        let names = Strategy::options(Stage::ALL[stage]);
         for (strategy, name) in names.iter().enumerate() {
             let colour = STRATEGY_COLOURS[stage][strategy];
             let points: Vec<(i64, i64)> = rows

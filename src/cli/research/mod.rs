@@ -11,9 +11,10 @@ use clap::Args;
 use pushdrag::formats::FileError;
 use pushdrag::formats::session::StageOutcome;
 use pushdrag::model::{ParamKey, Params};
+use pushdrag::planner::{Stage, Strategy};
 use pushdrag::research::season::{find_sessions, read_season};
 use pushdrag::research::{
-    self, Change, GroupRow, STAGES, STRATEGIES, StudyTarget, SweepRow, Tally, stage_outcome,
+    self, Change, Column, GroupRow, StudyTarget, SweepRow, Tally, stage_outcome,
 };
 use std::fmt::Write;
 use std::io::IsTerminal;
@@ -185,13 +186,6 @@ fn interval(tally: &Tally) -> String {
     )
 }
 
-const STAGE_TITLES: [&str; 4] = [
-    "stage 1 horizontal (layer 4)",
-    "stage 2 vertical (layers 2-3)",
-    "stage 3 drag (layer 1)",
-    "whole pick",
-];
-
 fn tally_json(tally: &Tally) -> serde_json::Value {
     serde_json::json!({
         "attempts": tally.attempts,
@@ -217,7 +211,7 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
             .iter()
             .map(|row| {
                 let mut stages = serde_json::Map::new();
-                for (name, tally) in STAGES.iter().zip(&row.stages) {
+                for (name, tally) in Column::ALL.map(Column::key).iter().zip(&row.stages) {
                     stages.insert((*name).to_owned(), tally_json(tally));
                 }
                 serde_json::json!({
@@ -238,7 +232,7 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
     if args.csv {
         let mut text = String::from("tag,stage,attempts,successes,rate,ci95_low,ci95_high\n");
         for row in &rows {
-            for (name, tally) in STAGES.iter().zip(&row.stages) {
+            for (name, tally) in Column::ALL.map(Column::key).iter().zip(&row.stages) {
                 let [low, high] = tally
                     .ci95()
                     .map_or([String::new(), String::new()], |[l, h]| {
@@ -310,7 +304,7 @@ fn report_text(rows: &[GroupRow], by: Option<&str>, targets: usize, partial: Par
             "  {:<30} {:>8} {:>9} {:>7}  95% interval",
             "stage", "attempts", "successes", "rate"
         );
-        for (title, tally) in STAGE_TITLES.iter().zip(&row.stages) {
+        for (title, tally) in Column::ALL.map(Column::title).iter().zip(&row.stages) {
             let _ = writeln!(
                 text,
                 "  {title:<30} {:>8} {:>9} {:>7}  {}",
@@ -365,10 +359,14 @@ pub fn whatif_command(args: &WhatIfArgs) -> Result<String, CliError> {
             .iter()
             .map(|change| {
                 let mut stages = serde_json::Map::new();
-                for (index, (old, new)) in change.stages.iter().enumerate() {
+                for (stage, (old, new)) in Stage::ALL.iter().zip(&change.stages) {
                     stages.insert(
-                        STAGES[index].to_owned(),
-                        serde_json::json!({ "old": old, "new": new, "changed": old != new }),
+                        stage.as_str().to_owned(),
+                        serde_json::json!({
+                            "old": old.as_str(),
+                            "new": new.as_str(),
+                            "changed": old != new,
+                        }),
                     );
                 }
                 serde_json::json!({
@@ -397,7 +395,8 @@ pub fn whatif_command(args: &WhatIfArgs) -> Result<String, CliError> {
         return Ok(text);
     }
     let mut text = partial_note(partial);
-    for (stage, title) in STAGE_TITLES.iter().take(3).enumerate() {
+    for stage in Stage::ALL {
+        let title = stage.title();
         let on: Vec<&Change> = changes
             .iter()
             .filter(|c| c.changed_stages().any(|s| s == stage))
@@ -446,9 +445,9 @@ pub fn whatif_command(args: &WhatIfArgs) -> Result<String, CliError> {
                     .map_or("unlabelled", |o| stage_outcome(o, s).as_str());
                 format!(
                     "stage {} {} -> {} (recorded: {outcome})",
-                    s + 1,
-                    change.stages[s].0,
-                    change.stages[s].1
+                    s.number(),
+                    change.stages[s.index()].0,
+                    change.stages[s.index()].1
                 )
             })
             .collect();

@@ -38,9 +38,9 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
     if args.csv {
         let mut text = format!("{key},stage,strategy,targets\n");
         for row in &rows {
-            for (stage, counts) in row.strategies.iter().enumerate() {
-                for (name, count) in counts {
-                    let _ = writeln!(text, "{},{},{name},{count}", row.value, STAGES[stage]);
+            for (stage, counts) in Stage::ALL.iter().zip(&row.strategies) {
+                for (strategy, count) in counts {
+                    let _ = writeln!(text, "{},{stage},{strategy},{count}", row.value);
                 }
             }
         }
@@ -48,11 +48,12 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
             "\n{key},stage,unchanged_attempts,unchanged_successes,changed_attempts,changed_successes\n"
         ));
         for row in &rows {
-            for ((name, unchanged), changed) in STAGES.iter().zip(&row.unchanged).zip(&row.changed)
+            for ((stage, unchanged), changed) in
+                Stage::ALL.iter().zip(&row.unchanged).zip(&row.changed)
             {
                 let _ = writeln!(
                     text,
-                    "{},{name},{},{},{},{}",
+                    "{},{stage},{},{},{},{}",
                     row.value,
                     unchanged.attempts,
                     unchanged.successes,
@@ -78,9 +79,9 @@ fn sweep_text(key: &str, rows: &[SweepRow], targets: usize, partial: Partial) ->
          their session's own / changed"
     );
     let mut header = format!("{key:>8}");
-    for (stage, names) in STRATEGIES.iter().enumerate() {
-        for name in names.iter() {
-            header.push_str(&format!(" {:>9}", format!("{}:{name}", stage + 1)));
+    for stage in Stage::ALL {
+        for strategy in Strategy::options(stage) {
+            header.push_str(&format!(" {:>9}", format!("{}:{strategy}", stage.number())));
         }
     }
     header.push_str("   success unchanged / changed (stages 1, 2, 3)");
@@ -93,11 +94,11 @@ fn sweep_text(key: &str, rows: &[SweepRow], targets: usize, partial: Partial) ->
             }
         }
         line.push_str("  ");
-        for stage in 0..3 {
+        for (unchanged, changed) in row.unchanged.iter().zip(&row.changed) {
             line.push_str(&format!(
                 " {}/{}",
-                percent(row.unchanged[stage].rate()),
-                percent(row.changed[stage].rate())
+                percent(unchanged.rate()),
+                percent(changed.rate())
             ));
         }
         let _ = writeln!(text, "{line}");
