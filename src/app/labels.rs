@@ -138,12 +138,9 @@ impl Workbench {
         if patch.is_empty() {
             return;
         }
-        let by = if draft.edited.by.is_empty() || draft.edited.by == draft.base.by {
-            crate::store::current_user()
-        } else {
-            draft.edited.by.clone()
-        };
-        patch.fields.push((OutcomeField::By, by));
+        patch
+            .fields
+            .push((OutcomeField::By, crate::store::current_user()));
         patch
             .fields
             .push((OutcomeField::At, crate::store::now_rfc3339()));
