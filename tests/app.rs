@@ -728,3 +728,50 @@ fn a_label_written_by_the_command_while_the_app_is_open_is_kept_and_shown() {
         "the list shows the command's label"
     );
 }
+
+/// A label that cannot be saved (a read-only session) keeps what was typed, says so once, and
+/// is not retried on every frame.
+#[cfg(unix)]
+#[test]
+fn a_label_that_cannot_be_saved_keeps_the_typed_text() {
+    use std::os::unix::fs::PermissionsExt;
+    let folder = copy_sessions("app-read-only", &["fig8a-drag"]);
+    let (mut workbench, _) = workbench();
+    workbench.apply(Action::OpenPath(folder.join("fig8a-drag")));
+    loaded(&mut workbench);
+    let file = folder.join("fig8a-drag").join("session.toml");
+    std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o444)).expect("chmod");
+    let typed = Outcome {
+        note: "kept though not saved".to_owned(),
+        ..Outcome::default()
+    };
+    workbench.set_outcome("1", typed.clone());
+    assert!(
+        workbench
+            .outcome_due_in(std::time::Instant::now())
+            .is_some_and(|left| left > pushdrag::app::SAVE_PAUSE),
+        "not tried again at once"
+    );
+    for _ in 0..5 {
+        workbench.poll();
+    }
+    let errors: Vec<_> = workbench.messages.iter().filter(|m| m.is_error).collect();
+    assert_eq!(errors.len(), 1, "said once: {errors:?}");
+    assert!(errors[0].text.contains("read-only"), "{}", errors[0].text);
+    assert_eq!(
+        workbench.shown_outcome("1").note,
+        typed.note,
+        "the typed text stays"
+    );
+    assert!(workbench.has_unsaved_outcome());
+    std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o644)).expect("chmod");
+    workbench.flush_outcome();
+    assert!(!workbench.has_unsaved_outcome());
+    assert_eq!(
+        Session::load(&folder.join("fig8a-drag"))
+            .expect("loads")
+            .outcome("1")
+            .note,
+        typed.note
+    );
+}

@@ -13,6 +13,9 @@ use std::time::{Duration, Instant};
 /// How long typing must pause before the text is saved.
 pub const SAVE_PAUSE: Duration = Duration::from_millis(500);
 
+/// How long after a failed save the draft is tried again.
+const RETRY_AFTER: Duration = Duration::from_secs(5);
+
 /// An outcome edited and not saved yet.
 pub(crate) struct Draft {
     /// The session file it belongs to (the view may have moved on).
@@ -162,8 +165,15 @@ impl Workbench {
                 }
             }
             Err(error) => {
-                self.error(format!("error: the label was not saved: {error}"));
-                self.draft = Some(draft);
+                // Keep what was typed; try again later rather than on every frame.
+                let text = format!("error: the label was not saved: {error}");
+                if self.messages.last().is_none_or(|m| m.text != text) {
+                    self.error(text);
+                }
+                self.draft = Some(Draft {
+                    last_edit: Instant::now() + RETRY_AFTER,
+                    ..draft
+                });
             }
         }
     }
