@@ -63,6 +63,16 @@ fn loaded(workbench: &mut Workbench) {
     assert!(errors.is_empty(), "{errors:?}");
 }
 
+/// The ids of the shown frame's targets.
+fn target_ids(workbench: &Workbench) -> Vec<String> {
+    let view = workbench.view.as_ref().expect("a view");
+    view.analysis
+        .target_ids()
+        .into_iter()
+        .map(str::to_owned)
+        .collect()
+}
+
 fn stage1(workbench: &Workbench) -> &'static str {
     let view = workbench.view.as_ref().expect("a view");
     view.target()
@@ -525,15 +535,7 @@ fn two_windows_on_one_session_keep_each_others_labels_and_hand_edits() {
     second.apply(Action::OpenPath(session.clone()));
     loaded(&mut first);
     loaded(&mut second);
-    let ids: Vec<String> = first
-        .view
-        .as_ref()
-        .expect("a view")
-        .analysis
-        .targets
-        .iter()
-        .map(|(id, _)| id.clone())
-        .collect();
+    let ids = target_ids(&first);
     assert!(ids.len() >= 2, "{ids:?}");
     // Someone edits the file by hand while both windows are open.
     let file = session.join("session.toml");
@@ -659,15 +661,7 @@ fn a_label_written_by_the_command_while_the_app_is_open_is_kept_and_shown() {
     let (mut workbench, _) = workbench();
     workbench.apply(Action::OpenPath(session.clone()));
     loaded(&mut workbench);
-    let ids: Vec<String> = workbench
-        .view
-        .as_ref()
-        .expect("a view")
-        .analysis
-        .targets
-        .iter()
-        .map(|(id, _)| id.clone())
-        .collect();
+    let ids = target_ids(&workbench);
     let label = |args: &[&str]| {
         let output = std::process::Command::new(env!("CARGO_BIN_EXE_pushdrag"))
             .arg("label")

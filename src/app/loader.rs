@@ -238,24 +238,13 @@ impl Workbench {
         self.last_update = None;
         self.playback.from = 0.0;
         self.keep_unsaved_tuning();
-        let LoadedEntry {
-            entry,
-            session,
-            title,
-            frames,
-            frame_targets,
-            frame,
-            analysis,
-            tuning,
-            saved,
-        } = loaded;
+        let entry = loaded.entry;
         let selected_target = self
             .view
             .as_ref()
             .filter(|v| v.entry == entry)
             .map_or(0, |v| v.selected_target)
-            .min(analysis.targets.len().saturating_sub(1));
-        let cloud_facts = CloudFacts::of(&analysis.cloud_in_roi);
+            .min(loaded.analysis.targets.len().saturating_sub(1));
         let path = self
             .entries
             .get(entry)
@@ -264,20 +253,20 @@ impl Workbench {
         self.view = Some(View {
             entry,
             path,
-            session,
-            title,
-            frames,
-            frame_targets,
-            frame,
-            analysis,
-            params: tuning.params,
-            hsi_filter: tuning.hsi_filter,
-            saved_params: saved.params,
-            saved_filter: saved.hsi_filter,
+            cloud_facts: CloudFacts::of(&loaded.analysis.cloud_in_roi),
+            session: loaded.session,
+            title: loaded.title,
+            frames: loaded.frames,
+            frame_targets: loaded.frame_targets,
+            frame: loaded.frame,
+            analysis: loaded.analysis,
+            params: loaded.tuning.params,
+            hsi_filter: loaded.tuning.hsi_filter,
+            saved_params: loaded.saved.params,
+            saved_filter: loaded.saved.hsi_filter,
             selected_target,
             hovered: None,
             sample_times: Vec::new(),
-            cloud_facts,
         });
         self.log_new_recording_or_say();
     }
