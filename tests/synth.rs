@@ -6,12 +6,12 @@ mod common;
 use pushdrag::model::Params;
 use pushdrag::perception::extrinsics::transform_cloud;
 use pushdrag::perception::hsi::HsiFilter;
-use pushdrag::perception::synth::{Label, SCENARIOS, render, scene};
+use pushdrag::perception::synth::{Decision, Label, Scenario, render, scene};
 use pushdrag::planner;
 use pushdrag::roi::{Roi, count_points_for_targets};
 
-fn decisions(name: &str, filtered: bool) -> Vec<(String, [String; 3])> {
-    let scene = scene(name).expect("a scenario");
+fn decisions(scenario: Scenario, filtered: bool) -> Vec<(String, Decision)> {
+    let scene = scene(scenario);
     let rendered = render(&scene, 7);
     let cloud = transform_cloud(&scene.roi_from_camera, &rendered.cloud_in_camera);
     let kept = if filtered {
@@ -39,39 +39,27 @@ fn decisions(name: &str, filtered: bool) -> Vec<(String, [String; 3])> {
         .zip(rois.iter().zip(&counts))
         .map(|((id, _), (roi, counts))| {
             let plan = planner::plan(roi, counts, &params);
-            (
-                id.clone(),
-                [
-                    plan.horizontal.strategy.as_str().to_owned(),
-                    plan.vertical.strategy.as_str().to_owned(),
-                    plan.drag.strategy.as_str().to_owned(),
-                ],
-            )
+            (id.clone(), Decision::of(&plan))
         })
         .collect()
 }
 
 #[test]
 fn every_scenario_plans_as_intended() {
-    for name in SCENARIOS {
-        let scene = scene(name).expect("a scenario");
-        let expected: Vec<(String, [String; 3])> = scene
-            .expected
-            .iter()
-            .map(|(id, e)| (id.clone(), e.map(str::to_owned)))
-            .collect();
-        assert_eq!(decisions(name, true), expected, "{name}");
+    for scenario in Scenario::ALL {
+        assert_eq!(
+            decisions(scenario, true),
+            scene(scenario).expected,
+            "{scenario:?}"
+        );
     }
 }
 
 #[test]
 fn the_smeared_table_needs_the_filter() {
-    let unfiltered = decisions("smeared-table", false);
-    assert_ne!(
-        unfiltered[0].1,
-        ["none", "straight", "none"].map(str::to_owned)
-    );
-    let scene = scene("smeared-table").expect("scenario");
+    let scene = scene(Scenario::SmearedTable);
+    let unfiltered = decisions(Scenario::SmearedTable, false);
+    assert_ne!(unfiltered[0].1, scene.expected[0].1);
     let rendered = render(&scene, 7);
     let cloud = transform_cloud(&scene.roi_from_camera, &rendered.cloud_in_camera);
     let kept = HsiFilter::default().apply(&cloud).kept;
@@ -101,7 +89,7 @@ fn the_smeared_table_needs_the_filter() {
 
 #[test]
 fn rendering_is_deterministic() {
-    let scene = scene("fig8a-drag").expect("scenario");
+    let scene = scene(Scenario::Fig8aDrag);
     let a = render(&scene, 3);
     let b = render(&scene, 3);
     let bits = |c: &pushdrag::model::Cloud| -> Vec<u32> {
@@ -134,9 +122,9 @@ fn iou(a: &pushdrag::model::TargetBox, b: &pushdrag::model::TargetBox) -> f64 {
 fn the_detector_finds_every_ripe_berry_and_nothing_else() {
     use pushdrag::perception::detect::{DetectParams, detect_ripe};
     let mut scenes = 0;
-    for name in SCENARIOS {
+    for name in Scenario::ALL {
         for seed in 1..=3 {
-            let scene = scene(name).expect("scenario");
+            let scene = scene(name);
             let rendered = render(&scene, seed);
             let cloud = transform_cloud(&scene.roi_from_camera, &rendered.cloud_in_camera);
             let detected = detect_ripe(&cloud, &DetectParams::default());
@@ -148,7 +136,7 @@ fn the_detector_finds_every_ripe_berry_and_nothing_else() {
                     .fold(0.0, f64::max);
                 assert!(
                     best >= 0.7,
-                    "{name} seed {seed}: a ripe berry found with IoU {best}"
+                    "{name:?} seed {seed}: a ripe berry found with IoU {best}"
                 );
             }
             for detection in &detected {
@@ -158,7 +146,7 @@ fn the_detector_finds_every_ripe_berry_and_nothing_else() {
                     .fold(0.0, f64::max);
                 assert!(
                     best >= 0.3,
-                    "{name} seed {seed}: {} is no ripe berry",
+                    "{name:?} seed {seed}: {} is no ripe berry",
                     detection.id
                 );
             }
@@ -187,4 +175,26 @@ fn a_quote_in_the_session_name_stays_valid_toml() {
     );
     let session = pushdrag::formats::session::Session::load(&folder).expect("valid TOML");
     assert_eq!(session.name, "berry \"A\" \\ 1");
+}
+
+/// `--scenario` is typed: an unknown name is refused by the parser, with the known ones.
+#[test]
+fn an_unknown_scenario_is_refused_with_the_known_names() {
+    let folder = common::scratch("synth-unknown").join("s");
+    let output = common::pushdrag(&[
+        "synth",
+        "--scenario",
+        "fig9-nothing",
+        "--out",
+        &folder.to_string_lossy(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.starts_with("error:"), "{stderr}");
+    assert!(
+        stderr.contains("unknown scenario `fig9-nothing`"),
+        "{stderr}"
+    );
+    assert!(stderr.contains(&Scenario::names_text()), "{stderr}");
+    assert!(!folder.exists(), "nothing written");
 }

@@ -9,6 +9,7 @@
 
 use crate::model::{BlockName, Cloud, Layer, Params, TargetBox};
 use crate::perception::extrinsics::roi_from_camera_pose;
+use crate::planner::{DragStrategy, HorizontalStrategy, VerticalStrategy};
 use crate::roi::Roi;
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -37,15 +38,81 @@ pub enum Label {
 }
 
 /// The scenarios `pushdrag synth` knows.
-pub const SCENARIOS: &[&str] = &[
-    "isolated-berry",
-    "fig4a-single-push",
-    "fig8a-drag",
-    "fig8b-zigzag",
-    "dense-cluster",
-    "smeared-table",
-    "two-targets",
-];
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Scenario {
+    IsolatedBerry,
+    Fig4aSinglePush,
+    Fig8aDrag,
+    Fig8bZigzag,
+    DenseCluster,
+    SmearedTable,
+    TwoTargets,
+}
+
+impl Scenario {
+    pub const ALL: [Scenario; 7] = [
+        Scenario::IsolatedBerry,
+        Scenario::Fig4aSinglePush,
+        Scenario::Fig8aDrag,
+        Scenario::Fig8bZigzag,
+        Scenario::DenseCluster,
+        Scenario::SmearedTable,
+        Scenario::TwoTargets,
+    ];
+
+    /// The name `pushdrag synth --scenario` takes.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Scenario::IsolatedBerry => "isolated-berry",
+            Scenario::Fig4aSinglePush => "fig4a-single-push",
+            Scenario::Fig8aDrag => "fig8a-drag",
+            Scenario::Fig8bZigzag => "fig8b-zigzag",
+            Scenario::DenseCluster => "dense-cluster",
+            Scenario::SmearedTable => "smeared-table",
+            Scenario::TwoTargets => "two-targets",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Scenario> {
+        Scenario::ALL.into_iter().find(|s| s.as_str() == name)
+    }
+
+    /// Every scenario's name, comma-separated, for messages.
+    pub fn names_text() -> String {
+        Scenario::ALL.map(Scenario::as_str).join(", ")
+    }
+}
+
+/// The three stages' strategies a scenario is built for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Decision {
+    pub horizontal: HorizontalStrategy,
+    pub vertical: VerticalStrategy,
+    pub drag: DragStrategy,
+}
+
+impl Decision {
+    const fn new(
+        horizontal: HorizontalStrategy,
+        vertical: VerticalStrategy,
+        drag: DragStrategy,
+    ) -> Decision {
+        Decision {
+            horizontal,
+            vertical,
+            drag,
+        }
+    }
+
+    /// The decision a plan made.
+    pub fn of(plan: &crate::planner::Plan) -> Decision {
+        Decision::new(
+            plan.horizontal.strategy,
+            plan.vertical.strategy,
+            plan.drag.strategy,
+        )
+    }
+}
 
 /// A surface of the scene, in the RoI frame.
 #[derive(Clone, Debug)]
@@ -87,8 +154,8 @@ pub struct Scene {
     /// The camera's pose in the RoI frame: translation, and roll, pitch, yaw in radians.
     pub camera_pose: ([f64; 3], [f64; 3]),
     pub targets: Vec<(String, TargetBox)>,
-    /// `(target id, [horizontal, vertical, drag])` strategies the scenario is built for.
-    pub expected: Vec<(String, [&'static str; 3])>,
+    /// `(target id, decision)`: the strategies the scenario is built for.
+    pub expected: Vec<(String, Decision)>,
     pub description: &'static str,
 }
 
@@ -214,11 +281,15 @@ fn table_and_tube(table_y: f64) -> Vec<Object> {
 }
 
 /// The scene of a scenario, or `None` for an unknown name.
-pub fn scene(name: &str) -> Option<Scene> {
+pub fn scene(scenario: Scenario) -> Scene {
+    use {DragStrategy as D, HorizontalStrategy as H, VerticalStrategy as V};
     let params = Params::default();
     // The target box bounds the berry (30 x 30 x 40 mm) with 2 mm to spare on each side, as a
     // detector's box would, so that depth noise on its surface stays inside.
-    let target = TargetBox::new([0.0, 0.0, 0.0], [0.034, 0.034, 0.044]).ok()?;
+    let target = TargetBox {
+        center: Point3::origin(),
+        size: Vector3::new(0.034, 0.034, 0.044),
+    };
     let roi = Roi::new(target, &params);
     // The camera: 25 cm in front of the fruit and 10 cm below it, looking up at it.
     let elevation = (0.10f64).atan2(0.25);
@@ -244,22 +315,22 @@ pub fn scene(name: &str) -> Option<Scene> {
     };
     let mut objects = target_berry();
     let mut targets = vec![("1".to_owned(), target)];
-    let mut more_expected: Vec<(String, [&'static str; 3])> = Vec::new();
-    let (expected, description): ([&'static str; 3], &'static str) = match name {
-        "isolated-berry" => (
-            ["none", "straight", "none"],
+    let mut more_expected: Vec<(String, Decision)> = Vec::new();
+    let (expected, description): (Decision, &'static str) = match scenario {
+        Scenario::IsolatedBerry => (
+            Decision::new(H::None, V::Straight, D::None),
             "one ripe berry, nothing around it",
         ),
-        "fig4a-single-push" => {
+        Scenario::Fig4aSinglePush => {
             for block in [BlockName::R_F, BlockName::R_C, BlockName::R_R] {
                 objects.push(leaf_in(&roi, Layer::Below, block));
             }
             (
-                ["single", "straight", "none"],
+                Decision::new(H::Single, V::Straight, D::None),
                 "paper Fig. 4(a): leaves under the right side, five free blocks below",
             )
         }
-        "fig8a-drag" => {
+        Scenario::Fig8aDrag => {
             for block in [
                 BlockName::C_C,
                 BlockName::L_C,
@@ -269,11 +340,11 @@ pub fn scene(name: &str) -> Option<Scene> {
                 objects.push(leaf_in(&roi, Layer::Above, block));
             }
             (
-                ["none", "straight", "drag"],
+                Decision::new(H::None, V::Straight, D::Drag),
                 "paper Fig. 8(a): a leaf above the fruit and to its front-left",
             )
         }
-        "fig8b-zigzag" => {
+        Scenario::Fig8bZigzag => {
             for block in BlockName::ALL {
                 if block != BlockName::L_R && block != BlockName::C_R && block != BlockName::C_C {
                     objects.push(leaf_in(&roi, Layer::Below, block));
@@ -289,11 +360,11 @@ pub fn scene(name: &str) -> Option<Scene> {
                 objects.push(berry(b.center(), UNRIPE_GREEN, Label::UnripeBerry));
             }
             (
-                ["zigzag", "zigzag", "none"],
+                Decision::new(H::Zigzag, V::Zigzag, D::None),
                 "paper Fig. 8(b): crowded below but for the left-rear, unripe berries beside",
             )
         }
-        "dense-cluster" => {
+        Scenario::DenseCluster => {
             for block in BlockName::RING {
                 objects.push(leaf_in(&roi, Layer::Below, block));
             }
@@ -308,20 +379,23 @@ pub fn scene(name: &str) -> Option<Scene> {
                 objects.push(leaf_in(&roi, Layer::Above, block));
             }
             (
-                ["zigzag", "straight", "drag"],
+                Decision::new(H::Zigzag, V::Straight, D::Drag),
                 "leaves all round below and above: the front-entry and C_F fallbacks",
             )
         }
-        "smeared-table" => {
+        Scenario::SmearedTable => {
             objects.extend(table_and_tube(0.045));
             (
-                ["none", "straight", "none"],
+                Decision::new(H::None, V::Straight, D::None),
                 "a berry just in front of the silver table: flying pixels smear table points \
                  into its blocks, which the HSI filter removes",
             )
         }
-        "two-targets" => {
-            let second = TargetBox::new([0.07, 0.01, 0.005], [0.034, 0.034, 0.044]).ok()?;
+        Scenario::TwoTargets => {
+            let second = TargetBox {
+                center: Point3::new(0.07, 0.01, 0.005),
+                size: target.size,
+            };
             objects.push(berry(second.center, RIPE, Label::TargetBerry));
             objects.push(leaf_in(
                 &Roi::new(second, &params),
@@ -332,27 +406,26 @@ pub fn scene(name: &str) -> Option<Scene> {
             // Each berry lies in the other's central layers (zig-zag rise); the first, lower
             // berry's bottom also reaches into the second's layer 4 (single push from the
             // right).
-            more_expected.push(("2".to_owned(), ["single", "zigzag", "drag"]));
+            more_expected.push(("2".to_owned(), Decision::new(H::Single, V::Zigzag, D::Drag)));
             (
-                ["none", "zigzag", "none"],
+                Decision::new(H::None, V::Zigzag, D::None),
                 "two ripe berries side by side, a leaf above the second",
             )
         }
-        _ => return None,
     };
     let mut expectations = vec![("1".to_owned(), expected)];
     expectations.extend(more_expected);
-    if name != "smeared-table" {
+    if scenario != Scenario::SmearedTable {
         objects.extend(table_and_tube(0.15));
     }
-    Some(Scene {
+    Scene {
         objects,
         roi_from_camera,
         camera_pose,
         targets,
         expected: expectations,
         description,
-    })
+    }
 }
 
 /// The real roots of `a t² + b t + c = 0` (`a` > 0), or `None`.

@@ -50,29 +50,29 @@ struct RecordBody<'a> {
 }
 
 impl<'a> RecordBody<'a> {
-    fn take(&mut self, length: usize, what: &str) -> Result<&'a [u8], String> {
+    fn take(&mut self, length: usize, what: &str) -> Result<&'a [u8], FormatError> {
         let slice = self
             .bytes
             .get(self.position..self.position.saturating_add(length))
-            .ok_or_else(|| format!("{what} runs past the end of its record"))?;
+            .ok_or_else(|| FormatError::new(format!("{what} runs past the end of its record")))?;
         self.position += length;
         Ok(slice)
     }
-    fn u16(&mut self, what: &str) -> Result<u16, String> {
+    fn u16(&mut self, what: &str) -> Result<u16, FormatError> {
         let raw = self.take(2, what)?;
         Ok(u16::from_le_bytes([raw[0], raw[1]]))
     }
-    fn u32(&mut self, what: &str) -> Result<u32, String> {
+    fn u32(&mut self, what: &str) -> Result<u32, FormatError> {
         let raw = self.take(4, what)?;
         Ok(u32::from_le_bytes([raw[0], raw[1], raw[2], raw[3]]))
     }
-    fn u64(&mut self, what: &str) -> Result<u64, String> {
+    fn u64(&mut self, what: &str) -> Result<u64, FormatError> {
         let raw = self.take(8, what)?;
         let mut bytes = [0u8; 8];
         bytes.copy_from_slice(raw);
         Ok(u64::from_le_bytes(bytes))
     }
-    fn string(&mut self, what: &str) -> Result<String, String> {
+    fn string(&mut self, what: &str) -> Result<String, FormatError> {
         let length = self.u32(what)? as usize;
         Ok(String::from_utf8_lossy(self.take(length, what)?).into_owned())
     }
@@ -85,7 +85,7 @@ impl<'a> RecordBody<'a> {
 
 /// Parses the records of `bytes` (a data section without magic), every length checked
 /// against the bytes present before anything is allocated.
-fn parse_records(bytes: &[u8]) -> impl Iterator<Item = Result<McapRecord<'_>, String>> + '_ {
+fn parse_records(bytes: &[u8]) -> impl Iterator<Item = Result<McapRecord<'_>, FormatError>> + '_ {
     let mut position = 0usize;
     let mut failed = false;
     std::iter::from_fn(move || {
@@ -94,9 +94,9 @@ fn parse_records(bytes: &[u8]) -> impl Iterator<Item = Result<McapRecord<'_>, St
         }
         let record_start = position;
         let parsed = (|| {
-            let header = bytes
-                .get(position..position + 9)
-                .ok_or_else(|| format!("byte {record_start}: a record header is cut off"))?;
+            let header = bytes.get(position..position + 9).ok_or_else(|| {
+                FormatError::new(format!("byte {record_start}: a record header is cut off"))
+            })?;
             let opcode = header[0];
             let mut length = [0u8; 8];
             length.copy_from_slice(&header[1..9]);
@@ -106,18 +106,19 @@ fn parse_records(bytes: &[u8]) -> impl Iterator<Item = Result<McapRecord<'_>, St
                 .ok()
                 .and_then(|length| bytes.get(body_start..body_start.checked_add(length)?))
                 .ok_or_else(|| {
-                    format!(
+                    FormatError::new(format!(
                         "byte {record_start}: record of {length} bytes runs past the end ({} \
                          bytes left)",
                         bytes.len() - body_start.min(bytes.len())
-                    )
+                    ))
                 })?;
             position = body_start + body.len();
             let mut body = RecordBody {
                 bytes: body,
                 position: 0,
             };
-            let fail = |error: String| format!("byte {record_start}: {error}");
+            let fail =
+                |error: FormatError| FormatError::new(format!("byte {record_start}: {error}"));
             Ok(match opcode {
                 0x03 => McapRecord::Schema {
                     id: body.u16("schema id").map_err(fail)?,
@@ -145,7 +146,7 @@ fn parse_records(bytes: &[u8]) -> impl Iterator<Item = Result<McapRecord<'_>, St
                     let compression = body.string("chunk compression").map_err(fail)?;
                     let records_length = body.u64("chunk records length").map_err(fail)?;
                     let records = usize::try_from(records_length)
-                        .map_err(|_| fail("chunk records length overflows".to_owned()))
+                        .map_err(|_| fail(FormatError::new("chunk records length overflows")))
                         .and_then(|length| body.take(length, "chunk records").map_err(fail))?;
                     McapRecord::Chunk {
                         uncompressed_size,
@@ -185,11 +186,11 @@ pub(super) fn for_each_message(
     ) -> Result<(), FormatError> {
         for record in parse_records(records) {
             let record = record.map_err(|error| {
-                FormatError::new(if in_chunk {
-                    format!("in a chunk: {error}")
+                if in_chunk {
+                    FormatError::new(format!("in a chunk: {error}"))
                 } else {
                     error
-                })
+                }
             })?;
             match record {
                 McapRecord::Schema { id, name } => {
