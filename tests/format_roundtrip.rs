@@ -1,7 +1,7 @@
 //! Write -> read equality on random clouds with NaNs and colours, for every encoding written.
 
 use proptest::prelude::*;
-use pushdrag::formats::mcap_bag::{FrameToWrite, read_bag, write_bag};
+use pushdrag::formats::bag::{FrameToWrite, read_bag, write_bag};
 use pushdrag::formats::pcd::{PcdEncoding, read_pcd, write_pcd};
 use pushdrag::formats::ply::{read_ply, write_ply};
 use pushdrag::model::Cloud;

@@ -4,6 +4,8 @@
 //! project. Run with
 //! `PUSHDRAG_INTEROP_DATA=../shared/data cargo test --test interop -- --ignored`.
 
+mod common;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -264,4 +266,36 @@ fn a_real_cloud_plans_through_the_cli() {
         .map(|block| block["count"].as_u64().unwrap_or(0))
         .sum();
     assert!(counted > 0, "the mug scene has points around (0, 0, 1)");
+}
+
+/// The robot bags of `realsense_ros/` (MCAP folder, sqlite3 folder with JPEG and
+/// compressedDepth and a moving camera, ROS 1 bag) give their truth through the real binary,
+/// every frame.
+#[test]
+#[ignore = "needs PUSHDRAG_INTEROP_DATA=../shared/data; run with --ignored"]
+fn robot_bags_give_their_truth() {
+    let folder = data_folder().join("realsense_ros");
+    let mut checked = 0;
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(&folder)
+        .expect("realsense_ros lists")
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|path| path.to_string_lossy().ends_with(".truth.json"))
+        .collect();
+    entries.sort();
+    for truth_path in entries {
+        let truth: Value =
+            serde_json::from_str(&std::fs::read_to_string(&truth_path).expect("truth reads"))
+                .expect("truth is JSON");
+        let name = truth_path.to_string_lossy().replace(".truth.json", "");
+        // A ROS 2 bag is a folder of that name; a ROS 1 bag is that name with `.bag`.
+        let folder_bag = PathBuf::from(&name);
+        let bag = if folder_bag.exists() {
+            folder_bag
+        } else {
+            PathBuf::from(format!("{name}.bag"))
+        };
+        let has_detections = truth["topics"].get("det").is_some();
+        checked += common::truth::check_bag_against_truth(&bag, &truth, !has_detections);
+    }
+    assert!(checked >= 7, "frames checked: {checked}");
 }

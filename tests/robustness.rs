@@ -4,7 +4,7 @@
 // A counting global allocator needs `unsafe impl GlobalAlloc`; it only forwards to `System`.
 #![allow(unsafe_code)]
 
-use pushdrag::formats::mcap_bag::{Detection, FrameToWrite, read_bag, write_bag};
+use pushdrag::formats::bag::{Detection, FrameToWrite, read_bag, write_bag};
 use pushdrag::formats::pcd::{PcdEncoding, read_pcd, write_pcd};
 use pushdrag::formats::ply::{read_ply, write_ply};
 use pushdrag::model::Cloud;
@@ -183,6 +183,8 @@ fn mcap_with_point_cloud2_survives_hostile_bytes() {
         score: 0.8,
         center: [0.0, 0.0, 0.4],
         size: [0.03, 0.03, 0.04],
+        orientation: pushdrag::formats::bag::detection3d::IDENTITY_ORIENTATION,
+        frame_id: "camera_depth_optical_frame".to_owned(),
     }];
     let later = Cloud {
         timestamp_ns: Some(1_700_000_000_100_000_000),

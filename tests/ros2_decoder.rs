@@ -3,7 +3,7 @@
 //! `PUSHDRAG_PYTHON`. `.ci/run` installs both in a virtual environment; by hand:
 //! `PUSHDRAG_PYTHON=V/bin/python cargo test --test ros2_decoder -- --ignored`.
 
-use pushdrag::formats::mcap_bag::{Detection, FrameToWrite, write_bag};
+use pushdrag::formats::bag::{Detection, FrameToWrite, write_bag};
 use pushdrag::model::Cloud;
 use std::process::Command;
 
@@ -61,6 +61,8 @@ fn an_independent_ros2_decoder_reads_our_bags() {
         score: 0.9,
         center: [0.1, 0.2, 0.3],
         size: [0.03, 0.03, 0.04],
+        orientation: pushdrag::formats::bag::detection3d::IDENTITY_ORIENTATION,
+        frame_id: "camera_depth_optical_frame".to_owned(),
     }];
     let frames = [FrameToWrite {
         cloud: &cloud,

@@ -5,7 +5,7 @@
 mod common;
 
 use libfuzzer_sys::fuzz_target;
-use pushdrag::formats::mcap_bag::{FrameToWrite, read_bag, write_bag};
+use pushdrag::formats::bag::{FrameToWrite, read_bag, write_bag};
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(bag) = read_bag(data, None) {

@@ -1,6 +1,6 @@
 //! `pushdrag info`: what a point cloud file holds (docs/method.md section 11).
 
-use pushdrag::formats::mcap_bag::Bag;
+use pushdrag::formats::bag::Bag;
 use pushdrag::formats::{FileError, Format};
 use pushdrag::model::Cloud;
 use serde::Serialize;
@@ -30,6 +30,34 @@ struct CloudInfo {
     topics: Option<Vec<TopicJson>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     frames: Option<Vec<FrameJson>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    images: Option<Vec<ImageJson>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tf: Option<TfJson>,
+}
+
+#[derive(Serialize)]
+struct ImageJson {
+    topic: String,
+    encoding: String,
+    width: u32,
+    height: u32,
+    depth: bool,
+}
+
+#[derive(Serialize)]
+struct TfJson {
+    /// Chains from each root, `base_link -> camera_link -> camera_color_optical_frame`.
+    tree: String,
+    links: Vec<TfLinkJson>,
+}
+
+#[derive(Serialize)]
+struct TfLinkJson {
+    parent: String,
+    child: String,
+    #[serde(rename = "static")]
+    is_static: bool,
 }
 
 #[derive(Serialize)]
@@ -48,6 +76,8 @@ struct FrameJson {
     height: u32,
     frame_id: String,
     log_time_ns: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stamp_ns: Option<u64>,
     detections: usize,
 }
 
@@ -57,7 +87,7 @@ fn bounds_of(cloud: &Cloud) -> Option<Bounds> {
 
 fn describe(path: &Path, topic: Option<&str>) -> Result<CloudInfo, FileError> {
     let file = match pushdrag::input::read_cloud_file(path, topic)? {
-        pushdrag::input::CloudContents::Bag(bag) => return Ok(describe_bag(bag)),
+        pushdrag::input::CloudContents::Bag(bag) => return Ok(describe_bag(*bag)),
         pushdrag::input::CloudContents::Cloud(file) => file,
     };
     let (width, height) = file.cloud.dimensions();
@@ -74,10 +104,13 @@ fn describe(path: &Path, topic: Option<&str>) -> Result<CloudInfo, FileError> {
         topic: None,
         topics: None,
         frames: None,
+        images: None,
+        tf: None,
     })
 }
 
 fn describe_bag(bag: Bag) -> CloudInfo {
+    use pushdrag::formats::bag::container::Container;
     let encoding = bag
         .topics
         .iter()
@@ -94,6 +127,7 @@ fn describe_bag(bag: Bag) -> CloudInfo {
             height: frame.height,
             frame_id: frame.cloud.frame_id.clone(),
             log_time_ns: frame.log_time_ns,
+            stamp_ns: frame.cloud.timestamp_ns,
             detections: frame.detections.len(),
         })
         .collect();
@@ -105,8 +139,35 @@ fn describe_bag(bag: Bag) -> CloudInfo {
             all_max[axis] = all_max[axis].max(max[axis]);
         }
     }
+    let images = bag
+        .images
+        .iter()
+        .map(|image| ImageJson {
+            topic: image.topic.clone(),
+            encoding: image.encoding.clone(),
+            width: image.width,
+            height: image.height,
+            depth: image.depth,
+        })
+        .collect();
+    let tf = (!bag.tf.is_empty()).then(|| TfJson {
+        tree: bag.tf.tree_text(),
+        links: bag
+            .tf
+            .links()
+            .into_iter()
+            .map(|(parent, child, is_static)| TfLinkJson {
+                parent,
+                child,
+                is_static,
+            })
+            .collect(),
+    });
     CloudInfo {
-        format: Format::Mcap.as_str(),
+        format: match bag.container {
+            Container::Mcap => Format::Mcap.as_str(),
+            other => other.as_str(),
+        },
         encoding,
         fields: first.map(|f| f.fields.clone()).unwrap_or_default(),
         width: first.map_or(0, |f| u64::from(f.width)),
@@ -131,6 +192,8 @@ fn describe_bag(bag: Bag) -> CloudInfo {
                 .collect(),
         ),
         frames: Some(frames),
+        images: Some(images),
+        tf,
     }
 }
 
@@ -182,7 +245,7 @@ pub fn info(path: &Path, topic: Option<&str>, json: bool) -> Result<String, File
         let _ = writeln!(text, "  topics:");
         for topic in topics {
             let chosen = if info.topic.as_deref() == Some(&topic.topic) {
-                "  <- point clouds"
+                "  <- frames"
             } else {
                 ""
             };
@@ -193,13 +256,42 @@ pub fn info(path: &Path, topic: Option<&str>, json: bool) -> Result<String, File
             );
         }
     }
+    if let Some(images) = info.images.as_ref().filter(|images| !images.is_empty()) {
+        let _ = writeln!(text, "  images:");
+        for image in images {
+            let _ = writeln!(
+                text,
+                "    {:<56} {:<28} {} x {}{}",
+                image.topic,
+                image.encoding,
+                image.width,
+                image.height,
+                if image.depth { "  depth" } else { "" }
+            );
+        }
+    }
+    if let Some(tf) = &info.tf {
+        let dynamic: Vec<String> = tf
+            .links
+            .iter()
+            .filter(|link| !link.is_static)
+            .map(|link| format!("{} -> {}", link.parent, link.child))
+            .collect();
+        let _ = writeln!(text, "  tf:       {}", tf.tree);
+        if !dynamic.is_empty() {
+            let _ = writeln!(text, "            moving on /tf: {}", dynamic.join(", "));
+        }
+    }
     if let Some(frames) = &info.frames {
         let _ = writeln!(text, "  frames:   {}", frames.len());
         for (index, frame) in frames.iter().enumerate() {
             let _ = writeln!(
                 text,
-                "    {index:>4}: {} points ({} finite), {} x {}, frame_id {}, log time {} ns, {} \
-                 detections",
+                "    {index:>4}: stamp {} ns, {} points ({} finite), {} x {}, frame_id {}, log \
+                 time {} ns, {} detections",
+                frame
+                    .stamp_ns
+                    .map_or_else(|| "-".to_owned(), |s| s.to_string()),
                 frame.points,
                 frame.finite,
                 frame.width,

@@ -4,6 +4,7 @@
 
 mod info;
 mod label;
+mod plan_bag;
 mod plan_output;
 #[cfg(feature = "record")]
 mod record;
@@ -109,19 +110,23 @@ pub struct PlanArgs {
     /// An occupancy JSON file: the target box and the occupied blocks per layer.
     #[arg(long, value_name = "FILE.json")]
     pub occupancy: Option<PathBuf>,
-    /// A point cloud (PCD, PLY or MCAP), taken to be in the RoI frame already.
-    #[arg(long, value_name = "FILE", requires = "targets")]
+    /// A point cloud (PCD, PLY: taken to be in the RoI frame already) or a robot's bag (a
+    /// ROS 2 folder, .mcap, .db3 or ROS 1 .bag: placed through its TF).
+    #[arg(long, value_name = "FILE | BAG")]
     pub cloud: Option<PathBuf>,
     /// With --cloud, a target box CX,CY,CZ,SX,SY,SZ in metres; with SESSION, a target id to
     /// keep (repeatable).
     #[arg(long = "target", value_name = "BOX | ID")]
     pub targets: Vec<String>,
-    /// The frame of an MCAP bag to plan on (0 is the first).
+    /// The frame of a bag to plan on (0 is the first, in stamp order).
     #[arg(long, default_value_t = 0)]
     pub frame: usize,
-    /// The PointCloud2 topic of an MCAP bag (default: its only one).
+    /// The PointCloud2 or depth image topic of a bag (default: its only one).
     #[arg(long)]
     pub topic: Option<String>,
+    /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (x forward, y left, z up).
+    #[arg(long, value_name = "FRAME", default_value = None)]
+    pub roi_frame: Option<String>,
     #[command(flatten)]
     pub params: ParamArgs,
     /// Print the plan as JSON instead of a readable summary.
@@ -216,6 +221,11 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
         return plan_session(args, session);
     }
     let params = effective_params(&args.params)?;
+    if let Some(cloud_path) = &args.cloud
+        && pushdrag::formats::bag::container::bag_parts(cloud_path)?.is_some()
+    {
+        return plan_bag::plan_bag(args, cloud_path, &params);
+    }
     if args.cloud.is_some() && args.targets.is_empty() {
         return Err(CliError::Target {
             text: String::new(),

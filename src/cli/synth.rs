@@ -167,7 +167,7 @@ fn bag_of(
     frames: u32,
     path: &std::path::Path,
 ) -> Result<Vec<u8>, CliError> {
-    use pushdrag::formats::mcap_bag::{Detection, FrameToWrite, write_bag};
+    use pushdrag::formats::bag::{Detection, FrameToWrite, write_bag};
     let camera_from_roi = scene.roi_from_camera.inverse();
     let rotation = camera_from_roi.rotation.to_rotation_matrix();
     let detections: Vec<Detection> = scene
@@ -183,6 +183,8 @@ fn bag_of(
                 score: 1.0,
                 center: [center.x, center.y, center.z],
                 size: [2.0 * half.x, 2.0 * half.y, 2.0 * half.z],
+                orientation: pushdrag::formats::bag::detection3d::IDENTITY_ORIENTATION,
+                frame_id: "camera_depth_optical_frame".to_owned(),
             }
         })
         .collect();

@@ -3,8 +3,8 @@
 //! can justify; every failure is one line naming the file and the place.
 
 pub mod atomic;
+pub mod bag;
 pub mod lzf;
-pub mod mcap_bag;
 pub mod occupancy;
 pub mod pcd;
 pub mod ply;
@@ -156,7 +156,7 @@ impl Format {
 
     /// The format of a file, by its first bytes, else by its extension.
     pub fn detect(path: &Path, bytes: &[u8]) -> Option<Format> {
-        if bytes.starts_with(mcap_bag::MCAP_MAGIC) {
+        if bytes.starts_with(bag::MCAP_MAGIC) {
             return Some(Format::Mcap);
         }
         if bytes.starts_with(b"ply") {
@@ -212,7 +212,7 @@ pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
 }
 
 /// Reads a PCD or PLY point cloud from memory (MCAP bags have several frames: see
-/// [`mcap_bag`]).
+/// [`bag`]).
 pub fn read_cloud_bytes(path: &Path, bytes: &[u8]) -> Result<CloudFile, FileError> {
     match Format::detect(path, bytes) {
         Some(Format::Pcd) => pcd::read_pcd(bytes),

@@ -1,34 +1,39 @@
 //! Opening an input, the one way every command, the app and the research tools do it: a
 //! session folder (its cloud or bag, extrinsics, filter and targets), a cloud file (PCD, PLY)
-//! or a bag (MCAP). The result holds every frame in the RoI frame, where each frame's targets
-//! come from, and the session when there is one; [`Input::analyse`] filters, counts and plans
-//! a frame.
+//! or a bag (a ROS 2 folder, MCAP, sqlite3 or ROS 1; point clouds or depth images). The result
+//! holds every frame in the RoI frame ([`bag`] places a bag's frames through TF), where each
+//! frame's targets come from, and the session when there is one; [`Input::analyse`] filters,
+//! counts and plans a frame.
 
-use crate::formats::mcap_bag::{Bag, read_bag};
+pub mod bag;
+
+use crate::formats::bag::container::bag_parts;
+use crate::formats::bag::{Bag, read_bag_at};
 use crate::formats::session::Session;
-use crate::formats::{
-    CLOUD_FILE_LIMIT, CloudFile, FileError, Format, read_bytes, read_cloud_bytes,
-};
+use crate::formats::{CLOUD_FILE_LIMIT, CloudFile, FileError, read_bytes, read_cloud_bytes};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
+use crate::perception::deproject::Intrinsics;
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{
     FrameAnalysis, PlannedTarget, TargetSource, plan_targets, target_outside_cloud,
 };
+use bag::{Placement, place_frames};
+use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
 
 /// What a cloud file holds once read: one cloud, or a bag's frames.
 pub enum CloudContents {
     Cloud(CloudFile),
-    Bag(Bag),
+    Bag(Box<Bag>),
 }
 
-/// Reads a PCD, PLY or MCAP file (`topic`: a bag's PointCloud2 topic, default its only one).
+/// Reads a PCD or PLY file or a bag (`topic`: a bag's PointCloud2 or depth image topic,
+/// default its only one).
 pub fn read_cloud_file(path: &Path, topic: Option<&str>) -> Result<CloudContents, FileError> {
-    let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
-    if Format::detect(path, &bytes) == Some(Format::Mcap) {
-        let bag = read_bag(&bytes, topic).map_err(|error| error.in_file(path))?;
-        return Ok(CloudContents::Bag(bag));
+    if bag_parts(path)?.is_some() {
+        return Ok(CloudContents::Bag(Box::new(read_bag_at(path, topic)?)));
     }
+    let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
     Ok(CloudContents::Cloud(read_cloud_bytes(path, &bytes)?))
 }
 
@@ -56,8 +61,23 @@ pub fn read_cloud(path: &Path, frame: usize, topic: Option<&str>) -> Result<Clou
 /// One frame of an input, in the RoI frame, with the targets that came with it.
 pub struct InputFrame {
     pub cloud_in_roi: Cloud,
-    /// A bag's detections of this frame (empty for PCD and PLY).
+    /// A bag's detections of this frame, in the RoI frame (empty for PCD and PLY).
     pub detections: Vec<(String, TargetBox)>,
+    /// The header stamp of a bag's frame.
+    pub stamp_ns: Option<u64>,
+    /// The sensor's pose in the RoI frame, when the input placed it (TF or a session).
+    pub roi_from_sensor: Option<Isometry3<f64>>,
+    /// The pinhole of a deprojected depth image.
+    pub intrinsics: Option<Intrinsics>,
+}
+
+/// How to open an input beyond its path.
+#[derive(Clone, Debug, Default)]
+pub struct OpenOptions {
+    /// A bag's PointCloud2 or depth image topic (default: its only one).
+    pub topic: Option<String>,
+    /// The TF frame the RoI frame is fixed to (default: the session's, else `base_link`).
+    pub roi_frame: Option<String>,
 }
 
 /// An opened input.
@@ -70,6 +90,8 @@ pub struct Input {
     pub frames: Vec<InputFrame>,
     /// The frame the session names (0 without a session).
     pub default_frame: usize,
+    /// What a reader of the plan should know about how the input was placed.
+    pub notes: Vec<String>,
 }
 
 impl Input {
@@ -85,7 +107,9 @@ impl Input {
     /// the camera stands still during a pick), else the frame's detections, else the
     /// built-in detector.
     pub fn target_source(&self, frame: usize) -> TargetSource {
-        if let Some(session) = &self.session {
+        if let Some(session) = &self.session
+            && !session.targets.is_empty()
+        {
             return session.target_source();
         }
         match self.frames.get(frame) {
@@ -159,29 +183,43 @@ fn file_name(path: &Path) -> String {
         .unwrap_or_else(|| path.display().to_string())
 }
 
-/// Opens a session folder (or its `session.toml`), or a cloud or bag file alone (taken to be
-/// in the RoI frame already).
+/// Opens a session folder (or its `session.toml`), or a cloud file or bag alone (a cloud
+/// file is taken to be in the RoI frame already; a bag with TF is placed through it).
 pub fn open_input(path: &Path) -> Result<Input, FileError> {
-    let is_session = path.is_dir()
+    open_input_with(path, &OpenOptions::default())
+}
+
+/// [`open_input`] with a topic and RoI frame.
+pub fn open_input_with(path: &Path, options: &OpenOptions) -> Result<Input, FileError> {
+    let is_session = (path.is_dir() && path.join(crate::formats::session::SESSION_FILE).is_file())
         || path
             .file_name()
             .is_some_and(|n| n == crate::formats::session::SESSION_FILE);
     if is_session {
-        session_input(Session::load(path)?)
+        session_input_with(Session::load(path)?, options)
     } else {
-        open_cloud(path, None, None)
+        open_cloud(path, options, None)
     }
 }
 
-/// A session's input: its cloud or bag through its `roi_from_camera`.
+/// A session's input: its cloud or bag through its `roi_from_camera` (or TF and its
+/// `roi_frame`).
 pub fn session_input(session: Session) -> Result<Input, FileError> {
+    session_input_with(session, &OpenOptions::default())
+}
+
+fn session_input_with(session: Session, options: &OpenOptions) -> Result<Input, FileError> {
     let Some(cloud) = session.cloud.clone() else {
         return Err(FileError::new(
             &session.file(),
             "no cloud: the session's targets carry their occupied blocks only",
         ));
     };
-    let mut input = open_cloud(&cloud.path, cloud.topic.as_deref(), Some(&session))?;
+    let options = OpenOptions {
+        topic: options.topic.clone().or(cloud.topic.clone()),
+        roi_frame: options.roi_frame.clone(),
+    };
+    let mut input = open_cloud(&cloud.path, &options, Some(&session))?;
     input.default_frame = cloud.frame.min(input.frames.len().saturating_sub(1));
     input.session = Some(session);
     Ok(input)
@@ -225,32 +263,34 @@ pub fn occupancy_targets(session: &Session, params: &Params) -> Vec<(String, Pla
         .collect()
 }
 
-/// Opens a cloud or bag file, through a session's extrinsics when given.
+/// Opens a cloud or bag file, through a session's extrinsics (or a bag's TF) when given.
 fn open_cloud(
     path: &Path,
-    topic: Option<&str>,
+    options: &OpenOptions,
     session: Option<&Session>,
 ) -> Result<Input, FileError> {
-    let roi_from_camera = session.and_then(|s| s.roi_from_camera);
-    let into_roi = |cloud: Cloud| match &roi_from_camera {
-        Some(roi_from_camera) => {
-            crate::perception::extrinsics::transform_cloud(roi_from_camera, &cloud)
+    let mut notes = Vec::new();
+    let frames: Vec<InputFrame> = match read_cloud_file(path, options.topic.as_deref())? {
+        CloudContents::Cloud(file) => {
+            let roi_from_camera = session.and_then(|s| s.roi_from_camera);
+            vec![InputFrame {
+                cloud_in_roi: match &roi_from_camera {
+                    Some(roi_from_camera) => {
+                        crate::perception::extrinsics::transform_cloud(roi_from_camera, &file.cloud)
+                    }
+                    None => file.cloud,
+                },
+                detections: Vec::new(),
+                stamp_ns: None,
+                roi_from_sensor: roi_from_camera,
+                intrinsics: None,
+            }]
         }
-        None => cloud,
-    };
-    let frames: Vec<InputFrame> = match read_cloud_file(path, topic)? {
-        CloudContents::Cloud(file) => vec![InputFrame {
-            cloud_in_roi: into_roi(file.cloud),
-            detections: Vec::new(),
-        }],
-        CloudContents::Bag(bag) => bag
-            .frames
-            .into_iter()
-            .map(|frame| InputFrame {
-                detections: frame.detected_targets(),
-                cloud_in_roi: into_roi(frame.cloud),
-            })
-            .collect(),
+        CloudContents::Bag(bag) => {
+            let placement = Placement::of(&bag, session, options.roi_frame.as_deref());
+            notes.push(placement.note());
+            place_frames(path, *bag, &placement)?
+        }
     };
     if frames.is_empty() {
         return Err(FileError::new(path, "no point cloud frame"));
@@ -260,5 +300,6 @@ fn open_cloud(
         cloud_path: path.to_owned(),
         frames,
         default_frame: 0,
+        notes,
     })
 }

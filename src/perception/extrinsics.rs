@@ -1,8 +1,45 @@
 //! Extrinsics: the rigid transform `roi_from_camera` that brings a sensor-frame cloud (a
-//! RealSense optical frame: x right, y down, z forward) into the RoI frame.
+//! RealSense optical frame: x right, y down, z forward) into the RoI frame; the RoI frame of a
+//! robot's TF frame read as REP 103; and a detector's turned box as an RoI-axis-aligned one.
 
-use crate::model::Cloud;
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
+use crate::model::{Cloud, TargetBox};
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
+
+/// `roi_from_frame` for a robot frame read as REP 103 (x forward, y left, z up, the robot
+/// facing the plants along +x): `x_roi = -y_F`, `y_roi = x_F`, `z_roi = z_F`, same origin.
+pub fn roi_from_rep103_frame() -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::identity(),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2),
+    )
+}
+
+/// The RoI-axis-aligned box that holds a box of `size` centred at `center` and turned by
+/// `orientation` (`[x, y, z, w]`), both in a frame that `roi_from_box_frame` maps into the
+/// RoI frame. A zero quaternion (detectors that leave the orientation unset) is no rotation.
+/// `None` when the size is not positive or a value is not finite.
+pub fn box_in_roi(
+    roi_from_box_frame: &Isometry3<f64>,
+    center: [f64; 3],
+    orientation: [f64; 4],
+    size: [f64; 3],
+) -> Option<TargetBox> {
+    let [x, y, z, w] = orientation;
+    let quaternion = Quaternion::new(w, x, y, z);
+    let turn = if quaternion.norm() > 1e-9 {
+        UnitQuaternion::from_quaternion(quaternion)
+    } else {
+        UnitQuaternion::identity()
+    };
+    let rotation = roi_from_box_frame.rotation * turn;
+    let half = rotation.to_rotation_matrix().matrix().abs() * (Vector3::from(size) / 2.0);
+    let center = roi_from_box_frame * Point3::from(center);
+    TargetBox::new(
+        [center.x, center.y, center.z],
+        [2.0 * half.x, 2.0 * half.y, 2.0 * half.z],
+    )
+    .ok()
+}
 
 /// `roi_from_camera` from the camera's pose in the RoI frame: its position, and roll, pitch
 /// and yaw in radians (rotations about x, then y, then z of the RoI frame).
@@ -80,6 +117,41 @@ mod tests {
             "image down is -z"
         );
         assert!(moved.positions[3][0].is_nan());
+    }
+
+    #[test]
+    fn rep103_puts_forward_on_y_and_left_on_minus_x() {
+        let roi_from_base = roi_from_rep103_frame();
+        let forward = roi_from_base * Point3::new(1.0, 0.0, 0.0);
+        let left = roi_from_base * Point3::new(0.0, 1.0, 0.0);
+        let up = roi_from_base * Point3::new(0.0, 0.0, 1.0);
+        assert!((forward - Point3::new(0.0, 1.0, 0.0)).norm() < 1e-12);
+        assert!((left - Point3::new(-1.0, 0.0, 0.0)).norm() < 1e-12);
+        assert!((up - Point3::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_turned_box_is_held_by_its_axis_aligned_box() {
+        let quarter = std::f64::consts::FRAC_PI_4;
+        let [x, y, z, w] = [0.0, 0.0, (quarter / 2.0).sin(), (quarter / 2.0).cos()];
+        let held = box_in_roi(
+            &Isometry3::identity(),
+            [1.0, 2.0, 3.0],
+            [x, y, z, w],
+            [2.0, 2.0, 1.0],
+        )
+        .expect("a box");
+        let diagonal = 2.0 * std::f64::consts::SQRT_2;
+        assert!((held.size.x - diagonal).abs() < 1e-9 && (held.size.y - diagonal).abs() < 1e-9);
+        assert!((held.size.z - 1.0).abs() < 1e-9);
+        assert_eq!(held.center, Point3::new(1.0, 2.0, 3.0));
+        let unset =
+            box_in_roi(&Isometry3::identity(), [0.0; 3], [0.0; 4], [1.0; 3]).expect("a box");
+        assert!(
+            (unset.size.x - 1.0).abs() < 1e-12,
+            "a zero quaternion is no rotation"
+        );
+        assert!(box_in_roi(&Isometry3::identity(), [0.0; 3], [0.0; 4], [0.0; 3]).is_none());
     }
 
     #[test]

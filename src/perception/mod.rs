@@ -6,8 +6,10 @@
 //! [`crate::roi`].
 
 pub mod contacts;
+pub mod deproject;
 pub mod detect;
 pub mod extrinsics;
 pub mod hsi;
 pub mod pipeline;
 pub mod synth;
+pub mod tf;

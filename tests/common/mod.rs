@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests that run the real binary.
 #![allow(dead_code)] // each test file uses its own subset
 
+pub mod truth;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

@@ -3,6 +3,7 @@
 //! ```toml
 //! name = "fig8a-drag"
 //! description = "..."
+//! roi_frame = "base_link"     # a bag with TF: the frame the RoI is fixed to (REP 103)
 //! [tags]                      # free keys: site, cultivar, setting, ...
 //! cultivar = "Malling Centenary"
 //! [cloud]
@@ -12,6 +13,7 @@
 //! [roi_from_camera]           # optional; none means the cloud is in the RoI frame
 //! translation = [0.0, -0.3, 0.1]
 //! rpy = [-1.5708, 0.0, 0.0]   # roll, pitch, yaw in radians
+//! [roi_from_frame]            # optional, with TF: instead of reading roi_frame as REP 103
 //! [params]                    # overrides of the defaults (the keys of `pushdrag params`)
 //! t_h = 4
 //! [[hsi_filter.rule]]         # optional; none means the default filter
@@ -76,6 +78,10 @@ pub struct Session {
     /// None for a session whose targets all carry their occupied blocks.
     pub cloud: Option<CloudSource>,
     pub roi_from_camera: Option<Isometry3<f64>>,
+    /// The TF frame the RoI frame is fixed to (a bag with TF; default `base_link`).
+    pub roi_frame: Option<String>,
+    /// The RoI frame's transform from `roi_frame`, instead of reading it as REP 103.
+    pub roi_from_frame: Option<Isometry3<f64>>,
     /// The defaults with the session's overrides applied.
     pub params: Params,
     pub hsi_filter: HsiFilter,
@@ -114,6 +120,32 @@ fn numbers_of<const N: usize>(
     values
         .try_into()
         .map_err(|v: Vec<f64>| error(path, format!("`{key}` has {} numbers, not {N}", v.len())))
+}
+
+/// A `[key]` table of `translation` and `rpy` (roll, pitch, yaw in radians) as a transform.
+fn pose_of(
+    root: &toml_edit::Table,
+    key: &str,
+    file: &Path,
+) -> Result<Option<Isometry3<f64>>, FileError> {
+    let Some(item) = root.get(key) else {
+        return Ok(None);
+    };
+    let table = item
+        .as_table_like()
+        .ok_or_else(|| error(file, format!("`{key}` must be a table")))?;
+    let translation = numbers_of::<3>(
+        table.get("translation"),
+        &format!("{key}.translation"),
+        file,
+    )?;
+    let [roll, pitch, yaw] = numbers_of::<3>(table.get("rpy"), &format!("{key}.rpy"), file)?;
+    Ok(Some(crate::perception::extrinsics::roi_from_camera_pose(
+        translation,
+        roll,
+        pitch,
+        yaw,
+    )))
 }
 
 impl Session {
@@ -168,26 +200,16 @@ impl Session {
             None => None,
             Some(item) => Some(parse_cloud(item, folder, file)?),
         };
-        let roi_from_camera = match root.get("roi_from_camera") {
+        let roi_from_camera = pose_of(root, "roi_from_camera", file)?;
+        let roi_from_frame = pose_of(root, "roi_from_frame", file)?;
+        let roi_frame = match root.get("roi_frame") {
             None => None,
-            Some(item) => {
-                let table = item
-                    .as_table_like()
-                    .ok_or_else(|| error(file, "`roi_from_camera` must be a table"))?;
-                let translation = numbers_of::<3>(
-                    table.get("translation"),
-                    "roi_from_camera.translation",
-                    file,
-                )?;
-                let [roll, pitch, yaw] =
-                    numbers_of::<3>(table.get("rpy"), "roi_from_camera.rpy", file)?;
-                Some(crate::perception::extrinsics::roi_from_camera_pose(
-                    translation,
-                    roll,
-                    pitch,
-                    yaw,
-                ))
-            }
+            Some(item) => Some(
+                item.as_str()
+                    .filter(|frame| !frame.trim().is_empty())
+                    .map(|frame| frame.trim_start_matches('/').to_owned())
+                    .ok_or_else(|| error(file, "`roi_frame` must be a TF frame's name"))?,
+            ),
         };
         let mut params = Params::default();
         if let Some(item) = root.get("params") {
@@ -283,6 +305,8 @@ impl Session {
             tags,
             cloud,
             roi_from_camera,
+            roi_frame,
+            roi_from_frame,
             params,
             hsi_filter,
             targets,

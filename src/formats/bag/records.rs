@@ -6,12 +6,14 @@ use super::MCAP_MAGIC;
 use crate::formats::FormatError;
 use std::collections::BTreeMap;
 
-/// A channel of a bag, as its Channel and Schema records describe it.
-#[derive(Clone, Debug)]
-pub(super) struct ChannelInfo {
-    pub(super) topic: String,
-    pub(super) schema: String,
-    pub(super) encoding: String,
+/// A channel of a bag, as its Channel and Schema records (or a ROS 1 connection, or a sqlite3
+/// topic) describe it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ChannelInfo {
+    pub topic: String,
+    pub schema: String,
+    /// `cdr`, `ros1`, ...
+    pub encoding: String,
 }
 
 /// An MCAP record this reader uses, borrowed from the file or a decompressed chunk.
@@ -41,7 +43,12 @@ enum McapRecord<'a> {
 }
 
 /// What [`for_each_message`] calls for each message: channel id, channel, log time, data.
-type MessageVisitor<'v> = dyn FnMut(u16, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError> + 'v;
+type MessageVisitor<'v> = dyn FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError> + 'v;
+
+/// The most a bag's chunks may claim to decompress to: 4x the file plus 64 MiB.
+pub(super) fn chunk_limit(file_length: usize) -> u64 {
+    (file_length as u64).saturating_mul(4) + 64 * 1024 * 1024
+}
 
 /// A bounds-checked little-endian reader over one record's body.
 struct RecordBody<'a> {
@@ -171,11 +178,11 @@ fn parse_records(bytes: &[u8]) -> impl Iterator<Item = Result<McapRecord<'_>, Fo
 /// file plus 64 MiB.
 pub(super) fn for_each_message(
     bytes: &[u8],
-    mut visit: impl FnMut(u16, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError>,
-) -> Result<BTreeMap<u16, ChannelInfo>, FormatError> {
+    mut visit: impl FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError>,
+) -> Result<BTreeMap<u32, ChannelInfo>, FormatError> {
     struct State {
         schemas: BTreeMap<u16, String>,
-        channels: BTreeMap<u16, ChannelInfo>,
+        channels: BTreeMap<u32, ChannelInfo>,
         chunk_limit: u64,
     }
     fn walk(
@@ -204,7 +211,7 @@ pub(super) fn for_each_message(
                 } => {
                     let schema = state.schemas.get(&schema_id).cloned().unwrap_or_default();
                     state.channels.insert(
-                        id,
+                        u32::from(id),
                         ChannelInfo {
                             topic,
                             schema,
@@ -218,13 +225,13 @@ pub(super) fn for_each_message(
                     log_time,
                     data,
                 } => {
-                    let channel = state.channels.get(&channel_id).ok_or_else(|| {
+                    let channel = state.channels.get(&u32::from(channel_id)).ok_or_else(|| {
                         FormatError::new(format!(
                             "message {sequence} is on channel {channel_id}, which no Channel \
                              record declares"
                         ))
                     })?;
-                    visit(channel_id, channel, log_time, data)?;
+                    visit(u32::from(channel_id), channel, log_time, data)?;
                 }
                 McapRecord::Chunk {
                     uncompressed_size,
@@ -258,7 +265,7 @@ pub(super) fn for_each_message(
     let mut state = State {
         schemas: BTreeMap::new(),
         channels: BTreeMap::new(),
-        chunk_limit: (bytes.len() as u64).saturating_mul(4) + 64 * 1024 * 1024,
+        chunk_limit: chunk_limit(bytes.len()),
     };
     walk(body, &mut state, &mut visit, false)?;
     Ok(state.channels)

@@ -115,6 +115,8 @@ fn bag_round_trips_with_detections() {
         score: 0.9,
         center: [0.1, 0.2, 0.3],
         size: [0.03, 0.03, 0.04],
+        orientation: super::detection3d::IDENTITY_ORIENTATION,
+        frame_id: cloud.frame_id.clone(),
     }];
     let frames = [
         FrameToWrite {

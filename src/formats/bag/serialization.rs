@@ -63,6 +63,15 @@ impl<'a> Message<'a> {
         })
     }
 
+    /// A reader of CDR bytes when `cdr`, else of ROS 1 bytes.
+    pub(super) fn of(data: &'a [u8], cdr: bool) -> Result<Message<'a>, MessageError> {
+        if cdr {
+            Message::cdr(data)
+        } else {
+            Ok(Message::ros1(data))
+        }
+    }
+
     pub(super) fn ros1(data: &'a [u8]) -> Message<'a> {
         Message {
             data,

@@ -3,24 +3,31 @@
 
 use super::serialization::{CdrWriter, Message, MessageError};
 
-/// A 3D detection (an axis-aligned box; the orientation is not used).
+/// A 3D detection: a box (`center`, `orientation`, `size`) in its header's frame.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Detection {
     pub id: String,
     pub class_id: String,
     pub score: f64,
     pub center: [f64; 3],
+    /// The box's rotation as a quaternion `[x, y, z, w]`.
+    pub orientation: [f64; 4],
     pub size: [f64; 3],
+    /// The frame the box is in (the detection's header, else the array's).
+    pub frame_id: String,
 }
+
+/// No rotation, as a quaternion `[x, y, z, w]`.
+pub const IDENTITY_ORIENTATION: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
 
 /// Decodes a vision_msgs/msg/Detection3DArray (ROS 2, vision_msgs 4) in CDR.
 pub fn decode_detection3d_array(data: &[u8]) -> Result<(u64, Vec<Detection>), MessageError> {
     let mut message = Message::cdr(data)?;
-    let (stamp, _) = message.header()?;
+    let (stamp, array_frame) = message.header()?;
     let count = message.sequence(16, "detections")?;
     let mut detections = Vec::with_capacity(count);
     for index in 0..count {
-        message.header()?;
+        let (_, frame_id) = message.header()?;
         let results = message.sequence(8, "results")?;
         let mut best = (String::new(), f64::NEG_INFINITY);
         for _ in 0..results {
@@ -37,8 +44,9 @@ pub fn decode_detection3d_array(data: &[u8]) -> Result<(u64, Vec<Detection>), Me
         for value in &mut center {
             *value = message.f64("bbox.center.position")?;
         }
-        for _ in 0..4 {
-            message.f64("bbox.center.orientation")?;
+        let mut orientation = [0.0; 4];
+        for value in &mut orientation {
+            *value = message.f64("bbox.center.orientation")?;
         }
         let mut size = [0.0; 3];
         for value in &mut size {
@@ -50,7 +58,13 @@ pub fn decode_detection3d_array(data: &[u8]) -> Result<(u64, Vec<Detection>), Me
             class_id: best.0,
             score: if best.1.is_finite() { best.1 } else { 0.0 },
             center,
+            orientation,
             size,
+            frame_id: if frame_id.is_empty() {
+                array_frame.clone()
+            } else {
+                frame_id
+            },
         });
     }
     Ok((stamp, detections))
@@ -82,7 +96,7 @@ pub fn encode_detection3d_array(
         for value in detection.center {
             out.f64(value);
         }
-        for value in [0.0, 0.0, 0.0, 1.0] {
+        for value in detection.orientation {
             out.f64(value);
         }
         for value in detection.size {

@@ -1,0 +1,492 @@
+//! `sensor_msgs/Image` and `sensor_msgs/CompressedImage` (CDR or ROS 1) into depth in metres
+//! or 8-bit RGB: raw depth `16UC1` (millimetres) and `32FC1` (metres), raw colour `rgb8`,
+//! `bgr8`, `rgba8`, `bgra8`, `mono8` with `step` padding and either byte order; JPEG and PNG
+//! colour; `image_transport`'s `compressedDepth` (a 12-byte header, then a 16-bit PNG) and a
+//! plain 16-bit PNG depth. A compressed image whose header claims more pixels than
+//! [`MAX_PIXELS`] (or another size than expected) is refused before it is decoded.
+
+use super::serialization::{Message, MessageError};
+use crate::perception::deproject::{ColourImage, DepthImage};
+use image::GenericImageView as _;
+
+/// The most pixels a compressed image may claim (4096 x 4096): larger is refused unread.
+pub const MAX_PIXELS: u64 = 4096 * 4096;
+
+/// A `sensor_msgs/Image`, its pixel bytes borrowed from the message.
+#[derive(Clone, Debug)]
+pub struct RawImage<'a> {
+    pub stamp_ns: u64,
+    pub frame_id: String,
+    pub width: u32,
+    pub height: u32,
+    pub encoding: String,
+    pub big_endian: bool,
+    pub step: u32,
+    pub data: &'a [u8],
+}
+
+/// A `sensor_msgs/CompressedImage`, its bytes borrowed from the message.
+#[derive(Clone, Debug)]
+pub struct CompressedImage<'a> {
+    pub stamp_ns: u64,
+    pub frame_id: String,
+    /// `jpeg`, `png`, `rgb8; jpeg compressed bgr8`, `16UC1; compressedDepth png`, ...
+    pub format: String,
+    pub data: &'a [u8],
+}
+
+/// Either kind of image message.
+#[derive(Clone, Debug)]
+pub enum ImageMessage<'a> {
+    Raw(RawImage<'a>),
+    Compressed(CompressedImage<'a>),
+}
+
+/// Decodes a `sensor_msgs/Image` (CDR when `cdr`, else ROS 1).
+pub fn decode_image(data: &[u8], cdr: bool) -> Result<RawImage<'_>, MessageError> {
+    let mut message = Message::of(data, cdr)?;
+    let (stamp_ns, frame_id) = message.header()?;
+    let height = message.u32("height")?;
+    let width = message.u32("width")?;
+    let encoding = message.string("encoding")?;
+    let big_endian = message.u8("is_bigendian")? != 0;
+    let step = message.u32("step")?;
+    let length = message.sequence(1, "data")?;
+    let data = message.bytes(length, "data")?;
+    Ok(RawImage {
+        stamp_ns,
+        frame_id,
+        width,
+        height,
+        encoding,
+        big_endian,
+        step,
+        data,
+    })
+}
+
+/// Decodes a `sensor_msgs/CompressedImage` (CDR when `cdr`, else ROS 1).
+pub fn decode_compressed_image(
+    data: &[u8],
+    cdr: bool,
+) -> Result<CompressedImage<'_>, MessageError> {
+    let mut message = Message::of(data, cdr)?;
+    let (stamp_ns, frame_id) = message.header()?;
+    let format = message.string("format")?;
+    let length = message.sequence(1, "data")?;
+    let data = message.bytes(length, "data")?;
+    Ok(CompressedImage {
+        stamp_ns,
+        frame_id,
+        format,
+        data,
+    })
+}
+
+impl ImageMessage<'_> {
+    pub fn stamp_ns(&self) -> u64 {
+        match self {
+            ImageMessage::Raw(image) => image.stamp_ns,
+            ImageMessage::Compressed(image) => image.stamp_ns,
+        }
+    }
+
+    pub fn frame_id(&self) -> &str {
+        match self {
+            ImageMessage::Raw(image) => &image.frame_id,
+            ImageMessage::Compressed(image) => &image.frame_id,
+        }
+    }
+
+    /// The encoding (raw) or format (compressed), for messages and `info`.
+    pub fn encoding(&self) -> &str {
+        match self {
+            ImageMessage::Raw(image) => &image.encoding,
+            ImageMessage::Compressed(image) => &image.format,
+        }
+    }
+
+    /// The image as depth in metres.
+    pub fn depth(&self) -> Result<DepthImage, MessageError> {
+        match self {
+            ImageMessage::Raw(image) => image.depth(),
+            ImageMessage::Compressed(image) => image.depth(),
+        }
+    }
+
+    /// The image as 8-bit RGB.
+    pub fn colour(&self) -> Result<ColourImage, MessageError> {
+        match self {
+            ImageMessage::Raw(image) => image.colour(),
+            ImageMessage::Compressed(image) => image.colour(),
+        }
+    }
+}
+
+fn invalid(message: String) -> MessageError {
+    MessageError::Invalid(message)
+}
+
+impl RawImage<'_> {
+    /// The rows of the image, `bytes_per_pixel` each, after checking `step` and the data size.
+    fn rows(&self, bytes_per_pixel: usize) -> Result<impl Iterator<Item = &[u8]>, MessageError> {
+        let row_bytes = (self.width as usize)
+            .checked_mul(bytes_per_pixel)
+            .ok_or_else(|| invalid(format!("width {} overflows", self.width)))?;
+        let step = self.step as usize;
+        if step < row_bytes {
+            return Err(invalid(format!(
+                "step {step} is less than width {} x {bytes_per_pixel} bytes",
+                self.width
+            )));
+        }
+        let needed = step
+            .checked_mul(self.height as usize)
+            .filter(|&needed| needed <= self.data.len())
+            .ok_or_else(|| {
+                invalid(format!(
+                    "{}x{} with step {step} needs more than the {} data bytes",
+                    self.width,
+                    self.height,
+                    self.data.len()
+                ))
+            })?;
+        Ok(self.data[..needed]
+            .chunks_exact(step.max(1))
+            .take(self.height as usize)
+            .map(move |row| &row[..row_bytes]))
+    }
+
+    pub fn depth(&self) -> Result<DepthImage, MessageError> {
+        let mut depth_m = Vec::new();
+        match self.encoding.as_str() {
+            "16UC1" | "mono16" => {
+                for row in self.rows(2)? {
+                    depth_m.extend(row.chunks_exact(2).map(|b| {
+                        let raw = if self.big_endian {
+                            u16::from_be_bytes([b[0], b[1]])
+                        } else {
+                            u16::from_le_bytes([b[0], b[1]])
+                        };
+                        millimetres_to_metres(raw)
+                    }));
+                }
+            }
+            "32FC1" => {
+                for row in self.rows(4)? {
+                    depth_m.extend(row.chunks_exact(4).map(|b| {
+                        let raw = [b[0], b[1], b[2], b[3]];
+                        let metres = if self.big_endian {
+                            f32::from_be_bytes(raw)
+                        } else {
+                            f32::from_le_bytes(raw)
+                        };
+                        if metres > 0.0 { metres } else { f32::NAN }
+                    }));
+                }
+            }
+            other => {
+                return Err(invalid(format!(
+                    "encoding {other} is not a depth encoding (16UC1 or 32FC1)"
+                )));
+            }
+        }
+        Ok(DepthImage {
+            width: self.width,
+            height: self.height,
+            depth_m,
+        })
+    }
+
+    pub fn colour(&self) -> Result<ColourImage, MessageError> {
+        let (bytes_per_pixel, order): (usize, fn(&[u8]) -> [u8; 3]) = match self.encoding.as_str() {
+            "rgb8" => (3, |p| [p[0], p[1], p[2]]),
+            "bgr8" => (3, |p| [p[2], p[1], p[0]]),
+            "rgba8" => (4, |p| [p[0], p[1], p[2]]),
+            "bgra8" => (4, |p| [p[2], p[1], p[0]]),
+            "mono8" | "8UC1" => (1, |p| [p[0], p[0], p[0]]),
+            other => {
+                return Err(invalid(format!(
+                    "encoding {other} is not a colour encoding (rgb8, bgr8, rgba8, bgra8, mono8)"
+                )));
+            }
+        };
+        let mut rgb = Vec::new();
+        for row in self.rows(bytes_per_pixel)? {
+            rgb.extend(row.chunks_exact(bytes_per_pixel).map(order));
+        }
+        Ok(ColourImage {
+            width: self.width,
+            height: self.height,
+            rgb,
+        })
+    }
+}
+
+fn millimetres_to_metres(raw: u16) -> f32 {
+    if raw == 0 {
+        f32::NAN
+    } else {
+        f32::from(raw) / 1000.0
+    }
+}
+
+/// The header `image_transport`'s compressedDepth puts before its PNG.
+const COMPRESSED_DEPTH_HEADER: usize = 12;
+
+impl CompressedImage<'_> {
+    fn is_compressed_depth(&self) -> bool {
+        self.format.contains("compressedDepth")
+    }
+
+    pub fn depth(&self) -> Result<DepthImage, MessageError> {
+        let declared = self.format.split(';').next().unwrap_or("").trim();
+        if self.format.contains("rvl") {
+            return Err(invalid(format!(
+                "format `{}`: RVL depth compression is not read (use png)",
+                self.format
+            )));
+        }
+        let (png, quantization) = if self.is_compressed_depth() {
+            let header = self
+                .data
+                .get(..COMPRESSED_DEPTH_HEADER)
+                .ok_or_else(|| MessageError::Truncated("the compressedDepth header".to_owned()))?;
+            let float = |at: usize| {
+                f32::from_le_bytes([header[at], header[at + 1], header[at + 2], header[at + 3]])
+            };
+            (
+                &self.data[COMPRESSED_DEPTH_HEADER..],
+                Some((float(4), float(8))),
+            )
+        } else {
+            (self.data, None)
+        };
+        let decoded = decode_compressed(png, &self.format)?;
+        let (width, height) = decoded.dimensions();
+        let image::DynamicImage::ImageLuma16(pixels) = decoded else {
+            return Err(invalid(format!(
+                "format `{}`: the image is not a 16-bit single-channel PNG",
+                self.format
+            )));
+        };
+        let depth_m: Vec<f32> = match (declared, quantization) {
+            ("32FC1", Some((quant_a, quant_b))) => pixels
+                .as_raw()
+                .iter()
+                .map(|&inverse| {
+                    let metres = quant_a / (f32::from(inverse) - quant_b);
+                    if inverse == 0 || !(metres > 0.0 && metres.is_finite()) {
+                        f32::NAN
+                    } else {
+                        metres
+                    }
+                })
+                .collect(),
+            ("32FC1", None) => {
+                return Err(invalid(format!(
+                    "format `{}`: 32FC1 depth needs compressedDepth's quantization",
+                    self.format
+                )));
+            }
+            _ => pixels
+                .as_raw()
+                .iter()
+                .map(|&raw| millimetres_to_metres(raw))
+                .collect(),
+        };
+        Ok(DepthImage {
+            width,
+            height,
+            depth_m,
+        })
+    }
+
+    pub fn colour(&self) -> Result<ColourImage, MessageError> {
+        if self.is_compressed_depth() {
+            return Err(invalid(format!(
+                "format `{}` is depth, not colour",
+                self.format
+            )));
+        }
+        let decoded = decode_compressed(self.data, &self.format)?;
+        let (width, height) = decoded.dimensions();
+        let rgb = decoded
+            .into_rgb8()
+            .into_raw()
+            .chunks_exact(3)
+            .map(|p| [p[0], p[1], p[2]])
+            .collect();
+        Ok(ColourImage { width, height, rgb })
+    }
+}
+
+/// The width and height a JPEG or PNG's header claims, without decoding it.
+pub fn compressed_dimensions(bytes: &[u8]) -> Option<(u32, u32)> {
+    let bytes = if bytes.len() > COMPRESSED_DEPTH_HEADER
+        && !bytes.starts_with(b"\x89PNG")
+        && !bytes.starts_with(&[0xFF, 0xD8])
+    {
+        &bytes[COMPRESSED_DEPTH_HEADER..]
+    } else {
+        bytes
+    };
+    image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .ok()?
+        .into_dimensions()
+        .ok()
+}
+
+/// Decodes a JPEG or PNG, refusing one whose header claims more than [`MAX_PIXELS`] before
+/// anything the size of the image is allocated.
+fn decode_compressed(bytes: &[u8], format: &str) -> Result<image::DynamicImage, MessageError> {
+    let fail = |error: image::ImageError| invalid(format!("format `{format}`: {error}"));
+    let reader = || {
+        image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|error| invalid(format!("format `{format}`: {error}")))
+    };
+    let probe = reader()?;
+    if probe.format().is_none() {
+        return Err(invalid(format!(
+            "format `{format}`: the data is neither JPEG nor PNG"
+        )));
+    }
+    let (width, height) = probe.into_dimensions().map_err(fail)?;
+    if u64::from(width) * u64::from(height) > MAX_PIXELS || width == 0 || height == 0 {
+        return Err(invalid(format!(
+            "format `{format}`: the image claims {width}x{height} pixels, more than this tool \
+             decodes ({MAX_PIXELS} at most)"
+        )));
+    }
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(width);
+    limits.max_image_height = Some(height);
+    limits.max_alloc = Some(MAX_PIXELS * 8);
+    let mut decoder = reader()?;
+    decoder.limits(limits);
+    let decoded = decoder.decode().map_err(fail)?;
+    debug_assert_eq!(decoded.dimensions(), (width, height));
+    Ok(decoded)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn raw<'a>(encoding: &str, width: u32, height: u32, step: u32, data: &'a [u8]) -> RawImage<'a> {
+        RawImage {
+            stamp_ns: 0,
+            frame_id: String::new(),
+            width,
+            height,
+            encoding: encoding.to_owned(),
+            big_endian: false,
+            step,
+            data,
+        }
+    }
+
+    #[test]
+    fn raw_depth_honours_step_padding_and_byte_order() {
+        // 2x2 16UC1 with 2 bytes of padding a row.
+        let data = [0xE8, 0x03, 0x00, 0x00, 9, 9, 0xD0, 0x07, 0x01, 0x00, 9, 9];
+        let depth = raw("16UC1", 2, 2, 6, &data).depth().expect("decodes");
+        assert_eq!(depth.depth_m[0], 1.0);
+        assert!(depth.depth_m[1].is_nan(), "0 is no return");
+        assert_eq!(depth.depth_m[2], 2.0);
+        assert_eq!(depth.depth_m[3], 0.001);
+        let mut big = raw("16UC1", 2, 2, 6, &data);
+        big.big_endian = true;
+        assert_eq!(big.depth().expect("decodes").depth_m[0], 59.395);
+        let error = raw("16UC3", 2, 2, 6, &data).depth().expect_err("not depth");
+        assert_eq!(
+            error.to_string(),
+            "encoding 16UC3 is not a depth encoding (16UC1 or 32FC1)"
+        );
+        assert!(
+            raw("16UC1", 2, 3, 6, &data).depth().is_err(),
+            "too few bytes"
+        );
+        assert!(
+            raw("16UC1", 4, 2, 6, &data).depth().is_err(),
+            "step too small"
+        );
+    }
+
+    #[test]
+    fn raw_colour_orders_channels() {
+        let data = [1, 2, 3, 4, 5, 6, 7, 8];
+        assert_eq!(
+            raw("bgra8", 2, 1, 8, &data).colour().expect("ok").rgb,
+            [[3, 2, 1], [7, 6, 5]]
+        );
+        assert_eq!(
+            raw("rgb8", 2, 1, 8, &data).colour().expect("ok").rgb,
+            [[1, 2, 3], [4, 5, 6]]
+        );
+        assert_eq!(
+            raw("mono8", 2, 1, 8, &data).colour().expect("ok").rgb,
+            [[1, 1, 1], [2, 2, 2]]
+        );
+    }
+
+    fn png_of(width: u32, height: u32, depth_mm: &[u16]) -> Vec<u8> {
+        let image = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
+            width,
+            height,
+            depth_mm.to_vec(),
+        )
+        .expect("sized");
+        let mut out = std::io::Cursor::new(Vec::new());
+        image
+            .write_to(&mut out, image::ImageFormat::Png)
+            .expect("encodes");
+        out.into_inner()
+    }
+
+    #[test]
+    fn compressed_depth_skips_its_header() {
+        let mut data = vec![0u8; 12];
+        data.extend(png_of(2, 1, &[250, 0]));
+        let message = CompressedImage {
+            stamp_ns: 0,
+            frame_id: String::new(),
+            format: "16UC1; compressedDepth png".to_owned(),
+            data: &data,
+        };
+        let depth = message.depth().expect("decodes");
+        assert_eq!((depth.width, depth.height), (2, 1));
+        assert_eq!(depth.depth_m[0], 0.25);
+        assert!(depth.depth_m[1].is_nan());
+        assert!(message.colour().is_err(), "depth is not colour");
+    }
+
+    #[test]
+    fn an_image_bomb_is_refused_before_decoding() {
+        // A PNG whose IHDR claims 60000 x 60000 pixels.
+        let mut png = png_of(1, 1, &[1]);
+        png[16..20].copy_from_slice(&60000u32.to_be_bytes());
+        png[20..24].copy_from_slice(&60000u32.to_be_bytes());
+        // The IHDR chunk's CRC (over its type and data), so that only the size is hostile.
+        let crc = png[12..29].iter().fold(!0u32, |crc, &byte| {
+            (0..8).fold(crc ^ u32::from(byte), |crc, _| {
+                if crc & 1 == 1 {
+                    (crc >> 1) ^ 0xEDB8_8320
+                } else {
+                    crc >> 1
+                }
+            })
+        });
+        png[29..33].copy_from_slice(&(!crc).to_be_bytes());
+        let message = CompressedImage {
+            stamp_ns: 0,
+            frame_id: String::new(),
+            format: "png".to_owned(),
+            data: &png,
+        };
+        let error = message.depth().expect_err("refused");
+        assert!(error.to_string().contains("60000x60000"), "{error}");
+    }
+}

@@ -1,0 +1,118 @@
+//! ROS bags, split the way the data is: containers ([`container`]: a ROS 2 folder, MCAP
+//! framing in [`records`], sqlite3 in [`sqlite`], ROS 1 in [`ros1`]), [`serialization`] (CDR
+//! and ROS 1 bytes), one module per message ([`point_cloud2`], [`image`], [`camera_info`],
+//! [`tf_message`], [`detection3d`]), [`frames`] (a bag's frames: each PointCloud2, or each
+//! depth image deprojected with its camera_info and coloured, with its detections and the
+//! TF buffer) and [`writer`].
+
+pub mod camera_info;
+pub mod container;
+pub mod detection3d;
+pub mod frames;
+pub mod image;
+pub mod point_cloud2;
+mod records;
+pub mod ros1;
+pub mod serialization;
+mod sqlite;
+pub mod tf_message;
+pub mod writer;
+
+pub use detection3d::{Detection, decode_detection3d_array, encode_detection3d_array};
+pub use point_cloud2::{DecodedCloud, decode_point_cloud2, encode_point_cloud2};
+pub use serialization::MessageError;
+pub use writer::{FrameToWrite, write_bag};
+
+pub use frames::{read_bag, read_bag_at};
+pub use records::ChannelInfo;
+
+use crate::model::Cloud;
+use crate::perception::deproject::Intrinsics;
+use crate::perception::tf::TfBuffer;
+
+pub const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+pub const POINT_CLOUD2_ROS2: &str = "sensor_msgs/msg/PointCloud2";
+pub const POINT_CLOUD2_ROS1: &str = "sensor_msgs/PointCloud2";
+pub const DETECTION3D_ARRAY_ROS2: &str = "vision_msgs/msg/Detection3DArray";
+
+/// One channel of a bag.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TopicInfo {
+    pub topic: String,
+    pub schema: String,
+    pub encoding: String,
+    pub messages: u64,
+}
+
+/// One frame of a bag: a PointCloud2 message, or a depth image deprojected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// The cloud in its sensor frame, with `frame_id` and the header stamp as
+    /// `timestamp_ns`.
+    pub cloud: Cloud,
+    pub width: u32,
+    pub height: u32,
+    /// PointField names in message order (`x, y, z` and `rgb` for a deprojected image).
+    pub fields: Vec<String>,
+    pub log_time_ns: u64,
+    /// Detections of this frame's stamp (nearest within 20 ms, else the latest received
+    /// before it), each in its own frame.
+    pub detections: Vec<Detection>,
+    /// The pinhole the depth image was deprojected with (none for a PointCloud2).
+    pub intrinsics: Option<Intrinsics>,
+}
+
+impl Frame {
+    /// The detections as target boxes with their ids (those with a valid size).
+    pub fn detected_targets(&self) -> Vec<(String, crate::model::TargetBox)> {
+        self.detections
+            .iter()
+            .filter_map(|d| {
+                crate::model::TargetBox::new(d.center, d.size)
+                    .ok()
+                    .map(|t| (d.id.clone(), t))
+            })
+            .collect()
+    }
+}
+
+/// An image topic of a bag, as its first message describes it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ImageTopic {
+    pub topic: String,
+    /// `16UC1`, `rgb8`, `rgb8; jpeg compressed bgr8`, `16UC1; compressedDepth png`, ...
+    pub encoding: String,
+    pub width: u32,
+    pub height: u32,
+    pub depth: bool,
+}
+
+/// A bag's channel table, its frames, the image topics and the TF buffer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bag {
+    pub container: container::Container,
+    pub topics: Vec<TopicInfo>,
+    /// The PointCloud2 or depth image topic the frames come from.
+    pub cloud_topic: String,
+    /// The colour image topic that coloured depth frames, if any.
+    pub colour_topic: Option<String>,
+    pub detection_topic: Option<String>,
+    pub frames: Vec<Frame>,
+    pub images: Vec<ImageTopic>,
+    /// `/tf_static` and `/tf` (empty when the bag has no TF).
+    pub tf: TfBuffer,
+}
+
+pub(crate) fn topics_text(topics: &[TopicInfo]) -> String {
+    if topics.is_empty() {
+        return "none".to_owned();
+    }
+    topics
+        .iter()
+        .map(|t| format!("{} ({}, {} messages)", t.topic, t.schema, t.messages))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,160 @@
+//! A bag's frames placed in the RoI frame. With TF, the RoI frame is fixed to a TF frame `F`
+//! (`--roi-frame`, a session's `roi_frame`, default `base_link`), read as REP 103 unless a
+//! session gives `roi_from_frame`; each frame's cloud goes through the transform from its
+//! sensor frame to `F` at its stamp, and each detection through the one from its own frame.
+//! A session's `roi_from_camera` is used as it stands; a bag with neither is taken to be in
+//! the RoI frame already, and the notes say so.
+
+use super::InputFrame;
+use crate::formats::FileError;
+use crate::formats::bag::frames::tf_frame;
+use crate::formats::bag::{Bag, Detection, Frame};
+use crate::formats::session::Session;
+use crate::model::TargetBox;
+use crate::perception::extrinsics::{box_in_roi, roi_from_rep103_frame, transform_cloud};
+use crate::perception::tf::TfBuffer;
+use nalgebra::Isometry3;
+use std::path::Path;
+
+/// The TF frame the RoI is fixed to when nothing names one.
+pub const DEFAULT_ROI_FRAME: &str = "base_link";
+
+/// How a bag's frames reach the RoI frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Placement {
+    /// Through TF to `frame`, then `roi_from_frame`.
+    Tf {
+        frame: String,
+        roi_from_frame: Isometry3<f64>,
+    },
+    /// One fixed transform for every frame (a session's `roi_from_camera`).
+    Fixed(Isometry3<f64>),
+    /// The data is taken to be in the RoI frame already.
+    AsIs,
+}
+
+impl Placement {
+    /// The placement for `bag`: a session's `roi_from_camera` first, then TF when the bag
+    /// has it (with `roi_frame`, else the session's, else `base_link`), else as it is.
+    pub fn of(bag: &Bag, session: Option<&Session>, roi_frame: Option<&str>) -> Placement {
+        if let Some(roi_from_camera) = session.and_then(|s| s.roi_from_camera) {
+            return Placement::Fixed(roi_from_camera);
+        }
+        if bag.tf.is_empty() {
+            return Placement::AsIs;
+        }
+        let frame = roi_frame
+            .map(|f| tf_frame(f).to_owned())
+            .or_else(|| session.and_then(|s| s.roi_frame.clone()))
+            .unwrap_or_else(|| DEFAULT_ROI_FRAME.to_owned());
+        let roi_from_frame = session
+            .and_then(|s| s.roi_from_frame)
+            .unwrap_or_else(roi_from_rep103_frame);
+        Placement::Tf {
+            frame,
+            roi_from_frame,
+        }
+    }
+
+    /// What the plan's notes say about it.
+    pub fn note(&self) -> String {
+        match self {
+            Placement::Tf { frame, .. } => {
+                format!(
+                    "the RoI frame is fixed to TF frame {frame} (REP 103 unless the session says)"
+                )
+            }
+            Placement::Fixed(_) => {
+                "the cloud is placed by the session's roi_from_camera".to_owned()
+            }
+            Placement::AsIs => {
+                "the bag has no TF: its cloud is taken to be in the RoI frame already".to_owned()
+            }
+        }
+    }
+
+    /// `roi_from_sensor` for data in `sensor_frame` at `stamp_ns`.
+    fn roi_from(
+        &self,
+        tf: &TfBuffer,
+        sensor_frame: &str,
+        stamp_ns: u64,
+    ) -> Result<Isometry3<f64>, String> {
+        match self {
+            Placement::Tf {
+                frame,
+                roi_from_frame,
+            } => tf
+                .lookup(frame, tf_frame(sensor_frame), stamp_ns)
+                .map(|frame_from_sensor| roi_from_frame * frame_from_sensor)
+                .map_err(|error| error.to_string()),
+            Placement::Fixed(roi_from_camera) => Ok(*roi_from_camera),
+            Placement::AsIs => Ok(Isometry3::identity()),
+        }
+    }
+}
+
+/// A bag's frames in the RoI frame, with their detections as RoI-axis-aligned boxes.
+pub fn place_frames(
+    path: &Path,
+    bag: Bag,
+    placement: &Placement,
+) -> Result<Vec<InputFrame>, FileError> {
+    let tf = &bag.tf;
+    bag.frames
+        .into_iter()
+        .enumerate()
+        .map(|(index, frame)| place_frame(path, tf, placement, index, frame))
+        .collect()
+}
+
+fn place_frame(
+    path: &Path,
+    tf: &TfBuffer,
+    placement: &Placement,
+    index: usize,
+    frame: Frame,
+) -> Result<InputFrame, FileError> {
+    let stamp_ns = frame.cloud.timestamp_ns;
+    let fail = |message: String| FileError::new(path, format!("frame {index}: {message}"));
+    let roi_from_sensor = placement
+        .roi_from(tf, &frame.cloud.frame_id, stamp_ns.unwrap_or(0))
+        .map_err(fail)?;
+    let detections = frame
+        .detections
+        .iter()
+        .map(|detection| {
+            let roi_from_box = if detection.frame_id.is_empty()
+                || tf_frame(&detection.frame_id) == frame.cloud.frame_id
+            {
+                roi_from_sensor
+            } else {
+                placement
+                    .roi_from(tf, &detection.frame_id, stamp_ns.unwrap_or(0))
+                    .map_err(|error| fail(format!("detection {}: {error}", detection.id)))?
+            };
+            Ok(target_of(detection, &roi_from_box))
+        })
+        .collect::<Result<Vec<_>, FileError>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    Ok(InputFrame {
+        cloud_in_roi: transform_cloud(&roi_from_sensor, &frame.cloud),
+        detections,
+        stamp_ns,
+        roi_from_sensor: (*placement != Placement::AsIs).then_some(roi_from_sensor),
+        intrinsics: frame.intrinsics,
+    })
+}
+
+/// A detection as a target in the RoI frame (none for a degenerate box).
+fn target_of(detection: &Detection, roi_from_box: &Isometry3<f64>) -> Option<(String, TargetBox)> {
+    box_in_roi(
+        roi_from_box,
+        detection.center,
+        detection.orientation,
+        detection.size,
+    )
+    .map(|target| (detection.id.clone(), target))
+}

@@ -1,0 +1,168 @@
+//! Deprojection: a depth image and its pinhole intrinsics into an organized cloud in the
+//! camera's optical frame (x right, y down, z forward), coloured by the colour image aligned
+//! to it. Pixel column `u` and row `v` (integers from 0) with depth `z` give
+//! `((u - cx) z / fx, (v - cy) z / fy, z)`; no return (0 or NaN) gives a NaN point.
+
+use crate::model::Cloud;
+
+/// A depth image in metres, row-major, NaN where the sensor had no return.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DepthImage {
+    pub width: u32,
+    pub height: u32,
+    pub depth_m: Vec<f32>,
+}
+
+/// An 8-bit RGB image, row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColourImage {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<[u8; 3]>,
+}
+
+/// Pinhole intrinsics: `K = [fx 0 cx; 0 fy cy; 0 0 1]`, for an image of `width` x `height`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Intrinsics {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Why a depth image cannot be deprojected.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DeprojectError {
+    #[error(
+        "the depth image is {image_width}x{image_height} but camera_info is {info_width}x{info_height}"
+    )]
+    SizeMismatch {
+        image_width: u32,
+        image_height: u32,
+        info_width: u32,
+        info_height: u32,
+    },
+    #[error("camera_info's focal lengths must be positive and finite (fx {fx}, fy {fy})")]
+    BadFocalLength { fx: String, fy: String },
+}
+
+/// The organized cloud of `depth` (in its optical frame), coloured by `colour` when that is
+/// the same size (an image aligned to the depth); otherwise uncoloured.
+pub fn deproject(
+    depth: &DepthImage,
+    intrinsics: &Intrinsics,
+    colour: Option<&ColourImage>,
+) -> Result<Cloud, DeprojectError> {
+    if (depth.width, depth.height) != (intrinsics.width, intrinsics.height) {
+        return Err(DeprojectError::SizeMismatch {
+            image_width: depth.width,
+            image_height: depth.height,
+            info_width: intrinsics.width,
+            info_height: intrinsics.height,
+        });
+    }
+    let Intrinsics { fx, fy, cx, cy, .. } = *intrinsics;
+    let valid = |f: f64| f.is_finite() && f > 0.0;
+    if !valid(fx) || !valid(fy) || !cx.is_finite() || !cy.is_finite() {
+        return Err(DeprojectError::BadFocalLength {
+            fx: fx.to_string(),
+            fy: fy.to_string(),
+        });
+    }
+    let width = depth.width as usize;
+    // Per column and per row, the factor a depth multiplies: (u - cx) / fx, (v - cy) / fy.
+    let x_factor: Vec<f32> = (0..width).map(|u| ((u as f64 - cx) / fx) as f32).collect();
+    let mut positions = Vec::with_capacity(depth.depth_m.len());
+    for (v, row) in depth.depth_m.chunks_exact(width.max(1)).enumerate() {
+        let y_factor = ((v as f64 - cy) / fy) as f32;
+        positions.extend(row.iter().zip(&x_factor).map(|(&z, &x_factor)| {
+            if z > 0.0 && z.is_finite() {
+                [x_factor * z, y_factor * z, z]
+            } else {
+                [f32::NAN; 3]
+            }
+        }));
+    }
+    let colours = colour
+        .filter(|c| (c.width, c.height) == (depth.width, depth.height))
+        .map(|c| c.rgb.clone());
+    Ok(Cloud {
+        positions,
+        colours,
+        organized: Some((depth.width, depth.height)),
+        frame_id: String::new(),
+        timestamp_ns: None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const D435: Intrinsics = Intrinsics {
+        fx: 608.9,
+        fy: 608.6,
+        cx: 424.3,
+        cy: 243.1,
+        width: 4,
+        height: 2,
+    };
+
+    #[test]
+    fn pixels_go_through_the_pinhole_and_no_return_is_nan() {
+        let depth = DepthImage {
+            width: 4,
+            height: 2,
+            depth_m: vec![0.5, 0.0, f32::NAN, 1.0, 0.25, 0.25, 0.25, 0.25],
+        };
+        let cloud = deproject(&depth, &D435, None).expect("deprojects");
+        assert_eq!(cloud.organized, Some((4, 2)));
+        let expected_x = ((0.0 - 424.3) * 0.5 / 608.9) as f32;
+        let expected_y = ((0.0 - 243.1) * 0.5 / 608.6) as f32;
+        assert!((cloud.positions[0][0] - expected_x).abs() < 1e-6);
+        assert!((cloud.positions[0][1] - expected_y).abs() < 1e-6);
+        assert_eq!(cloud.positions[0][2], 0.5);
+        assert!(cloud.positions[1][0].is_nan() && cloud.positions[2][2].is_nan());
+        let expected_x = ((1.0 - 424.3) * 0.25 / 608.9) as f32;
+        let expected_y = ((1.0 - 243.1) * 0.25 / 608.6) as f32;
+        assert!((cloud.positions[5][0] - expected_x).abs() < 1e-6);
+        assert!((cloud.positions[5][1] - expected_y).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_colour_image_of_another_size_is_not_used() {
+        let depth = DepthImage {
+            width: 4,
+            height: 2,
+            depth_m: vec![1.0; 8],
+        };
+        let same = ColourImage {
+            width: 4,
+            height: 2,
+            rgb: vec![[1, 2, 3]; 8],
+        };
+        let other = ColourImage {
+            width: 2,
+            height: 2,
+            rgb: vec![[1, 2, 3]; 4],
+        };
+        assert!(
+            deproject(&depth, &D435, Some(&same))
+                .expect("ok")
+                .colours
+                .is_some()
+        );
+        assert!(
+            deproject(&depth, &D435, Some(&other))
+                .expect("ok")
+                .colours
+                .is_none()
+        );
+        let wrong = Intrinsics { width: 8, ..D435 };
+        assert!(deproject(&depth, &wrong, None).is_err());
+        let flat = Intrinsics { fx: 0.0, ..D435 };
+        assert!(deproject(&depth, &flat, None).is_err());
+    }
+}
