@@ -25,6 +25,38 @@ pub struct SynthArgs {
     /// Detection3DArray of the targets, instead of one PCD.
     #[arg(long)]
     pub frames: Option<u32>,
+    /// Write a realsense2_camera-style image bag instead (colour and aligned depth images,
+    /// camera_info, TF, detections), in this container: `mcap` or `sqlite3` (a ROS 2 bag
+    /// folder `bag/`) or `ros1` (`bag.bag`); with `truth.json`, what a reader must find.
+    #[arg(long, value_name = "CONTAINER", value_parser = ["mcap", "sqlite3", "ros1"])]
+    pub image_bag: Option<String>,
+    /// With --image-bag: JPEG colour and compressedDepth PNG instead of raw images.
+    #[arg(long, requires = "image_bag")]
+    pub compressed: bool,
+    /// With --image-bag: the camera moves 4 mm a frame along x, its pose on /tf.
+    #[arg(long, requires = "image_bag")]
+    pub moving: bool,
+    /// With --image-bag: move the camera by DX,DY,DZ metres in the RoI frame.
+    #[arg(long, requires = "image_bag", value_name = "DX,DY,DZ", value_parser = parse_shift, allow_hyphen_values = true)]
+    pub camera_shift: Option<[f64; 3]>,
+}
+
+fn parse_shift(text: &str) -> Result<[f64; 3], String> {
+    let numbers: Vec<f64> = text
+        .split(',')
+        .map(|part| {
+            part.trim()
+                .parse::<f64>()
+                .map_err(|e| format!("{part}: {e}"))
+        })
+        .collect::<Result<_, _>>()?;
+    let shift: [f64; 3] = numbers
+        .try_into()
+        .map_err(|_| "needs three numbers DX,DY,DZ in metres".to_owned())?;
+    if shift.iter().any(|v| !v.is_finite() || v.abs() > 0.1) {
+        return Err("each shift must be finite and at most 0.1 m".to_owned());
+    }
+    Ok(shift)
 }
 
 /// The magic of a labels file: "PDLB", then the point count (u32 LE), the LZF size (u32 LE)
@@ -48,8 +80,9 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
     let rendered = render(&scene, args.seed);
     std::fs::create_dir_all(&args.out)
         .map_err(|e| FileError::new(&args.out, format!("cannot create the folder: {e}")))?;
-    let cloud_name = match args.frames {
-        None => {
+    let cloud_name = match (&args.image_bag, args.frames) {
+        (Some(container), frames) => write_image_bag(args, &scene, container, frames.unwrap_or(2))?,
+        (None, None) => {
             let cloud_path = args.out.join("cloud.pcd");
             write_atomically(
                 &cloud_path,
@@ -57,7 +90,7 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
             )?;
             "cloud.pcd"
         }
-        Some(frames) => {
+        (None, Some(frames)) => {
             let cloud_path = args.out.join("cloud.mcap");
             write_atomically(
                 &cloud_path,
@@ -98,21 +131,30 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
             .map(|frames| format!("\nframes = \"{frames}\""))
             .unwrap_or_default()
     );
+    if args.image_bag.is_some() {
+        // Root keys before the first table.
+        let at = toml.find("[tags]").unwrap_or(toml.len());
+        toml.insert_str(at, "roi_frame = \"base_link\"\n\n");
+    }
     let _ = writeln!(
         toml,
         "[cloud]\npath = \"{cloud_name}\"{}\n# labels.bin: one label a point of the first frame \
          (see src/perception/synth.rs)\n",
-        if args.frames.is_some() {
+        if args.image_bag.is_some() {
+            "\nframe = 0"
+        } else if args.frames.is_some() {
             "\ntopic = \"/camera/depth/color/points\"\nframe = 0"
         } else {
             ""
         }
     );
-    let ([tx, ty, tz], [roll, pitch, yaw]) = scene.camera_pose;
-    let _ = writeln!(
-        toml,
-        "[roi_from_camera]\ntranslation = [{tx:?}, {ty:?}, {tz:?}]\nrpy = [{roll:?}, {pitch:?}, {yaw:?}]\n"
-    );
+    if args.image_bag.is_none() {
+        let ([tx, ty, tz], [roll, pitch, yaw]) = scene.camera_pose;
+        let _ = writeln!(
+            toml,
+            "[roi_from_camera]\ntranslation = [{tx:?}, {ty:?}, {tz:?}]\nrpy = [{roll:?}, {pitch:?}, {yaw:?}]\n"
+        );
+    }
     for (id, target) in &scene.targets {
         let c = target.center;
         let s = target.size;
@@ -126,7 +168,7 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
             s.x,
             s.y,
             s.z,
-            if args.frames.is_some() {
+            if args.frames.is_some() || args.image_bag.is_some() {
                 "mcap"
             } else {
                 "synthetic"
@@ -157,6 +199,61 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
         rendered.cloud_in_camera.len(),
         scene.targets.len()
     ))
+}
+
+/// Writes the scene as a realsense-style image bag (`bag/` or `bag.bag`) and `truth.json`;
+/// returns the bag's name in the session folder.
+fn write_image_bag(
+    args: &SynthArgs,
+    scene: &pushdrag::perception::synth::Scene,
+    container: &str,
+    frames: u32,
+) -> Result<&'static str, CliError> {
+    use pushdrag::formats::bag::image_writer::{
+        metadata_yaml, write_mcap, write_ros1, write_sqlite,
+    };
+    use pushdrag::formats::bag::realsense::{RecordingOptions, record_scene};
+    let options = RecordingOptions {
+        frames: frames.max(1),
+        seed: args.seed,
+        compressed: args.compressed,
+        moving: args.moving,
+        ros1: container == "ros1",
+        camera_shift: args.camera_shift.unwrap_or([0.0; 3]),
+    };
+    let recording = record_scene(scene, &options);
+    let truth_path = args.out.join("truth.json");
+    let mut truth = serde_json::to_string_pretty(&recording.truth).unwrap_or_default();
+    truth.push('\n');
+    write_atomically(&truth_path, truth.as_bytes())?;
+    if container == "ros1" {
+        let path = args.out.join("bag.bag");
+        let bytes = write_ros1(&recording.messages, "lz4").map_err(|e| e.in_file(&path))?;
+        write_atomically(&path, &bytes)?;
+        return Ok("bag.bag");
+    }
+    let folder = args.out.join("bag");
+    if folder.exists() {
+        std::fs::remove_dir_all(&folder)
+            .map_err(|e| FileError::new(&folder, format!("cannot replace the old bag: {e}")))?;
+    }
+    std::fs::create_dir_all(&folder)
+        .map_err(|e| FileError::new(&folder, format!("cannot create the folder: {e}")))?;
+    let (file_name, storage) = if container == "sqlite3" {
+        let path = folder.join("bag_0.db3");
+        write_sqlite(&path, &recording.messages).map_err(|e| e.in_file(&path))?;
+        ("bag_0.db3", "sqlite3")
+    } else {
+        let path = folder.join("bag_0.mcap");
+        let bytes = write_mcap(&recording.messages).map_err(|e| e.in_file(&path))?;
+        write_atomically(&path, &bytes)?;
+        ("bag_0.mcap", "mcap")
+    };
+    write_atomically(
+        &folder.join("metadata.yaml"),
+        metadata_yaml(file_name, storage, &recording.messages).as_bytes(),
+    )?;
+    Ok("bag")
 }
 
 /// A ROS 2 bag of `frames` renderings (seeds `seed`, `seed + 1`, ...), 100 ms apart, each

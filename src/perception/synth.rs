@@ -20,6 +20,18 @@ const CENTER_U: f64 = 424.0;
 const CENTER_V: f64 = 240.0;
 const MAX_RANGE: f64 = 0.8;
 
+/// The virtual camera's pinhole: what its `camera_info` says.
+pub fn intrinsics() -> crate::perception::deproject::Intrinsics {
+    crate::perception::deproject::Intrinsics {
+        fx: FOCAL_PX,
+        fy: FOCAL_PX,
+        cx: CENTER_U,
+        cy: CENTER_V,
+        width: WIDTH as u32,
+        height: HEIGHT as u32,
+    }
+}
+
 /// What a point belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[repr(u8)]

@@ -181,18 +181,36 @@ impl<'a> Message<'a> {
     }
 }
 
-/// A CDR little-endian writer with alignment relative to the end of its 4-byte header.
+/// A writer of ROS message bytes: CDR little endian (alignment relative to the end of its
+/// 4-byte header; strings with their NUL) or ROS 1 (packed; strings without NUL; a header
+/// with `seq`).
 pub(super) struct CdrWriter {
     pub(super) bytes: Vec<u8>,
+    ros1: bool,
 }
 
 impl CdrWriter {
     pub(super) fn new() -> CdrWriter {
         CdrWriter {
             bytes: vec![0x00, 0x01, 0x00, 0x00],
+            ros1: false,
+        }
+    }
+    /// A writer of CDR when `cdr`, else of ROS 1 bytes.
+    pub(super) fn of(cdr: bool) -> CdrWriter {
+        if cdr {
+            CdrWriter::new()
+        } else {
+            CdrWriter {
+                bytes: Vec::new(),
+                ros1: true,
+            }
         }
     }
     pub(super) fn align(&mut self, size: usize) {
+        if self.ros1 {
+            return;
+        }
         while !(self.bytes.len() - 4).is_multiple_of(size) {
             self.bytes.push(0);
         }
@@ -209,11 +227,24 @@ impl CdrWriter {
         self.bytes.extend_from_slice(&value.to_le_bytes());
     }
     pub(super) fn string(&mut self, text: &str) {
-        self.u32(text.len() as u32 + 1);
-        self.bytes.extend_from_slice(text.as_bytes());
-        self.bytes.push(0);
+        if self.ros1 {
+            self.u32(text.len() as u32);
+            self.bytes.extend_from_slice(text.as_bytes());
+        } else {
+            self.u32(text.len() as u32 + 1);
+            self.bytes.extend_from_slice(text.as_bytes());
+            self.bytes.push(0);
+        }
+    }
+    /// A `uint8[]`: its length, then the bytes.
+    pub(super) fn byte_sequence(&mut self, data: &[u8]) {
+        self.u32(data.len() as u32);
+        self.bytes.extend_from_slice(data);
     }
     pub(super) fn header(&mut self, stamp_ns: u64, frame_id: &str) {
+        if self.ros1 {
+            self.u32(0);
+        }
         self.u32((stamp_ns / 1_000_000_000) as u32);
         self.u32((stamp_ns % 1_000_000_000) as u32);
         self.string(frame_id);

@@ -449,7 +449,7 @@ fn parse_cloud(
         return Err(error(file, "`cloud.path` is missing"));
     }
     let cloud_path = folder.join(cloud_path);
-    if !cloud_path.is_file() {
+    if !cloud_path.is_file() && !cloud_path.join("metadata.yaml").is_file() {
         return Err(error(
             file,
             format!("cloud.path: {} does not exist", cloud_path.display()),
