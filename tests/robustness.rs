@@ -8,6 +8,9 @@ use pushdrag::formats::bag::{Detection, FrameToWrite, read_bag, write_bag};
 use pushdrag::formats::pcd::{PcdEncoding, read_pcd, write_pcd};
 use pushdrag::formats::ply::{read_ply, write_ply};
 use pushdrag::model::Cloud;
+
+mod common;
+use common::tiny_bag::{self, Spoil};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::time::{Duration, Instant};
@@ -72,9 +75,20 @@ fn check_one(name: &str, input: &[u8], parse: fn(&[u8]) -> bool) -> bool {
 /// Every truncation, then `mutations` seeded mutations (1-8 random bytes changed, or a
 /// byte inserted or removed).
 fn hammer(name: &str, fixture: &[u8], parse: fn(&[u8]) -> bool, mutations: usize) {
+    hammer_every(name, fixture, parse, mutations, 1);
+}
+
+/// [`hammer`] with truncations every `step` bytes.
+fn hammer_every(
+    name: &str,
+    fixture: &[u8],
+    parse: fn(&[u8]) -> bool,
+    mutations: usize,
+    step: usize,
+) {
     assert!(parse(fixture), "{name}: the fixture itself parses");
     let mut rejected = 0;
-    for length in 0..fixture.len() {
+    for length in (0..fixture.len()).step_by(step) {
         if !check_one(name, &fixture[..length], parse) {
             rejected += 1;
         }
@@ -212,4 +226,63 @@ fn claims_of_a_trillion_points_fail_at_once() {
                property float y\nproperty float z\nend_header\n0 0 0\n";
     assert!(!check_one("pcd claim", header.as_bytes(), |b| read_pcd(b).is_ok()));
     assert!(!check_one("ply claim", ply.as_bytes(), |b| read_ply(b).is_ok()));
+}
+
+#[test]
+fn image_bags_of_every_container_survive_hostile_bytes() {
+    use pushdrag::formats::bag::image_writer::{write_mcap, write_ros1};
+    let compressed = Spoil {
+        compressed: true,
+        ..Spoil::default()
+    };
+    let mcap = write_mcap(&tiny_bag::messages(true, compressed)).expect("fixture MCAP");
+    hammer("image mcap", &mcap, |b| read_bag(b, None).is_ok(), 3000);
+    let ros1 = write_ros1(&tiny_bag::messages(false, Spoil::default()), "lz4").expect("fixture");
+    hammer("ros1 lz4", &ros1, |b| read_bag(b, None).is_ok(), 3000);
+    let plain = write_ros1(&tiny_bag::messages(false, Spoil::default()), "none").expect("fixture");
+    hammer("ros1 none", &plain, |b| read_bag(b, None).is_ok(), 3000);
+}
+
+/// A `.db3` is read through SQLite from its file: each variant is written to a file of this
+/// thread's own, then read.
+fn read_db3(bytes: &[u8]) -> bool {
+    let path = std::env::temp_dir().join(format!(
+        "pushdrag-robustness-{}-{:?}.db3",
+        std::process::id(),
+        std::thread::current().id()
+    ));
+    if std::fs::write(&path, bytes).is_err() {
+        return false;
+    }
+    let parsed = pushdrag::formats::bag::read_bag_at(&path, None).is_ok();
+    let _ = std::fs::remove_file(&path);
+    parsed
+}
+
+#[test]
+fn sqlite3_bags_survive_hostile_bytes() {
+    use pushdrag::formats::bag::image_writer::write_sqlite;
+    let path =
+        std::env::temp_dir().join(format!("pushdrag-db3-fixture-{}.db3", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    let compressed = Spoil {
+        compressed: true,
+        ..Spoil::default()
+    };
+    write_sqlite(&path, &tiny_bag::messages(true, compressed)).expect("fixture db3");
+    let bytes = std::fs::read(&path).expect("fixture reads");
+    let _ = std::fs::remove_file(&path);
+    hammer_every("db3", &bytes, read_db3, 3000, 7);
+}
+
+#[test]
+fn an_image_bomb_inside_a_bag_is_refused_at_once() {
+    use pushdrag::formats::bag::image_writer::write_mcap;
+    let bomb = Spoil {
+        compressed: true,
+        bomb: true,
+        ..Spoil::default()
+    };
+    let bytes = write_mcap(&tiny_bag::messages(true, bomb)).expect("fixture");
+    assert!(!check_one("image bomb", &bytes, |b| read_bag(b, None).is_ok()));
 }
