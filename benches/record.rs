@@ -39,6 +39,7 @@ fn record(c: &mut Criterion) {
         outcomes: &[],
     };
     let frame = FrameRecord {
+        camera: None,
         frame: None,
         cloud: Some(&cloud),
         targets: &targets,

@@ -251,6 +251,7 @@ fn document_for(cloud: &Cloud, counts_override: Option<BlockCounts>) -> String {
         &rec,
         &context,
         &FrameRecord {
+            camera: None,
             frame: None,
             cloud: Some(cloud),
             targets: &targets,
@@ -398,4 +399,66 @@ fn every_shipped_session_records_as_it_plans() {
             check_target(&chunks, id, target);
         }
     }
+}
+
+/// A robot's bag records its deprojected cloud in the RoI frame and the camera: its pose
+/// from TF on `camera` and its pinhole on `camera/image`.
+#[test]
+fn a_robot_bag_recording_has_the_camera_pose_and_pinhole() {
+    use common::tiny_bag::{self, Spoil};
+    use pushdrag::formats::bag::image_writer::{metadata_yaml, write_mcap};
+    let folder = scratch("recording-robot-bag");
+    let bag = folder.join("bag");
+    std::fs::create_dir_all(&bag).expect("bag folder");
+    let messages = tiny_bag::messages(true, Spoil::default());
+    std::fs::write(
+        bag.join("bag_0.mcap"),
+        write_mcap(&messages).expect("writes"),
+    )
+    .expect("saved");
+    std::fs::write(
+        bag.join("metadata.yaml"),
+        metadata_yaml("bag_0.mcap", "mcap", &messages),
+    )
+    .expect("saved");
+    let rrd = folder.join("bag.rrd");
+    let output = pushdrag(&[
+        "record",
+        "--cloud",
+        &bag.to_string_lossy(),
+        "-o",
+        &rrd.to_string_lossy(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let chunks = chunks_of(decode_file(&rrd));
+    let translations: Vec<Vec<rerun::components::Translation3D>> = values(
+        &chunks["camera"],
+        rerun::Transform3D::descriptor_translation(),
+    );
+    assert_eq!(translations.len(), 2, "one pose a frame");
+    // camera_link is 0.1 m ahead of base_link and 0.2 m up: ahead is +y in the RoI frame.
+    let at = translations[0][0].0;
+    assert!(
+        (at.x()).abs() < 1e-6 && (at.y() - 0.1).abs() < 1e-6 && (at.z() - 0.2).abs() < 1e-6,
+        "{at:?}"
+    );
+    let pinholes: Vec<Vec<rerun::components::PinholeProjection>> = values(
+        &chunks["camera/image"],
+        rerun::Pinhole::descriptor_image_from_camera(),
+    );
+    // Column-major: fx first, cx and cy in the third column.
+    let projection = pinholes[0][0].0.0;
+    assert_eq!((projection[0], projection[6], projection[7]), (6.0, 3.5, 2.5));
+    let positions: Vec<Vec<rerun::components::Position3D>> =
+        values(&chunks["cloud"], rerun::Points3D::descriptor_positions());
+    // 48 pixels, every 7th without depth; the cloud lies ahead of the camera (+y).
+    assert_eq!(positions[0].len(), 48 - 7);
+    assert!(
+        positions[0].iter().all(|p| p.y() > 0.35),
+        "ahead of the robot"
+    );
 }

@@ -57,6 +57,7 @@ fn write_report_file(path: &Path, view: &View, at: &str) -> Result<(), FileError
             &rec,
             &context,
             &FrameRecord {
+                camera: None,
                 frame: None,
                 cloud: Some(&view.analysis.cloud_in_roi),
                 targets: &targets,

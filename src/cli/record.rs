@@ -6,12 +6,13 @@ use pushdrag::formats::FileError;
 use pushdrag::formats::occupancy::read_occupancy;
 use pushdrag::formats::session::{Session, SessionTarget};
 use pushdrag::input::CloudContents;
-use pushdrag::input::{analyse_session, occupancy_targets};
+use pushdrag::input::{OpenOptions, occupancy_targets, open_input_with, session_input};
 use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
 use pushdrag::perception::hsi::{FilterResult, HsiFilter};
 use pushdrag::perception::pipeline::{add_contacts, plan_targets};
 use pushdrag::record::{
-    FrameRecord, RecordContext, TargetRecord, log_frame, outcome_markdown, send_blueprint,
+    CameraRecord, FrameRecord, RecordContext, TargetRecord, log_frame, outcome_markdown,
+    send_blueprint,
 };
 use std::path::PathBuf;
 
@@ -24,17 +25,22 @@ pub struct RecordArgs {
     /// An occupancy JSON file (no cloud: blocks are occupied or not).
     #[arg(long, value_name = "FILE.json")]
     pub occupancy: Option<PathBuf>,
-    /// A point cloud (PCD, PLY or MCAP), taken to be in the RoI frame already. For a bag,
-    /// every frame is recorded, with its detections as targets when no --target is given.
-    #[arg(long, value_name = "FILE")]
+    /// A point cloud (PCD, PLY: taken to be in the RoI frame already) or a robot's bag (a
+    /// ROS 2 folder, .mcap, .db3 or ROS 1 .bag, placed through its TF). For a bag, every
+    /// frame is recorded, with its detections as targets when no --target is given, and the
+    /// camera's pose.
+    #[arg(long, value_name = "FILE | BAG")]
     pub cloud: Option<PathBuf>,
     /// With --cloud, a target box CX,CY,CZ,SX,SY,SZ in metres; with SESSION, a target id to
     /// keep (repeatable).
     #[arg(long = "target", value_name = "BOX | ID")]
     pub targets: Vec<String>,
-    /// The PointCloud2 topic of an MCAP bag (default: its only one).
+    /// The PointCloud2 or depth image topic of a bag (default: its only one).
     #[arg(long)]
     pub topic: Option<String>,
+    /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (default base_link).
+    #[arg(long, value_name = "FRAME")]
+    pub roi_frame: Option<String>,
     #[command(flatten)]
     pub params: ParamArgs,
     /// The recording to write.
@@ -51,6 +57,16 @@ struct InputFrame {
     counts: Option<Vec<BlockCounts>>,
     /// What the session's HSI filter kept of `cloud` (sessions only).
     filter: Option<FilterResult>,
+    /// The robot's camera, when the input placed it.
+    camera: Option<CameraRecord>,
+}
+
+/// The camera of an input's frame, when the input placed it.
+fn camera_of(frame: &pushdrag::input::InputFrame) -> Option<CameraRecord> {
+    frame.roi_from_sensor.map(|roi_from_camera| CameraRecord {
+        roi_from_camera,
+        intrinsics: frame.intrinsics,
+    })
 }
 
 fn numbered(targets: Vec<TargetBox>) -> Vec<(String, TargetBox)> {
@@ -78,28 +94,40 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
             targets: numbered(vec![input.target]),
             counts: Some(vec![counts]),
             filter: None,
+            camera: None,
         }]);
     }
     let Some(path) = &args.cloud else {
         return Ok(Vec::new());
     };
+    if pushdrag::formats::bag::container::bag_parts(path)?.is_some() {
+        let options = OpenOptions {
+            topic: args.topic.clone(),
+            roi_frame: args.roi_frame.clone(),
+        };
+        return Ok(open_input_with(path, &options)?
+            .frames
+            .into_iter()
+            .map(|frame| InputFrame {
+                camera: camera_of(&frame),
+                targets: if targets.is_empty() {
+                    frame.detections
+                } else {
+                    numbered(targets.clone())
+                },
+                cloud: Some(frame.cloud_in_roi),
+                counts: None,
+                filter: None,
+            })
+            .collect());
+    }
     let cloud = match pushdrag::input::read_cloud_file(path, args.topic.as_deref())? {
-        CloudContents::Bag(bag) => {
-            return Ok(bag
-                .frames
-                .into_iter()
-                .map(|frame| InputFrame {
-                    targets: if targets.is_empty() {
-                        frame.detected_targets()
-                    } else {
-                        numbered(targets.clone())
-                    },
-                    cloud: Some(frame.cloud),
-                    counts: None,
-                    filter: None,
-                })
-                .collect());
-        }
+        CloudContents::Bag(bag) => bag
+            .frames
+            .into_iter()
+            .next()
+            .map(|f| f.cloud)
+            .unwrap_or_default(),
         CloudContents::Cloud(file) => file.cloud,
     };
     if targets.is_empty() {
@@ -114,6 +142,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
         targets: numbered(targets),
         counts: None,
         filter: None,
+        camera: None,
     }])
 }
 
@@ -145,10 +174,13 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                 .collect(),
             counts: Some(kept.iter().map(|(_, planned)| planned.counts).collect()),
             filter: None,
+            camera: None,
         });
         outcomes = session_outcomes(session, &kept);
     } else if let Some(session) = &session {
-        let analysis = analyse_session(session, &params)?;
+        let input = session_input(session.clone())?;
+        let analysis = input.analyse(input.default_frame, &session.hsi_filter, &params)?;
+        let camera = input.frames.get(input.default_frame).and_then(camera_of);
         if let Some(missing) = args
             .targets
             .iter()
@@ -172,6 +204,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             counts: Some(chosen.iter().map(|(_, planned)| planned.counts).collect()),
             cloud: Some(analysis.cloud_in_roi),
             filter: Some(analysis.filter),
+            camera,
         });
         hsi_filter = session.hsi_filter.clone();
     }
@@ -236,6 +269,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                     cloud: frame.cloud.as_ref(),
                     targets: &targets,
                     filter: frame.filter.as_ref().map(|result| (&hsi_filter, result)),
+                    camera: frame.camera.as_ref(),
                 },
             )?;
         }

@@ -25,6 +25,7 @@
 //! whichever of the two timelines is selected.
 
 mod blueprint;
+mod camera;
 pub mod charts;
 mod document;
 mod gripper;
@@ -83,6 +84,8 @@ pub struct FrameRecord<'a> {
     pub targets: &'a [TargetRecord<'a>],
     /// The HSI filter applied to `cloud` and what it kept, when one was.
     pub filter: Option<(&'a HsiFilter, &'a FilterResult)>,
+    /// The robot's camera, when the input placed it (a bag with TF, a session).
+    pub camera: Option<&'a CameraRecord>,
 }
 
 const GREY: [u8; 3] = [150, 150, 150];
@@ -520,6 +523,9 @@ pub fn log_frame(
         set_frame_time(rec, frame.frame);
         rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
     }
+    if let Some(camera) = frame.camera {
+        log_camera(rec, frame.frame, camera)?;
+    }
     if let Some(cloud) = frame.cloud {
         let kept = frame.filter.map(|(_, result)| result.kept.as_slice());
         log_cloud(rec, frame.frame, cloud, frame.targets, context.params, kept)?;
@@ -538,3 +544,4 @@ pub fn log_frame(
 }
 
 pub use blueprint::{send_blueprint, send_blueprint_with_panels};
+pub use camera::{CameraRecord, log_camera};
