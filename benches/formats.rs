@@ -76,13 +76,13 @@ fn image_frames(c: &mut Criterion) {
     let mut group = c.benchmark_group("image_frame_848x480");
     for compressed in [false, true] {
         let (depth_bytes, colour_bytes) = image_frame(compressed);
-        let decode = |bytes: &[u8]| -> ImageMessage<'_> {
+        fn decode(bytes: &[u8], compressed: bool) -> ImageMessage<'_> {
             if compressed {
                 ImageMessage::Compressed(decode_compressed_image(bytes, true).expect("decodes"))
             } else {
                 ImageMessage::Raw(decode_image(bytes, true).expect("decodes"))
             }
-        };
+        }
         let name = if compressed {
             "jpeg_compressed_depth_png"
         } else {
@@ -90,15 +90,23 @@ fn image_frames(c: &mut Criterion) {
         };
         group.bench_function(format!("{name}_plain_decode"), |b| {
             b.iter(|| {
-                let depth = decode(black_box(&depth_bytes)).depth().expect("depth");
-                let colour = decode(black_box(&colour_bytes)).colour().expect("colour");
+                let depth = decode(black_box(&depth_bytes), compressed)
+                    .depth()
+                    .expect("depth");
+                let colour = decode(black_box(&colour_bytes), compressed)
+                    .colour()
+                    .expect("colour");
                 (depth.depth_m.len(), colour.rgb.len())
             })
         });
         group.bench_function(format!("{name}_decode_deproject_to_roi"), |b| {
             b.iter(|| {
-                let depth = decode(black_box(&depth_bytes)).depth().expect("depth");
-                let colour = decode(black_box(&colour_bytes)).colour().expect("colour");
+                let depth = decode(black_box(&depth_bytes), compressed)
+                    .depth()
+                    .expect("depth");
+                let colour = decode(black_box(&colour_bytes), compressed)
+                    .colour()
+                    .expect("colour");
                 let cloud = deproject(&depth, &pinhole, Some(&colour)).expect("deprojects");
                 transform_cloud(&roi_from_camera, &cloud).len()
             })

@@ -452,7 +452,10 @@ fn a_robot_bag_recording_has_the_camera_pose_and_pinhole() {
     );
     // Column-major: fx first, cx and cy in the third column.
     let projection = pinholes[0][0].0.0;
-    assert_eq!((projection[0], projection[6], projection[7]), (6.0, 3.5, 2.5));
+    assert_eq!(
+        (projection[0], projection[6], projection[7]),
+        (6.0, 3.5, 2.5)
+    );
     let positions: Vec<Vec<rerun::components::Position3D>> =
         values(&chunks["cloud"], rerun::Points3D::descriptor_positions());
     // 48 pixels, every 7th without depth; the cloud lies ahead of the camera (+y).

@@ -246,17 +246,26 @@ fn whatif_t_h_6_changes_fig4a_stage_1_and_nothing_else() {
         "--json",
     ]));
     let changes = result["changes"].as_array().expect("changes");
-    assert_eq!(changes.len(), 1, "{changes:?}");
-    let change = &changes[0];
-    assert_eq!(change["session"], "fig4a-single-push");
-    assert_eq!(change["stages"]["horizontal"]["old"], "single");
-    assert_eq!(change["stages"]["horizontal"]["new"], "zigzag");
-    assert_eq!(change["stages"]["vertical"]["changed"], false);
-    assert_eq!(change["stages"]["drag"]["changed"], false);
+    // The scene of Fig. 4(a), as a cloud and as a robot's image bag.
+    let changed: Vec<&str> = changes
+        .iter()
+        .filter_map(|c| c["session"].as_str())
+        .collect();
+    assert_eq!(
+        changed,
+        ["fig4a-single-push", "robot-fig4a-single-push"],
+        "{changes:?}"
+    );
+    for change in changes {
+        assert_eq!(change["stages"]["horizontal"]["old"], "single");
+        assert_eq!(change["stages"]["horizontal"]["new"], "zigzag");
+        assert_eq!(change["stages"]["vertical"]["changed"], false);
+        assert_eq!(change["stages"]["drag"]["changed"], false);
+    }
     let text = pushdrag(&["whatif", &sessions.to_string_lossy(), "--set", "t_h=6"]);
     let text = String::from_utf8_lossy(&text.stdout).into_owned();
     assert!(
-        text.starts_with("t_h 4 -> 6 changes stage 1 horizontal (layer 4) on 1 target"),
+        text.starts_with("t_h 4 -> 6 changes stage 1 horizontal (layer 4) on 2 targets"),
         "{text}"
     );
 }
@@ -506,10 +515,7 @@ fn whatif_with_a_geometry_change_stops_at_ctrl_c_and_reports_only_what_it_read()
             );
             let to = folder.join(&name);
             std::fs::create_dir_all(&to).expect("folder");
-            for file in std::fs::read_dir(&session).expect("listed") {
-                let file = file.expect("an entry").path();
-                std::fs::copy(&file, to.join(file.file_name().expect("a name"))).expect("copied");
-            }
+            copy_folder(&session, &to);
             let toml = to.join("session.toml");
             let text = std::fs::read_to_string(&toml).expect("read");
             let original = session
@@ -563,5 +569,19 @@ fn whatif_with_a_geometry_change_stops_at_ctrl_c_and_reports_only_what_it_read()
             "{session} was not read before Ctrl-C, yet reported ({read} of {})",
             names.len()
         );
+    }
+}
+
+/// Copies a folder's files and subfolders (a session's bag folder) into `to`.
+fn copy_folder(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("folder");
+    for entry in std::fs::read_dir(from).expect("listed") {
+        let path = entry.expect("an entry").path();
+        let target = to.join(path.file_name().expect("a name"));
+        if path.is_dir() {
+            copy_folder(&path, &target);
+        } else {
+            std::fs::copy(&path, &target).expect("copied");
+        }
     }
 }

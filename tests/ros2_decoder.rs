@@ -86,3 +86,108 @@ fn an_independent_ros2_decoder_reads_our_bags() {
     );
     assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), "ok");
 }
+
+/// An image bag's messages as rosbags reads them: per topic, the count, and per depth image
+/// the stamp and the pixels with a return (raw 16UC1 only).
+const ROSBAGS_CHECK: &str = r#"
+import sys, json
+from pathlib import Path
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+import numpy as np
+out = {"topics": {}, "depth": []}
+with AnyReader([Path(sys.argv[1])], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+    # vision_msgs is not in the typestore for sqlite3 bags; MCAP and ROS 1 carry definitions.
+    connections = [c for c in reader.connections if "Detection" not in c.msgtype or sys.argv[1].endswith(".mcap")]
+    for connection, _, raw in reader.messages(connections=connections):
+        message = reader.deserialize(raw, connection.msgtype)
+        out["topics"][connection.topic] = out["topics"].get(connection.topic, 0) + 1
+        if "aligned_depth" in connection.topic and connection.msgtype.endswith("/Image"):
+            depth = np.frombuffer(bytes(message.data), dtype="<u2")
+            stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+            out["depth"].append([stamp, int((depth > 0).sum())])
+print(json.dumps(out))
+"#;
+
+/// The image bags `synth --image-bag` writes (MCAP and sqlite3 folders, ROS 1 bags), read by
+/// the independent `rosbags` library: every message decodes, and the raw depth images have
+/// the stamps and returns pushdrag reads.
+#[test]
+#[ignore = "needs PUSHDRAG_PYTHON with rosbags and numpy; run with --ignored"]
+fn rosbags_reads_our_image_bags() {
+    let python = std::env::var_os("PUSHDRAG_PYTHON").expect("set PUSHDRAG_PYTHON");
+    let folder = std::env::temp_dir().join(format!("pushdrag-rosbags-{}", std::process::id()));
+    for (container, compressed, bag) in [
+        ("mcap", true, "bag/bag_0.mcap"),
+        ("sqlite3", false, "bag"),
+        ("ros1", false, "bag.bag"),
+    ] {
+        let out = folder.join(container);
+        let mut args = vec![
+            "synth".to_owned(),
+            "--scenario".to_owned(),
+            "fig8a-drag".to_owned(),
+            "--image-bag".to_owned(),
+            container.to_owned(),
+            "--moving".to_owned(),
+            "--out".to_owned(),
+            out.to_string_lossy().into_owned(),
+        ];
+        if compressed {
+            args.push("--compressed".to_owned());
+        }
+        let synth = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+            .args(&args)
+            .output()
+            .expect("synth runs");
+        assert!(
+            synth.status.success(),
+            "{}",
+            String::from_utf8_lossy(&synth.stderr)
+        );
+        let path = out.join(bag);
+        let read = Command::new(&python)
+            .args(["-c", ROSBAGS_CHECK])
+            .arg(&path)
+            .output()
+            .expect("python runs");
+        assert!(
+            read.status.success(),
+            "{container}: {}",
+            String::from_utf8_lossy(&read.stderr)
+        );
+        let theirs: serde_json::Value = serde_json::from_slice(&read.stdout).expect("JSON");
+        let info = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+            .args(["info", "--json"])
+            .arg(&path)
+            .output()
+            .expect("info runs");
+        assert!(
+            info.status.success(),
+            "{}",
+            String::from_utf8_lossy(&info.stderr)
+        );
+        let ours: serde_json::Value = serde_json::from_slice(&info.stdout).expect("JSON");
+        for topic in ours["topics"].as_array().expect("topics") {
+            let name = topic["topic"].as_str().expect("a name");
+            if name.contains("detections") && container == "sqlite3" {
+                continue;
+            }
+            assert_eq!(
+                theirs["topics"][name].as_u64().unwrap_or(0),
+                topic["messages"],
+                "{container} {name}"
+            );
+        }
+        if !compressed {
+            let depth = theirs["depth"].as_array().expect("depth");
+            assert_eq!(depth.len(), 2, "{container}");
+            for (frame, stamp_and_returns) in
+                ours["frames"].as_array().expect("frames").iter().zip(depth)
+            {
+                assert_eq!(frame["stamp_ns"], stamp_and_returns[0], "{container}");
+                assert_eq!(frame["finite"], stamp_and_returns[1], "{container}");
+            }
+        }
+    }
+}

@@ -78,18 +78,33 @@ fn every_shipped_session_regenerates_identically() {
         if let Some(frames) = tags.get("frames").and_then(|f| f.as_str()) {
             args.extend(["--frames", frames]);
         }
+        let image_bag = tags.get("image_bag").and_then(|c| c.as_str());
+        if let Some(container) = image_bag {
+            args.extend(["--image-bag", container]);
+            for flag in ["compressed", "moving"] {
+                if tags.get(flag).and_then(|v| v.as_str()) == Some("true") {
+                    args.push(if flag == "compressed" {
+                        "--compressed"
+                    } else {
+                        "--moving"
+                    });
+                }
+            }
+        }
         let output = pushdrag(&args);
         assert!(
             output.status.success(),
             "{}",
             String::from_utf8_lossy(&output.stderr)
         );
-        let cloud = if tags.contains_key("frames") {
-            "cloud.mcap"
-        } else {
-            "cloud.pcd"
+        let files: Vec<&str> = match image_bag {
+            Some("ros1") => vec!["bag.bag", "truth.json"],
+            Some("sqlite3") => vec!["bag/bag_0.db3", "bag/metadata.yaml", "truth.json"],
+            Some(_) => vec!["bag/bag_0.mcap", "bag/metadata.yaml", "truth.json"],
+            None if tags.contains_key("frames") => vec!["cloud.mcap"],
+            None => vec!["cloud.pcd"],
         };
-        for file in [cloud, "labels.bin", "session.toml"] {
+        for file in files.into_iter().chain(["labels.bin", "session.toml"]) {
             let shipped = std::fs::read(session.join(file)).expect("shipped file");
             let fresh = std::fs::read(out.join(file)).expect("regenerated file");
             assert!(

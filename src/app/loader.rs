@@ -7,6 +7,7 @@ use super::sessions::Entry;
 use super::workbench::{Tuning, View, Workbench};
 use crate::formats::FileError;
 use crate::formats::session::Session;
+use crate::input::CameraPose;
 use crate::model::{Cloud, Params};
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{FrameAnalysis, TargetSource};
@@ -41,6 +42,7 @@ struct LoadedEntry {
     title: String,
     frames: Arc<Vec<Cloud>>,
     frame_targets: Arc<Vec<TargetSource>>,
+    frame_cameras: Arc<Vec<Option<CameraPose>>>,
     frame: usize,
     analysis: FrameAnalysis,
     tuning: Tuning,
@@ -94,13 +96,14 @@ fn load_entry(
         Some(_) => input.title(),
         None => entry.name.clone(),
     };
-    let (session, frames, frame_targets) = input.into_parts();
+    let parts = input.into_parts();
     Ok(Box::new(LoadedEntry {
         entry: entry_index,
-        session,
+        session: parts.session,
         title,
-        frames: Arc::new(frames),
-        frame_targets: Arc::new(frame_targets),
+        frames: Arc::new(parts.clouds),
+        frame_targets: Arc::new(parts.sources),
+        frame_cameras: Arc::new(parts.cameras),
         frame,
         analysis,
         tuning,
@@ -258,6 +261,7 @@ impl Workbench {
             title: loaded.title,
             frames: loaded.frames,
             frame_targets: loaded.frame_targets,
+            frame_cameras: loaded.frame_cameras,
             frame: loaded.frame,
             analysis: loaded.analysis,
             params: loaded.tuning.params,

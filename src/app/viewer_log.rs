@@ -195,6 +195,11 @@ fn log_view_parts(
     let context = view.record_context(&outcomes);
     let targets = view.target_records();
     let filter = Some((&view.hsi_filter, &view.analysis.filter));
+    if parts.cloud
+        && let Some(camera) = view.frame_cameras.get(view.frame).copied().flatten()
+    {
+        record::log_camera(rec, frame, &camera)?;
+    }
     if parts.cloud {
         record::log_cloud(
             rec,

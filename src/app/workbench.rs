@@ -76,6 +76,8 @@ pub struct View {
     pub frames: Arc<Vec<Cloud>>,
     /// Per frame, the targets given with it (a bag's detections), for inputs without a session.
     pub(super) frame_targets: Arc<Vec<TargetSource>>,
+    /// Per frame, the robot's camera when the input placed it (a bag with TF).
+    pub frame_cameras: Arc<Vec<Option<crate::input::CameraPose>>>,
     pub frame: usize,
     pub analysis: FrameAnalysis,
     pub params: Params,

@@ -6,13 +6,12 @@ use pushdrag::formats::FileError;
 use pushdrag::formats::occupancy::read_occupancy;
 use pushdrag::formats::session::{Session, SessionTarget};
 use pushdrag::input::CloudContents;
-use pushdrag::input::{OpenOptions, occupancy_targets, open_input_with, session_input};
+use pushdrag::input::{CameraPose, OpenOptions, occupancy_targets, open_input_with, session_input};
 use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
 use pushdrag::perception::hsi::{FilterResult, HsiFilter};
 use pushdrag::perception::pipeline::{add_contacts, plan_targets};
 use pushdrag::record::{
-    CameraRecord, FrameRecord, RecordContext, TargetRecord, log_frame, outcome_markdown,
-    send_blueprint,
+    FrameRecord, RecordContext, TargetRecord, log_frame, outcome_markdown, send_blueprint,
 };
 use std::path::PathBuf;
 
@@ -58,15 +57,7 @@ struct InputFrame {
     /// What the session's HSI filter kept of `cloud` (sessions only).
     filter: Option<FilterResult>,
     /// The robot's camera, when the input placed it.
-    camera: Option<CameraRecord>,
-}
-
-/// The camera of an input's frame, when the input placed it.
-fn camera_of(frame: &pushdrag::input::InputFrame) -> Option<CameraRecord> {
-    frame.roi_from_sensor.map(|roi_from_camera| CameraRecord {
-        roi_from_camera,
-        intrinsics: frame.intrinsics,
-    })
+    camera: Option<CameraPose>,
 }
 
 fn numbered(targets: Vec<TargetBox>) -> Vec<(String, TargetBox)> {
@@ -109,7 +100,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
             .frames
             .into_iter()
             .map(|frame| InputFrame {
-                camera: camera_of(&frame),
+                camera: frame.camera,
                 targets: if targets.is_empty() {
                     frame.detections
                 } else {
@@ -180,7 +171,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     } else if let Some(session) = &session {
         let input = session_input(session.clone())?;
         let analysis = input.analyse(input.default_frame, &session.hsi_filter, &params)?;
-        let camera = input.frames.get(input.default_frame).and_then(camera_of);
+        let camera = input.frames.get(input.default_frame).and_then(|f| f.camera);
         if let Some(missing) = args
             .targets
             .iter()

@@ -5,7 +5,7 @@
 //! A session's `roi_from_camera` is used as it stands; a bag with neither is taken to be in
 //! the RoI frame already, and the notes say so.
 
-use super::InputFrame;
+use super::{CameraPose, InputFrame};
 use crate::formats::FileError;
 use crate::formats::bag::frames::tf_frame;
 use crate::formats::bag::{Bag, Detection, Frame};
@@ -143,8 +143,10 @@ fn place_frame(
         cloud_in_roi: transform_cloud(&roi_from_sensor, &frame.cloud),
         detections,
         stamp_ns,
-        roi_from_sensor: (*placement != Placement::AsIs).then_some(roi_from_sensor),
-        intrinsics: frame.intrinsics,
+        camera: (*placement != Placement::AsIs).then_some(CameraPose {
+            roi_from_camera: roi_from_sensor,
+            intrinsics: frame.intrinsics,
+        }),
     })
 }
 

@@ -65,9 +65,14 @@ pub struct InputFrame {
     pub detections: Vec<(String, TargetBox)>,
     /// The header stamp of a bag's frame.
     pub stamp_ns: Option<u64>,
-    /// The sensor's pose in the RoI frame, when the input placed it (TF or a session).
-    pub roi_from_sensor: Option<Isometry3<f64>>,
-    /// The pinhole of a deprojected depth image.
+    /// The camera, when the input placed it (TF or a session's extrinsics).
+    pub camera: Option<CameraPose>,
+}
+
+/// Where a frame's camera was in the RoI frame, and its pinhole (a deprojected image's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraPose {
+    pub roi_from_camera: Isometry3<f64>,
     pub intrinsics: Option<Intrinsics>,
 }
 
@@ -78,6 +83,14 @@ pub struct OpenOptions {
     pub topic: Option<String>,
     /// The TF frame the RoI frame is fixed to (default: the session's, else `base_link`).
     pub roi_frame: Option<String>,
+}
+
+/// An input's frames taken apart.
+pub struct InputParts {
+    pub session: Option<Session>,
+    pub clouds: Vec<Cloud>,
+    pub sources: Vec<TargetSource>,
+    pub cameras: Vec<Option<CameraPose>>,
 }
 
 /// An opened input.
@@ -157,13 +170,20 @@ impl Input {
             })
     }
 
-    /// The frames' clouds and target sources, apart (what the app keeps of an input).
-    pub fn into_parts(self) -> (Option<Session>, Vec<Cloud>, Vec<TargetSource>) {
+    /// The frames' clouds, target sources and cameras, apart (what the app keeps of an
+    /// input).
+    pub fn into_parts(self) -> InputParts {
         let sources: Vec<TargetSource> = (0..self.frames.len())
             .map(|frame| self.target_source(frame))
             .collect();
+        let cameras = self.frames.iter().map(|f| f.camera).collect();
         let clouds = self.frames.into_iter().map(|f| f.cloud_in_roi).collect();
-        (self.session, clouds, sources)
+        InputParts {
+            session: self.session,
+            clouds,
+            sources,
+            cameras,
+        }
     }
 }
 
@@ -282,8 +302,10 @@ fn open_cloud(
                 },
                 detections: Vec::new(),
                 stamp_ns: None,
-                roi_from_sensor: roi_from_camera,
-                intrinsics: None,
+                camera: roi_from_camera.map(|roi_from_camera| CameraPose {
+                    roi_from_camera,
+                    intrinsics: None,
+                }),
             }]
         }
         CloudContents::Bag(bag) => {

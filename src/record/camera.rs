@@ -4,8 +4,7 @@
 //! robot looked from.
 
 use super::{RecordError, set_frame_time};
-use crate::perception::deproject::Intrinsics;
-use nalgebra::Isometry3;
+use crate::input::CameraPose;
 use rerun::RecordingStream;
 
 /// The entity of the camera's pose.
@@ -13,18 +12,11 @@ pub const CAMERA_PATH: &str = "camera";
 /// The entity of its pinhole (a child of the pose).
 pub const CAMERA_IMAGE_PATH: &str = "camera/image";
 
-/// Where the camera was and how it saw, for one frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CameraRecord {
-    pub roi_from_camera: Isometry3<f64>,
-    pub intrinsics: Option<Intrinsics>,
-}
-
 /// Logs the camera's pose and pinhole at `frame`.
 pub fn log_camera(
     rec: &RecordingStream,
     frame: Option<i64>,
-    camera: &CameraRecord,
+    camera: &CameraPose,
 ) -> Result<(), RecordError> {
     set_frame_time(rec, frame);
     let translation = camera.roi_from_camera.translation.vector;

@@ -85,7 +85,7 @@ pub struct FrameRecord<'a> {
     /// The HSI filter applied to `cloud` and what it kept, when one was.
     pub filter: Option<(&'a HsiFilter, &'a FilterResult)>,
     /// The robot's camera, when the input placed it (a bag with TF, a session).
-    pub camera: Option<&'a CameraRecord>,
+    pub camera: Option<&'a crate::input::CameraPose>,
 }
 
 const GREY: [u8; 3] = [150, 150, 150];
@@ -544,4 +544,4 @@ pub fn log_frame(
 }
 
 pub use blueprint::{send_blueprint, send_blueprint_with_panels};
-pub use camera::{CameraRecord, log_camera};
+pub use camera::log_camera;

@@ -501,9 +501,10 @@ mod tests {
         assert_eq!(partial, Some((0, folders.len())));
         let rows = research::success_table(&targets, None);
         let text = report_text(&rows, None, 0, partial);
-        assert!(
-            text.starts_with("PARTIAL: interrupted (Ctrl-C) after 0 of 8 sessions"),
-            "{text}"
+        let expected = format!(
+            "PARTIAL: interrupted (Ctrl-C) after 0 of {} sessions",
+            folders.len()
         );
+        assert!(text.starts_with(&expected), "{text}");
     }
 }

@@ -151,11 +151,14 @@ fn relative_file_paths(text: &str) -> Vec<String> {
 /// What every container calls for each message: channel key, channel, receive time, bytes.
 pub type Visit<'v> = dyn FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FileError> + 'v;
 
+/// What a container's reader calls for each message: channel key, channel, time, bytes.
+pub type RawVisit<'v> = dyn FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError> + 'v;
+
 /// Walks the messages of one bag in memory (an MCAP or ROS 1 file's bytes).
 pub fn for_each_message_in_bytes(
     container: Container,
     bytes: &[u8],
-    visit: &mut dyn FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError>,
+    visit: &mut RawVisit<'_>,
 ) -> Result<BTreeMap<u32, ChannelInfo>, FormatError> {
     match container {
         Container::Mcap => records::for_each_message(bytes, visit),
@@ -199,7 +202,6 @@ pub fn for_each_message(
                 for_each_message_in_bytes(container, &bytes, &mut on_message)
             }
         };
-        drop(on_message);
         match walked {
             Ok(part_channels) => {
                 for channel in part_channels.values() {

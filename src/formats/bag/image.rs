@@ -199,7 +199,7 @@ impl RawImage<'_> {
     }
 
     pub fn colour(&self) -> Result<ColourImage, MessageError> {
-        let (bytes_per_pixel, order): (usize, fn(&[u8]) -> [u8; 3]) = match self.encoding.as_str() {
+        let (bytes_per_pixel, order): (usize, PixelOrder) = match self.encoding.as_str() {
             "rgb8" => (3, |p| [p[0], p[1], p[2]]),
             "bgr8" => (3, |p| [p[2], p[1], p[0]]),
             "rgba8" => (4, |p| [p[0], p[1], p[2]]),
@@ -222,6 +222,9 @@ impl RawImage<'_> {
         })
     }
 }
+
+/// How a raw colour pixel's bytes become RGB.
+type PixelOrder = fn(&[u8]) -> [u8; 3];
 
 fn millimetres_to_metres(raw: u16) -> f32 {
     if raw == 0 {

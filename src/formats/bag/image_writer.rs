@@ -3,6 +3,7 @@
 //! file, a ROS 2 sqlite3 bag (`.db3` with the `topics` and `messages` tables rosbag2 reads),
 //! or a ROS 1 bag (format 2.0, one lz4 chunk, with its index records).
 
+use super::definitions::{ros1_definition, ros2_definition};
 use super::serialization::CdrWriter;
 use super::tf_message::StampedTransform;
 use crate::formats::FormatError;
@@ -132,8 +133,8 @@ fn write_error(error: impl std::fmt::Display) -> FormatError {
     FormatError::new(format!("cannot write the bag: {error}"))
 }
 
-/// The messages as a ROS 2 MCAP file (profile ros2, CDR, zstd chunks). Schemas carry their
-/// names with empty definitions.
+/// The messages as a ROS 2 MCAP file (profile ros2, CDR, zstd chunks), each schema with its
+/// full `ros2msg` definition.
 pub fn write_mcap(messages: &[MessageToWrite]) -> Result<Vec<u8>, FormatError> {
     let options = mcap::WriteOptions::new()
         .profile("ros2")
@@ -146,8 +147,9 @@ pub fn write_mcap(messages: &[MessageToWrite]) -> Result<Vec<u8>, FormatError> {
         let channel_id = match channels.get(&message.topic) {
             Some(&id) => id,
             None => {
+                let definition = ros2_definition(message.schema).unwrap_or_default();
                 let schema = writer
-                    .add_schema(message.schema, "ros2msg", b"")
+                    .add_schema(message.schema, "ros2msg", definition.as_bytes())
                     .map_err(write_error)?;
                 let id = writer
                     .add_channel(schema, &message.topic, "cdr", &BTreeMap::new())
@@ -249,19 +251,24 @@ fn ros1_record(out: &mut Vec<u8>, fields: &[(&str, &[u8])], body: &[u8]) {
     out.extend_from_slice(body);
 }
 
-/// The messages (in ROS 1 serialization) as a ROS 1 bag: a bag header, one chunk
-/// (`compression`: `none` or `lz4`) with the connections and messages, then the connection
-/// records again after it.
+/// The messages (in ROS 1 serialization) as an indexed ROS 1 bag: the bag header (padded to
+/// 4096 bytes, as rosbag writes it), one chunk (`compression`: `none` or `lz4`) with the
+/// connections and messages, the chunk's index records, then the connection records and the
+/// chunk info that the bag header's `index_pos` points at.
 pub fn write_ros1(messages: &[MessageToWrite], compression: &str) -> Result<Vec<u8>, FormatError> {
+    // topic -> (id, type)
     let mut connections: BTreeMap<String, (u32, String)> = BTreeMap::new();
+    // id -> (time, offset in the chunk) of each message
+    let mut index: BTreeMap<u32, Vec<(u64, u32)>> = BTreeMap::new();
     let mut chunk = Vec::new();
     let connection_record = |out: &mut Vec<u8>, id: u32, topic: &str, kind: &str| {
+        let (definition, md5sum) = ros1_definition(kind).unwrap_or((String::new(), "*"));
         let mut body = Vec::new();
         for (name, value) in [
             ("topic", topic),
             ("type", kind),
-            ("md5sum", "*"),
-            ("message_definition", ""),
+            ("md5sum", md5sum),
+            ("message_definition", definition.as_str()),
         ] {
             body.extend_from_slice(&((name.len() + 1 + value.len()) as u32).to_le_bytes());
             body.extend_from_slice(name.as_bytes());
@@ -278,6 +285,11 @@ pub fn write_ros1(messages: &[MessageToWrite], compression: &str) -> Result<Vec<
             &body,
         );
     };
+    let time_bytes = |time_ns: u64| {
+        let mut time = ((time_ns / 1_000_000_000) as u32).to_le_bytes().to_vec();
+        time.extend_from_slice(&((time_ns % 1_000_000_000) as u32).to_le_bytes());
+        time
+    };
     for message in messages {
         let next = connections.len() as u32;
         let (id, _) = connections
@@ -287,16 +299,16 @@ pub fn write_ros1(messages: &[MessageToWrite], compression: &str) -> Result<Vec<
         if id == next {
             connection_record(&mut chunk, id, &message.topic, &ros1_type(message.schema));
         }
-        let seconds = (message.time_ns / 1_000_000_000) as u32;
-        let nanoseconds = (message.time_ns % 1_000_000_000) as u32;
-        let mut time = seconds.to_le_bytes().to_vec();
-        time.extend_from_slice(&nanoseconds.to_le_bytes());
+        index
+            .entry(id)
+            .or_default()
+            .push((message.time_ns, chunk.len() as u32));
         ros1_record(
             &mut chunk,
             &[
                 ("op", &[0x02]),
                 ("conn", &id.to_le_bytes()),
-                ("time", &time),
+                ("time", &time_bytes(message.time_ns)),
             ],
             &message.data,
         );
@@ -319,18 +331,30 @@ pub fn write_ros1(messages: &[MessageToWrite], compression: &str) -> Result<Vec<
             )));
         }
     };
+    const BAG_HEADER_LENGTH: usize = 4096;
+    let bag_header = |index_pos: u64| {
+        let mut record = Vec::new();
+        let connection_count = connections.len() as u32;
+        ros1_record(
+            &mut record,
+            &[
+                ("op", &[0x03]),
+                ("index_pos", &index_pos.to_le_bytes()),
+                ("conn_count", &connection_count.to_le_bytes()),
+                ("chunk_count", &1u32.to_le_bytes()),
+            ],
+            &[],
+        );
+        // Padded with spaces to 4096 bytes, the body's length counting the padding.
+        let padding = BAG_HEADER_LENGTH.saturating_sub(record.len());
+        let body_length_at = record.len() - 4;
+        record[body_length_at..].copy_from_slice(&(padding as u32).to_le_bytes());
+        record.extend(std::iter::repeat_n(b' ', padding));
+        record
+    };
     let mut out = super::ros1::ROS1_MAGIC.to_vec();
-    let connection_count = connections.len() as u32;
-    ros1_record(
-        &mut out,
-        &[
-            ("op", &[0x03]),
-            ("index_pos", &0u64.to_le_bytes()),
-            ("conn_count", &connection_count.to_le_bytes()),
-            ("chunk_count", &1u32.to_le_bytes()),
-        ],
-        &[b' '; 16],
-    );
+    out.extend(bag_header(0));
+    let chunk_position = out.len() as u64;
     ros1_record(
         &mut out,
         &[
@@ -340,8 +364,48 @@ pub fn write_ros1(messages: &[MessageToWrite], compression: &str) -> Result<Vec<
         ],
         &compressed,
     );
+    for (id, entries) in &index {
+        let mut body = Vec::new();
+        for (time_ns, offset) in entries {
+            body.extend(time_bytes(*time_ns));
+            body.extend_from_slice(&offset.to_le_bytes());
+        }
+        ros1_record(
+            &mut out,
+            &[
+                ("op", &[0x04]),
+                ("ver", &1u32.to_le_bytes()),
+                ("conn", &id.to_le_bytes()),
+                ("count", &(entries.len() as u32).to_le_bytes()),
+            ],
+            &body,
+        );
+    }
+    let index_position = out.len() as u64;
     for (topic, (id, kind)) in &connections {
         connection_record(&mut out, *id, topic, kind);
     }
+    let start = messages.iter().map(|m| m.time_ns).min().unwrap_or(0);
+    let end = messages.iter().map(|m| m.time_ns).max().unwrap_or(0);
+    let mut counts = Vec::new();
+    for (id, entries) in &index {
+        counts.extend_from_slice(&id.to_le_bytes());
+        counts.extend_from_slice(&(entries.len() as u32).to_le_bytes());
+    }
+    ros1_record(
+        &mut out,
+        &[
+            ("op", &[0x06]),
+            ("ver", &1u32.to_le_bytes()),
+            ("chunk_pos", &chunk_position.to_le_bytes()),
+            ("start_time", &time_bytes(start)),
+            ("end_time", &time_bytes(end)),
+            ("count", &(index.len() as u32).to_le_bytes()),
+        ],
+        &counts,
+    );
+    let header = bag_header(index_position);
+    let at = super::ros1::ROS1_MAGIC.len();
+    out[at..at + header.len()].copy_from_slice(&header);
     Ok(out)
 }

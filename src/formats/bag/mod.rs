@@ -7,6 +7,7 @@
 
 pub mod camera_info;
 pub mod container;
+pub mod definitions;
 pub mod detection3d;
 pub mod frames;
 pub mod image;

@@ -14,9 +14,12 @@ const OP_MESSAGE_DATA: u8 = 0x02;
 const OP_CHUNK: u8 = 0x05;
 const OP_CONNECTION: u8 = 0x07;
 
+/// `name=value` header fields, borrowed.
+type Fields<'a> = Vec<(&'a [u8], &'a [u8])>;
+
 /// One record: its header fields and body, borrowed.
 struct Record<'a> {
-    fields: Vec<(&'a [u8], &'a [u8])>,
+    fields: Fields<'a>,
     body: &'a [u8],
     start: usize,
 }
@@ -112,7 +115,7 @@ fn records(bytes: &[u8], base: usize) -> impl Iterator<Item = Result<Record<'_>,
 }
 
 /// `name=value` fields, each after its u32 length.
-fn header_fields(mut header: &[u8], start: usize) -> Result<Vec<(&[u8], &[u8])>, FormatError> {
+fn header_fields(mut header: &[u8], start: usize) -> Result<Fields<'_>, FormatError> {
     let mut fields = Vec::new();
     while !header.is_empty() {
         let length = u32_at(header, 0).ok_or_else(|| {
