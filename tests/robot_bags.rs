@@ -279,3 +279,43 @@ fn a_session_points_at_a_bag_folder_and_names_its_roi_frame() {
         "{stderr}"
     );
 }
+
+/// A ROS 2 bag folder split into several files (as `ros2 bag record --max-bag-size` leaves
+/// it) reads as one bag, its files in the order metadata.yaml lists them.
+#[test]
+fn a_bag_split_into_several_files_reads_as_one() {
+    let folder = common::scratch("robot-bag-split").join("bag");
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).expect("bag folder");
+    let messages = tiny_bag::messages(true, Spoil::default());
+    // The second frame's messages in a second file, the first frame's (and TF) in the first.
+    let split = messages.len() - 5;
+    std::fs::write(
+        folder.join("bag_0.mcap"),
+        write_mcap(&messages[..split]).expect("writes"),
+    )
+    .expect("saved");
+    write_sqlite(&folder.join("bag_1.db3"), &messages[split..]).expect("writes");
+    let metadata = metadata_yaml("bag_0.mcap", "mcap", &messages)
+        .replace("  - bag_0.mcap\n", "  - bag_0.mcap\n  - bag_1.db3\n");
+    std::fs::write(folder.join("metadata.yaml"), metadata).expect("saved");
+    let output = common::pushdrag(&["info", "--json", &folder.to_string_lossy()]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let info: Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    let frames = info["frames"].as_array().expect("frames");
+    assert_eq!(frames.len(), 2, "one frame from each file");
+    assert_eq!(frames[0]["stamp_ns"], 1_765_000_000_033_333_333u64);
+    assert_eq!(frames[1]["stamp_ns"], 1_765_000_000_066_666_666u64);
+    assert_eq!(frames[1]["detections"], 1);
+    let depth_topic = info["topics"]
+        .as_array()
+        .expect("topics")
+        .iter()
+        .find(|t| t["topic"] == "/camera/camera/aligned_depth_to_color/image_raw")
+        .expect("the depth topic once");
+    assert_eq!(depth_topic["messages"], 2);
+}
