@@ -769,3 +769,25 @@ fn a_label_that_cannot_be_saved_keeps_the_typed_text() {
         typed.note
     );
 }
+
+/// A robot's bag folder opened alone (dropped, or on the command line) is one entry, not a
+/// folder of sessions: its frames load in the RoI frame through TF, its detections are the
+/// targets, and the camera is logged at its pose.
+#[test]
+fn a_robot_bag_folder_opens_with_its_camera() {
+    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/robot-fig4a-single-push/bag");
+    let (mut workbench, logged) = workbench();
+    workbench.open_dropped(&bag);
+    loaded(&mut workbench);
+    assert_eq!(workbench.entries.len(), 1);
+    let view = workbench.view.as_ref().expect("a view");
+    assert_eq!(view.frames.len(), 3);
+    assert!(
+        view.frame_cameras.iter().all(Option::is_some),
+        "a pose per frame"
+    );
+    assert_eq!(target_ids(&workbench), ["1"], "the detection is the target");
+    let paths = take(&logged);
+    assert!(paths.iter().any(|p| p == "/camera"), "{paths:?}");
+    assert!(paths.iter().any(|p| p == "/camera/image"), "{paths:?}");
+}

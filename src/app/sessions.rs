@@ -31,6 +31,11 @@ pub(super) fn is_session_folder(path: &Path) -> bool {
     path.join(SESSION_FILE).is_file()
 }
 
+/// Whether a folder is a ROS 2 bag (its `metadata.yaml`) rather than a folder of sessions.
+pub(super) fn is_bag_folder(path: &Path) -> bool {
+    !is_session_folder(path) && path.join("metadata.yaml").is_file()
+}
+
 pub(super) fn badges_of(session: &Session) -> Vec<(String, [StageOutcome; 4])> {
     session
         .targets
@@ -50,12 +55,13 @@ pub(super) fn badges_of(session: &Session) -> Vec<(String, [StageOutcome; 4])> {
         .collect()
 }
 
-/// The entries a path opens: a session, every session under a folder, or a cloud file.
+/// The entries a path opens: a session, every session under a folder, or a cloud file or
+/// bag (a ROS 2 bag folder is one entry, not a folder of sessions).
 pub fn entries_of(path: &Path) -> Result<Vec<Entry>, FileError> {
     if path.is_file() && path.file_name().is_some_and(|n| n == SESSION_FILE) {
         return entries_of(path.parent().unwrap_or(Path::new(".")));
     }
-    if path.is_dir() {
+    if path.is_dir() && !is_bag_folder(path) {
         if is_session_folder(path) {
             let session = Session::load(path)?;
             return Ok(vec![Entry {
@@ -97,7 +103,7 @@ pub fn entries_of(path: &Path) -> Result<Vec<Entry>, FileError> {
         }
         return Ok(entries);
     }
-    if path.is_file() {
+    if path.is_file() || is_bag_folder(path) {
         return Ok(vec![Entry {
             path: path.to_path_buf(),
             name: folder_name(path),
@@ -156,7 +162,8 @@ impl Workbench {
     /// one is ready, and stays for good when it cannot be opened.
     pub fn open_dropped(&mut self, path: &Path) {
         let is_session_file = path.file_name().is_some_and(|n| n == SESSION_FILE);
-        if path.is_dir() || is_session_file && self.entries.is_empty() {
+        let is_folder_of_sessions = path.is_dir() && !is_bag_folder(path);
+        if is_folder_of_sessions || is_session_file && self.entries.is_empty() {
             self.open_path(path);
             return;
         }
