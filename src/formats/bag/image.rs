@@ -465,31 +465,6 @@ mod tests {
         assert!(depth.depth_m[1].is_nan());
         assert!(message.colour().is_err(), "depth is not colour");
     }
-
-    #[test]
-    fn an_image_bomb_is_refused_before_decoding() {
-        // A PNG whose IHDR claims 60000 x 60000 pixels.
-        let mut png = png_of(1, 1, &[1]);
-        png[16..20].copy_from_slice(&60000u32.to_be_bytes());
-        png[20..24].copy_from_slice(&60000u32.to_be_bytes());
-        // The IHDR chunk's CRC (over its type and data), so that only the size is hostile.
-        let crc = png[12..29].iter().fold(!0u32, |crc, &byte| {
-            (0..8).fold(crc ^ u32::from(byte), |crc, _| {
-                if crc & 1 == 1 {
-                    (crc >> 1) ^ 0xEDB8_8320
-                } else {
-                    crc >> 1
-                }
-            })
-        });
-        png[29..33].copy_from_slice(&(!crc).to_be_bytes());
-        let message = CompressedImage {
-            stamp_ns: 0,
-            frame_id: String::new(),
-            format: "png".to_owned(),
-            data: &png,
-        };
-        let error = message.depth().expect_err("refused");
-        assert!(error.to_string().contains("60000x60000"), "{error}");
-    }
+    // An image bomb (a PNG claiming 60000 x 60000 pixels) inside a bag: tests/robustness.rs
+    // and tests/robot_bags.rs.
 }
