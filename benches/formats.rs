@@ -68,8 +68,8 @@ fn image_frame(compressed: bool) -> (Vec<u8>, Vec<u8>) {
 
 fn image_frames(c: &mut Criterion) {
     use pushdrag::formats::bag::image::{ImageMessage, decode_compressed_image, decode_image};
-    use pushdrag::perception::deproject::deproject;
-    use pushdrag::perception::extrinsics::{roi_from_camera_pose, transform_cloud};
+    use pushdrag::perception::deproject::deproject_into;
+    use pushdrag::perception::extrinsics::roi_from_camera_pose;
     use pushdrag::perception::synth::intrinsics;
     let pinhole = intrinsics();
     let roi_from_camera = roi_from_camera_pose([0.0, -0.25, -0.1], -1.19, 0.0, 0.0);
@@ -107,8 +107,9 @@ fn image_frames(c: &mut Criterion) {
                 let colour = decode(black_box(&colour_bytes), compressed)
                     .colour()
                     .expect("colour");
-                let cloud = deproject(&depth, &pinhole, Some(&colour)).expect("deprojects");
-                transform_cloud(&roi_from_camera, &cloud).len()
+                deproject_into(&depth, &pinhole, Some(colour), &roi_from_camera)
+                    .expect("deprojects")
+                    .len()
             })
         });
     }

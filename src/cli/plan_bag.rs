@@ -55,13 +55,22 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
             .zip(&planned)
             .map(|((id, _), planned)| report(planned, params).to_json_value_with_id(id))
             .collect();
-        let mut text = serde_json::to_string_pretty(&serde_json::json!({
+        let mut document = serde_json::json!({
             "frame": args.frame,
             "stamp_ns": frame.stamp_ns,
             "notes": input.notes,
-            "targets": reports,
-        }))
-        .unwrap_or_default();
+        });
+        // One target's keys are also at the top level, as `plan --cloud` prints them for a
+        // single target of a cloud file.
+        if let [only] = &reports[..]
+            && let (Some(object), Some(fields)) = (document.as_object_mut(), only.as_object())
+        {
+            for (key, value) in fields {
+                object.entry(key.clone()).or_insert_with(|| value.clone());
+            }
+        }
+        document["targets"] = serde_json::Value::Array(reports);
+        let mut text = serde_json::to_string_pretty(&document).unwrap_or_default();
         text.push('\n');
         return Ok(text);
     }

@@ -8,10 +8,10 @@
 use super::{CameraPose, InputFrame};
 use crate::formats::FileError;
 use crate::formats::bag::frames::tf_frame;
-use crate::formats::bag::{Bag, Detection, Frame};
+use crate::formats::bag::{Bag, Detection, Frame, read_bag_placed};
 use crate::formats::session::Session;
 use crate::model::TargetBox;
-use crate::perception::extrinsics::{box_in_roi, roi_from_rep103_frame, transform_cloud};
+use crate::perception::extrinsics::{box_in_roi, roi_from_rep103_frame, transform_cloud_in_place};
 use crate::perception::tf::TfBuffer;
 use nalgebra::Isometry3;
 use std::path::Path;
@@ -34,13 +34,14 @@ pub enum Placement {
 }
 
 impl Placement {
-    /// The placement for `bag`: a session's `roi_from_camera` first, then TF when the bag
-    /// has it (with `roi_frame`, else the session's, else `base_link`), else as it is.
-    pub fn of(bag: &Bag, session: Option<&Session>, roi_frame: Option<&str>) -> Placement {
+    /// The placement for a bag with TF buffer `tf`: a session's `roi_from_camera` first,
+    /// then TF when the bag has it (with `roi_frame`, else the session's, else `base_link`),
+    /// else as it is.
+    pub fn of(tf: &TfBuffer, session: Option<&Session>, roi_frame: Option<&str>) -> Placement {
         if let Some(roi_from_camera) = session.and_then(|s| s.roi_from_camera) {
             return Placement::Fixed(roi_from_camera);
         }
-        if bag.tf.is_empty() {
+        if tf.is_empty() {
             return Placement::AsIs;
         }
         let frame = roi_frame
@@ -74,7 +75,7 @@ impl Placement {
     }
 
     /// `roi_from_sensor` for data in `sensor_frame` at `stamp_ns`.
-    fn roi_from(
+    pub fn roi_from(
         &self,
         tf: &TfBuffer,
         sensor_frame: &str,
@@ -94,7 +95,24 @@ impl Placement {
     }
 }
 
-/// A bag's frames in the RoI frame, with their detections as RoI-axis-aligned boxes.
+/// Reads the bag at `path` with every frame in the RoI frame as `session` and `roi_frame`
+/// place it (depth images deprojected straight into it), and says how it was placed.
+pub fn read_placed(
+    path: &Path,
+    topic: Option<&str>,
+    session: Option<&Session>,
+    roi_frame: Option<&str>,
+) -> Result<(Bag, Placement), FileError> {
+    let place = |tf: &TfBuffer, sensor_frame: &str, stamp_ns: u64| {
+        Placement::of(tf, session, roi_frame).roi_from(tf, sensor_frame, stamp_ns)
+    };
+    let bag = read_bag_placed(path, topic, Some(&place))?;
+    let placement = Placement::of(&bag.tf, session, roi_frame);
+    Ok((bag, placement))
+}
+
+/// A bag's frames (read by [`read_placed`]) as input frames, with their detections as
+/// RoI-axis-aligned boxes.
 pub fn place_frames(
     path: &Path,
     bag: Bag,
@@ -117,15 +135,23 @@ fn place_frame(
 ) -> Result<InputFrame, FileError> {
     let stamp_ns = frame.cloud.timestamp_ns;
     let fail = |message: String| FileError::new(path, format!("frame {index}: {message}"));
-    let roi_from_sensor = placement
-        .roi_from(tf, &frame.cloud.frame_id, stamp_ns.unwrap_or(0))
-        .map_err(fail)?;
+    let mut cloud = frame.cloud;
+    let roi_from_sensor = match frame.placed {
+        Some(placed) => placed,
+        None => {
+            let roi_from_sensor = placement
+                .roi_from(tf, &cloud.frame_id, stamp_ns.unwrap_or(0))
+                .map_err(fail)?;
+            transform_cloud_in_place(&roi_from_sensor, &mut cloud);
+            roi_from_sensor
+        }
+    };
     let detections = frame
         .detections
         .iter()
         .map(|detection| {
             let roi_from_box = if detection.frame_id.is_empty()
-                || tf_frame(&detection.frame_id) == frame.cloud.frame_id
+                || tf_frame(&detection.frame_id) == cloud.frame_id
             {
                 roi_from_sensor
             } else {
@@ -140,7 +166,7 @@ fn place_frame(
         .flatten()
         .collect();
     Ok(InputFrame {
-        cloud_in_roi: transform_cloud(&roi_from_sensor, &frame.cloud),
+        cloud_in_roi: cloud,
         detections,
         stamp_ns,
         camera: (*placement != Placement::AsIs).then_some(CameraPose {

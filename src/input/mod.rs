@@ -290,8 +290,23 @@ fn open_cloud(
     session: Option<&Session>,
 ) -> Result<Input, FileError> {
     let mut notes = Vec::new();
-    let frames: Vec<InputFrame> = match read_cloud_file(path, options.topic.as_deref())? {
-        CloudContents::Cloud(file) => {
+    let contents = if bag_parts(path)?.is_some() {
+        None
+    } else {
+        Some(read_cloud_file(path, options.topic.as_deref())?)
+    };
+    let frames: Vec<InputFrame> = match contents {
+        None => {
+            let (bag, placement) = bag::read_placed(
+                path,
+                options.topic.as_deref(),
+                session,
+                options.roi_frame.as_deref(),
+            )?;
+            notes.push(placement.note());
+            place_frames(path, bag, &placement)?
+        }
+        Some(CloudContents::Cloud(file)) => {
             let roi_from_camera = session.and_then(|s| s.roi_from_camera);
             vec![InputFrame {
                 cloud_in_roi: match &roi_from_camera {
@@ -308,8 +323,9 @@ fn open_cloud(
                 }),
             }]
         }
-        CloudContents::Bag(bag) => {
-            let placement = Placement::of(&bag, session, options.roi_frame.as_deref());
+        // A file that bag_parts did not take for a bag is none.
+        Some(CloudContents::Bag(bag)) => {
+            let placement = Placement::of(&bag.tf, session, options.roi_frame.as_deref());
             notes.push(placement.note());
             place_frames(path, *bag, &placement)?
         }

@@ -4,6 +4,7 @@
 //! `((u - cx) z / fx, (v - cy) z / fy, z)`; no return (0 or NaN) gives a NaN point.
 
 use crate::model::Cloud;
+use nalgebra::Isometry3;
 
 /// A depth image in metres, row-major, NaN where the sensor had no return.
 #[derive(Clone, Debug, PartialEq)]
@@ -53,7 +54,19 @@ pub enum DeprojectError {
 pub fn deproject(
     depth: &DepthImage,
     intrinsics: &Intrinsics,
-    colour: Option<&ColourImage>,
+    colour: Option<ColourImage>,
+) -> Result<Cloud, DeprojectError> {
+    deproject_into(depth, intrinsics, colour, &Isometry3::identity())
+}
+
+/// [`deproject`], each point moved by `target_from_camera` in the same pass: with `d(u, v) =
+/// R ((u - cx) / fx, (v - cy) / fy, 1)` the point is `z d(u, v) + t`, so a pixel costs six
+/// multiply-adds (the directions are summed per column and per row once).
+pub fn deproject_into(
+    depth: &DepthImage,
+    intrinsics: &Intrinsics,
+    colour: Option<ColourImage>,
+    target_from_camera: &Isometry3<f64>,
 ) -> Result<Cloud, DeprojectError> {
     if (depth.width, depth.height) != (intrinsics.width, intrinsics.height) {
         return Err(DeprojectError::SizeMismatch {
@@ -71,15 +84,40 @@ pub fn deproject(
             fy: fy.to_string(),
         });
     }
+    let rotation = target_from_camera.rotation.to_rotation_matrix();
+    let r = rotation.matrix();
+    let t = target_from_camera.translation.vector;
+    let translation = [t.x as f32, t.y as f32, t.z as f32];
     let width = depth.width as usize;
-    // Per column and per row, the factor a depth multiplies: (u - cx) / fx, (v - cy) / fy.
-    let x_factor: Vec<f32> = (0..width).map(|u| ((u as f64 - cx) / fx) as f32).collect();
+    // Per column, R's first column times (u - cx) / fx; per row, R's second column times
+    // (v - cy) / fy plus its third column.
+    let by_column: Vec<[f32; 3]> = (0..width)
+        .map(|u| {
+            let x = (u as f64 - cx) / fx;
+            [
+                (r[(0, 0)] * x) as f32,
+                (r[(1, 0)] * x) as f32,
+                (r[(2, 0)] * x) as f32,
+            ]
+        })
+        .collect();
     let mut positions = Vec::with_capacity(depth.depth_m.len());
     for (v, row) in depth.depth_m.chunks_exact(width.max(1)).enumerate() {
-        let y_factor = ((v as f64 - cy) / fy) as f32;
-        positions.extend(row.iter().zip(&x_factor).map(|(&z, &x_factor)| {
+        let y = (v as f64 - cy) / fy;
+        let by_row = [
+            (r[(0, 1)] * y + r[(0, 2)]) as f32,
+            (r[(1, 1)] * y + r[(1, 2)]) as f32,
+            (r[(2, 1)] * y + r[(2, 2)]) as f32,
+        ];
+        positions.extend(row.iter().zip(&by_column).map(|(&z, column)| {
             if z > 0.0 && z.is_finite() {
-                [x_factor * z, y_factor * z, z]
+                // Plain multiply and add: without the fma target feature, mul_add is a
+                // library call.
+                [
+                    (column[0] + by_row[0]) * z + translation[0],
+                    (column[1] + by_row[1]) * z + translation[1],
+                    (column[2] + by_row[2]) * z + translation[2],
+                ]
             } else {
                 [f32::NAN; 3]
             }
@@ -87,7 +125,7 @@ pub fn deproject(
     }
     let colours = colour
         .filter(|c| (c.width, c.height) == (depth.width, depth.height))
-        .map(|c| c.rgb.clone());
+        .map(|c| c.rgb);
     Ok(Cloud {
         positions,
         colours,
@@ -132,6 +170,30 @@ mod tests {
     }
 
     #[test]
+    fn deprojecting_into_a_frame_is_deprojecting_then_moving() {
+        use crate::perception::extrinsics::{roi_from_camera_pose, transform_cloud};
+        let depth = DepthImage {
+            width: 4,
+            height: 2,
+            depth_m: vec![0.5, 0.0, 0.31, 1.0, 0.25, 0.7, f32::NAN, 0.4],
+        };
+        let roi_from_camera = roi_from_camera_pose([0.1, -0.25, -0.1], -1.19, 0.2, 0.3);
+        let direct = deproject_into(&depth, &D435, None, &roi_from_camera).expect("ok");
+        let moved = transform_cloud(
+            &roi_from_camera,
+            &deproject(&depth, &D435, None).expect("ok"),
+        );
+        for (a, b) in direct.positions.iter().zip(&moved.positions) {
+            for axis in 0..3 {
+                assert!(
+                    (a[axis] - b[axis]).abs() < 1e-6 || (a[axis].is_nan() && b[axis].is_nan()),
+                    "{a:?} {b:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn a_colour_image_of_another_size_is_not_used() {
         let depth = DepthImage {
             width: 4,
@@ -149,13 +211,13 @@ mod tests {
             rgb: vec![[1, 2, 3]; 4],
         };
         assert!(
-            deproject(&depth, &D435, Some(&same))
+            deproject(&depth, &D435, Some(same))
                 .expect("ok")
                 .colours
                 .is_some()
         );
         assert!(
-            deproject(&depth, &D435, Some(&other))
+            deproject(&depth, &D435, Some(other))
                 .expect("ok")
                 .colours
                 .is_none()

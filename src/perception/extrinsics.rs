@@ -66,22 +66,23 @@ pub fn optical_frame_looking_rear(translation: [f64; 3]) -> Isometry3<f64> {
 /// The cloud in the RoI frame: every point mapped by `roi_from_camera` (NaN stays NaN);
 /// colours and organization are kept.
 pub fn transform_cloud(roi_from_camera: &Isometry3<f64>, cloud_in_camera: &Cloud) -> Cloud {
-    let positions = cloud_in_camera
-        .positions
-        .iter()
-        .map(|p| {
-            let point_in_camera = Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-            let point_in_roi = roi_from_camera * point_in_camera;
-            [
-                point_in_roi.x as f32,
-                point_in_roi.y as f32,
-                point_in_roi.z as f32,
-            ]
-        })
-        .collect();
-    Cloud {
-        positions,
-        ..cloud_in_camera.clone()
+    let mut cloud = cloud_in_camera.clone();
+    transform_cloud_in_place(roi_from_camera, &mut cloud);
+    cloud
+}
+
+/// [`transform_cloud`] without a copy: the cloud's positions are moved where they are.
+pub fn transform_cloud_in_place(roi_from_camera: &Isometry3<f64>, cloud: &mut Cloud) {
+    let rotation = roi_from_camera.rotation.to_rotation_matrix();
+    let r = rotation.matrix();
+    let t = roi_from_camera.translation.vector;
+    for position in &mut cloud.positions {
+        let [x, y, z] = position.map(f64::from);
+        *position = [
+            (r[(0, 0)] * x + r[(0, 1)] * y + r[(0, 2)] * z + t.x) as f32,
+            (r[(1, 0)] * x + r[(1, 1)] * y + r[(1, 2)] * z + t.y) as f32,
+            (r[(2, 0)] * x + r[(2, 1)] * y + r[(2, 2)] * z + t.z) as f32,
+        ];
     }
 }
 

@@ -167,28 +167,40 @@ pub fn for_each_message_in_bytes(
     }
 }
 
-/// Walks every message of every part in order; channels of several parts with the same
-/// topic, type and serialization share one key. Returns the channels by key.
+/// Walks every message of every part in order; a channel of a later part with the topic,
+/// type and serialization of an earlier part's shares its key (split files of one
+/// recording), while two channels of one part stay apart. Returns the channels by key.
 pub fn for_each_message(
     parts: &[BagPart],
     visit: &mut Visit<'_>,
 ) -> Result<BTreeMap<u32, ChannelInfo>, FileError> {
     let mut channels: BTreeMap<u32, ChannelInfo> = BTreeMap::new();
     for part in parts {
+        // The keys of the channels before this part, which this part's may take over.
+        let earlier: Vec<u32> = channels.keys().copied().collect();
+        let mut keys: BTreeMap<u32, u32> = BTreeMap::new();
+        let mut key_of = |local: u32, channel: &ChannelInfo| -> u32 {
+            if let Some(&key) = keys.get(&local) {
+                return key;
+            }
+            let taken: Vec<u32> = keys.values().copied().collect();
+            let key = earlier
+                .iter()
+                .copied()
+                .find(|key| !taken.contains(key) && channels.get(key) == Some(channel))
+                .unwrap_or_else(|| {
+                    let key = channels.keys().next_back().map_or(0, |last| last + 1);
+                    channels.insert(key, channel.clone());
+                    key
+                });
+            keys.insert(local, key);
+            key
+        };
         // A visitor's own error is kept as it is (it names its file); the container's is put
         // on this part.
         let mut visit_error: Option<FileError> = None;
-        let mut key_of = |channel: &ChannelInfo| -> u32 {
-            if let Some((&key, _)) = channels.iter().find(|(_, c)| *c == channel) {
-                return key;
-            }
-            let key = channels.len() as u32;
-            channels.insert(key, channel.clone());
-            key
-        };
-        let mut keys: BTreeMap<u32, u32> = BTreeMap::new();
         let mut on_message = |local: u32, channel: &ChannelInfo, time: u64, data: &[u8]| {
-            let key = *keys.entry(local).or_insert_with(|| key_of(channel));
+            let key = key_of(local, channel);
             visit(key, channel, time, data).map_err(|error| {
                 let message = error.message.clone();
                 visit_error = Some(error);
@@ -204,8 +216,9 @@ pub fn for_each_message(
         };
         match walked {
             Ok(part_channels) => {
-                for channel in part_channels.values() {
-                    key_of(channel);
+                // Channels without messages are listed too.
+                for (local, channel) in &part_channels {
+                    key_of(*local, channel);
                 }
             }
             Err(error) => {

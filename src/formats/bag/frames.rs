@@ -14,10 +14,16 @@ use super::{
     topics_text,
 };
 use crate::formats::{FileError, FormatError};
-use crate::perception::deproject::deproject;
+use crate::perception::deproject::deproject_into;
+use crate::perception::extrinsics::transform_cloud_in_place;
 use crate::perception::tf::TfBuffer;
+use nalgebra::Isometry3;
 use std::collections::BTreeMap;
 use std::path::Path;
+
+/// Where a frame's points go: `target_from_sensor` for data in the sensor frame `frame_id`
+/// at `stamp_ns`, given the bag's TF buffer (complete by the time frames are made).
+pub type Placer<'p> = dyn Fn(&TfBuffer, &str, u64) -> Result<Isometry3<f64>, String> + 'p;
 
 /// Messages of another topic go with a frame when their stamps are this close.
 pub const MATCH_WINDOW_NS: u64 = 20_000_000;
@@ -105,6 +111,7 @@ impl Gathered {
                     log_time_ns: log_time,
                     detections: Vec::new(),
                     intrinsics: None,
+                    placed: None,
                 });
             }
             Kind::Tf if readable => {
@@ -154,11 +161,22 @@ pub fn read_bag(bytes: &[u8], topic: Option<&str>) -> Result<Bag, FormatError> {
         for_each_message_in_bytes(container, bytes, &mut |key, channel, log_time, data| {
             gathered.visit(key, channel, log_time, data, topic)
         })?;
-    finish(container, gathered, &channels, topic)
+    finish(container, gathered, &channels, topic, None)
 }
 
-/// Reads the bag at `path` (a ROS 2 bag folder, an `.mcap`, a `.db3` or a ROS 1 `.bag`).
+/// Reads the bag at `path` (a ROS 2 bag folder, an `.mcap`, a `.db3` or a ROS 1 `.bag`),
+/// its frames in their sensor frames.
 pub fn read_bag_at(path: &Path, topic: Option<&str>) -> Result<Bag, FileError> {
+    read_bag_placed(path, topic, None)
+}
+
+/// [`read_bag_at`], each frame's points moved by what `place` says as they are made (a depth
+/// image is deprojected straight into the target frame).
+pub fn read_bag_placed(
+    path: &Path,
+    topic: Option<&str>,
+    place: Option<&Placer<'_>>,
+) -> Result<Bag, FileError> {
     let parts = bag_parts(path)?
         .ok_or_else(|| FileError::new(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
     let container = parts.first().map_or(Container::Mcap, |part| part.container);
@@ -168,7 +186,7 @@ pub fn read_bag_at(path: &Path, topic: Option<&str>) -> Result<Bag, FileError> {
             .visit(key, channel, log_time, data, topic)
             .map_err(|error| error.in_file(path))
     })?;
-    finish(container, gathered, &channels, topic).map_err(|error| error.in_file(path))
+    finish(container, gathered, &channels, topic, place).map_err(|error| error.in_file(path))
 }
 
 /// The channel the frames come from, and whether it holds depth images.
@@ -282,6 +300,7 @@ fn finish(
     mut gathered: Gathered,
     channels: &BTreeMap<u32, ChannelInfo>,
     topic: Option<&str>,
+    place: Option<&Placer<'_>>,
 ) -> Result<Bag, FormatError> {
     let topics: Vec<TopicInfo> = channels
         .iter()
@@ -305,9 +324,19 @@ fn finish(
     let mut frames = if from_depth {
         let depth = DepthFrames::new(channels, &gathered.kept, frame_key)?;
         colour_topic = depth.colour.map(topic_of);
-        depth.frames(channels, &gathered.kept)?
+        depth.frames(channels, &gathered.kept, &gathered.tf, place)?
     } else {
-        gathered.clouds.remove(&frame_key).unwrap_or_default()
+        let mut clouds = gathered.clouds.remove(&frame_key).unwrap_or_default();
+        if let Some(place) = place {
+            for (index, frame) in clouds.iter_mut().enumerate() {
+                let stamp = frame.cloud.timestamp_ns.unwrap_or(0);
+                let target_from_sensor = place(&gathered.tf, &frame.cloud.frame_id, stamp)
+                    .map_err(|error| FormatError::new(format!("frame {index}: {error}")))?;
+                transform_cloud_in_place(&target_from_sensor, &mut frame.cloud);
+                frame.placed = Some(target_from_sensor);
+            }
+        }
+        clouds
     };
     // The first Detection3DArray channel is the detector's.
     let detection_key = channels
@@ -471,6 +500,8 @@ impl DepthFrames {
         &self,
         channels: &BTreeMap<u32, ChannelInfo>,
         kept: &BTreeMap<u32, Vec<Kept>>,
+        tf: &TfBuffer,
+        place: Option<&Placer<'_>>,
     ) -> Result<Vec<Frame>, FormatError> {
         let channel = |key: u32| channels.get(&key);
         let messages = |key: u32| kept.get(&key).map(Vec::as_slice).unwrap_or_default();
@@ -524,9 +555,18 @@ impl DepthFrames {
                 }
                 None => None,
             };
-            let mut cloud =
-                deproject(&depth, &intrinsics, colour.as_ref()).map_err(|e| fail(&e))?;
-            cloud.frame_id = tf_frame(image.frame_id()).to_owned();
+            let frame_id = tf_frame(image.frame_id());
+            let placed = match place {
+                Some(place) => Some(
+                    place(tf, frame_id, stamp)
+                        .map_err(|error| FormatError::new(format!("frame {index}: {error}")))?,
+                ),
+                None => None,
+            };
+            let target_from_sensor = placed.unwrap_or_else(Isometry3::identity);
+            let mut cloud = deproject_into(&depth, &intrinsics, colour, &target_from_sensor)
+                .map_err(|e| fail(&e))?;
+            cloud.frame_id = frame_id.to_owned();
             cloud.timestamp_ns = Some(stamp);
             let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
             if cloud.colours.is_some() {
@@ -540,6 +580,7 @@ impl DepthFrames {
                 log_time_ns: kept.log_time,
                 detections: Vec::new(),
                 intrinsics: Some(intrinsics),
+                placed,
             });
         }
         frames.sort_by_key(|f| f.cloud.timestamp_ns);

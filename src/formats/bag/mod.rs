@@ -26,7 +26,7 @@ pub use point_cloud2::{DecodedCloud, decode_point_cloud2, encode_point_cloud2};
 pub use serialization::MessageError;
 pub use writer::{FrameToWrite, write_bag};
 
-pub use frames::{read_bag, read_bag_at};
+pub use frames::{read_bag, read_bag_at, read_bag_placed};
 pub use records::ChannelInfo;
 
 use crate::model::Cloud;
@@ -63,6 +63,8 @@ pub struct Frame {
     pub detections: Vec<Detection>,
     /// The pinhole the depth image was deprojected with (none for a PointCloud2).
     pub intrinsics: Option<Intrinsics>,
+    /// The transform the cloud was moved by as it was read (`None`: in its sensor frame).
+    pub placed: Option<nalgebra::Isometry3<f64>>,
 }
 
 impl Frame {
