@@ -65,12 +65,12 @@ pub fn read_occupancy(path: &Path) -> Result<OccupancyInput, FileError> {
 mod tests {
     use super::*;
 
-    const DESIGN_EXAMPLE: &str = r#"{ "target": { "center": [0.0, 0.0, 0.0], "size": [0.03, 0.03, 0.04] },
+    const CONTRACT_EXAMPLE: &str = r#"{ "target": { "center": [0.0, 0.0, 0.0], "size": [0.03, 0.03, 0.04] },
   "occupied": { "1": ["C_C", "L_C"], "2": [], "3": [], "4": ["L_F", "C_F"] } }"#;
 
     #[test]
     fn reads_the_design_example() {
-        let input = parse_occupancy(DESIGN_EXAMPLE).expect("valid");
+        let input = parse_occupancy(CONTRACT_EXAMPLE).expect("valid");
         assert_eq!(input.target.size.z, 0.04);
         assert_eq!(
             input.occupied,
