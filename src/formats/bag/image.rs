@@ -157,40 +157,42 @@ impl RawImage<'_> {
             .map(move |row| &row[..row_bytes]))
     }
 
+    /// Every pixel, `N` bytes each, through `convert` (one loop per encoding, so that each
+    /// is compiled for its own pixel layout).
+    fn pixels<const N: usize, T>(
+        &self,
+        convert: impl Fn([u8; N]) -> T,
+    ) -> Result<Vec<T>, MessageError> {
+        let rows = self.rows(N)?;
+        // Bounded by the data: `rows` checked that height rows of width pixels are there.
+        let mut out = Vec::with_capacity(self.width as usize * self.height as usize);
+        for row in rows {
+            out.extend(row.chunks_exact(N).map(|pixel| {
+                let mut bytes = [0u8; N];
+                bytes.copy_from_slice(pixel);
+                convert(bytes)
+            }));
+        }
+        Ok(out)
+    }
+
     pub fn depth(&self) -> Result<DepthImage, MessageError> {
-        let mut depth_m = Vec::new();
-        match self.encoding.as_str() {
-            "16UC1" | "mono16" => {
-                for row in self.rows(2)? {
-                    depth_m.extend(row.chunks_exact(2).map(|b| {
-                        let raw = if self.big_endian {
-                            u16::from_be_bytes([b[0], b[1]])
-                        } else {
-                            u16::from_le_bytes([b[0], b[1]])
-                        };
-                        millimetres_to_metres(raw)
-                    }));
-                }
+        let metres = |value: f32| if value > 0.0 { value } else { f32::NAN };
+        let depth_m = match (self.encoding.as_str(), self.big_endian) {
+            ("16UC1" | "mono16", false) => {
+                self.pixels(|b: [u8; 2]| millimetres_to_metres(u16::from_le_bytes(b)))?
             }
-            "32FC1" => {
-                for row in self.rows(4)? {
-                    depth_m.extend(row.chunks_exact(4).map(|b| {
-                        let raw = [b[0], b[1], b[2], b[3]];
-                        let metres = if self.big_endian {
-                            f32::from_be_bytes(raw)
-                        } else {
-                            f32::from_le_bytes(raw)
-                        };
-                        if metres > 0.0 { metres } else { f32::NAN }
-                    }));
-                }
+            ("16UC1" | "mono16", true) => {
+                self.pixels(|b: [u8; 2]| millimetres_to_metres(u16::from_be_bytes(b)))?
             }
-            other => {
+            ("32FC1", false) => self.pixels(|b: [u8; 4]| metres(f32::from_le_bytes(b)))?,
+            ("32FC1", true) => self.pixels(|b: [u8; 4]| metres(f32::from_be_bytes(b)))?,
+            (other, _) => {
                 return Err(invalid(format!(
                     "encoding {other} is not a depth encoding (16UC1 or 32FC1)"
                 )));
             }
-        }
+        };
         Ok(DepthImage {
             width: self.width,
             height: self.height,
@@ -199,22 +201,18 @@ impl RawImage<'_> {
     }
 
     pub fn colour(&self) -> Result<ColourImage, MessageError> {
-        let (bytes_per_pixel, order): (usize, PixelOrder) = match self.encoding.as_str() {
-            "rgb8" => (3, |p| [p[0], p[1], p[2]]),
-            "bgr8" => (3, |p| [p[2], p[1], p[0]]),
-            "rgba8" => (4, |p| [p[0], p[1], p[2]]),
-            "bgra8" => (4, |p| [p[2], p[1], p[0]]),
-            "mono8" | "8UC1" => (1, |p| [p[0], p[0], p[0]]),
+        let rgb = match self.encoding.as_str() {
+            "rgb8" => self.pixels(|[r, g, b]: [u8; 3]| [r, g, b])?,
+            "bgr8" => self.pixels(|[b, g, r]: [u8; 3]| [r, g, b])?,
+            "rgba8" => self.pixels(|[r, g, b, _]: [u8; 4]| [r, g, b])?,
+            "bgra8" => self.pixels(|[b, g, r, _]: [u8; 4]| [r, g, b])?,
+            "mono8" | "8UC1" => self.pixels(|[grey]: [u8; 1]| [grey, grey, grey])?,
             other => {
                 return Err(invalid(format!(
                     "encoding {other} is not a colour encoding (rgb8, bgr8, rgba8, bgra8, mono8)"
                 )));
             }
         };
-        let mut rgb = Vec::new();
-        for row in self.rows(bytes_per_pixel)? {
-            rgb.extend(row.chunks_exact(bytes_per_pixel).map(order));
-        }
         Ok(ColourImage {
             width: self.width,
             height: self.height,
@@ -222,9 +220,6 @@ impl RawImage<'_> {
         })
     }
 }
-
-/// How a raw colour pixel's bytes become RGB.
-type PixelOrder = fn(&[u8]) -> [u8; 3];
 
 fn millimetres_to_metres(raw: u16) -> f32 {
     if raw == 0 {
