@@ -3,14 +3,17 @@
 //! `bgr8`, `rgba8`, `bgra8`, `mono8` with `step` padding and either byte order; JPEG and PNG
 //! colour; `image_transport`'s `compressedDepth` (a 12-byte header, then a 16-bit PNG) and a
 //! plain 16-bit PNG depth. A compressed image whose header claims more pixels than
-//! [`MAX_PIXELS`] (or another size than expected) is refused before it is decoded.
+//! [`MAX_PIXELS`] is refused before it is decoded.
 
 use super::serialization::{Message, MessageError};
 use crate::perception::deproject::{ColourImage, DepthImage};
 use image::GenericImageView as _;
 
-/// The most pixels a compressed image may claim (4096 x 4096): larger is refused unread.
-pub const MAX_PIXELS: u64 = 4096 * 4096;
+/// The most pixels a compressed image may claim (2048 x 1536, 3.1 megapixels): larger is
+/// refused unread. A depth image that large, decoded (2 bytes a pixel), in metres (4) and
+/// deprojected (12), stays within 64 MiB, the fixed part of every reader's allocation bound;
+/// colour cameras record at most 1920 x 1080 on a D435.
+pub const MAX_PIXELS: u64 = 2048 * 1536;
 
 /// A `sensor_msgs/Image`, its pixel bytes borrowed from the message.
 #[derive(Clone, Debug)]
@@ -361,7 +364,7 @@ fn decode_compressed(bytes: &[u8], format: &str) -> Result<image::DynamicImage, 
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(width);
     limits.max_image_height = Some(height);
-    limits.max_alloc = Some(MAX_PIXELS * 8);
+    limits.max_alloc = Some(MAX_PIXELS * 4);
     let mut decoder = reader()?;
     decoder.limits(limits);
     let decoded = decoder.decode().map_err(fail)?;
