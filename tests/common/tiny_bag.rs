@@ -28,17 +28,7 @@ pub struct Spoil {
 }
 
 fn png_16(depth_mm: &[u16]) -> Vec<u8> {
-    let image = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
-        WIDTH,
-        HEIGHT,
-        depth_mm.to_vec(),
-    )
-    .expect("sized");
-    let mut out = std::io::Cursor::new(Vec::new());
-    image
-        .write_to(&mut out, image::ImageFormat::Png)
-        .expect("encodes");
-    out.into_inner()
+    pushdrag::formats::bag::image_writer::encode_png16(WIDTH, HEIGHT, depth_mm)
 }
 
 fn png_rgb(rgb: &[u8]) -> Vec<u8> {

@@ -433,24 +433,10 @@ mod tests {
         );
     }
 
-    fn png_of(width: u32, height: u32, depth_mm: &[u16]) -> Vec<u8> {
-        let image = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
-            width,
-            height,
-            depth_mm.to_vec(),
-        )
-        .expect("sized");
-        let mut out = std::io::Cursor::new(Vec::new());
-        image
-            .write_to(&mut out, image::ImageFormat::Png)
-            .expect("encodes");
-        out.into_inner()
-    }
-
     #[test]
     fn compressed_depth_skips_its_header() {
         let mut data = vec![0u8; 12];
-        data.extend(png_of(2, 1, &[250, 0]));
+        data.extend(super::super::image_writer::encode_png16(2, 1, &[250, 0]));
         let message = CompressedImage {
             stamp_ns: 0,
             frame_id: String::new(),

@@ -50,6 +50,18 @@ pub fn encode_image(
     out.bytes
 }
 
+/// A 16-bit greyscale PNG of `depth_mm` (what compressedDepth holds after its header);
+/// empty when the size does not match the pixels.
+pub fn encode_png16(width: u32, height: u32, depth_mm: &[u16]) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    if let Some(image) =
+        image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(width, height, depth_mm.to_vec())
+    {
+        let _ = image.write_to(&mut out, image::ImageFormat::Png);
+    }
+    out.into_inner()
+}
+
 /// A `sensor_msgs/CompressedImage`.
 pub fn encode_compressed_image(
     stamp_ns: u64,

@@ -9,7 +9,7 @@
 use super::detection3d::{Detection, encode_detection3d_array};
 use super::image_writer::{
     CAMERA_INFO, COMPRESSED_IMAGE, DETECTION3D_ARRAY, IMAGE, MessageToWrite, TF_MESSAGE,
-    encode_camera_info, encode_compressed_image, encode_image, encode_tf_message,
+    encode_camera_info, encode_compressed_image, encode_image, encode_png16, encode_tf_message,
 };
 use super::tf_message::StampedTransform;
 use crate::model::{BlockName, Layer, Params};
@@ -80,16 +80,6 @@ impl Topics {
             depth_info: format!("{root}/aligned_depth_to_color/camera_info"),
         }
     }
-}
-
-fn png_16(width: u32, height: u32, depth_mm: &[u16]) -> Vec<u8> {
-    let mut out = std::io::Cursor::new(Vec::new());
-    if let Some(image) =
-        image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(width, height, depth_mm.to_vec())
-    {
-        let _ = image.write_to(&mut out, image::ImageFormat::Png);
-    }
-    out.into_inner()
 }
 
 fn jpeg(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
@@ -180,7 +170,7 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
         }
         let (colour_schema, colour_data, depth_schema, depth_data) = if options.compressed {
             let mut depth = vec![0u8; 12];
-            depth.extend(png_16(width, height, &depth_mm));
+            depth.extend(encode_png16(width, height, &depth_mm));
             (
                 COMPRESSED_IMAGE,
                 encode_compressed_image(
