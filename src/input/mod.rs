@@ -17,7 +17,7 @@ use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{
     FrameAnalysis, PlannedTarget, TargetSource, plan_targets, target_outside_cloud,
 };
-use bag::{Placement, place_frames};
+use bag::place_frames;
 use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
 
@@ -290,45 +290,32 @@ fn open_cloud(
     session: Option<&Session>,
 ) -> Result<Input, FileError> {
     let mut notes = Vec::new();
-    let contents = if bag_parts(path)?.is_some() {
-        None
+    let frames: Vec<InputFrame> = if bag_parts(path)?.is_some() {
+        let (bag, placement) = bag::read_placed(
+            path,
+            options.topic.as_deref(),
+            session,
+            options.roi_frame.as_deref(),
+        )?;
+        notes.push(placement.note());
+        place_frames(path, bag, &placement)?
     } else {
-        Some(read_cloud_file(path, options.topic.as_deref())?)
-    };
-    let frames: Vec<InputFrame> = match contents {
-        None => {
-            let (bag, placement) = bag::read_placed(
-                path,
-                options.topic.as_deref(),
-                session,
-                options.roi_frame.as_deref(),
-            )?;
-            notes.push(placement.note());
-            place_frames(path, bag, &placement)?
-        }
-        Some(CloudContents::Cloud(file)) => {
-            let roi_from_camera = session.and_then(|s| s.roi_from_camera);
-            vec![InputFrame {
-                cloud_in_roi: match &roi_from_camera {
-                    Some(roi_from_camera) => {
-                        crate::perception::extrinsics::transform_cloud(roi_from_camera, &file.cloud)
-                    }
-                    None => file.cloud,
-                },
-                detections: Vec::new(),
-                stamp_ns: None,
-                camera: roi_from_camera.map(|roi_from_camera| CameraPose {
-                    roi_from_camera,
-                    intrinsics: None,
-                }),
-            }]
-        }
-        // A file that bag_parts did not take for a bag is none.
-        Some(CloudContents::Bag(bag)) => {
-            let placement = Placement::of(&bag.tf, session, options.roi_frame.as_deref());
-            notes.push(placement.note());
-            place_frames(path, *bag, &placement)?
-        }
+        let file = read_cloud_bytes(path, &read_bytes(path, CLOUD_FILE_LIMIT)?)?;
+        let roi_from_camera = session.and_then(|s| s.roi_from_camera);
+        vec![InputFrame {
+            cloud_in_roi: match &roi_from_camera {
+                Some(roi_from_camera) => {
+                    crate::perception::extrinsics::transform_cloud(roi_from_camera, &file.cloud)
+                }
+                None => file.cloud,
+            },
+            detections: Vec::new(),
+            stamp_ns: None,
+            camera: roi_from_camera.map(|roi_from_camera| CameraPose {
+                roi_from_camera,
+                intrinsics: None,
+            }),
+        }]
     };
     if frames.is_empty() {
         return Err(FileError::new(path, "no point cloud frame"));
