@@ -59,13 +59,6 @@ impl TfBuffer {
         self.links.is_empty()
     }
 
-    /// Whether any link changes over time (a camera on the arm).
-    pub fn has_dynamic_links(&self) -> bool {
-        self.links
-            .values()
-            .any(|l| matches!(l.kind, LinkKind::Dynamic(_)))
-    }
-
     /// Adds a `/tf_static` link: `parent_from_child` for all time. A later one replaces it.
     pub fn add_static(&mut self, parent: &str, child: &str, parent_from_child: Isometry3<f64>) {
         self.links.insert(

@@ -67,20 +67,6 @@ pub struct Frame {
     pub placed: Option<nalgebra::Isometry3<f64>>,
 }
 
-impl Frame {
-    /// The detections as target boxes with their ids (those with a valid size).
-    pub fn detected_targets(&self) -> Vec<(String, crate::model::TargetBox)> {
-        self.detections
-            .iter()
-            .filter_map(|d| {
-                crate::model::TargetBox::new(d.center, d.size)
-                    .ok()
-                    .map(|t| (d.id.clone(), t))
-            })
-            .collect()
-    }
-}
-
 /// An image topic of a bag, as its first message describes it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ImageTopic {
