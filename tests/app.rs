@@ -782,10 +782,7 @@ fn a_robot_bag_folder_opens_with_its_camera() {
     assert_eq!(workbench.entries.len(), 1);
     let view = workbench.view.as_ref().expect("a view");
     assert_eq!(view.frames.len(), 3);
-    assert!(
-        view.frame_cameras.iter().all(Option::is_some),
-        "a pose per frame"
-    );
+    assert!(view.camera.is_some(), "the shown frame's camera pose");
     assert_eq!(target_ids(&workbench), ["1"], "the detection is the target");
     let paths = take(&logged);
     assert!(paths.iter().any(|p| p == "/camera"), "{paths:?}");

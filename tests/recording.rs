@@ -464,4 +464,31 @@ fn a_robot_bag_recording_has_the_camera_pose_and_pinhole() {
         positions[0].iter().all(|p| p.y() > 0.35),
         "ahead of the robot"
     );
+    // Each frame sits on `ros_time` at its header stamp, and on `frame` at its index.
+    let bag_stamps: Vec<i64> = pushdrag::formats::bag::OpenBag::open(&bag, None, &mut |_| {})
+        .expect("opens")
+        .frames()
+        .iter()
+        .map(|frame| frame.stamp_ns as i64)
+        .collect();
+    assert_eq!(bag_stamps.len(), 2);
+    for entity in ["camera", "cloud"] {
+        let times_on = |timeline: &'static str| {
+            let mut times: Vec<i64> = chunks[entity]
+                .iter()
+                .filter_map(|chunk| {
+                    chunk
+                        .timelines()
+                        .get(&rerun::TimelineName::from(timeline))
+                        .map(|column| column.times_raw().to_vec())
+                })
+                .flatten()
+                .collect();
+            times.sort_unstable();
+            times.dedup();
+            times
+        };
+        assert_eq!(times_on("ros_time"), bag_stamps, "{entity}");
+        assert_eq!(times_on("frame"), [0, 1], "{entity}");
+    }
 }

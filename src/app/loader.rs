@@ -7,8 +7,8 @@ use super::sessions::Entry;
 use super::workbench::{Tuning, View, Workbench};
 use crate::formats::FileError;
 use crate::formats::session::Session;
-use crate::input::CameraPose;
-use crate::model::{Cloud, Params};
+use crate::input::{CameraPose, FrameSource};
+use crate::model::Params;
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{FrameAnalysis, TargetSource};
 use crate::record::CloudFacts;
@@ -40,9 +40,9 @@ struct LoadedEntry {
     entry: usize,
     session: Option<Session>,
     title: String,
-    frames: Arc<Vec<Cloud>>,
-    frame_targets: Arc<Vec<TargetSource>>,
-    frame_cameras: Arc<Vec<Option<CameraPose>>>,
+    frames: Arc<FrameSource>,
+    cloud_path: PathBuf,
+    camera: Option<CameraPose>,
     frame: usize,
     analysis: FrameAnalysis,
     tuning: Tuning,
@@ -54,6 +54,7 @@ struct AnalysedFrame {
     /// The entry it belongs to (the view may have moved on).
     path: PathBuf,
     frame: usize,
+    camera: Option<CameraPose>,
     analysis: FrameAnalysis,
     tuning: Tuning,
 }
@@ -87,7 +88,9 @@ fn load_entry(
         },
     };
     let tuning = unsaved.unwrap_or_else(|| saved.clone());
-    say(match input.target_source(frame) {
+    say(format!("decoding frame {frame}"));
+    let shown = input.frame(frame)?;
+    say(match input.target_source(&shown) {
         TargetSource::Detector => "filtering, detecting and planning".to_owned(),
         TargetSource::Given(_) => "filtering and planning".to_owned(),
     });
@@ -96,14 +99,13 @@ fn load_entry(
         Some(_) => input.title(),
         None => entry.name.clone(),
     };
-    let parts = input.into_parts();
     Ok(Box::new(LoadedEntry {
         entry: entry_index,
-        session: parts.session,
+        session: input.session,
         title,
-        frames: Arc::new(parts.clouds),
-        frame_targets: Arc::new(parts.sources),
-        frame_cameras: Arc::new(parts.cameras),
+        frames: input.frames,
+        cloud_path: input.cloud_path,
+        camera: shown.camera,
         frame,
         analysis,
         tuning,
@@ -158,18 +160,29 @@ impl Workbench {
             return;
         }
         let frames = view.frames.clone();
-        let source = match &view.session {
-            Some(session) => session.target_source(),
-            None => view.frame_targets[frame].clone(),
-        };
+        let cloud_path = view.cloud_path.clone();
+        // The session's own targets go with every frame; else the frame's detections.
+        let session_targets = view
+            .session
+            .as_ref()
+            .filter(|session| !session.targets.is_empty())
+            .map(Session::target_source);
         let tuning = Tuning {
             params: view.params.clone(),
             hsi_filter: view.hsi_filter.clone(),
         };
         let path = view.path.clone();
-        self.spawn_job(format!("analysing frame {frame}"), move |_| {
+        self.spawn_job(format!("decoding frame {frame}"), move |progress| {
+            let shown = frames
+                .get(frame, &cloud_path)
+                .map_err(|error| error.to_string())?;
+            if let Ok(mut text) = progress.lock() {
+                *text = format!("analysing frame {frame}");
+            }
+            let source =
+                session_targets.unwrap_or_else(|| crate::input::target_source(None, &shown));
             let analysis = FrameAnalysis::new(
-                frames[frame].clone(),
+                shown.cloud_in_roi.clone(),
                 &tuning.hsi_filter,
                 source,
                 &tuning.params,
@@ -177,6 +190,7 @@ impl Workbench {
             Ok(JobResult::Frame(Box::new(AnalysedFrame {
                 path,
                 frame,
+                camera: shown.camera,
                 analysis,
                 tuning,
             })))
@@ -260,8 +274,8 @@ impl Workbench {
             session: loaded.session,
             title: loaded.title,
             frames: loaded.frames,
-            frame_targets: loaded.frame_targets,
-            frame_cameras: loaded.frame_cameras,
+            cloud_path: loaded.cloud_path,
+            camera: loaded.camera,
             frame: loaded.frame,
             analysis: loaded.analysis,
             params: loaded.tuning.params,
@@ -283,6 +297,7 @@ impl Workbench {
             return;
         }
         view.frame = analysed.frame;
+        view.camera = analysed.camera;
         view.analysis = analysed.analysis;
         if view.params != analysed.tuning.params || view.hsi_filter != analysed.tuning.hsi_filter {
             view.analysis.refilter(&view.hsi_filter, &view.params);

@@ -196,7 +196,7 @@ fn log_view_parts(
     let targets = view.target_records();
     let filter = Some((&view.hsi_filter, &view.analysis.filter));
     if parts.cloud
-        && let Some(camera) = view.frame_cameras.get(view.frame).copied().flatten()
+        && let Some(camera) = view.camera
     {
         record::log_camera(rec, frame, &camera)?;
     }

@@ -8,9 +8,9 @@ use super::loader::{Finished, Loading};
 use super::sessions::badges_of;
 pub(super) use super::tuning::Tuning;
 use crate::formats::session::{Outcome, Session};
-use crate::model::{BlockName, Cloud, Layer, Params};
+use crate::model::{BlockName, Layer, Params};
 use crate::perception::hsi::HsiFilter;
-use crate::perception::pipeline::{FrameAnalysis, PlannedTarget, TargetSource};
+use crate::perception::pipeline::{FrameAnalysis, PlannedTarget};
 use crate::planner::Stage;
 use rerun::RecordingStream;
 use std::collections::HashMap;
@@ -72,12 +72,13 @@ pub struct View {
     /// The session, when the entry is one (its outcomes and saved parameters).
     pub session: Option<Session>,
     pub title: String,
-    /// Every frame of the input, in the RoI frame (one for PCD and PLY).
-    pub frames: Arc<Vec<Cloud>>,
-    /// Per frame, the targets given with it (a bag's detections), for inputs without a session.
-    pub(super) frame_targets: Arc<Vec<TargetSource>>,
-    /// Per frame, the robot's camera when the input placed it (a bag with TF).
-    pub frame_cameras: Arc<Vec<Option<crate::input::CameraPose>>>,
+    /// Every frame of the input, in the RoI frame (one for PCD and PLY; a bag's decoded
+    /// when a job asks for one).
+    pub frames: Arc<crate::input::FrameSource>,
+    /// The cloud or bag file the frames come from.
+    pub(super) cloud_path: PathBuf,
+    /// The shown frame's camera when the input placed it (a bag with TF).
+    pub camera: Option<crate::input::CameraPose>,
     pub frame: usize,
     pub analysis: FrameAnalysis,
     pub params: Params,

@@ -1,6 +1,6 @@
 //! `pushdrag info`: what a point cloud file holds (docs/method.md section 11).
 
-use pushdrag::formats::bag::Bag;
+use pushdrag::formats::bag::OpenBag;
 use pushdrag::formats::{FileError, Format};
 use pushdrag::model::Cloud;
 use serde::Serialize;
@@ -87,7 +87,7 @@ fn bounds_of(cloud: &Cloud) -> Option<Bounds> {
 
 fn describe(path: &Path, topic: Option<&str>) -> Result<CloudInfo, FileError> {
     let file = match pushdrag::input::read_cloud_file(path, topic)? {
-        pushdrag::input::CloudContents::Bag(bag) => return Ok(describe_bag(*bag)),
+        pushdrag::input::CloudContents::Bag(bag) => return describe_bag(*bag),
         pushdrag::input::CloudContents::Cloud(file) => file,
     };
     let (width, height) = file.cloud.dimensions();
@@ -109,18 +109,30 @@ fn describe(path: &Path, topic: Option<&str>) -> Result<CloudInfo, FileError> {
     })
 }
 
-fn describe_bag(bag: Bag) -> CloudInfo {
+/// A bag's table and every frame's size and bounds, each frame decoded in turn and dropped.
+fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
     use pushdrag::formats::bag::container::Container;
     let encoding = bag
         .topics
         .iter()
         .find(|t| t.topic == bag.cloud_topic)
         .map_or_else(String::new, |t| t.encoding.clone());
-    let first = bag.frames.first();
-    let frames: Vec<FrameJson> = bag
-        .frames
-        .iter()
-        .map(|frame| FrameJson {
+    let mut frames: Vec<FrameJson> = Vec::with_capacity(bag.frames().len());
+    let mut all_min = [f32::INFINITY; 3];
+    let mut all_max = [f32::NEG_INFINITY; 3];
+    let mut first: Option<(Vec<String>, bool)> = None;
+    for number in 0..bag.frames().len() {
+        let frame = bag.frame(number, None)?;
+        if let Some((min, max)) = frame.cloud.bounds() {
+            for axis in 0..3 {
+                all_min[axis] = all_min[axis].min(min[axis]);
+                all_max[axis] = all_max[axis].max(max[axis]);
+            }
+        }
+        if first.is_none() {
+            first = Some((frame.fields.clone(), frame.cloud.colours.is_some()));
+        }
+        frames.push(FrameJson {
             points: frame.cloud.len(),
             finite: frame.cloud.finite_count(),
             width: frame.width,
@@ -129,15 +141,7 @@ fn describe_bag(bag: Bag) -> CloudInfo {
             log_time_ns: frame.log_time_ns,
             stamp_ns: frame.cloud.timestamp_ns,
             detections: frame.detections.len(),
-        })
-        .collect();
-    let mut all_min = [f32::INFINITY; 3];
-    let mut all_max = [f32::NEG_INFINITY; 3];
-    for (min, max) in bag.frames.iter().filter_map(|f| f.cloud.bounds()) {
-        for axis in 0..3 {
-            all_min[axis] = all_min[axis].min(min[axis]);
-            all_max[axis] = all_max[axis].max(max[axis]);
-        }
+        });
     }
     let images = bag
         .images
@@ -163,30 +167,33 @@ fn describe_bag(bag: Bag) -> CloudInfo {
             })
             .collect(),
     });
-    CloudInfo {
-        format: match bag.container {
+    Ok(CloudInfo {
+        format: match bag.container() {
             Container::Mcap => Format::Mcap.as_str(),
             other => other.as_str(),
         },
         encoding,
-        fields: first.map(|f| f.fields.clone()).unwrap_or_default(),
-        width: first.map_or(0, |f| u64::from(f.width)),
-        height: first.map_or(0, |f| u64::from(f.height)),
+        fields: first
+            .as_ref()
+            .map(|(fields, _)| fields.clone())
+            .unwrap_or_default(),
+        width: frames.first().map_or(0, |f| u64::from(f.width)),
+        height: frames.first().map_or(0, |f| u64::from(f.height)),
         points: frames.iter().map(|f| f.points).sum(),
         finite: frames.iter().map(|f| f.finite).sum(),
-        colour: first.is_some_and(|f| f.cloud.colours.is_some()),
+        colour: first.is_some_and(|(_, colour)| colour),
         bounds: (all_min[0] <= all_max[0]).then_some(Bounds {
             min: all_min,
             max: all_max,
         }),
-        topic: Some(bag.cloud_topic),
+        topic: Some(bag.cloud_topic.clone()),
         topics: Some(
             bag.topics
-                .into_iter()
+                .iter()
                 .map(|t| TopicJson {
-                    topic: t.topic,
-                    schema: t.schema,
-                    encoding: t.encoding,
+                    topic: t.topic.clone(),
+                    schema: t.schema.clone(),
+                    encoding: t.encoding.clone(),
                     messages: t.messages,
                 })
                 .collect(),
@@ -194,7 +201,7 @@ fn describe_bag(bag: Bag) -> CloudInfo {
         frames: Some(frames),
         images: Some(images),
         tf,
-    }
+    })
 }
 
 /// The `info` output for `path`: JSON, or a readable summary.

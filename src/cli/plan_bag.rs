@@ -16,8 +16,8 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
         roi_frame: args.roi_frame.clone(),
     };
     let input = open_input_with(bag_path, &options)?;
-    let frame = input.frames.get(args.frame).ok_or_else(|| {
-        FileError::new(
+    if args.frame >= input.frames.len() {
+        return Err(FileError::new(
             bag_path,
             format!(
                 "no frame {} (the bag has {})",
@@ -25,7 +25,9 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
                 input.frames.len()
             ),
         )
-    })?;
+        .into());
+    }
+    let frame = input.frame(args.frame)?;
     let targets: Vec<(String, TargetBox)> = if args.targets.is_empty() {
         frame.detections.clone()
     } else {

@@ -11,7 +11,8 @@ use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
 use pushdrag::perception::hsi::{FilterResult, HsiFilter};
 use pushdrag::perception::pipeline::{add_contacts, plan_targets};
 use pushdrag::record::{
-    FrameRecord, RecordContext, TargetRecord, log_frame, outcome_markdown, send_blueprint,
+    FrameRecord, FrameTime, RecordContext, TargetRecord, log_frame, outcome_markdown,
+    send_blueprint,
 };
 use std::path::PathBuf;
 
@@ -48,6 +49,7 @@ pub struct RecordArgs {
 }
 
 /// One frame to record: its cloud and its targets' boxes with ids.
+#[derive(Clone)]
 struct InputFrame {
     cloud: Option<Cloud>,
     targets: Vec<(String, TargetBox)>,
@@ -68,9 +70,58 @@ fn numbered(targets: Vec<TargetBox>) -> Vec<(String, TargetBox)> {
         .collect()
 }
 
-fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, CliError> {
+/// The frames to record: listed, or a bag's, decoded one at a time as they are recorded.
+enum FrameFeed {
+    Listed(Vec<InputFrame>),
+    Bag {
+        input: pushdrag::input::Input,
+        /// `--target` boxes, else each frame's detections.
+        targets: Vec<(String, TargetBox)>,
+    },
+}
+
+impl FrameFeed {
+    fn len(&self) -> usize {
+        match self {
+            FrameFeed::Listed(frames) => frames.len(),
+            FrameFeed::Bag { input, .. } => input.frames.len(),
+        }
+    }
+
+    /// Frame `index` (a bag's decoded now) and its header stamp.
+    fn frame(
+        &self,
+        index: usize,
+    ) -> Result<(std::borrow::Cow<'_, InputFrame>, Option<u64>), FileError> {
+        match self {
+            FrameFeed::Listed(frames) => frames
+                .get(index)
+                .map(|frame| (std::borrow::Cow::Borrowed(frame), None))
+                .ok_or_else(|| FileError::new(std::path::Path::new(""), "no such frame")),
+            FrameFeed::Bag { input, targets } => {
+                let frame = input.frame(index)?;
+                Ok((
+                    std::borrow::Cow::Owned(InputFrame {
+                        camera: frame.camera,
+                        targets: if targets.is_empty() {
+                            frame.detections.clone()
+                        } else {
+                            targets.clone()
+                        },
+                        cloud: Some(frame.cloud_in_roi.clone()),
+                        counts: None,
+                        filter: None,
+                    }),
+                    frame.stamp_ns,
+                ))
+            }
+        }
+    }
+}
+
+fn input_frames(args: &RecordArgs, params: &Params) -> Result<FrameFeed, CliError> {
     if args.session.is_some() {
-        return Ok(Vec::new());
+        return Ok(FrameFeed::Listed(Vec::new()));
     }
     let targets = args
         .targets
@@ -80,45 +131,33 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
     if let Some(path) = &args.occupancy {
         let input = read_occupancy(path)?;
         let counts = BlockCounts::from_occupied(&input.occupied, params.min_points);
-        return Ok(vec![InputFrame {
+        return Ok(FrameFeed::Listed(vec![InputFrame {
             cloud: None,
             targets: numbered(vec![input.target]),
             counts: Some(vec![counts]),
             filter: None,
             camera: None,
-        }]);
+        }]));
     }
     let Some(path) = &args.cloud else {
-        return Ok(Vec::new());
+        return Ok(FrameFeed::Listed(Vec::new()));
     };
     if pushdrag::formats::bag::container::bag_parts(path)?.is_some() {
         let options = OpenOptions {
             topic: args.topic.clone(),
             roi_frame: args.roi_frame.clone(),
         };
-        return Ok(open_input_with(path, &options)?
-            .frames
-            .into_iter()
-            .map(|frame| InputFrame {
-                camera: frame.camera,
-                targets: if targets.is_empty() {
-                    frame.detections
-                } else {
-                    numbered(targets.clone())
-                },
-                cloud: Some(frame.cloud_in_roi),
-                counts: None,
-                filter: None,
-            })
-            .collect());
+        return Ok(FrameFeed::Bag {
+            input: open_input_with(path, &options)?,
+            targets: if targets.is_empty() {
+                Vec::new()
+            } else {
+                numbered(targets)
+            },
+        });
     }
     let cloud = match pushdrag::input::read_cloud_file(path, args.topic.as_deref())? {
-        CloudContents::Bag(bag) => bag
-            .frames
-            .into_iter()
-            .next()
-            .map(|f| f.cloud)
-            .unwrap_or_default(),
+        CloudContents::Bag(bag) => bag.frame(0, None)?.cloud,
         CloudContents::Cloud(file) => file.cloud,
     };
     if targets.is_empty() {
@@ -128,13 +167,13 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<Vec<InputFrame>, C
         )
         .into());
     }
-    Ok(vec![InputFrame {
+    Ok(FrameFeed::Listed(vec![InputFrame {
         cloud: Some(cloud),
         targets: numbered(targets),
         counts: None,
         filter: None,
         camera: None,
-    }])
+    }]))
 }
 
 /// Writes the recording and returns the line to print.
@@ -148,6 +187,11 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         None => effective_params(&args.params)?,
     };
     let mut frames = input_frames(args, &params)?;
+    let mut listed = |frame: InputFrame| {
+        if let FrameFeed::Listed(list) = &mut frames {
+            list.push(frame);
+        }
+    };
     let mut hsi_filter = HsiFilter::default();
     let mut outcomes: Vec<(String, String)> = Vec::new();
     if let Some(session) = session.as_ref().filter(|s| s.cloud.is_none()) {
@@ -157,7 +201,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             .iter()
             .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
             .collect();
-        frames.push(InputFrame {
+        listed(InputFrame {
             cloud: None,
             targets: kept
                 .iter()
@@ -171,7 +215,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     } else if let Some(session) = &session {
         let input = session_input(session.clone())?;
         let analysis = input.analyse(input.default_frame, &session.hsi_filter, &params)?;
-        let camera = input.frames.get(input.default_frame).and_then(|f| f.camera);
+        let camera = input.frame(input.default_frame)?.camera;
         if let Some(missing) = args
             .targets
             .iter()
@@ -186,7 +230,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
             .collect();
         outcomes = session_outcomes(session, &chosen);
-        frames.push(InputFrame {
+        listed(InputFrame {
             targets: chosen
                 .iter()
                 .map(|(id, planned)| (id.clone(), planned.roi.target))
@@ -215,20 +259,32 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let rec = rerun::RecordingStreamBuilder::new("pushdrag")
         .save(&temporary)
         .map_err(|e| failed(format!("cannot write: {e}")))?;
-    let first_target = frames.iter().find_map(|f| {
-        f.targets
-            .first()
-            .map(|(id, target)| (id.clone(), target.center))
-    });
+    let first_target = match &frames {
+        FrameFeed::Listed(list) => list.iter().find_map(|f| {
+            f.targets
+                .first()
+                .map(|(id, target)| (id.clone(), target.center))
+        }),
+        // A bag's first frame, decoded here and kept in its cache for the loop below.
+        FrameFeed::Bag { .. } => frames.frame(0).ok().and_then(|(frame, _)| {
+            frame
+                .targets
+                .first()
+                .map(|(id, target)| (id.clone(), target.center))
+        }),
+    };
     let context = RecordContext {
         title: &title,
         params: &params,
         outcomes: &outcomes,
     };
     let multi_frame = frames.len() > 1;
-    let result = (|| -> Result<(), pushdrag::record::RecordError> {
-        send_blueprint(&rec, first_target.as_ref().map(|(id, c)| (id.as_str(), *c)))?;
-        for (index, frame) in frames.iter().enumerate() {
+    let result = (|| -> Result<(), FileError> {
+        let recording_failed = |error: pushdrag::record::RecordError| failed(error.to_string());
+        send_blueprint(&rec, first_target.as_ref().map(|(id, c)| (id.as_str(), *c)))
+            .map_err(recording_failed)?;
+        for index in 0..frames.len() {
+            let (frame, stamp_ns) = frames.frame(index)?;
             let boxes: Vec<TargetBox> = frame.targets.iter().map(|(_, t)| *t).collect();
             let mut planned = plan_targets(
                 &boxes,
@@ -256,13 +312,17 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                 &rec,
                 &context,
                 &FrameRecord {
-                    frame: multi_frame.then_some(index as i64),
+                    frame: multi_frame.then_some(FrameTime {
+                        index: index as i64,
+                        stamp_ns,
+                    }),
                     cloud: frame.cloud.as_ref(),
                     targets: &targets,
                     filter: frame.filter.as_ref().map(|result| (&hsi_filter, result)),
                     camera: frame.camera.as_ref(),
                 },
-            )?;
+            )
+            .map_err(recording_failed)?;
         }
         Ok(())
     })();
@@ -270,7 +330,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     drop(rec);
     if let Err(error) = result {
         std::fs::remove_file(&temporary).ok();
-        return Err(failed(error.to_string()).into());
+        return Err(error.into());
     }
     if let Err(error) = flushed {
         std::fs::remove_file(&temporary).ok();

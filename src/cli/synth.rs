@@ -25,6 +25,9 @@ pub struct SynthArgs {
     /// Detection3DArray of the targets, instead of one PCD.
     #[arg(long)]
     pub frames: Option<u32>,
+    /// With --frames: MCAP chunks uncompressed (rosbag2's default) instead of zstd.
+    #[arg(long, requires = "frames", conflicts_with = "image_bag")]
+    pub uncompressed: bool,
     /// Write a realsense2_camera-style image bag instead (colour and aligned depth images,
     /// camera_info, TF, detections), in this container: `mcap` or `sqlite3` (a ROS 2 bag
     /// folder `bag/`) or `ros1` (`bag.bag`); with `truth.json`, what a reader must find.
@@ -92,10 +95,7 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
         }
         (None, Some(frames)) => {
             let cloud_path = args.out.join("cloud.mcap");
-            write_atomically(
-                &cloud_path,
-                &bag_of(&scene, args.seed, frames.max(1), &cloud_path)?,
-            )?;
+            write_cloud_bag(&scene, args, frames.max(1), &cloud_path)?;
             "cloud.mcap"
         }
     };
@@ -120,6 +120,9 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
     }
     if let Some(frames) = args.frames {
         let _ = write!(flags, " --frames {frames}");
+    }
+    if args.uncompressed {
+        flags.push_str(" --uncompressed");
     }
     if let Some([x, y, z]) = args.camera_shift {
         let _ = write!(flags, " --camera-shift={x},{y},{z}");
@@ -280,15 +283,19 @@ fn write_image_bag(
     Ok("bag")
 }
 
-/// A ROS 2 bag of `frames` renderings (seeds `seed`, `seed + 1`, ...), 100 ms apart, each
-/// with a Detection3DArray of the scene's targets in the camera's optical frame.
-fn bag_of(
+/// Writes a ROS 2 bag of `frames` renderings (seeds `seed`, `seed + 1`, ...), 100 ms apart,
+/// each with a Detection3DArray of the scene's targets in the camera's optical frame. Each
+/// frame is rendered, written and dropped in turn, into a temporary file that then replaces
+/// `path`, so that a long bag never sits in memory.
+fn write_cloud_bag(
     scene: &pushdrag::perception::synth::Scene,
-    seed: u64,
+    args: &SynthArgs,
     frames: u32,
     path: &std::path::Path,
-) -> Result<Vec<u8>, CliError> {
-    use pushdrag::formats::bag::{Detection, FrameToWrite, write_bag};
+) -> Result<(), CliError> {
+    use pushdrag::formats::atomic::{commit, temporary_beside};
+    use pushdrag::formats::bag::writer::BagWriter;
+    use pushdrag::formats::bag::{Detection, FrameToWrite};
     let camera_from_roi = scene.roi_from_camera.inverse();
     let rotation = camera_from_roi.rotation.to_rotation_matrix();
     let detections: Vec<Detection> = scene
@@ -309,22 +316,43 @@ fn bag_of(
             }
         })
         .collect();
-    let clouds: Vec<pushdrag::model::Cloud> = (0..frames)
-        .map(|index| {
-            let mut cloud = render(scene, seed + u64::from(index)).cloud_in_camera;
+    let temporary = temporary_beside(path);
+    let written = (|| -> Result<(), FileError> {
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temporary)
+            .map_err(|error| FileError::new(path, format!("cannot save: {error}")))?;
+        let mut writer = BagWriter::new(
+            std::io::BufWriter::new(file),
+            "/camera/depth/color/points",
+            (!detections.is_empty()).then_some("/detections"),
+            !args.uncompressed,
+        )
+        .map_err(|error| error.in_file(path))?;
+        for index in 0..frames {
+            let mut cloud = render(scene, args.seed + u64::from(index)).cloud_in_camera;
             cloud.timestamp_ns = Some(1_760_000_000_000_000_000 + u64::from(index) * 100_000_000);
-            cloud
-        })
-        .collect();
-    let frames: Vec<FrameToWrite<'_>> = clouds
-        .iter()
-        .map(|cloud| FrameToWrite {
-            cloud,
-            detections: &detections,
-        })
-        .collect();
-    write_bag(&frames, "/camera/depth/color/points", "/detections")
-        .map_err(|error| error.in_file(path).into())
+            writer
+                .write(&FrameToWrite {
+                    cloud: &cloud,
+                    detections: &detections,
+                })
+                .map_err(|error| error.in_file(path))?;
+        }
+        use std::io::Write;
+        writer
+            .finish()
+            .map_err(|error| error.in_file(path))?
+            .flush()
+            .map_err(|error| FileError::new(path, format!("cannot save: {error}")))
+    })();
+    if let Err(error) = written {
+        std::fs::remove_file(&temporary).ok();
+        return Err(error.into());
+    }
+    commit(&temporary, path)?;
+    Ok(())
 }
 
 /// A string as a TOML value, quoted and escaped as TOML needs.

@@ -3,18 +3,20 @@
 //! session gives `roi_from_frame`; each frame's cloud goes through the transform from its
 //! sensor frame to `F` at its stamp, and each detection through the one from its own frame.
 //! A session's `roi_from_camera` is used as it stands; a bag with neither is taken to be in
-//! the RoI frame already, and the notes say so.
+//! the RoI frame already, and the notes say so. A frame is decoded when it is asked for.
 
 use super::{CameraPose, InputFrame};
 use crate::formats::FileError;
 use crate::formats::bag::frames::tf_frame;
-use crate::formats::bag::{Bag, Detection, Frame, read_bag_placed};
+use crate::formats::bag::{Detection, Frame, OpenBag};
 use crate::formats::session::Session;
 use crate::model::TargetBox;
 use crate::perception::extrinsics::{box_in_roi, roi_from_rep103_frame, transform_cloud_in_place};
 use crate::perception::tf::TfBuffer;
 use nalgebra::Isometry3;
-use std::path::Path;
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 /// The TF frame the RoI is fixed to when nothing names one.
 pub const DEFAULT_ROI_FRAME: &str = "base_link";
@@ -95,35 +97,83 @@ impl Placement {
     }
 }
 
-/// Reads the bag at `path` with every frame in the RoI frame as `session` and `roi_frame`
-/// place it (depth images deprojected straight into it), and says how it was placed.
-pub fn read_placed(
-    path: &Path,
-    topic: Option<&str>,
-    session: Option<&Session>,
-    roi_frame: Option<&str>,
-) -> Result<(Bag, Placement), FileError> {
-    let place = |tf: &TfBuffer, sensor_frame: &str, stamp_ns: u64| {
-        Placement::of(tf, session, roi_frame).roi_from(tf, sensor_frame, stamp_ns)
-    };
-    let bag = read_bag_placed(path, topic, Some(&place))?;
-    let placement = Placement::of(&bag.tf, session, roi_frame);
-    Ok((bag, placement))
+/// How many decoded frames a bag keeps.
+const CACHED_FRAMES: usize = 3;
+
+/// A bag opened for its frames in the RoI frame: each frame decoded and placed when it is
+/// asked for, the last few kept.
+pub struct BagFrames {
+    bag: OpenBag,
+    placement: Placement,
+    path: PathBuf,
+    cache: Mutex<VecDeque<(usize, Arc<InputFrame>)>>,
 }
 
-/// A bag's frames (read by [`read_placed`]) as input frames, with their detections as
-/// RoI-axis-aligned boxes.
-pub fn place_frames(
-    path: &Path,
-    bag: Bag,
-    placement: &Placement,
-) -> Result<Vec<InputFrame>, FileError> {
-    let tf = &bag.tf;
-    bag.frames
-        .into_iter()
-        .enumerate()
-        .map(|(index, frame)| place_frame(path, tf, placement, index, frame))
-        .collect()
+impl BagFrames {
+    /// Opens the bag at `path` (reading its index, transforms, camera_info and detections)
+    /// and works out how `session` and `roi_frame` place its frames; `progress` hears the
+    /// fraction of the bag walked.
+    pub fn open(
+        path: &Path,
+        topic: Option<&str>,
+        session: Option<&Session>,
+        roi_frame: Option<&str>,
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<BagFrames, FileError> {
+        let bag = OpenBag::open(path, topic, progress)?;
+        let placement = Placement::of(&bag.tf, session, roi_frame);
+        Ok(BagFrames {
+            bag,
+            placement,
+            path: path.to_owned(),
+            cache: Mutex::new(VecDeque::new()),
+        })
+    }
+
+    /// The bag as opened (its topics, TF, frame stamps).
+    pub fn bag(&self) -> &OpenBag {
+        &self.bag
+    }
+
+    /// How the frames reach the RoI frame.
+    pub fn placement(&self) -> &Placement {
+        &self.placement
+    }
+
+    pub fn len(&self) -> usize {
+        self.bag.frames().len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Frame `number` in the RoI frame, with its detections as RoI-axis-aligned boxes.
+    pub fn frame(&self, number: usize) -> Result<Arc<InputFrame>, FileError> {
+        if let Ok(cache) = self.cache.lock()
+            && let Some((_, frame)) = cache.iter().find(|(n, _)| *n == number)
+        {
+            return Ok(frame.clone());
+        }
+        let place = |tf: &TfBuffer, sensor_frame: &str, stamp_ns: u64| {
+            self.placement.roi_from(tf, sensor_frame, stamp_ns)
+        };
+        let frame = self.bag.frame(number, Some(&place))?;
+        let placed = Arc::new(place_frame(
+            &self.path,
+            &self.bag.tf,
+            &self.placement,
+            number,
+            frame,
+        )?);
+        if let Ok(mut cache) = self.cache.lock() {
+            if cache.len() >= CACHED_FRAMES {
+                cache.pop_front();
+            }
+            cache.push_back((number, placed.clone()));
+        }
+        Ok(placed)
+    }
 }
 
 fn place_frame(

@@ -7,8 +7,8 @@
 
 pub mod bag;
 
+use crate::formats::bag::OpenBag;
 use crate::formats::bag::container::bag_parts;
-use crate::formats::bag::{Bag, read_bag_at};
 use crate::formats::session::Session;
 use crate::formats::{CLOUD_FILE_LIMIT, CloudFile, FileError, read_bytes, read_cloud_bytes};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
@@ -17,44 +17,37 @@ use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{
     FrameAnalysis, PlannedTarget, TargetSource, plan_targets, target_outside_cloud,
 };
-use bag::place_frames;
+use bag::BagFrames;
 use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-/// What a cloud file holds once read: one cloud, or a bag's frames.
+/// What a cloud file holds once read: one cloud, or a bag opened for its frames.
 pub enum CloudContents {
     Cloud(CloudFile),
-    Bag(Box<Bag>),
+    Bag(Box<OpenBag>),
 }
 
-/// Reads a PCD or PLY file or a bag (`topic`: a bag's PointCloud2 or depth image topic,
-/// default its only one).
+/// Reads a PCD or PLY file, or opens a bag (`topic`: a bag's PointCloud2 or depth image
+/// topic, default its only one).
 pub fn read_cloud_file(path: &Path, topic: Option<&str>) -> Result<CloudContents, FileError> {
     if bag_parts(path)?.is_some() {
-        return Ok(CloudContents::Bag(Box::new(read_bag_at(path, topic)?)));
+        return Ok(CloudContents::Bag(Box::new(OpenBag::open(
+            path,
+            topic,
+            &mut |_| {},
+        )?)));
     }
     let bytes = read_bytes(path, CLOUD_FILE_LIMIT)?;
     Ok(CloudContents::Cloud(read_cloud_bytes(path, &bytes)?))
 }
 
-/// Reads one cloud: a PCD or PLY file's, or frame `frame` of a bag's point cloud topic.
+/// Reads one cloud: a PCD or PLY file's, or frame `frame` of a bag's point cloud topic (in
+/// its sensor frame).
 pub fn read_cloud(path: &Path, frame: usize, topic: Option<&str>) -> Result<Cloud, FileError> {
     match read_cloud_file(path, topic)? {
         CloudContents::Cloud(file) => Ok(file.cloud),
-        CloudContents::Bag(bag) => {
-            let frames = bag.frames.len();
-            let topic = bag.cloud_topic;
-            bag.frames
-                .into_iter()
-                .nth(frame)
-                .map(|f| f.cloud)
-                .ok_or_else(|| {
-                    FileError::new(
-                        path,
-                        format!("topic {topic}: no frame {frame} (the bag has {frames})"),
-                    )
-                })
-        }
+        CloudContents::Bag(bag) => Ok(bag.frame(frame, None)?.cloud),
     }
 }
 
@@ -76,6 +69,46 @@ pub struct CameraPose {
     pub intrinsics: Option<Intrinsics>,
 }
 
+/// An input's frames: one cloud file's, or a bag's, decoded when asked for.
+pub enum FrameSource {
+    Loaded(Vec<Arc<InputFrame>>),
+    Bag(BagFrames),
+}
+
+impl FrameSource {
+    pub fn len(&self) -> usize {
+        match self {
+            FrameSource::Loaded(frames) => frames.len(),
+            FrameSource::Bag(bag) => bag.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Frame `number`'s header stamp, known without decoding it (a bag's).
+    pub fn stamp_ns(&self, number: usize) -> Option<u64> {
+        match self {
+            FrameSource::Loaded(frames) => frames.get(number).and_then(|f| f.stamp_ns),
+            FrameSource::Bag(bag) => bag.bag().frames().get(number).map(|f| f.stamp_ns),
+        }
+    }
+
+    /// Frame `number` in the RoI frame (a bag's decoded now, or taken from its cache).
+    pub fn get(&self, number: usize, path: &Path) -> Result<Arc<InputFrame>, FileError> {
+        match self {
+            FrameSource::Loaded(frames) => frames.get(number).cloned().ok_or_else(|| {
+                FileError::new(
+                    path,
+                    format!("no frame {number} (the input has {})", frames.len()),
+                )
+            }),
+            FrameSource::Bag(bag) => bag.frame(number),
+        }
+    }
+}
+
 /// How to open an input beyond its path.
 #[derive(Clone, Debug, Default)]
 pub struct OpenOptions {
@@ -85,22 +118,14 @@ pub struct OpenOptions {
     pub roi_frame: Option<String>,
 }
 
-/// An input's frames taken apart.
-pub struct InputParts {
-    pub session: Option<Session>,
-    pub clouds: Vec<Cloud>,
-    pub sources: Vec<TargetSource>,
-    pub cameras: Vec<Option<CameraPose>>,
-}
-
 /// An opened input.
 pub struct Input {
     /// The session, when the input is one.
     pub session: Option<Session>,
     /// The cloud or bag file read.
     pub cloud_path: PathBuf,
-    /// Every frame, in the RoI frame (one for PCD and PLY).
-    pub frames: Vec<InputFrame>,
+    /// Every frame, in the RoI frame (one for PCD and PLY), shared with background jobs.
+    pub frames: Arc<FrameSource>,
     /// The frame the session names (0 without a session).
     pub default_frame: usize,
     /// What a reader of the plan should know about how the input was placed.
@@ -116,19 +141,11 @@ impl Input {
         }
     }
 
-    /// Where frame `frame`'s targets come from: the session's own (applied to every frame:
-    /// the camera stands still during a pick), else the frame's detections, else the
-    /// built-in detector.
-    pub fn target_source(&self, frame: usize) -> TargetSource {
-        if let Some(session) = &self.session
-            && !session.targets.is_empty()
-        {
-            return session.target_source();
-        }
-        match self.frames.get(frame) {
-            Some(f) if !f.detections.is_empty() => TargetSource::Given(f.detections.clone()),
-            _ => TargetSource::Detector,
-        }
+    /// Where a frame's targets come from: the session's own (applied to every frame: the
+    /// camera stands still during a pick), else the frame's detections, else the built-in
+    /// detector.
+    pub fn target_source(&self, frame: &InputFrame) -> TargetSource {
+        target_source(self.session.as_ref(), frame)
     }
 
     /// The file a problem with the targets is reported against.
@@ -146,44 +163,35 @@ impl Input {
         hsi_filter: &HsiFilter,
         params: &Params,
     ) -> Result<FrameAnalysis, FileError> {
-        let cloud = self.frame_cloud(frame)?;
-        let source = self.target_source(frame);
-        check_targets(&self.targets_file(), cloud, &source)?;
+        let frame = self.frame(frame)?;
+        let source = self.target_source(&frame);
+        check_targets(&self.targets_file(), &frame.cloud_in_roi, &source)?;
         Ok(FrameAnalysis::new(
-            cloud.clone(),
+            frame.cloud_in_roi.clone(),
             hsi_filter,
             source,
             params,
         ))
     }
 
-    /// Frame `frame`'s cloud in the RoI frame.
-    pub fn frame_cloud(&self, frame: usize) -> Result<&Cloud, FileError> {
-        self.frames
-            .get(frame)
-            .map(|f| &f.cloud_in_roi)
-            .ok_or_else(|| {
-                FileError::new(
-                    &self.cloud_path,
-                    format!("no frame {frame} (the input has {})", self.frames.len()),
-                )
-            })
+    /// Frame `frame` in the RoI frame.
+    pub fn frame(&self, frame: usize) -> Result<Arc<InputFrame>, FileError> {
+        self.frames.get(frame, &self.cloud_path)
     }
+}
 
-    /// The frames' clouds, target sources and cameras, apart (what the app keeps of an
-    /// input).
-    pub fn into_parts(self) -> InputParts {
-        let sources: Vec<TargetSource> = (0..self.frames.len())
-            .map(|frame| self.target_source(frame))
-            .collect();
-        let cameras = self.frames.iter().map(|f| f.camera).collect();
-        let clouds = self.frames.into_iter().map(|f| f.cloud_in_roi).collect();
-        InputParts {
-            session: self.session,
-            clouds,
-            sources,
-            cameras,
-        }
+/// Where a frame's targets come from: `session`'s own, else the frame's detections, else the
+/// built-in detector.
+pub fn target_source(session: Option<&Session>, frame: &InputFrame) -> TargetSource {
+    if let Some(session) = session
+        && !session.targets.is_empty()
+    {
+        return session.target_source();
+    }
+    if frame.detections.is_empty() {
+        TargetSource::Detector
+    } else {
+        TargetSource::Given(frame.detections.clone())
     }
 }
 
@@ -290,19 +298,20 @@ fn open_cloud(
     session: Option<&Session>,
 ) -> Result<Input, FileError> {
     let mut notes = Vec::new();
-    let frames: Vec<InputFrame> = if bag_parts(path)?.is_some() {
-        let (bag, placement) = bag::read_placed(
+    let frames = if bag_parts(path)?.is_some() {
+        let bag = BagFrames::open(
             path,
             options.topic.as_deref(),
             session,
             options.roi_frame.as_deref(),
+            &mut |_| {},
         )?;
-        notes.push(placement.note());
-        place_frames(path, bag, &placement)?
+        notes.push(bag.placement().note());
+        FrameSource::Bag(bag)
     } else {
         let file = read_cloud_bytes(path, &read_bytes(path, CLOUD_FILE_LIMIT)?)?;
         let roi_from_camera = session.and_then(|s| s.roi_from_camera);
-        vec![InputFrame {
+        FrameSource::Loaded(vec![Arc::new(InputFrame {
             cloud_in_roi: match &roi_from_camera {
                 Some(roi_from_camera) => {
                     crate::perception::extrinsics::transform_cloud(roi_from_camera, &file.cloud)
@@ -315,7 +324,7 @@ fn open_cloud(
                 roi_from_camera,
                 intrinsics: None,
             }),
-        }]
+        })])
     };
     if frames.is_empty() {
         return Err(FileError::new(path, "no point cloud frame"));
@@ -323,7 +332,7 @@ fn open_cloud(
     Ok(Input {
         session: None,
         cloud_path: path.to_owned(),
-        frames,
+        frames: Arc::new(frames),
         default_frame: 0,
         notes,
     })

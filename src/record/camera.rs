@@ -3,7 +3,7 @@
 //! (image x right, y down, z forward, as the optical frame), so the 3D view shows where the
 //! robot looked from.
 
-use super::{RecordError, set_frame_time};
+use super::{FrameTime, RecordError, set_frame_time};
 use crate::input::CameraPose;
 use rerun::RecordingStream;
 
@@ -15,7 +15,7 @@ pub const CAMERA_IMAGE_PATH: &str = "camera/image";
 /// Logs the camera's pose and pinhole at `frame`.
 pub fn log_camera(
     rec: &RecordingStream,
-    frame: Option<i64>,
+    frame: Option<FrameTime>,
     camera: &CameraPose,
 ) -> Result<(), RecordError> {
     set_frame_time(rec, frame);

@@ -43,6 +43,16 @@ use std::time::Duration;
 pub const PICK_TIMELINE: &str = "pick";
 /// The `frame` timeline: the index of a bag's frame.
 pub const FRAME_TIMELINE: &str = "frame";
+/// The `ros_time` timeline: a bag frame's header stamp, so that frames line up with every
+/// other topic of the bag.
+pub const ROS_TIME_TIMELINE: &str = "ros_time";
+
+/// Where a bag's frame sits in time: its index and its header stamp.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameTime {
+    pub index: i64,
+    pub stamp_ns: Option<u64>,
+}
 /// Gripper pose samples per second on the `pick` timeline.
 pub const PICK_SAMPLES_PER_SECOND: f64 = 60.0;
 
@@ -78,8 +88,9 @@ pub struct RecordContext<'a> {
 
 /// One frame of an analysis: its cloud (none when planning from occupancy alone) and targets.
 pub struct FrameRecord<'a> {
-    /// The frame's index on the `frame` timeline, for multi-frame inputs.
-    pub frame: Option<i64>,
+    /// The frame's index and stamp on the `frame` and `ros_time` timelines, for multi-frame
+    /// inputs.
+    pub frame: Option<FrameTime>,
     pub cloud: Option<&'a Cloud>,
     pub targets: &'a [TargetRecord<'a>],
     /// The HSI filter applied to `cloud` and what it kept, when one was.
@@ -120,11 +131,18 @@ fn point(p: nalgebra::Point3<f64>) -> [f32; 3] {
     [p.x as f32, p.y as f32, p.z as f32]
 }
 
-/// Sets the time of everything a frame logs: `pick` = 0 and, for bags, `frame` = N.
-fn set_frame_time(rec: &RecordingStream, frame: Option<i64>) {
+/// Sets the time of everything a frame logs: `pick` = 0 and, for bags, `frame` = N and
+/// `ros_time` = the frame's stamp.
+fn set_frame_time(rec: &RecordingStream, frame: Option<FrameTime>) {
     rec.reset_time();
     if let Some(frame) = frame {
-        rec.set_time_sequence(FRAME_TIMELINE, frame);
+        rec.set_time_sequence(FRAME_TIMELINE, frame.index);
+        if let Some(stamp_ns) = frame.stamp_ns.and_then(|s| i64::try_from(s).ok()) {
+            rec.set_time(
+                ROS_TIME_TIMELINE,
+                rerun::TimeCell::from_timestamp_nanos_since_epoch(stamp_ns),
+            );
+        }
     }
     rec.set_time(PICK_TIMELINE, Duration::ZERO);
 }
@@ -133,7 +151,7 @@ fn set_frame_time(rec: &RecordingStream, frame: Option<i64>) {
 /// go to `cloud/filtered`) and the points that fall in an occupied block of any target.
 pub fn log_cloud(
     rec: &RecordingStream,
-    frame: Option<i64>,
+    frame: Option<FrameTime>,
     cloud: &Cloud,
     targets: &[TargetRecord<'_>],
     params: &Params,
@@ -178,7 +196,7 @@ pub fn log_cloud(
 /// so not in a target's own box. What changes when the blocks move or `min_points` changes.
 pub fn log_obstacles(
     rec: &RecordingStream,
-    frame: Option<i64>,
+    frame: Option<FrameTime>,
     cloud: &Cloud,
     targets: &[TargetRecord<'_>],
     params: &Params,
@@ -251,7 +269,7 @@ pub fn block_path(target_id: &str, layer: Layer, block: BlockName) -> String {
 /// Logs a target's fruit and its 36 blocks (what moves when geometry or counts change).
 pub fn log_blocks(
     rec: &RecordingStream,
-    frame: Option<i64>,
+    frame: Option<FrameTime>,
     target: &TargetRecord<'_>,
     params: &Params,
 ) -> Result<(), RecordError> {
@@ -303,7 +321,7 @@ pub fn log_blocks(
 /// the `pick` timeline and its trail (what changes when any parameter changes).
 pub fn log_plan(
     rec: &RecordingStream,
-    frame: Option<i64>,
+    frame: Option<FrameTime>,
     target: &TargetRecord<'_>,
     params: &Params,
 ) -> Result<(), RecordError> {
@@ -316,7 +334,7 @@ pub fn log_plan(
 /// the samples logged (for the next plan over this one).
 pub fn log_plan_over(
     rec: &RecordingStream,
-    frame: Option<i64>,
+    frame: Option<FrameTime>,
     target: &TargetRecord<'_>,
     params: &Params,
     earlier_times: &[f64],
@@ -395,8 +413,14 @@ pub fn log_plan_over(
     if let Some(frame) = frame {
         indexes.push(rerun::TimeColumn::new_sequence(
             FRAME_TIMELINE,
-            std::iter::repeat_n(frame, samples.len()),
+            std::iter::repeat_n(frame.index, samples.len()),
         ));
+        if let Some(stamp_ns) = frame.stamp_ns.and_then(|s| i64::try_from(s).ok()) {
+            indexes.push(rerun::TimeColumn::new_timestamp_nanos_since_epoch(
+                ROS_TIME_TIMELINE,
+                std::iter::repeat_n(stamp_ns, samples.len()),
+            ));
+        }
     }
     rec.send_columns(
         format!("{base}/gripper"),
@@ -425,7 +449,7 @@ pub fn log_plan_over(
 /// colour) and the mis-capture risks at the closing pose (`.../contacts/closing`, white).
 pub fn log_contacts(
     rec: &RecordingStream,
-    frame: Option<i64>,
+    frame: Option<FrameTime>,
     cloud: &Cloud,
     target: &TargetRecord<'_>,
 ) -> Result<(), RecordError> {
@@ -465,7 +489,7 @@ pub fn highlight_path(target_id: &str) -> String {
 /// Draws `block` of a target as a bright outline over its block, or clears the outline.
 pub fn log_highlight(
     rec: &RecordingStream,
-    frame: Option<i64>,
+    frame: Option<FrameTime>,
     target: &TargetRecord<'_>,
     block: Option<(Layer, BlockName)>,
 ) -> Result<(), RecordError> {
@@ -498,7 +522,7 @@ pub fn log_highlight(
 /// Logs a target's decision document.
 pub fn log_decision(
     rec: &RecordingStream,
-    frame: Option<i64>,
+    frame: Option<FrameTime>,
     context: &RecordContext<'_>,
     target: &TargetRecord<'_>,
     cloud: Option<CloudFacts>,
@@ -519,7 +543,7 @@ pub fn log_frame(
     context: &RecordContext<'_>,
     frame: &FrameRecord<'_>,
 ) -> Result<(), RecordError> {
-    if frame.frame.is_none() || frame.frame == Some(0) {
+    if frame.frame.is_none_or(|time| time.index == 0) {
         set_frame_time(rec, frame.frame);
         rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
     }

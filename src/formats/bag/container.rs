@@ -1,12 +1,9 @@
 //! Which container a bag is and how its messages are walked: a ROS 2 bag folder (its
 //! `metadata.yaml` lists its `.mcap` or `.db3` files, split files in order), a lone `.mcap`,
-//! a lone `.db3`, or a ROS 1 `.bag`. Every container gives the same stream: a channel key,
-//! the channel (topic, type, serialization), the receive time and the message's bytes.
+//! a lone `.db3`, or a ROS 1 `.bag`. [`super::index`] walks them all the same way.
 
-use super::records::{self, ChannelInfo};
 use super::{ros1, sqlite};
-use crate::formats::{CLOUD_FILE_LIMIT, FileError, FormatError, read_bytes, read_text};
-use std::collections::BTreeMap;
+use crate::formats::{FileError, read_text};
 use std::path::{Path, PathBuf};
 
 /// A bag file's container.
@@ -146,87 +143,6 @@ fn relative_file_paths(text: &str) -> Vec<String> {
                 .to_owned()
         })
         .collect()
-}
-
-/// What every container calls for each message: channel key, channel, receive time, bytes.
-pub type Visit<'v> = dyn FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FileError> + 'v;
-
-/// What a container's reader calls for each message: channel key, channel, time, bytes.
-pub type RawVisit<'v> = dyn FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError> + 'v;
-
-/// Walks the messages of one bag in memory (an MCAP or ROS 1 file's bytes).
-pub fn for_each_message_in_bytes(
-    container: Container,
-    bytes: &[u8],
-    visit: &mut RawVisit<'_>,
-) -> Result<BTreeMap<u32, ChannelInfo>, FormatError> {
-    match container {
-        Container::Mcap => records::for_each_message(bytes, visit),
-        Container::Ros1 => ros1::for_each_message(bytes, visit),
-        Container::Sqlite => Err(FormatError::new("a sqlite3 bag is read from its file")),
-    }
-}
-
-/// Walks every message of every part in order; a channel of a later part with the topic,
-/// type and serialization of an earlier part's shares its key (split files of one
-/// recording), while two channels of one part stay apart. Returns the channels by key.
-pub fn for_each_message(
-    parts: &[BagPart],
-    visit: &mut Visit<'_>,
-) -> Result<BTreeMap<u32, ChannelInfo>, FileError> {
-    let mut channels: BTreeMap<u32, ChannelInfo> = BTreeMap::new();
-    for part in parts {
-        // The keys of the channels before this part, which this part's may take over.
-        let earlier: Vec<u32> = channels.keys().copied().collect();
-        let mut keys: BTreeMap<u32, u32> = BTreeMap::new();
-        let mut key_of = |local: u32, channel: &ChannelInfo| -> u32 {
-            if let Some(&key) = keys.get(&local) {
-                return key;
-            }
-            let taken: Vec<u32> = keys.values().copied().collect();
-            let key = earlier
-                .iter()
-                .copied()
-                .find(|key| !taken.contains(key) && channels.get(key) == Some(channel))
-                .unwrap_or_else(|| {
-                    let key = channels.keys().next_back().map_or(0, |last| last + 1);
-                    channels.insert(key, channel.clone());
-                    key
-                });
-            keys.insert(local, key);
-            key
-        };
-        // A visitor's own error is kept as it is (it names its file); the container's is put
-        // on this part.
-        let mut visit_error: Option<FileError> = None;
-        let mut on_message = |local: u32, channel: &ChannelInfo, time: u64, data: &[u8]| {
-            let key = key_of(local, channel);
-            visit(key, channel, time, data).map_err(|error| {
-                let message = error.message.clone();
-                visit_error = Some(error);
-                FormatError::new(message)
-            })
-        };
-        let walked = match part.container {
-            Container::Sqlite => sqlite::for_each_message(&part.path, &mut on_message),
-            container => {
-                let bytes = read_bytes(&part.path, CLOUD_FILE_LIMIT)?;
-                for_each_message_in_bytes(container, &bytes, &mut on_message)
-            }
-        };
-        match walked {
-            Ok(part_channels) => {
-                // Channels without messages are listed too.
-                for (local, channel) in &part_channels {
-                    key_of(*local, channel);
-                }
-            }
-            Err(error) => {
-                return Err(visit_error.unwrap_or_else(|| error.in_file(&part.path)));
-            }
-        }
-    }
-    Ok(channels)
 }
 
 #[cfg(test)]

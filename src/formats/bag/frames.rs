@@ -1,13 +1,16 @@
 //! A bag's frames, from any container: each PointCloud2 message of the chosen topic, or each
 //! depth image (raw or compressed) deprojected with the camera_info of its stamp and coloured
 //! by the colour image of its stamp (nearest within 20 ms); the detections of the same stamp;
-//! `/tf_static` and `/tf` in a TF buffer. One pass over the messages: clouds and transforms
-//! are decoded as they come, image messages are kept and decoded once their topic is chosen.
+//! `/tf_static` and `/tf` in a TF buffer. Opening reads the bag's index, the transforms,
+//! camera_info and detections, and each frame's header; a frame's points are decoded when
+//! the frame is asked for.
 
 use super::camera_info::{CameraInfo, decode_camera_info};
-use super::container::{self, Container, bag_parts, for_each_message_in_bytes};
+use super::container::{Container, bag_parts};
 use super::image::{ImageMessage, decode_compressed_image, decode_image};
+use super::index::{BagIndex, MessageRef};
 use super::records::ChannelInfo;
+use super::serialization::decode_header;
 use super::tf_message::decode_tf_message;
 use super::{
     Bag, Detection, Frame, ImageTopic, TopicInfo, decode_detection3d_array, decode_point_cloud2,
@@ -62,68 +65,121 @@ pub fn tf_frame(frame_id: &str) -> &str {
     frame_id.trim_start_matches('/')
 }
 
-/// A message kept for after the pass.
-struct Kept {
-    log_time: u64,
-    data: Vec<u8>,
+/// How many bytes of a message are read for its header (stamp and frame id).
+const HEADER_PREFIX: u64 = 4096;
+
+/// A frame of a bag before it is decoded: its message, header stamp and sensor frame.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FrameRef {
+    pub stamp_ns: u64,
+    pub log_time_ns: u64,
+    pub frame_id: String,
+    message: MessageRef,
+    /// The message's number on its topic (errors name it).
+    message_number: usize,
 }
 
-/// What the pass over the messages gathers.
-#[derive(Default)]
-struct Gathered {
-    counts: BTreeMap<u32, u64>,
-    clouds: BTreeMap<u32, Vec<Frame>>,
-    kept: BTreeMap<u32, Vec<Kept>>,
-    tf: TfBuffer,
+/// The depth channel's companions: its camera_info messages and the colour channel.
+struct DepthSource {
+    kind: Kind,
+    cdr: bool,
+    info_topic: String,
+    infos: Vec<CameraInfo>,
+    colour: Option<ColourSource>,
 }
 
-impl Gathered {
-    fn visit(
-        &mut self,
-        key: u32,
-        channel: &ChannelInfo,
-        log_time: u64,
-        data: &[u8],
-        wanted: Option<&str>,
-    ) -> Result<(), FormatError> {
-        let index = *self.counts.get(&key).unwrap_or(&0);
-        *self.counts.entry(key).or_default() += 1;
-        let kind = kind_of(&channel.schema);
-        let cdr = channel.encoding == "cdr";
-        let readable = cdr || channel.encoding == "ros1";
-        let fail = |error: &dyn std::fmt::Display| {
-            FormatError::new(format!("topic {}: message {index}: {error}", channel.topic))
+/// The colour images that colour depth frames: each message with its header stamp.
+struct ColourSource {
+    kind: Kind,
+    cdr: bool,
+    topic: String,
+    messages: Vec<(u64, MessageRef)>,
+}
+
+/// A bag opened for its frames: its channels, TF, camera_info and detections read, every
+/// frame's message found with its stamp, and a frame decoded only when it is asked for.
+pub struct OpenBag {
+    index: BagIndex,
+    pub topics: Vec<TopicInfo>,
+    /// The PointCloud2 or depth image topic the frames come from.
+    pub cloud_topic: String,
+    /// The colour image topic that colours depth frames, if any.
+    pub colour_topic: Option<String>,
+    pub detection_topic: Option<String>,
+    pub images: Vec<ImageTopic>,
+    /// `/tf_static` and `/tf` (empty when the bag has no TF).
+    pub tf: TfBuffer,
+    frames: Vec<FrameRef>,
+    frame_cdr: bool,
+    depth: Option<DepthSource>,
+    /// Each Detection3DArray message: header stamp, receive time, detections.
+    detections: Vec<(u64, u64, Vec<Detection>)>,
+}
+
+impl OpenBag {
+    /// Opens the bag at `path` (a ROS 2 bag folder, an `.mcap`, a `.db3` or a ROS 1 `.bag`)
+    /// by walking its record headers once; `topic` chooses the frames' channel (default:
+    /// the only PointCloud2 topic, else the depth image topic). `progress` hears the
+    /// fraction walked.
+    pub fn open(
+        path: &Path,
+        topic: Option<&str>,
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<OpenBag, FileError> {
+        let parts = bag_parts(path)?
+            .ok_or_else(|| FileError::new(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
+        let index = BagIndex::open(path, &parts, progress)?;
+        OpenBag::from_index(index, topic).map_err(|error| error.in_file(path))
+    }
+
+    /// Opens a bag held in memory (an MCAP or ROS 1 file's bytes).
+    pub fn from_bytes(bytes: &[u8], topic: Option<&str>) -> Result<OpenBag, FormatError> {
+        let container = Container::detect(Path::new(""), bytes)
+            .filter(|c| *c != Container::Sqlite)
+            .ok_or_else(|| FormatError::new("not an MCAP file: no MCAP magic at the start"))?;
+        let index = BagIndex::from_bytes(Path::new(""), container, bytes.to_vec())?;
+        OpenBag::from_index(index, topic)
+    }
+
+    fn from_index(index: BagIndex, topic: Option<&str>) -> Result<OpenBag, FormatError> {
+        let channels = index.channels.clone();
+        let topics: Vec<TopicInfo> = channels
+            .iter()
+            .map(|(key, channel)| TopicInfo {
+                topic: channel.topic.clone(),
+                schema: channel.schema.clone(),
+                encoding: channel.encoding.clone(),
+                messages: index.messages_of(*key).len() as u64,
+            })
+            .collect();
+        let read = |message: &MessageRef| {
+            index
+                .read(message)
+                .map_err(|error| FormatError::new(error.message))
         };
-        match kind {
-            Kind::PointCloud2 if wanted.is_none_or(|w| w == channel.topic) => {
-                if !readable {
-                    return Err(FormatError::new(format!(
-                        "topic {}: message encoding `{}` is neither cdr nor ros1",
-                        channel.topic, channel.encoding
-                    )));
-                }
-                let decoded = decode_point_cloud2(data, cdr).map_err(|e| fail(&e))?;
-                self.clouds.entry(key).or_default().push(Frame {
-                    cloud: decoded.cloud,
-                    width: decoded.width,
-                    height: decoded.height,
-                    fields: decoded.fields,
-                    log_time_ns: log_time,
-                    detections: Vec::new(),
-                    intrinsics: None,
-                    placed: None,
-                });
+        let fail = |channel: &ChannelInfo, number: usize, error: &dyn std::fmt::Display| {
+            FormatError::new(format!(
+                "topic {}: message {number}: {error}",
+                channel.topic
+            ))
+        };
+        let mut tf = TfBuffer::default();
+        for (key, channel) in &channels {
+            if kind_of(&channel.schema) != Kind::Tf || !is_readable(channel) {
+                continue;
             }
-            Kind::Tf if readable => {
-                let is_static = channel.topic.ends_with("tf_static");
-                for transform in decode_tf_message(data, cdr).map_err(|e| fail(&e))? {
+            let is_static = channel.topic.ends_with("tf_static");
+            for (number, message) in index.messages_of(*key).iter().enumerate() {
+                let data = read(message)?;
+                let transforms = decode_tf_message(&data, is_cdr(channel))
+                    .map_err(|e| fail(channel, number, &e))?;
+                for transform in transforms {
                     let parent = tf_frame(&transform.parent);
                     let child = tf_frame(&transform.child);
                     if is_static {
-                        self.tf
-                            .add_static(parent, child, transform.parent_from_child);
+                        tf.add_static(parent, child, transform.parent_from_child);
                     } else {
-                        self.tf.add_sample(
+                        tf.add_sample(
                             parent,
                             child,
                             transform.stamp_ns,
@@ -132,36 +188,195 @@ impl Gathered {
                     }
                 }
             }
-            Kind::Image | Kind::CompressedImage | Kind::CameraInfo if readable => {
-                self.kept.entry(key).or_default().push(Kept {
-                    log_time,
-                    data: data.to_vec(),
-                });
-            }
-            Kind::Detections if cdr => {
-                self.kept.entry(key).or_default().push(Kept {
-                    log_time,
-                    data: data.to_vec(),
-                });
-            }
-            _ => {}
         }
-        Ok(())
+        let (frame_key, from_depth) = frame_channel(&channels, &topics, topic)?;
+        let frame_channel_info = channels
+            .get(&frame_key)
+            .cloned()
+            .ok_or_else(|| FormatError::new("the frames' channel is gone"))?;
+        if !is_readable(&frame_channel_info) {
+            return Err(FormatError::new(format!(
+                "topic {}: message encoding `{}` is neither cdr nor ros1",
+                frame_channel_info.topic, frame_channel_info.encoding
+            )));
+        }
+        let frame_cdr = is_cdr(&frame_channel_info);
+        let header_of = |channel: &ChannelInfo, number: usize, message: &MessageRef| {
+            let prefix = index
+                .read_prefix(message, HEADER_PREFIX)
+                .map_err(|error| FormatError::new(error.message))?;
+            decode_header(&prefix, is_cdr(channel)).map_err(|e| fail(channel, number, &e))
+        };
+        let mut frames = index
+            .messages_of(frame_key)
+            .iter()
+            .enumerate()
+            .map(|(number, message)| {
+                let (stamp_ns, frame_id) = header_of(&frame_channel_info, number, message)?;
+                Ok(FrameRef {
+                    stamp_ns,
+                    log_time_ns: message.log_time,
+                    frame_id: tf_frame(&frame_id).to_owned(),
+                    message: *message,
+                    message_number: number,
+                })
+            })
+            .collect::<Result<Vec<_>, FormatError>>()?;
+        let images = image_topics(&index, &channels);
+        let depth = if from_depth {
+            frames.sort_by_key(|frame| frame.stamp_ns);
+            Some(DepthSource::new(&index, &channels, frame_key, &header_of)?)
+        } else {
+            None
+        };
+        // The first Detection3DArray channel is the detector's.
+        let detection_channel = channels
+            .iter()
+            .find(|(_, c)| kind_of(&c.schema) == Kind::Detections && c.encoding == "cdr");
+        let mut detections = Vec::new();
+        if let Some((key, channel)) = detection_channel {
+            for (number, message) in index.messages_of(*key).iter().enumerate() {
+                let (stamp, found) = decode_detection3d_array(&read(message)?)
+                    .map_err(|e| fail(channel, number, &e))?;
+                detections.push((stamp, message.log_time, found));
+            }
+        }
+        Ok(OpenBag {
+            topics,
+            cloud_topic: frame_channel_info.topic.clone(),
+            colour_topic: depth
+                .as_ref()
+                .and_then(|d| d.colour.as_ref())
+                .map(|c| c.topic.clone()),
+            detection_topic: detection_channel.map(|(_, c)| c.topic.clone()),
+            images,
+            tf,
+            frames,
+            frame_cdr,
+            depth,
+            detections,
+            index,
+        })
     }
+
+    /// The bag's container (of its first file).
+    pub fn container(&self) -> Container {
+        self.index.container()
+    }
+
+    /// The frames, in order, not yet decoded.
+    pub fn frames(&self) -> &[FrameRef] {
+        &self.frames
+    }
+
+    /// Decodes frame `number`: its cloud in its sensor frame, or moved by what `place` says
+    /// (a depth image is deprojected straight into the target frame), with its detections.
+    pub fn frame(&self, number: usize, place: Option<&Placer<'_>>) -> Result<Frame, FileError> {
+        self.decode_frame(number, place)
+            .map_err(|error| error.in_file(self.index.path()))
+    }
+
+    fn decode_frame(
+        &self,
+        number: usize,
+        place: Option<&Placer<'_>>,
+    ) -> Result<Frame, FormatError> {
+        let frame = self.frames.get(number).ok_or_else(|| {
+            FormatError::new(format!(
+                "topic {}: no frame {number} (the bag has {})",
+                self.cloud_topic,
+                self.frames.len()
+            ))
+        })?;
+        // Errors name the message, as the bag numbers it on its topic.
+        let message_number = frame.message_number;
+        let topic = &self.cloud_topic;
+        let data = self
+            .index
+            .read(&frame.message)
+            .map_err(|error| FormatError::new(error.message))?;
+        let placed = match place {
+            Some(place) => Some(
+                place(&self.tf, &frame.frame_id, frame.stamp_ns)
+                    .map_err(|error| FormatError::new(format!("frame {number}: {error}")))?,
+            ),
+            None => None,
+        };
+        let mut decoded = match &self.depth {
+            None => {
+                let decoded = decode_point_cloud2(&data, self.frame_cdr).map_err(|e| {
+                    FormatError::new(format!("topic {topic}: message {message_number}: {e}"))
+                })?;
+                let mut cloud = decoded.cloud;
+                if let Some(target_from_sensor) = &placed {
+                    transform_cloud_in_place(target_from_sensor, &mut cloud);
+                }
+                Frame {
+                    cloud,
+                    width: decoded.width,
+                    height: decoded.height,
+                    fields: decoded.fields,
+                    log_time_ns: frame.log_time_ns,
+                    detections: Vec::new(),
+                    intrinsics: None,
+                    placed,
+                }
+            }
+            Some(depth) => depth
+                .frame(self, frame, &data, placed)
+                .map_err(|e| FormatError::new(format!("{topic}: message {message_number}: {e}")))?,
+        };
+        decoded.detections = self.detections_of(frame);
+        Ok(decoded)
+    }
+
+    /// A frame's detections: the message of its stamp (nearest within 20 ms), else the
+    /// latest received before it.
+    fn detections_of(&self, frame: &FrameRef) -> Vec<Detection> {
+        let stamps: Vec<u64> = self.detections.iter().map(|(stamp, _, _)| *stamp).collect();
+        let by_time = || {
+            self.detections
+                .iter()
+                .rposition(|(_, log_time, _)| *log_time <= frame.log_time_ns)
+        };
+        nearest(&stamps, frame.stamp_ns, MATCH_WINDOW_NS)
+            .or_else(by_time)
+            .map(|at| self.detections[at].2.clone())
+            .unwrap_or_default()
+    }
+
+    /// Every frame decoded, as a [`Bag`].
+    pub fn into_bag(self, place: Option<&Placer<'_>>) -> Result<Bag, FileError> {
+        let frames = (0..self.frames.len())
+            .map(|number| self.frame(number, place))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Bag {
+            container: self.index.container(),
+            topics: self.topics,
+            cloud_topic: self.cloud_topic,
+            colour_topic: self.colour_topic,
+            detection_topic: self.detection_topic,
+            frames,
+            images: self.images,
+            tf: self.tf,
+        })
+    }
+}
+
+fn is_cdr(channel: &ChannelInfo) -> bool {
+    channel.encoding == "cdr"
+}
+
+fn is_readable(channel: &ChannelInfo) -> bool {
+    is_cdr(channel) || channel.encoding == "ros1"
 }
 
 /// Reads a bag held in memory (an MCAP or ROS 1 file's bytes): every frame of `topic`
 /// (default: the only PointCloud2 topic, else the depth image topic).
 pub fn read_bag(bytes: &[u8], topic: Option<&str>) -> Result<Bag, FormatError> {
-    let container = Container::detect(Path::new(""), bytes)
-        .filter(|c| *c != Container::Sqlite)
-        .ok_or_else(|| FormatError::new("not an MCAP file: no MCAP magic at the start"))?;
-    let mut gathered = Gathered::default();
-    let channels =
-        for_each_message_in_bytes(container, bytes, &mut |key, channel, log_time, data| {
-            gathered.visit(key, channel, log_time, data, topic)
-        })?;
-    finish(container, gathered, &channels, topic, None)
+    OpenBag::from_bytes(bytes, topic)?
+        .into_bag(None)
+        .map_err(|error| FormatError::new(error.message))
 }
 
 /// Reads the bag at `path` (a ROS 2 bag folder, an `.mcap`, a `.db3` or a ROS 1 `.bag`),
@@ -177,16 +392,7 @@ pub fn read_bag_placed(
     topic: Option<&str>,
     place: Option<&Placer<'_>>,
 ) -> Result<Bag, FileError> {
-    let parts = bag_parts(path)?
-        .ok_or_else(|| FileError::new(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
-    let container = parts.first().map_or(Container::Mcap, |part| part.container);
-    let mut gathered = Gathered::default();
-    let channels = container::for_each_message(&parts, &mut |key, channel, log_time, data| {
-        gathered
-            .visit(key, channel, log_time, data, topic)
-            .map_err(|error| error.in_file(path))
-    })?;
-    finish(container, gathered, &channels, topic, place).map_err(|error| error.in_file(path))
+    OpenBag::open(path, topic, &mut |_| {})?.into_bag(place)
 }
 
 /// The channel the frames come from, and whether it holds depth images.
@@ -295,125 +501,19 @@ fn camera_namespace(topic: &str) -> &str {
         .map_or("", |(namespace, _)| namespace)
 }
 
-fn finish(
-    container: Container,
-    mut gathered: Gathered,
-    channels: &BTreeMap<u32, ChannelInfo>,
-    topic: Option<&str>,
-    place: Option<&Placer<'_>>,
-) -> Result<Bag, FormatError> {
-    let topics: Vec<TopicInfo> = channels
-        .iter()
-        .map(|(key, channel)| TopicInfo {
-            topic: channel.topic.clone(),
-            schema: channel.schema.clone(),
-            encoding: channel.encoding.clone(),
-            messages: gathered.counts.get(key).copied().unwrap_or(0),
-        })
-        .collect();
-    let images = image_topics(channels, &gathered.kept);
-    let (frame_key, from_depth) = frame_channel(channels, &topics, topic)?;
-    let topic_of = |key: u32| {
-        channels
-            .get(&key)
-            .map(|c| c.topic.clone())
-            .unwrap_or_default()
-    };
-    let cloud_topic = topic_of(frame_key);
-    let mut colour_topic = None;
-    let mut frames = if from_depth {
-        let depth = DepthFrames::new(channels, &gathered.kept, frame_key)?;
-        colour_topic = depth.colour.map(topic_of);
-        depth.frames(channels, &gathered.kept, &gathered.tf, place)?
-    } else {
-        let mut clouds = gathered.clouds.remove(&frame_key).unwrap_or_default();
-        if let Some(place) = place {
-            for (index, frame) in clouds.iter_mut().enumerate() {
-                let stamp = frame.cloud.timestamp_ns.unwrap_or(0);
-                let target_from_sensor = place(&gathered.tf, &frame.cloud.frame_id, stamp)
-                    .map_err(|error| FormatError::new(format!("frame {index}: {error}")))?;
-                transform_cloud_in_place(&target_from_sensor, &mut frame.cloud);
-                frame.placed = Some(target_from_sensor);
-            }
-        }
-        clouds
-    };
-    // The first Detection3DArray channel is the detector's.
-    let detection_key = channels
-        .iter()
-        .find(|(_, c)| kind_of(&c.schema) == Kind::Detections && c.encoding == "cdr")
-        .map(|(&key, _)| key);
-    if let Some(key) = detection_key {
-        let messages = gathered
-            .kept
-            .get(&key)
-            .map(Vec::as_slice)
-            .unwrap_or_default()
-            .iter()
-            .enumerate()
-            .map(|(index, kept)| {
-                decode_detection3d_array(&kept.data)
-                    .map(|(stamp, detections)| (stamp, kept.log_time, detections))
-                    .map_err(|error| {
-                        FormatError::new(format!(
-                            "topic {}: message {index}: {error}",
-                            topic_of(key)
-                        ))
-                    })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        attach_detections(&mut frames, messages);
-    }
-    Ok(Bag {
-        container,
-        topics,
-        cloud_topic,
-        colour_topic,
-        detection_topic: detection_key.map(topic_of),
-        frames,
-        images,
-        tf: gathered.tf,
-    })
-}
-
-/// Each frame's detections: the message of its stamp (nearest within 20 ms), else the latest
-/// received before it.
-fn attach_detections(frames: &mut [Frame], messages: Vec<(u64, u64, Vec<Detection>)>) {
-    let stamps: Vec<u64> = messages.iter().map(|(stamp, _, _)| *stamp).collect();
-    for frame in frames.iter_mut() {
-        let stamp = frame.cloud.timestamp_ns.unwrap_or(0);
-        let by_stamp = nearest(&stamps, stamp, MATCH_WINDOW_NS);
-        let by_time = || {
-            messages
-                .iter()
-                .rposition(|(_, log_time, _)| *log_time <= frame.log_time_ns)
-        };
-        if let Some(index) = by_stamp.or_else(by_time) {
-            frame.detections = messages[index].2.clone();
-        }
-    }
-}
-
 /// Every image topic with the encoding and size of its first message.
-fn image_topics(
-    channels: &BTreeMap<u32, ChannelInfo>,
-    kept: &BTreeMap<u32, Vec<Kept>>,
-) -> Vec<ImageTopic> {
+fn image_topics(index: &BagIndex, channels: &BTreeMap<u32, ChannelInfo>) -> Vec<ImageTopic> {
     channels
         .iter()
         .filter(|(_, c)| matches!(kind_of(&c.schema), Kind::Image | Kind::CompressedImage))
         .map(|(key, channel)| {
-            let first = kept
-                .get(key)
-                .and_then(|messages| messages.first())
-                .and_then(|kept| {
-                    image_message(
-                        kind_of(&channel.schema),
-                        channel.encoding == "cdr",
-                        &kept.data,
-                    )
-                    .ok()
-                });
+            let data = index
+                .messages_of(*key)
+                .first()
+                .and_then(|message| index.read(message).ok());
+            let first = data.as_deref().and_then(|data| {
+                image_message(kind_of(&channel.schema), is_cdr(channel), data).ok()
+            });
             let (encoding, width, height) = match &first {
                 Some(ImageMessage::Raw(image)) => {
                     (image.encoding.clone(), image.width, image.height)
@@ -436,20 +536,24 @@ fn image_topics(
         .collect()
 }
 
-/// The depth channel of a bag with the camera_info and colour channels that go with it.
-struct DepthFrames {
-    depth: u32,
-    info: u32,
-    colour: Option<u32>,
-}
+/// What reads a message's header: channel, message number, message.
+type HeaderOf<'h> =
+    dyn Fn(&ChannelInfo, usize, &MessageRef) -> Result<(u64, String), FormatError> + 'h;
 
-impl DepthFrames {
+impl DepthSource {
+    /// The camera_info and colour channels that go with depth channel `depth`: the
+    /// camera_info of its namespace (else the only one, else a depth one), and the colour
+    /// image (not a depth topic, `color` in its name first, raw before compressed).
     fn new(
+        index: &BagIndex,
         channels: &BTreeMap<u32, ChannelInfo>,
-        kept: &BTreeMap<u32, Vec<Kept>>,
         depth: u32,
-    ) -> Result<DepthFrames, FormatError> {
-        let depth_topic = channels.get(&depth).map(|c| c.topic.as_str()).unwrap_or("");
+        header_of: &HeaderOf<'_>,
+    ) -> Result<DepthSource, FormatError> {
+        let depth_channel = channels
+            .get(&depth)
+            .ok_or_else(|| FormatError::new("the depth channel is gone"))?;
+        let depth_topic = depth_channel.topic.as_str();
         let namespace = camera_namespace(depth_topic);
         let expected_info = format!("{namespace}/camera_info");
         let infos: Vec<(u32, &ChannelInfo)> = channels
@@ -457,23 +561,33 @@ impl DepthFrames {
             .filter(|(_, c)| kind_of(&c.schema) == Kind::CameraInfo)
             .map(|(&key, c)| (key, c))
             .collect();
-        let info = infos
+        let (info_key, info_channel) = infos
             .iter()
             .find(|(_, c)| c.topic == expected_info)
             .or_else(|| match &infos[..] {
                 [only] => Some(only),
                 _ => infos.iter().find(|(_, c)| is_depth_topic(&c.topic)),
             })
-            .map(|(key, _)| *key)
-            .filter(|key| kept.get(key).is_some_and(|m| !m.is_empty()))
+            .copied()
+            .filter(|(key, _)| !index.messages_of(*key).is_empty())
             .ok_or_else(|| {
                 FormatError::new(format!(
-                    "{depth_topic}: no camera_info to deproject it with (looked for \
-                     {expected_info})"
+                    "{depth_topic}: no camera_info to deproject it with (looked for                      {expected_info})"
                 ))
             })?;
-        // The colour image: not a depth topic, `color` in its name first, raw before
-        // compressed.
+        let decoded_infos = index
+            .messages_of(info_key)
+            .iter()
+            .enumerate()
+            .map(|(number, message)| {
+                let data = index
+                    .read(message)
+                    .map_err(|error| FormatError::new(error.message))?;
+                decode_camera_info(&data, is_cdr(info_channel)).map_err(|e| {
+                    FormatError::new(format!("{}: message {number}: {e}", info_channel.topic))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let mut colours: Vec<(u32, &ChannelInfo)> = channels
             .iter()
             .filter(|(key, c)| {
@@ -489,101 +603,91 @@ impl DepthFrames {
                 kind_of(&c.schema) != Kind::Image,
             )
         });
-        Ok(DepthFrames {
-            depth,
-            info,
-            colour: colours.first().map(|(key, _)| *key),
+        let colour = match colours.first() {
+            Some((key, channel)) => Some(ColourSource {
+                kind: kind_of(&channel.schema),
+                cdr: is_cdr(channel),
+                topic: channel.topic.clone(),
+                messages: index
+                    .messages_of(*key)
+                    .iter()
+                    .enumerate()
+                    .map(|(number, message)| {
+                        header_of(channel, number, message).map(|(stamp, _)| (stamp, *message))
+                    })
+                    .collect::<Result<_, _>>()?,
+            }),
+            None => None,
+        };
+        Ok(DepthSource {
+            kind: kind_of(&depth_channel.schema),
+            cdr: is_cdr(depth_channel),
+            info_topic: info_channel.topic.clone(),
+            infos: decoded_infos,
+            colour,
         })
     }
 
-    fn frames(
+    /// Deprojects one depth message (`data`) with the camera_info nearest its stamp,
+    /// coloured by the colour image of its stamp, into the frame `placed` moves it to.
+    fn frame(
         &self,
-        channels: &BTreeMap<u32, ChannelInfo>,
-        kept: &BTreeMap<u32, Vec<Kept>>,
-        tf: &TfBuffer,
-        place: Option<&Placer<'_>>,
-    ) -> Result<Vec<Frame>, FormatError> {
-        let channel = |key: u32| channels.get(&key);
-        let messages = |key: u32| kept.get(&key).map(Vec::as_slice).unwrap_or_default();
-        let topic = |key: u32| channel(key).map(|c| c.topic.as_str()).unwrap_or("");
-        let kind = |key: u32| channel(key).map_or(Kind::Other, |c| kind_of(&c.schema));
-        let cdr = |key: u32| channel(key).is_some_and(|c| c.encoding == "cdr");
-        let fail = |key: u32, index: usize, error: &dyn std::fmt::Display| {
-            FormatError::new(format!("{}: message {index}: {error}", topic(key)))
-        };
-        let infos: Vec<CameraInfo> = messages(self.info)
-            .iter()
-            .enumerate()
-            .map(|(index, m)| {
-                decode_camera_info(&m.data, cdr(self.info)).map_err(|e| fail(self.info, index, &e))
-            })
-            .collect::<Result<_, _>>()?;
-        let info_stamps: Vec<u64> = infos.iter().map(|i| i.stamp_ns).collect();
-        let colour_messages: Vec<(usize, ImageMessage<'_>)> = match self.colour {
-            Some(key) => messages(key)
-                .iter()
-                .enumerate()
-                .map(|(index, m)| {
-                    image_message(kind(key), cdr(key), &m.data)
-                        .map(|image| (index, image))
-                        .map_err(|e| fail(key, index, &e))
-                })
-                .collect::<Result<_, _>>()?,
-            None => Vec::new(),
-        };
-        let colour_stamps: Vec<u64> = colour_messages.iter().map(|(_, m)| m.stamp_ns()).collect();
-        let mut frames = Vec::with_capacity(messages(self.depth).len());
-        for (index, kept) in messages(self.depth).iter().enumerate() {
-            let fail = |error: &dyn std::fmt::Display| fail(self.depth, index, error);
-            let image = image_message(kind(self.depth), cdr(self.depth), &kept.data)
-                .map_err(|e| fail(&e))?;
-            let stamp = image.stamp_ns();
-            let info_index = nearest(&info_stamps, stamp, MATCH_WINDOW_NS)
-                .or_else(|| nearest(&info_stamps, stamp, u64::MAX))
-                .ok_or_else(|| fail(&"no camera_info"))?;
-            let intrinsics = infos[info_index].intrinsics().map_err(|e| {
-                FormatError::new(format!("{}: message {info_index}: {e}", topic(self.info)))
-            })?;
-            let depth = image.depth().map_err(|e| fail(&e))?;
-            let colour = match nearest(&colour_stamps, stamp, MATCH_WINDOW_NS) {
-                Some(at) => {
-                    let (colour_index, message) = &colour_messages[at];
-                    let key = self.colour.unwrap_or(self.depth);
-                    Some(message.colour().map_err(|e| {
-                        FormatError::new(format!("{}: message {colour_index}: {e}", topic(key)))
-                    })?)
+        bag: &OpenBag,
+        frame: &FrameRef,
+        data: &[u8],
+        placed: Option<Isometry3<f64>>,
+    ) -> Result<Frame, String> {
+        let image = image_message(self.kind, self.cdr, data)?;
+        let stamp = image.stamp_ns();
+        let info_stamps: Vec<u64> = self.infos.iter().map(|info| info.stamp_ns).collect();
+        let info_number = nearest(&info_stamps, stamp, MATCH_WINDOW_NS)
+            .or_else(|| nearest(&info_stamps, stamp, u64::MAX))
+            .ok_or("no camera_info")?;
+        let intrinsics = self.infos[info_number]
+            .intrinsics()
+            .map_err(|e| format!("{}: message {info_number}: {e}", self.info_topic))?;
+        let depth = image.depth().map_err(|e| e.to_string())?;
+        let colour_data = match &self.colour {
+            Some(colour) => {
+                let stamps: Vec<u64> = colour.messages.iter().map(|(stamp, _)| *stamp).collect();
+                match nearest(&stamps, stamp, MATCH_WINDOW_NS) {
+                    Some(at) => Some((
+                        at,
+                        bag.index
+                            .read(&colour.messages[at].1)
+                            .map_err(|error| error.message)?,
+                    )),
+                    None => None,
                 }
-                None => None,
-            };
-            let frame_id = tf_frame(image.frame_id());
-            let placed = match place {
-                Some(place) => Some(
-                    place(tf, frame_id, stamp)
-                        .map_err(|error| FormatError::new(format!("frame {index}: {error}")))?,
-                ),
-                None => None,
-            };
-            let target_from_sensor = placed.unwrap_or_else(Isometry3::identity);
-            let mut cloud = deproject_into(&depth, &intrinsics, colour, &target_from_sensor)
-                .map_err(|e| fail(&e))?;
-            cloud.frame_id = frame_id.to_owned();
-            cloud.timestamp_ns = Some(stamp);
-            let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
-            if cloud.colours.is_some() {
-                fields.push("rgb".to_owned());
             }
-            frames.push(Frame {
-                width: depth.width,
-                height: depth.height,
-                cloud,
-                fields,
-                log_time_ns: kept.log_time,
-                detections: Vec::new(),
-                intrinsics: Some(intrinsics),
-                placed,
-            });
+            None => None,
+        };
+        let colour_image = match (&self.colour, &colour_data) {
+            (Some(colour), Some((at, data))) => Some(
+                image_message(colour.kind, colour.cdr, data)
+                    .and_then(|message| message.colour().map_err(|e| e.to_string()))
+                    .map_err(|e| format!("{}: message {at}: {e}", colour.topic))?,
+            ),
+            _ => None,
+        };
+        let target_from_sensor = placed.unwrap_or_else(Isometry3::identity);
+        let mut cloud = deproject_into(&depth, &intrinsics, colour_image, &target_from_sensor)
+            .map_err(|e| e.to_string())?;
+        cloud.frame_id = frame.frame_id.clone();
+        cloud.timestamp_ns = Some(stamp);
+        let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
+        if cloud.colours.is_some() {
+            fields.push("rgb".to_owned());
         }
-        frames.sort_by_key(|f| f.cloud.timestamp_ns);
-        Ok(frames)
+        Ok(Frame {
+            width: depth.width,
+            height: depth.height,
+            cloud,
+            fields,
+            log_time_ns: frame.log_time_ns,
+            detections: Vec::new(),
+            intrinsics: Some(intrinsics),
+            placed,
+        })
     }
 }

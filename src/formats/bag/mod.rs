@@ -12,6 +12,7 @@ pub mod detection3d;
 pub mod frames;
 pub mod image;
 pub mod image_writer;
+pub mod index;
 pub mod point_cloud2;
 pub mod realsense;
 mod records;
@@ -26,7 +27,7 @@ pub use point_cloud2::{DecodedCloud, decode_point_cloud2, encode_point_cloud2};
 pub use serialization::MessageError;
 pub use writer::{FrameToWrite, write_bag};
 
-pub use frames::{read_bag, read_bag_at, read_bag_placed};
+pub use frames::{FrameRef, OpenBag, read_bag, read_bag_at, read_bag_placed};
 pub use records::ChannelInfo;
 
 use crate::model::Cloud;

@@ -1,10 +1,8 @@
-//! MCAP framing: records (Schema, Channel, Message, Chunk) parsed from bytes in memory with
-//! every length checked against the bytes present before anything is allocated, and chunks
-//! (none, zstd, lz4) decompressed once each into buffers no larger than they declare.
+//! MCAP records: Schema and Channel records parsed from their bytes with every length checked
+//! against the bytes present before anything is allocated, and chunks (none, zstd, lz4)
+//! decompressed into buffers no larger than they declare. [`super::index`] walks the file.
 
-use super::MCAP_MAGIC;
 use crate::formats::FormatError;
-use std::collections::BTreeMap;
 
 /// A channel of a bag, as its Channel and Schema records (or a ROS 1 connection, or a sqlite3
 /// topic) describe it.
@@ -16,8 +14,8 @@ pub struct ChannelInfo {
     pub encoding: String,
 }
 
-/// An MCAP record this reader uses, borrowed from the file or a decompressed chunk.
-enum McapRecord<'a> {
+/// An MCAP record the index keeps: a schema's name, a channel.
+pub(super) enum McapRecord {
     Schema {
         id: u16,
         name: String,
@@ -28,22 +26,8 @@ enum McapRecord<'a> {
         topic: String,
         message_encoding: String,
     },
-    Message {
-        channel_id: u16,
-        sequence: u32,
-        log_time: u64,
-        data: &'a [u8],
-    },
-    Chunk {
-        uncompressed_size: u64,
-        compression: String,
-        records: &'a [u8],
-    },
     Other,
 }
-
-/// What [`for_each_message`] calls for each message: channel id, channel, log time, data.
-type MessageVisitor<'v> = dyn FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError> + 'v;
 
 /// The most a bag's chunks may claim to decompress to: 4x the file plus 64 MiB.
 pub(super) fn chunk_limit(file_length: usize) -> u64 {
@@ -73,26 +57,17 @@ impl<'a> RecordBody<'a> {
         let raw = self.take(4, what)?;
         Ok(u32::from_le_bytes([raw[0], raw[1], raw[2], raw[3]]))
     }
-    fn u64(&mut self, what: &str) -> Result<u64, FormatError> {
-        let raw = self.take(8, what)?;
-        let mut bytes = [0u8; 8];
-        bytes.copy_from_slice(raw);
-        Ok(u64::from_le_bytes(bytes))
-    }
     fn string(&mut self, what: &str) -> Result<String, FormatError> {
         let length = self.u32(what)? as usize;
         Ok(String::from_utf8_lossy(self.take(length, what)?).into_owned())
-    }
-    fn rest(&mut self) -> &'a [u8] {
-        let rest = &self.bytes[self.position.min(self.bytes.len())..];
-        self.position = self.bytes.len();
-        rest
     }
 }
 
 /// Parses the records of `bytes` (a data section without magic), every length checked
 /// against the bytes present before anything is allocated.
-fn parse_records(bytes: &[u8]) -> impl Iterator<Item = Result<McapRecord<'_>, FormatError>> + '_ {
+pub(super) fn parse_records(
+    bytes: &[u8],
+) -> impl Iterator<Item = Result<McapRecord, FormatError>> + '_ {
     let mut position = 0usize;
     let mut failed = false;
     std::iter::from_fn(move || {
@@ -137,30 +112,6 @@ fn parse_records(bytes: &[u8]) -> impl Iterator<Item = Result<McapRecord<'_>, Fo
                     topic: body.string("channel topic").map_err(fail)?,
                     message_encoding: body.string("channel message encoding").map_err(fail)?,
                 },
-                0x05 => McapRecord::Message {
-                    channel_id: body.u16("message channel id").map_err(fail)?,
-                    sequence: body.u32("message sequence").map_err(fail)?,
-                    log_time: body.u64("message log time").map_err(fail)?,
-                    data: {
-                        body.u64("message publish time").map_err(fail)?;
-                        body.rest()
-                    },
-                },
-                0x06 => {
-                    body.take(16, "chunk start and end times").map_err(fail)?;
-                    let uncompressed_size = body.u64("chunk uncompressed size").map_err(fail)?;
-                    body.u32("chunk crc").map_err(fail)?;
-                    let compression = body.string("chunk compression").map_err(fail)?;
-                    let records_length = body.u64("chunk records length").map_err(fail)?;
-                    let records = usize::try_from(records_length)
-                        .map_err(|_| fail(FormatError::new("chunk records length overflows")))
-                        .and_then(|length| body.take(length, "chunk records").map_err(fail))?;
-                    McapRecord::Chunk {
-                        uncompressed_size,
-                        compression,
-                        records,
-                    }
-                }
                 _ => McapRecord::Other,
             })
         })();
@@ -171,108 +122,8 @@ fn parse_records(bytes: &[u8]) -> impl Iterator<Item = Result<McapRecord<'_>, Fo
     })
 }
 
-/// Visits every message of a bag in file order, with its channel id, channel and log time.
-/// Records are parsed here rather than by the mcap crate's reader, which sizes buffers by
-/// untrusted string and record lengths (found by this project's robustness tests). Chunks
-/// decompress into buffers no larger than their declared size, which may not exceed 4x the
-/// file plus 64 MiB.
-pub(super) fn for_each_message(
-    bytes: &[u8],
-    mut visit: impl FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError>,
-) -> Result<BTreeMap<u32, ChannelInfo>, FormatError> {
-    struct State {
-        schemas: BTreeMap<u16, String>,
-        channels: BTreeMap<u32, ChannelInfo>,
-        chunk_limit: u64,
-    }
-    fn walk(
-        records: &[u8],
-        state: &mut State,
-        visit: &mut MessageVisitor<'_>,
-        in_chunk: bool,
-    ) -> Result<(), FormatError> {
-        for record in parse_records(records) {
-            let record = record.map_err(|error| {
-                if in_chunk {
-                    FormatError::new(format!("in a chunk: {error}"))
-                } else {
-                    error
-                }
-            })?;
-            match record {
-                McapRecord::Schema { id, name } => {
-                    state.schemas.insert(id, name);
-                }
-                McapRecord::Channel {
-                    id,
-                    schema_id,
-                    topic,
-                    message_encoding,
-                } => {
-                    let schema = state.schemas.get(&schema_id).cloned().unwrap_or_default();
-                    state.channels.insert(
-                        u32::from(id),
-                        ChannelInfo {
-                            topic,
-                            schema,
-                            encoding: message_encoding,
-                        },
-                    );
-                }
-                McapRecord::Message {
-                    channel_id,
-                    sequence,
-                    log_time,
-                    data,
-                } => {
-                    let channel = state.channels.get(&u32::from(channel_id)).ok_or_else(|| {
-                        FormatError::new(format!(
-                            "message {sequence} is on channel {channel_id}, which no Channel \
-                             record declares"
-                        ))
-                    })?;
-                    visit(u32::from(channel_id), channel, log_time, data)?;
-                }
-                McapRecord::Chunk {
-                    uncompressed_size,
-                    compression,
-                    records,
-                } => {
-                    if in_chunk {
-                        return Err(FormatError::new("a chunk inside a chunk"));
-                    }
-                    if uncompressed_size > state.chunk_limit {
-                        return Err(FormatError::new(format!(
-                            "a chunk claims {uncompressed_size} uncompressed bytes, more than \
-                             the file can hold"
-                        )));
-                    }
-                    let size = uncompressed_size as usize;
-                    let inflated = inflate(&compression, records, size)?;
-                    walk(&inflated, state, visit, true)?;
-                }
-                McapRecord::Other => {}
-            }
-        }
-        Ok(())
-    }
-    let body = bytes
-        .strip_prefix(MCAP_MAGIC)
-        .ok_or_else(|| FormatError::new("not an MCAP file: no MCAP magic at the start"))?;
-    // The end magic is optional here: a bag cut short still gives the frames it holds up to
-    // the first damaged record, which is then the error.
-    let body = body.strip_suffix(MCAP_MAGIC).unwrap_or(body);
-    let mut state = State {
-        schemas: BTreeMap::new(),
-        channels: BTreeMap::new(),
-        chunk_limit: chunk_limit(bytes.len()),
-    };
-    walk(body, &mut state, &mut visit, false)?;
-    Ok(state.channels)
-}
-
 /// Decompresses a chunk's records into exactly `size` bytes.
-fn inflate<'a>(
+pub(super) fn inflate<'a>(
     compression: &str,
     records: &'a [u8],
     size: usize,

@@ -1,38 +1,37 @@
-//! ROS 1 bags (format 2.0), parsed from bytes in memory: records of a length-prefixed header
-//! of `name=value` fields and a length-prefixed body; chunks (none, bz2, lz4) decompressed
-//! once each into buffers no larger than they declare; connection records give each message's
-//! topic and type. Every length is checked against the bytes present before anything is
-//! allocated.
+//! ROS 1 bags (format 2.0): a record is a length-prefixed header of `name=value` fields and
+//! a length-prefixed body; connection records give each message's topic and type; chunks
+//! (none, bz2, lz4) decompress into buffers no larger than they declare. Every length is
+//! checked against the bytes present before anything is allocated; [`super::index`] walks
+//! the file.
 
-use super::records::{ChannelInfo, chunk_limit};
+use super::records::ChannelInfo;
 use crate::formats::FormatError;
-use std::collections::BTreeMap;
 
 pub const ROS1_MAGIC: &[u8] = b"#ROSBAG V2.0\n";
 
-const OP_MESSAGE_DATA: u8 = 0x02;
-const OP_CHUNK: u8 = 0x05;
-const OP_CONNECTION: u8 = 0x07;
+pub(super) const OP_MESSAGE_DATA: u8 = 0x02;
+pub(super) const OP_CHUNK: u8 = 0x05;
+pub(super) const OP_CONNECTION: u8 = 0x07;
 
 /// `name=value` header fields, borrowed.
-type Fields<'a> = Vec<(&'a [u8], &'a [u8])>;
+pub(super) type Fields<'a> = Vec<(&'a [u8], &'a [u8])>;
 
 /// One record: its header fields and body, borrowed.
-struct Record<'a> {
-    fields: Fields<'a>,
-    body: &'a [u8],
-    start: usize,
+pub(super) struct Record<'a> {
+    pub(super) fields: Fields<'a>,
+    pub(super) body: &'a [u8],
+    pub(super) start: usize,
 }
 
 impl<'a> Record<'a> {
-    fn field(&self, name: &str) -> Option<&'a [u8]> {
+    pub(super) fn field(&self, name: &str) -> Option<&'a [u8]> {
         self.fields
             .iter()
             .find(|(field, _)| *field == name.as_bytes())
             .map(|(_, value)| *value)
     }
 
-    fn required(&self, name: &str) -> Result<&'a [u8], FormatError> {
+    pub(super) fn required(&self, name: &str) -> Result<&'a [u8], FormatError> {
         self.field(name).ok_or_else(|| {
             FormatError::new(format!(
                 "byte {}: a record has no `{name}` field",
@@ -41,7 +40,7 @@ impl<'a> Record<'a> {
         })
     }
 
-    fn u32_field(&self, name: &str) -> Result<u32, FormatError> {
+    pub(super) fn u32_field(&self, name: &str) -> Result<u32, FormatError> {
         let value = self.required(name)?;
         let raw: [u8; 4] = value.try_into().map_err(|_| {
             FormatError::new(format!(
@@ -53,7 +52,7 @@ impl<'a> Record<'a> {
         Ok(u32::from_le_bytes(raw))
     }
 
-    fn op(&self) -> Result<u8, FormatError> {
+    pub(super) fn op(&self) -> Result<u8, FormatError> {
         match self.required("op")? {
             [op] => Ok(*op),
             other => Err(FormatError::new(format!(
@@ -70,52 +69,8 @@ fn u32_at(bytes: &[u8], at: usize) -> Option<u32> {
     Some(u32::from_le_bytes([raw[0], raw[1], raw[2], raw[3]]))
 }
 
-/// The records of `bytes`, each length checked against the bytes present.
-fn records(bytes: &[u8], base: usize) -> impl Iterator<Item = Result<Record<'_>, FormatError>> {
-    let mut position = 0usize;
-    let mut failed = false;
-    std::iter::from_fn(move || {
-        if failed || position >= bytes.len() {
-            return None;
-        }
-        let start = base + position;
-        let cut = |what: &str| FormatError::new(format!("byte {start}: {what} is cut off"));
-        let parsed = (|| {
-            let header_length = u32_at(bytes, position).ok_or_else(|| cut("a record header"))?;
-            let header_start = position + 4;
-            let header = bytes
-                .get(header_start..header_start.saturating_add(header_length as usize))
-                .ok_or_else(|| {
-                    FormatError::new(format!(
-                        "byte {start}: a record header of {header_length} bytes runs past the end"
-                    ))
-                })?;
-            let body_length_at = header_start + header.len();
-            let body_length = u32_at(bytes, body_length_at).ok_or_else(|| cut("a record"))?;
-            let body_start = body_length_at + 4;
-            let body = bytes
-                .get(body_start..body_start.saturating_add(body_length as usize))
-                .ok_or_else(|| {
-                    FormatError::new(format!(
-                        "byte {start}: a record body of {body_length} bytes runs past the end \
-                         ({} bytes left)",
-                        bytes.len().saturating_sub(body_start)
-                    ))
-                })?;
-            position = body_start + body.len();
-            Ok(Record {
-                fields: header_fields(header, start)?,
-                body,
-                start,
-            })
-        })();
-        failed = parsed.is_err();
-        Some(parsed)
-    })
-}
-
 /// `name=value` fields, each after its u32 length.
-fn header_fields(mut header: &[u8], start: usize) -> Result<Fields<'_>, FormatError> {
+pub(super) fn header_fields(mut header: &[u8], start: usize) -> Result<Fields<'_>, FormatError> {
     let mut fields = Vec::new();
     while !header.is_empty() {
         let length = u32_at(header, 0).ok_or_else(|| {
@@ -139,7 +94,7 @@ fn header_fields(mut header: &[u8], start: usize) -> Result<Fields<'_>, FormatEr
 }
 
 /// The `name=value` fields of a connection record's body (topic, type, ...), as text.
-fn connection_info(record: &Record<'_>) -> Result<(u32, ChannelInfo), FormatError> {
+pub(super) fn connection_info(record: &Record<'_>) -> Result<(u32, ChannelInfo), FormatError> {
     let id = record.u32_field("conn")?;
     let body_fields = header_fields(record.body, record.start)?;
     let text = |name: &str| {
@@ -165,8 +120,22 @@ fn connection_info(record: &Record<'_>) -> Result<(u32, ChannelInfo), FormatErro
     ))
 }
 
+/// A message data record's `time` field (seconds and nanoseconds) in nanoseconds.
+pub(super) fn time_field(record: &Record<'_>) -> Result<u64, FormatError> {
+    let time = record.required("time")?;
+    let time: [u8; 8] = time.try_into().map_err(|_| {
+        FormatError::new(format!(
+            "byte {}: field `time` is not 8 bytes",
+            record.start
+        ))
+    })?;
+    let seconds = u32::from_le_bytes([time[0], time[1], time[2], time[3]]);
+    let nanoseconds = u32::from_le_bytes([time[4], time[5], time[6], time[7]]);
+    Ok(u64::from(seconds) * 1_000_000_000 + u64::from(nanoseconds))
+}
+
 /// Decompresses a chunk's records into exactly `size` bytes.
-fn inflate<'a>(
+pub(super) fn inflate<'a>(
     compression: &[u8],
     data: &'a [u8],
     size: usize,
@@ -202,85 +171,4 @@ fn inflate<'a>(
         )));
     }
     Ok(inflated)
-}
-
-/// Visits every message of a ROS 1 bag in file order, with its connection id, connection and
-/// receive time; returns the connections.
-pub(super) fn for_each_message(
-    bytes: &[u8],
-    mut visit: impl FnMut(u32, &ChannelInfo, u64, &[u8]) -> Result<(), FormatError>,
-) -> Result<BTreeMap<u32, ChannelInfo>, FormatError> {
-    let body = bytes
-        .strip_prefix(ROS1_MAGIC)
-        .ok_or_else(|| FormatError::new("not a ROS 1 bag: no `#ROSBAG V2.0` line at the start"))?;
-    let base = ROS1_MAGIC.len();
-    let limit = chunk_limit(bytes.len());
-    // Connection records sit in the chunks before their messages and again after the last
-    // chunk; those after it are read first, so that a message never waits for its topic.
-    let mut connections: BTreeMap<u32, ChannelInfo> = BTreeMap::new();
-    for record in records(body, base) {
-        let Ok(record) = record else { break };
-        if record.op() == Ok(OP_CONNECTION) {
-            let (id, info) = connection_info(&record)?;
-            connections.insert(id, info);
-        }
-    }
-    let mut visit_message = |record: &Record<'_>, connections: &BTreeMap<u32, ChannelInfo>| {
-        let id = record.u32_field("conn")?;
-        let time = record.required("time")?;
-        let time: [u8; 8] = time.try_into().map_err(|_| {
-            FormatError::new(format!(
-                "byte {}: field `time` is not 8 bytes",
-                record.start
-            ))
-        })?;
-        let seconds = u32::from_le_bytes([time[0], time[1], time[2], time[3]]);
-        let nanoseconds = u32::from_le_bytes([time[4], time[5], time[6], time[7]]);
-        let time_ns = u64::from(seconds) * 1_000_000_000 + u64::from(nanoseconds);
-        let connection = connections.get(&id).ok_or_else(|| {
-            FormatError::new(format!(
-                "byte {}: a message is on connection {id}, which no connection record declares",
-                record.start
-            ))
-        })?;
-        visit(id, connection, time_ns, record.body)
-    };
-    for record in records(body, base) {
-        let record = record?;
-        match record.op()? {
-            OP_CHUNK => {
-                let size = u64::from(record.u32_field("size")?);
-                if size > limit {
-                    return Err(FormatError::new(format!(
-                        "byte {}: a chunk claims {size} uncompressed bytes, more than the file \
-                         can hold",
-                        record.start
-                    )));
-                }
-                let compression = record.required("compression")?;
-                let inflated = inflate(compression, record.body, size as usize)
-                    .map_err(|e| FormatError::new(format!("byte {}: {e}", record.start)))?;
-                for inner in records(&inflated, 0) {
-                    let inner = inner.map_err(|error| {
-                        FormatError::new(format!("in the chunk at byte {}: {error}", record.start))
-                    })?;
-                    match inner.op()? {
-                        OP_CONNECTION => {
-                            let (id, info) = connection_info(&inner)?;
-                            connections.insert(id, info);
-                        }
-                        OP_MESSAGE_DATA => visit_message(&inner, &connections)?,
-                        _ => {}
-                    }
-                }
-            }
-            OP_CONNECTION => {
-                let (id, info) = connection_info(&record)?;
-                connections.insert(id, info);
-            }
-            OP_MESSAGE_DATA => visit_message(&record, &connections)?,
-            _ => {}
-        }
-    }
-    Ok(connections)
 }

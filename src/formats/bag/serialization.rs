@@ -181,6 +181,13 @@ impl<'a> Message<'a> {
     }
 }
 
+/// The `std_msgs/Header` a message starts with (PointCloud2, Image, CompressedImage,
+/// CameraInfo, ...): its stamp in nanoseconds and frame id. `data` may be the message's
+/// first bytes only.
+pub fn decode_header(data: &[u8], cdr: bool) -> Result<(u64, String), MessageError> {
+    Message::of(data, cdr)?.header()
+}
+
 /// A writer of ROS message bytes: CDR little endian (alignment relative to the end of its
 /// 4-byte header; strings with their NUL) or ROS 1 (packed; strings without NUL; a header
 /// with `seq`).
