@@ -109,7 +109,35 @@ fn describe(path: &Path, topic: Option<&str>) -> Result<CloudInfo, FileError> {
     })
 }
 
-/// A bag's table and every frame's size and bounds, each frame decoded in turn and dropped.
+/// What `info` keeps of one decoded frame.
+struct FrameFacts {
+    json: FrameJson,
+    bounds: Option<([f32; 3], [f32; 3])>,
+    fields: Vec<String>,
+    colour: bool,
+}
+
+impl FrameFacts {
+    fn of(frame: &pushdrag::formats::bag::Frame) -> FrameFacts {
+        FrameFacts {
+            json: FrameJson {
+                points: frame.cloud.len(),
+                finite: frame.cloud.finite_count(),
+                width: frame.width,
+                height: frame.height,
+                frame_id: frame.cloud.frame_id.clone(),
+                log_time_ns: frame.log_time_ns,
+                stamp_ns: frame.cloud.timestamp_ns,
+                detections: frame.detections.len(),
+            },
+            bounds: frame.cloud.bounds(),
+            fields: frame.fields.clone(),
+            colour: frame.cloud.colours.is_some(),
+        }
+    }
+}
+
+/// A bag's table and every frame's size and bounds.
 fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
     use pushdrag::formats::bag::container::Container;
     let encoding = bag
@@ -117,32 +145,51 @@ fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
         .iter()
         .find(|t| t.topic == bag.cloud_topic)
         .map_or_else(String::new, |t| t.encoding.clone());
-    let mut frames: Vec<FrameJson> = Vec::with_capacity(bag.frames().len());
+    // Each frame decoded in turn and dropped, the frames shared out between the cores.
+    let count = bag.frames().len();
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 4)
+        .min(count.max(1));
+    let described: Vec<Result<Vec<(usize, FrameFacts)>, FileError>> = std::thread::scope(|scope| {
+        let bag = &bag;
+        let handles: Vec<_> = (0..workers)
+            .map(|worker| {
+                scope.spawn(move || {
+                    (worker..count)
+                        .step_by(workers)
+                        .map(|number| Ok((number, FrameFacts::of(&bag.frame(number, None)?))))
+                        .collect::<Result<Vec<_>, FileError>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|handle| {
+                handle.join().unwrap_or_else(|_| {
+                    Err(FileError::new(
+                        bag.path(),
+                        "a frame reader stopped unexpectedly",
+                    ))
+                })
+            })
+            .collect()
+    });
+    let mut facts: Vec<(usize, FrameFacts)> = Vec::with_capacity(count);
+    for worker in described {
+        facts.extend(worker?);
+    }
+    facts.sort_by_key(|(number, _)| *number);
     let mut all_min = [f32::INFINITY; 3];
     let mut all_max = [f32::NEG_INFINITY; 3];
-    let mut first: Option<(Vec<String>, bool)> = None;
-    for number in 0..bag.frames().len() {
-        let frame = bag.frame(number, None)?;
-        if let Some((min, max)) = frame.cloud.bounds() {
-            for axis in 0..3 {
-                all_min[axis] = all_min[axis].min(min[axis]);
-                all_max[axis] = all_max[axis].max(max[axis]);
-            }
+    for (min, max) in facts.iter().filter_map(|(_, f)| f.bounds) {
+        for axis in 0..3 {
+            all_min[axis] = all_min[axis].min(min[axis]);
+            all_max[axis] = all_max[axis].max(max[axis]);
         }
-        if first.is_none() {
-            first = Some((frame.fields.clone(), frame.cloud.colours.is_some()));
-        }
-        frames.push(FrameJson {
-            points: frame.cloud.len(),
-            finite: frame.cloud.finite_count(),
-            width: frame.width,
-            height: frame.height,
-            frame_id: frame.cloud.frame_id.clone(),
-            log_time_ns: frame.log_time_ns,
-            stamp_ns: frame.cloud.timestamp_ns,
-            detections: frame.detections.len(),
-        });
     }
+    let first = facts.first().map(|(_, f)| (f.fields.clone(), f.colour));
+    let frames: Vec<FrameJson> = facts.into_iter().map(|(_, f)| f.json).collect();
     let images = bag
         .images
         .iter()

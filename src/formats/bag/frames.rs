@@ -96,6 +96,26 @@ struct ColourSource {
     messages: Vec<(u64, MessageRef)>,
 }
 
+/// Why opening reads a message.
+#[derive(Clone, Copy)]
+enum Purpose {
+    Transforms(u32),
+    FrameHeader,
+    ColourHeader,
+    CameraInfo,
+    Detections,
+    /// The first message of an image channel, for its encoding and size.
+    FirstImage(u32),
+}
+
+/// What opening decodes of the messages it reads, with each one's number on its topic.
+#[derive(Default)]
+struct Read {
+    infos: Vec<(usize, CameraInfo)>,
+    detections: Vec<(usize, u64, Vec<Detection>)>,
+    first_images: BTreeMap<u32, ImageTopic>,
+}
+
 /// A bag opened for its frames: its channels, TF, camera_info and detections read, every
 /// frame's message found with its stamp, and a frame decoded only when it is asked for.
 pub struct OpenBag {
@@ -152,95 +172,194 @@ impl OpenBag {
                 messages: index.messages_of(*key).len() as u64,
             })
             .collect();
-        let read = |message: &MessageRef| {
-            index
-                .read(message)
-                .map_err(|error| FormatError::new(error.message))
-        };
-        let fail = |channel: &ChannelInfo, number: usize, error: &dyn std::fmt::Display| {
-            FormatError::new(format!(
-                "topic {}: message {number}: {error}",
-                channel.topic
-            ))
-        };
-        let mut tf = TfBuffer::default();
-        for (key, channel) in &channels {
-            if kind_of(&channel.schema) != Kind::Tf || !is_readable(channel) {
-                continue;
-            }
-            let is_static = channel.topic.ends_with("tf_static");
-            for (number, message) in index.messages_of(*key).iter().enumerate() {
-                let data = read(message)?;
-                let transforms = decode_tf_message(&data, is_cdr(channel))
-                    .map_err(|e| fail(channel, number, &e))?;
-                for transform in transforms {
-                    let parent = tf_frame(&transform.parent);
-                    let child = tf_frame(&transform.child);
-                    if is_static {
-                        tf.add_static(parent, child, transform.parent_from_child);
-                    } else {
-                        tf.add_sample(
-                            parent,
-                            child,
-                            transform.stamp_ns,
-                            transform.parent_from_child,
-                        );
-                    }
-                }
-            }
-        }
         let (frame_key, from_depth) = frame_channel(&channels, &topics, topic)?;
-        let frame_channel_info = channels
-            .get(&frame_key)
-            .cloned()
-            .ok_or_else(|| FormatError::new("the frames' channel is gone"))?;
+        let channel_of = |key: u32| {
+            channels
+                .get(&key)
+                .ok_or_else(|| FormatError::new("a chosen channel is gone"))
+        };
+        let frame_channel_info = channel_of(frame_key)?.clone();
         if !is_readable(&frame_channel_info) {
             return Err(FormatError::new(format!(
                 "topic {}: message encoding `{}` is neither cdr nor ros1",
                 frame_channel_info.topic, frame_channel_info.encoding
             )));
         }
-        let frame_cdr = is_cdr(&frame_channel_info);
-        let header_of = |channel: &ChannelInfo, number: usize, message: &MessageRef| {
-            let prefix = index
-                .read_prefix(message, HEADER_PREFIX)
-                .map_err(|error| FormatError::new(error.message))?;
-            decode_header(&prefix, is_cdr(channel)).map_err(|e| fail(channel, number, &e))
+        let companions = if from_depth {
+            Some(DepthCompanions::of(&index, &channels, frame_key)?)
+        } else {
+            None
         };
-        let mut frames = index
-            .messages_of(frame_key)
+        // The first Detection3DArray channel is the detector's.
+        let detection_key = channels
             .iter()
+            .find(|(_, c)| kind_of(&c.schema) == Kind::Detections && c.encoding == "cdr")
+            .map(|(&key, _)| key);
+        let image_keys: Vec<u32> = channels
+            .iter()
+            .filter(|(_, c)| matches!(kind_of(&c.schema), Kind::Image | Kind::CompressedImage))
+            .map(|(&key, _)| key)
+            .collect();
+        // Everything opening needs, read in one pass in the order it sits in the bag: every
+        // transform, camera_info and detection whole; each frame's and colour image's header.
+        let mut wanted: Vec<(MessageRef, Option<u64>)> = Vec::new();
+        let mut purposes: Vec<(Purpose, usize)> = Vec::new();
+        let mut want = |key: u32, purpose: Purpose, most: Option<u64>, only_first: bool| {
+            let messages = index.messages_of(key);
+            let messages = if only_first {
+                &messages[..messages.len().min(1)]
+            } else {
+                messages
+            };
+            for (number, message) in messages.iter().enumerate() {
+                wanted.push((*message, most));
+                purposes.push((purpose, number));
+            }
+        };
+        for (key, channel) in &channels {
+            if kind_of(&channel.schema) == Kind::Tf && is_readable(channel) {
+                want(*key, Purpose::Transforms(*key), None, false);
+            }
+        }
+        want(frame_key, Purpose::FrameHeader, Some(HEADER_PREFIX), false);
+        if let Some(companions) = &companions {
+            want(companions.info, Purpose::CameraInfo, None, false);
+            if let Some(colour) = companions.colour {
+                want(colour, Purpose::ColourHeader, Some(HEADER_PREFIX), false);
+            }
+        }
+        if let Some(key) = detection_key {
+            want(key, Purpose::Detections, None, false);
+        }
+        for key in &image_keys {
+            want(*key, Purpose::FirstImage(*key), None, true);
+        }
+        let mut read = Read::default();
+        let mut tf = TfBuffer::default();
+        let frame_count = index.messages_of(frame_key).len();
+        let mut frame_headers: Vec<Option<(u64, String)>> = vec![None; frame_count];
+        let colour_count = companions
+            .as_ref()
+            .and_then(|c| c.colour)
+            .map_or(0, |key| index.messages_of(key).len());
+        let mut colour_stamps: Vec<u64> = vec![0; colour_count];
+        index
+            .visit_in_place_order(&wanted, &mut |at, bytes| {
+                let (purpose, number) = purposes[at];
+                let channel_key = match purpose {
+                    Purpose::Transforms(key) | Purpose::FirstImage(key) => key,
+                    Purpose::FrameHeader => frame_key,
+                    Purpose::ColourHeader => companions
+                        .as_ref()
+                        .and_then(|c| c.colour)
+                        .unwrap_or(frame_key),
+                    Purpose::CameraInfo => companions.as_ref().map_or(frame_key, |c| c.info),
+                    Purpose::Detections => detection_key.unwrap_or(frame_key),
+                };
+                let channel = channel_of(channel_key)?;
+                let cdr = is_cdr(channel);
+                let fail = |error: &dyn std::fmt::Display| {
+                    FormatError::new(format!(
+                        "topic {}: message {number}: {error}",
+                        channel.topic
+                    ))
+                };
+                match purpose {
+                    Purpose::Transforms(_) => {
+                        let is_static = channel.topic.ends_with("tf_static");
+                        for transform in decode_tf_message(bytes, cdr).map_err(|e| fail(&e))? {
+                            let parent = tf_frame(&transform.parent);
+                            let child = tf_frame(&transform.child);
+                            if is_static {
+                                tf.add_static(parent, child, transform.parent_from_child);
+                            } else {
+                                tf.add_sample(
+                                    parent,
+                                    child,
+                                    transform.stamp_ns,
+                                    transform.parent_from_child,
+                                );
+                            }
+                        }
+                    }
+                    Purpose::FrameHeader => {
+                        frame_headers[number] =
+                            Some(decode_header(bytes, cdr).map_err(|e| fail(&e))?);
+                    }
+                    Purpose::ColourHeader => {
+                        colour_stamps[number] = decode_header(bytes, cdr).map_err(|e| fail(&e))?.0;
+                    }
+                    Purpose::CameraInfo => {
+                        let info = decode_camera_info(bytes, cdr).map_err(|e| {
+                            FormatError::new(format!("{}: message {number}: {e}", channel.topic))
+                        })?;
+                        read.infos.push((number, info));
+                    }
+                    Purpose::Detections => {
+                        let (stamp, found) =
+                            decode_detection3d_array(bytes).map_err(|e| fail(&e))?;
+                        read.detections.push((number, stamp, found));
+                    }
+                    Purpose::FirstImage(key) => {
+                        read.first_images.insert(key, image_topic(channel, bytes));
+                    }
+                }
+                Ok(())
+            })
+            .map_err(|error| FormatError::new(error.message))?;
+        let frame_messages = index.messages_of(frame_key);
+        let mut frames = frame_headers
+            .into_iter()
+            .zip(frame_messages)
             .enumerate()
-            .map(|(number, message)| {
-                let (stamp_ns, frame_id) = header_of(&frame_channel_info, number, message)?;
-                Ok(FrameRef {
+            .map(|(number, (header, message))| {
+                let (stamp_ns, frame_id) = header.unwrap_or_default();
+                FrameRef {
                     stamp_ns,
                     log_time_ns: message.log_time,
                     frame_id: tf_frame(&frame_id).to_owned(),
                     message: *message,
                     message_number: number,
-                })
+                }
             })
-            .collect::<Result<Vec<_>, FormatError>>()?;
-        let images = image_topics(&index, &channels);
-        let depth = if from_depth {
-            frames.sort_by_key(|frame| frame.stamp_ns);
-            Some(DepthSource::new(&index, &channels, frame_key, &header_of)?)
-        } else {
-            None
-        };
-        // The first Detection3DArray channel is the detector's.
-        let detection_channel = channels
+            .collect::<Vec<_>>();
+        let images: Vec<ImageTopic> = image_keys
             .iter()
-            .find(|(_, c)| kind_of(&c.schema) == Kind::Detections && c.encoding == "cdr");
-        let mut detections = Vec::new();
-        if let Some((key, channel)) = detection_channel {
-            for (number, message) in index.messages_of(*key).iter().enumerate() {
-                let (stamp, found) = decode_detection3d_array(&read(message)?)
-                    .map_err(|e| fail(channel, number, &e))?;
-                detections.push((stamp, message.log_time, found));
+            .filter_map(|key| {
+                let channel = channels.get(key)?;
+                Some(read.first_images.remove(key).unwrap_or_else(|| ImageTopic {
+                    topic: channel.topic.clone(),
+                    encoding: String::new(),
+                    width: 0,
+                    height: 0,
+                    depth: is_depth_topic(&channel.topic),
+                }))
+            })
+            .collect();
+        read.infos.sort_by_key(|(number, _)| *number);
+        read.detections.sort_by_key(|(number, _, _)| *number);
+        let depth = match companions {
+            Some(companions) => {
+                frames.sort_by_key(|frame| frame.stamp_ns);
+                Some(companions.source(
+                    &index,
+                    &channels,
+                    frame_key,
+                    read.infos.into_iter().map(|(_, info)| info).collect(),
+                    colour_stamps,
+                )?)
             }
-        }
+            None => None,
+        };
+        let detection_messages = detection_key.map_or(&[][..], |key| index.messages_of(key));
+        let detections = read
+            .detections
+            .into_iter()
+            .map(|(number, stamp, found)| {
+                let log_time = detection_messages.get(number).map_or(0, |m| m.log_time);
+                (stamp, log_time, found)
+            })
+            .collect();
         Ok(OpenBag {
             topics,
             cloud_topic: frame_channel_info.topic.clone(),
@@ -248,15 +367,22 @@ impl OpenBag {
                 .as_ref()
                 .and_then(|d| d.colour.as_ref())
                 .map(|c| c.topic.clone()),
-            detection_topic: detection_channel.map(|(_, c)| c.topic.clone()),
+            detection_topic: detection_key
+                .and_then(|key| channels.get(&key))
+                .map(|c| c.topic.clone()),
             images,
             tf,
             frames,
-            frame_cdr,
+            frame_cdr: is_cdr(&frame_channel_info),
             depth,
             detections,
             index,
         })
+    }
+
+    /// The bag's path.
+    pub fn path(&self) -> &Path {
+        self.index.path()
     }
 
     /// The bag's container (of its first file).
@@ -501,59 +627,42 @@ fn camera_namespace(topic: &str) -> &str {
         .map_or("", |(namespace, _)| namespace)
 }
 
-/// Every image topic with the encoding and size of its first message.
-fn image_topics(index: &BagIndex, channels: &BTreeMap<u32, ChannelInfo>) -> Vec<ImageTopic> {
-    channels
-        .iter()
-        .filter(|(_, c)| matches!(kind_of(&c.schema), Kind::Image | Kind::CompressedImage))
-        .map(|(key, channel)| {
-            let data = index
-                .messages_of(*key)
-                .first()
-                .and_then(|message| index.read(message).ok());
-            let first = data.as_deref().and_then(|data| {
-                image_message(kind_of(&channel.schema), is_cdr(channel), data).ok()
-            });
-            let (encoding, width, height) = match &first {
-                Some(ImageMessage::Raw(image)) => {
-                    (image.encoding.clone(), image.width, image.height)
-                }
-                Some(ImageMessage::Compressed(image)) => {
-                    let (width, height) =
-                        super::image::compressed_dimensions(image.data).unwrap_or((0, 0));
-                    (image.format.clone(), width, height)
-                }
-                None => (String::new(), 0, 0),
-            };
-            ImageTopic {
-                topic: channel.topic.clone(),
-                encoding,
-                width,
-                height,
-                depth: is_depth_topic(&channel.topic),
-            }
-        })
-        .collect()
+/// An image topic as its first message (`data`) describes it.
+fn image_topic(channel: &ChannelInfo, data: &[u8]) -> ImageTopic {
+    let first = image_message(kind_of(&channel.schema), is_cdr(channel), data).ok();
+    let (encoding, width, height) = match &first {
+        Some(ImageMessage::Raw(image)) => (image.encoding.clone(), image.width, image.height),
+        Some(ImageMessage::Compressed(image)) => {
+            let (width, height) = super::image::compressed_dimensions(image.data).unwrap_or((0, 0));
+            (image.format.clone(), width, height)
+        }
+        None => (String::new(), 0, 0),
+    };
+    ImageTopic {
+        topic: channel.topic.clone(),
+        encoding,
+        width,
+        height,
+        depth: is_depth_topic(&channel.topic),
+    }
 }
 
-/// What reads a message's header: channel, message number, message.
-type HeaderOf<'h> =
-    dyn Fn(&ChannelInfo, usize, &MessageRef) -> Result<(u64, String), FormatError> + 'h;
+/// The camera_info and colour channels that go with a depth channel.
+struct DepthCompanions {
+    info: u32,
+    colour: Option<u32>,
+}
 
-impl DepthSource {
-    /// The camera_info and colour channels that go with depth channel `depth`: the
-    /// camera_info of its namespace (else the only one, else a depth one), and the colour
-    /// image (not a depth topic, `color` in its name first, raw before compressed).
-    fn new(
+impl DepthCompanions {
+    /// For depth channel `depth`: the camera_info of its namespace (else the only one, else
+    /// a depth one), and the colour image (not a depth topic, `color` in its name first, raw
+    /// before compressed).
+    fn of(
         index: &BagIndex,
         channels: &BTreeMap<u32, ChannelInfo>,
         depth: u32,
-        header_of: &HeaderOf<'_>,
-    ) -> Result<DepthSource, FormatError> {
-        let depth_channel = channels
-            .get(&depth)
-            .ok_or_else(|| FormatError::new("the depth channel is gone"))?;
-        let depth_topic = depth_channel.topic.as_str();
+    ) -> Result<DepthCompanions, FormatError> {
+        let depth_topic = channels.get(&depth).map_or("", |c| c.topic.as_str());
         let namespace = camera_namespace(depth_topic);
         let expected_info = format!("{namespace}/camera_info");
         let infos: Vec<(u32, &ChannelInfo)> = channels
@@ -561,33 +670,21 @@ impl DepthSource {
             .filter(|(_, c)| kind_of(&c.schema) == Kind::CameraInfo)
             .map(|(&key, c)| (key, c))
             .collect();
-        let (info_key, info_channel) = infos
+        let info = infos
             .iter()
             .find(|(_, c)| c.topic == expected_info)
             .or_else(|| match &infos[..] {
                 [only] => Some(only),
                 _ => infos.iter().find(|(_, c)| is_depth_topic(&c.topic)),
             })
-            .copied()
-            .filter(|(key, _)| !index.messages_of(*key).is_empty())
+            .map(|(key, _)| *key)
+            .filter(|key| !index.messages_of(*key).is_empty())
             .ok_or_else(|| {
                 FormatError::new(format!(
-                    "{depth_topic}: no camera_info to deproject it with (looked for                      {expected_info})"
+                    "{depth_topic}: no camera_info to deproject it with (looked for \
+                     {expected_info})"
                 ))
             })?;
-        let decoded_infos = index
-            .messages_of(info_key)
-            .iter()
-            .enumerate()
-            .map(|(number, message)| {
-                let data = index
-                    .read(message)
-                    .map_err(|error| FormatError::new(error.message))?;
-                decode_camera_info(&data, is_cdr(info_channel)).map_err(|e| {
-                    FormatError::new(format!("{}: message {number}: {e}", info_channel.topic))
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
         let mut colours: Vec<(u32, &ChannelInfo)> = channels
             .iter()
             .filter(|(key, c)| {
@@ -603,31 +700,54 @@ impl DepthSource {
                 kind_of(&c.schema) != Kind::Image,
             )
         });
-        let colour = match colours.first() {
-            Some((key, channel)) => Some(ColourSource {
-                kind: kind_of(&channel.schema),
-                cdr: is_cdr(channel),
-                topic: channel.topic.clone(),
-                messages: index
-                    .messages_of(*key)
-                    .iter()
-                    .enumerate()
-                    .map(|(number, message)| {
-                        header_of(channel, number, message).map(|(stamp, _)| (stamp, *message))
-                    })
-                    .collect::<Result<_, _>>()?,
-            }),
+        Ok(DepthCompanions {
+            info,
+            colour: colours.first().map(|(key, _)| *key),
+        })
+    }
+
+    /// The depth source, given the decoded camera_info messages and the colour images'
+    /// header stamps.
+    fn source(
+        &self,
+        index: &BagIndex,
+        channels: &BTreeMap<u32, ChannelInfo>,
+        depth: u32,
+        infos: Vec<CameraInfo>,
+        colour_stamps: Vec<u64>,
+    ) -> Result<DepthSource, FormatError> {
+        let channel = |key: u32| {
+            channels
+                .get(&key)
+                .ok_or_else(|| FormatError::new("a chosen channel is gone"))
+        };
+        let depth_channel = channel(depth)?;
+        let colour = match self.colour {
+            Some(key) => {
+                let colour_channel = channel(key)?;
+                Some(ColourSource {
+                    kind: kind_of(&colour_channel.schema),
+                    cdr: is_cdr(colour_channel),
+                    topic: colour_channel.topic.clone(),
+                    messages: colour_stamps
+                        .into_iter()
+                        .zip(index.messages_of(key).iter().copied())
+                        .collect(),
+                })
+            }
             None => None,
         };
         Ok(DepthSource {
             kind: kind_of(&depth_channel.schema),
             cdr: is_cdr(depth_channel),
-            info_topic: info_channel.topic.clone(),
-            infos: decoded_infos,
+            info_topic: channel(self.info)?.topic.clone(),
+            infos,
             colour,
         })
     }
+}
 
+impl DepthSource {
     /// Deprojects one depth message (`data`) with the camera_info nearest its stamp,
     /// coloured by the colour image of its stamp, into the frame `placed` moves it to.
     fn frame(

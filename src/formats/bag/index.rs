@@ -350,6 +350,36 @@ impl BagIndex {
             .map_err(|error| error.in_file(&self.path))
     }
 
+    /// Reads many messages (each whole, or its first `most` bytes) in the order they sit in
+    /// the bag, so that a compressed chunk is decompressed once for all of them; `visit`
+    /// hears each one's position in `wanted` and its bytes.
+    pub fn visit_in_place_order(
+        &self,
+        wanted: &[(MessageRef, Option<u64>)],
+        visit: &mut dyn FnMut(usize, &[u8]) -> Result<(), FormatError>,
+    ) -> Result<(), FileError> {
+        let place = |message: &MessageRef| match message.location {
+            Location::Span {
+                part,
+                chunk,
+                offset,
+                ..
+            } => (part, chunk.map_or(0, |c| u64::from(c) + 1), offset),
+            Location::Row { part, id } => (part, 0, id.max(0) as u64),
+        };
+        let mut order: Vec<usize> = (0..wanted.len()).collect();
+        order.sort_by_key(|&at| place(&wanted[at].0));
+        for at in order {
+            let (message, most) = &wanted[at];
+            let bytes = match most {
+                Some(most) => self.read_prefix(message, *most)?,
+                None => self.read(message)?,
+            };
+            visit(at, &bytes).map_err(|error| error.in_file(&self.path))?;
+        }
+        Ok(())
+    }
+
     /// The bytes of one message.
     pub fn read(&self, message: &MessageRef) -> Result<Vec<u8>, FileError> {
         self.read_location(message.location)

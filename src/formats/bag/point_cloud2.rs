@@ -104,17 +104,46 @@ pub fn decode_point_cloud2(data: &[u8], cdr: bool) -> Result<DecodedCloud, Messa
     let points = width_usize * height_usize;
     let mut positions = Vec::with_capacity(points);
     let mut colours = colour.map(|_| Vec::with_capacity(points));
-    for row in 0..height_usize {
-        let row_data = &cloud_data[row * row_step..];
-        for column in 0..width_usize {
-            let point = &row_data[column * point_step..];
-            let value =
-                |field: &PointField| field.scalar.read_f32(&point[field.offset..], is_bigendian);
-            positions.push([value(x), value(y), value(z)]);
-            if let (Some(colours), Some(field)) = (colours.as_mut(), colour) {
-                colours.push(unpack_rgb(
-                    field.scalar.read_bits(&point[field.offset..], is_bigendian),
-                ));
+    // The common layout (little-endian float x, y, z and a 4-byte colour) is read with
+    // fixed offsets: a reader of each field's type per value is several times slower.
+    let common_layout = !is_bigendian && [x, y, z].iter().all(|f| f.scalar == Scalar::F32);
+    if common_layout {
+        let f32_at = |point: &[u8], offset: usize| {
+            let mut raw = [0u8; 4];
+            raw.copy_from_slice(&point[offset..offset + 4]);
+            f32::from_le_bytes(raw)
+        };
+        let (x_at, y_at, z_at) = (x.offset, y.offset, z.offset);
+        let colour_at = colour.map(|f| f.offset);
+        for row in 0..height_usize {
+            let row_data = &cloud_data[row * row_step..row * row_step + width_usize * point_step];
+            for point in row_data.chunks_exact(point_step) {
+                positions.push([
+                    f32_at(point, x_at),
+                    f32_at(point, y_at),
+                    f32_at(point, z_at),
+                ]);
+                if let (Some(colours), Some(at)) = (colours.as_mut(), colour_at) {
+                    let mut raw = [0u8; 4];
+                    raw.copy_from_slice(&point[at..at + 4]);
+                    colours.push(unpack_rgb(u32::from_le_bytes(raw)));
+                }
+            }
+        }
+    } else {
+        for row in 0..height_usize {
+            let row_data = &cloud_data[row * row_step..];
+            for column in 0..width_usize {
+                let point = &row_data[column * point_step..];
+                let value = |field: &PointField| {
+                    field.scalar.read_f32(&point[field.offset..], is_bigendian)
+                };
+                positions.push([value(x), value(y), value(z)]);
+                if let (Some(colours), Some(field)) = (colours.as_mut(), colour) {
+                    colours.push(unpack_rgb(
+                        field.scalar.read_bits(&point[field.offset..], is_bigendian),
+                    ));
+                }
             }
         }
     }
