@@ -491,4 +491,37 @@ fn a_robot_bag_recording_has_the_camera_pose_and_pinhole() {
         assert_eq!(times_on("ros_time"), bag_stamps, "{entity}");
         assert_eq!(times_on("frame"), [0, 1], "{entity}");
     }
+    // The decisions over time: one value a frame of each series, on ros_time.
+    let entities: Vec<&String> = chunks.keys().collect();
+    for series in ["horizontal", "vertical", "drag", "n_h", "occupied/layer4"] {
+        let path = format!("series/1/{series}");
+        let scalars: Vec<Vec<rerun::components::Scalar>> = values(
+            chunks
+                .get(&path)
+                .unwrap_or_else(|| panic!("{path} in {entities:?}")),
+            rerun::Scalars::descriptor_scalars(),
+        );
+        assert_eq!(scalars.len(), 2, "{path}");
+    }
+    // The camera's view: the colour image under the pinhole, the blocks projected onto it.
+    let images: Vec<Vec<rerun::components::ImageFormat>> = values(
+        &chunks["camera/image/colour"],
+        rerun::Image::descriptor_format(),
+    );
+    assert_eq!(images.len(), 2, "an image a frame");
+    assert_eq!((images[0][0].width, images[0][0].height), (8, 6));
+    let strips: Vec<Vec<rerun::components::LineStrip2D>> = values(
+        &chunks["camera/image/targets/1/blocks"],
+        rerun::LineStrips2D::descriptor_strips(),
+    );
+    let fruit: Vec<Vec<rerun::components::LineStrip2D>> = values(
+        &chunks["camera/image/targets/1/fruit"],
+        rerun::LineStrips2D::descriptor_strips(),
+    );
+    assert_eq!(
+        fruit[0].len(),
+        12,
+        "the fruit box's 12 edges, all in front of the camera"
+    );
+    assert!(!strips[0].is_empty());
 }

@@ -52,12 +52,17 @@ fn write_report_file(path: &Path, view: &View, at: &str) -> Result<(), FileError
     let targets = view.target_records();
     let logged = (|| -> Result<(), RecordError> {
         let first = targets.first().map(|t| (t.id, t.roi.target.center));
-        record::send_blueprint(&rec, first)?;
+        let camera = view.camera.and_then(|c| c.intrinsics).is_some();
+        let layout = camera.then_some(record::BagLayout {
+            camera,
+            series: false,
+        });
+        record::send_layout(&rec, first, layout, true)?;
         record::log_frame(
             &rec,
             &context,
             &FrameRecord {
-                camera: None,
+                camera: view.camera.as_ref(),
                 frame: None,
                 cloud: Some(&view.analysis.cloud_in_roi),
                 targets: &targets,

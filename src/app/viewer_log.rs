@@ -54,7 +54,13 @@ impl Workbench {
             .targets
             .get(view.selected_target)
             .map(|(id, t)| (id.as_str(), t.roi.target.center));
-        record::send_blueprint_with_panels(&rec, first, false)?;
+        // A robot's camera gets its view beside the 3D one, the blocks drawn over its image.
+        let camera = view.camera.and_then(|c| c.intrinsics).is_some();
+        let layout = camera.then_some(record::BagLayout {
+            camera,
+            series: false,
+        });
+        record::send_layout(&rec, first, layout, false)?;
         rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
         view.sample_times = vec![Vec::new(); view.analysis.targets.len()];
         log_view(&rec, view, LogParts::ALL)?;
@@ -199,6 +205,20 @@ fn log_view_parts(
         && let Some(camera) = view.camera
     {
         record::log_camera(rec, frame, &camera)?;
+    }
+    if let Some(camera) = view
+        .camera
+        .filter(|_| parts.cloud || parts.blocks || parts.plan)
+    {
+        record::log_camera_view(
+            rec,
+            frame,
+            &camera,
+            &view.analysis.cloud_in_roi,
+            &targets,
+            &view.params,
+            parts.cloud,
+        )?;
     }
     if parts.cloud {
         record::log_cloud(

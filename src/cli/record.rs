@@ -11,8 +11,8 @@ use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
 use pushdrag::perception::hsi::{FilterResult, HsiFilter};
 use pushdrag::perception::pipeline::{add_contacts, plan_targets};
 use pushdrag::record::{
-    FrameRecord, FrameTime, RecordContext, TargetRecord, log_frame, outcome_markdown,
-    send_blueprint,
+    BagLayout, FrameRecord, FrameTime, RecordContext, TargetRecord, log_frame, outcome_markdown,
+    send_bag_blueprint, send_blueprint,
 };
 use std::path::PathBuf;
 
@@ -281,8 +281,22 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let multi_frame = frames.len() > 1;
     let result = (|| -> Result<(), FileError> {
         let recording_failed = |error: pushdrag::record::RecordError| failed(error.to_string());
-        send_blueprint(&rec, first_target.as_ref().map(|(id, c)| (id.as_str(), *c)))
-            .map_err(recording_failed)?;
+        let first = first_target.as_ref().map(|(id, c)| (id.as_str(), *c));
+        match &frames {
+            FrameFeed::Bag { input, .. } if multi_frame => {
+                let camera = input.frame(0)?.camera.is_some();
+                send_bag_blueprint(
+                    &rec,
+                    first,
+                    BagLayout {
+                        camera,
+                        series: true,
+                    },
+                )
+            }
+            _ => send_blueprint(&rec, first),
+        }
+        .map_err(recording_failed)?;
         for index in 0..frames.len() {
             let (frame, stamp_ns) = frames.frame(index)?;
             let boxes: Vec<TargetBox> = frame.targets.iter().map(|(_, t)| *t).collect();

@@ -1,7 +1,8 @@
 //! The default layout of a recording: the 3D view framed on the first target's fruit, its
-//! decision document beside it and the pick timeline below.
+//! decision document beside it and the pick timeline below; for a bag, the camera's view and
+//! the decisions over time too, on the `ros_time` timeline.
 
-use super::{PICK_TIMELINE, RecordError};
+use super::{PICK_TIMELINE, ROS_TIME_TIMELINE, RecordError};
 use rerun::RecordingStream;
 
 /// Sends the default layout: a large 3D view looking at `first_target`'s fruit from the
@@ -11,7 +12,26 @@ pub fn send_blueprint(
     rec: &RecordingStream,
     first_target: Option<(&str, nalgebra::Point3<f64>)>,
 ) -> Result<(), RecordError> {
-    send_blueprint_with_panels(rec, first_target, true)
+    send_layout(rec, first_target, None, true)
+}
+
+/// What a bag's recording adds to the layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BagLayout {
+    /// The camera was placed: its image view goes beside the 3D view.
+    pub camera: bool,
+    /// Every frame was planned: the first target's series go below, on `ros_time`.
+    pub series: bool,
+}
+
+/// [`send_blueprint`] for a bag: the camera's view beside the 3D view, the first target's
+/// series over time below them, and the time panel on `ros_time`.
+pub fn send_bag_blueprint(
+    rec: &RecordingStream,
+    first_target: Option<(&str, nalgebra::Point3<f64>)>,
+    bag: BagLayout,
+) -> Result<(), RecordError> {
+    send_layout(rec, first_target, Some(bag), true)
 }
 
 /// [`send_blueprint`], with the viewer's blueprint and selection panels shown or collapsed
@@ -21,9 +41,21 @@ pub fn send_blueprint_with_panels(
     first_target: Option<(&str, nalgebra::Point3<f64>)>,
     side_panels: bool,
 ) -> Result<(), RecordError> {
+    send_layout(rec, first_target, None, side_panels)
+}
+
+/// The layout with a bag's additions when `bag` is given, the viewer's side panels shown or
+/// collapsed.
+pub fn send_layout(
+    rec: &RecordingStream,
+    first_target: Option<(&str, nalgebra::Point3<f64>)>,
+    bag: Option<BagLayout>,
+    side_panels: bool,
+) -> Result<(), RecordError> {
     use rerun::blueprint::{
         Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
-        Spatial3DView, TextDocumentView, TimePanel, components::PanelState,
+        Spatial2DView, Spatial3DView, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
+        components::PanelState,
     };
     // The points the HSI filter dropped are left out of the view (add them back in the
     // viewer's blueprint panel).
@@ -33,6 +65,13 @@ pub fn send_blueprint_with_panels(
             .with_contents(["+ /**", "- /cloud/filtered"])
             .into(),
     ];
+    if bag.is_some_and(|bag| bag.camera) {
+        contents.push(
+            Spatial2DView::new("camera")
+                .with_origin("/camera/image")
+                .into(),
+        );
+    }
     if let Some((id, _)) = first_target {
         contents.push(
             TextDocumentView::new(format!("decision {id}"))
@@ -40,13 +79,29 @@ pub fn send_blueprint_with_panels(
                 .into(),
         );
     }
-    let shares = if contents.len() > 1 {
-        vec![2.6, 1.0]
-    } else {
-        vec![1.0]
+    let shares = match contents.len() {
+        1 => vec![1.0],
+        2 => vec![2.6, 1.0],
+        _ => vec![2.0, 1.6, 1.0],
     };
-    let mut blueprint = Blueprint::new(Horizontal::new(contents).with_column_shares(shares))
-        .with_time_panel(TimePanel::new().with_timeline(PICK_TIMELINE));
+    let row = Horizontal::new(contents).with_column_shares(shares);
+    let (root, timeline): (ContainerLike, &str) = match (bag, first_target) {
+        (Some(bag), Some((id, _))) if bag.series => (
+            Vertical::new(vec![
+                row.into(),
+                TimeSeriesView::new(format!("target {id} over time"))
+                    .with_origin(format!("/series/{id}"))
+                    .into(),
+            ])
+            .with_row_shares([3.0, 1.0])
+            .into(),
+            ROS_TIME_TIMELINE,
+        ),
+        (Some(bag), _) if bag.series => (row.into(), ROS_TIME_TIMELINE),
+        _ => (row.into(), PICK_TIMELINE),
+    };
+    let mut blueprint =
+        Blueprint::new(root).with_time_panel(TimePanel::new().with_timeline(timeline));
     if !side_panels {
         blueprint = blueprint
             .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))

@@ -26,9 +26,11 @@
 
 mod blueprint;
 mod camera;
+mod camera_view;
 pub mod charts;
 mod document;
 mod gripper;
+pub mod series;
 
 pub use document::{CloudFacts, decision_markdown, outcome_markdown};
 
@@ -554,6 +556,17 @@ pub fn log_frame(
         let kept = frame.filter.map(|(_, result)| result.kept.as_slice());
         log_cloud(rec, frame.frame, cloud, frame.targets, context.params, kept)?;
     }
+    if let (Some(camera), Some(cloud)) = (frame.camera, frame.cloud) {
+        log_camera_view(
+            rec,
+            frame.frame,
+            camera,
+            cloud,
+            frame.targets,
+            context.params,
+            true,
+        )?;
+    }
     let facts = frame.cloud.map(CloudFacts::of);
     for target in frame.targets {
         log_blocks(rec, frame.frame, target, context.params)?;
@@ -562,10 +575,16 @@ pub fn log_frame(
             log_contacts(rec, frame.frame, cloud, target)?;
         }
         log_decision(rec, frame.frame, context, target, facts, frame.filter)?;
+        if let Some(time) = frame.frame {
+            series::log_series(rec, time, target, context.params)?;
+        }
     }
     rec.reset_time();
     Ok(())
 }
 
-pub use blueprint::{send_blueprint, send_blueprint_with_panels};
+pub use blueprint::{
+    BagLayout, send_bag_blueprint, send_blueprint, send_blueprint_with_panels, send_layout,
+};
 pub use camera::log_camera;
+pub use camera_view::log_camera_view;
