@@ -105,3 +105,45 @@ fn the_window_shows_the_panel_and_the_occupied_blocks() {
         );
     }
 }
+
+/// A robot's bag: beside the 3D view, the camera's view shows the image the robot saw (black
+/// where the synthetic scene has nothing, the table light, the berry green) with the blocks
+/// projected onto it, the occupied ones in red.
+#[test]
+#[ignore = "needs xvfb-run and a Vulkan driver: .ci/run runs it"]
+fn a_robot_bag_shows_the_camera_view_with_the_blocks_over_its_image() {
+    let folder = match std::env::var_os("PUSHDRAG_SCREENSHOTS") {
+        Some(folder) => {
+            std::fs::create_dir_all(&folder).expect("the screenshot folder");
+            PathBuf::from(folder)
+        }
+        None => common::scratch("app-window-camera"),
+    };
+    let image = screenshot("robot-fig4a-single-push", &folder);
+    // The viewer's columns share its width 2 : 1.6 : 1 (3D, camera, decision).
+    let viewer = WIDTH - PANEL_WIDTH;
+    let camera = (
+        PANEL_WIDTH + viewer * 20 / 46 + 10,
+        PANEL_WIDTH + viewer * 36 / 46 - 10,
+    );
+    let rows = (60, 740);
+    let area = ((camera.1 - camera.0) * (rows.1 - rows.0)) as usize;
+    let black = count(&image, camera, rows, |[r, g, b, _]| r.max(g).max(b) < 8);
+    let table = count(&image, camera, rows, |[r, g, b, _]| {
+        r > 180 && g > 180 && b > 180
+    });
+    let berry = count(&image, camera, rows, |[r, g, b, _]| {
+        g > 100 && u16::from(g) * 2 > u16::from(r) * 3 && u16::from(g) * 2 > u16::from(b) * 3
+    });
+    let occupied_edges = count(&image, camera, rows, is_block_red);
+    assert!(
+        black > area / 2,
+        "the image's empty background fills the camera view ({black} of {area})"
+    );
+    assert!(table > 4_000, "the table in the image ({table} pixels)");
+    assert!(berry > 50, "the berry in the image ({berry} pixels)");
+    assert!(
+        occupied_edges > 80,
+        "the occupied blocks' edges over the image ({occupied_edges} pixels)"
+    );
+}

@@ -74,7 +74,7 @@ fn numbered(targets: Vec<TargetBox>) -> Vec<(String, TargetBox)> {
 enum FrameFeed {
     Listed(Vec<InputFrame>),
     Bag {
-        input: pushdrag::input::Input,
+        input: Box<pushdrag::input::Input>,
         /// `--target` boxes, else each frame's detections.
         targets: Vec<(String, TargetBox)>,
     },
@@ -148,7 +148,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<FrameFeed, CliErro
             roi_frame: args.roi_frame.clone(),
         };
         return Ok(FrameFeed::Bag {
-            input: open_input_with(path, &options)?,
+            input: Box::new(open_input_with(path, &options)?),
             targets: if targets.is_empty() {
                 Vec::new()
             } else {

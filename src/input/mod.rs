@@ -72,7 +72,7 @@ pub struct CameraPose {
 /// An input's frames: one cloud file's, or a bag's, decoded when asked for.
 pub enum FrameSource {
     Loaded(Vec<Arc<InputFrame>>),
-    Bag(BagFrames),
+    Bag(Box<BagFrames>),
 }
 
 impl FrameSource {
@@ -307,7 +307,7 @@ fn open_cloud(
             &mut |_| {},
         )?;
         notes.push(bag.placement().note());
-        FrameSource::Bag(bag)
+        FrameSource::Bag(Box::new(bag))
     } else {
         let file = read_cloud_bytes(path, &read_bytes(path, CLOUD_FILE_LIMIT)?)?;
         let roi_from_camera = session.and_then(|s| s.roi_from_camera);

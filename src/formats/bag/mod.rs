@@ -1,9 +1,10 @@
 //! ROS bags, split the way the data is: containers ([`container`]: a ROS 2 folder, MCAP
-//! framing in [`records`], sqlite3 in [`sqlite`], ROS 1 in [`ros1`]), [`serialization`] (CDR
+//! records in [`records`], sqlite3 in [`sqlite`], ROS 1 in [`ros1`]), [`index`] (where every
+//! message of a bag is, found by one walk over its record headers), [`serialization`] (CDR
 //! and ROS 1 bytes), one module per message ([`point_cloud2`], [`image`], [`camera_info`],
 //! [`tf_message`], [`detection3d`]), [`frames`] (a bag's frames: each PointCloud2, or each
 //! depth image deprojected with its camera_info and coloured, with its detections and the
-//! TF buffer) and [`writer`].
+//! TF buffer, decoded when asked for) and [`writer`].
 
 pub mod camera_info;
 pub mod container;

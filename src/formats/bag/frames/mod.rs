@@ -1,0 +1,375 @@
+//! A bag's frames, from any container: each PointCloud2 message of the chosen topic, or each
+//! depth image (raw or compressed) deprojected with the camera_info of its stamp and coloured
+//! by the colour image of its stamp (nearest within 20 ms); the detections of the same stamp;
+//! `/tf_static` and `/tf` in a TF buffer. Opening reads the bag's index, the transforms,
+//! camera_info and detections, and each frame's header; a frame's points are decoded when
+//! the frame is asked for.
+
+mod opening;
+
+use super::camera_info::CameraInfo;
+use super::container::{Container, bag_parts};
+use super::image::{ImageMessage, decode_compressed_image, decode_image};
+use super::index::{BagIndex, MessageRef};
+use super::records::ChannelInfo;
+use super::{Bag, Detection, Frame, ImageTopic, TopicInfo, decode_point_cloud2};
+use crate::formats::{FileError, FormatError};
+use crate::perception::deproject::deproject_into;
+use crate::perception::extrinsics::transform_cloud_in_place;
+use crate::perception::tf::TfBuffer;
+use nalgebra::Isometry3;
+use std::path::Path;
+
+/// Where a frame's points go: `target_from_sensor` for data in the sensor frame `frame_id`
+/// at `stamp_ns`, given the bag's TF buffer (complete by the time frames are made).
+pub type Placer<'p> = dyn Fn(&TfBuffer, &str, u64) -> Result<Isometry3<f64>, String> + 'p;
+
+/// Messages of another topic go with a frame when their stamps are this close.
+pub const MATCH_WINDOW_NS: u64 = 20_000_000;
+
+/// What a channel carries, by its type (ROS 1 `pkg/Type` or ROS 2 `pkg/msg/Type`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    PointCloud2,
+    Image,
+    CompressedImage,
+    CameraInfo,
+    Tf,
+    Detections,
+    Other,
+}
+
+fn kind_of(schema: &str) -> Kind {
+    match schema.replacen("/msg/", "/", 1).as_str() {
+        "sensor_msgs/PointCloud2" => Kind::PointCloud2,
+        "sensor_msgs/Image" => Kind::Image,
+        "sensor_msgs/CompressedImage" => Kind::CompressedImage,
+        "sensor_msgs/CameraInfo" => Kind::CameraInfo,
+        "tf2_msgs/TFMessage" => Kind::Tf,
+        "vision_msgs/Detection3DArray" => Kind::Detections,
+        _ => Kind::Other,
+    }
+}
+
+/// A depth topic, by its name (`.../depth/...`, `.../aligned_depth_to_color/...`).
+fn is_depth_topic(topic: &str) -> bool {
+    topic.to_ascii_lowercase().contains("depth")
+}
+
+/// A frame id as TF keys it: without a leading `/` (ROS 1 bags often have one).
+pub fn tf_frame(frame_id: &str) -> &str {
+    frame_id.trim_start_matches('/')
+}
+
+/// How many bytes of a message are read for its header (stamp and frame id).
+const HEADER_PREFIX: u64 = 4096;
+
+/// A frame of a bag before it is decoded: its message, header stamp and sensor frame.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FrameRef {
+    pub stamp_ns: u64,
+    pub log_time_ns: u64,
+    pub frame_id: String,
+    message: MessageRef,
+    /// The message's number on its topic (errors name it).
+    message_number: usize,
+}
+
+/// The depth channel's companions: its camera_info messages and the colour channel.
+struct DepthSource {
+    kind: Kind,
+    cdr: bool,
+    info_topic: String,
+    infos: Vec<CameraInfo>,
+    colour: Option<ColourSource>,
+}
+
+/// The colour images that colour depth frames: each message with its header stamp.
+struct ColourSource {
+    kind: Kind,
+    cdr: bool,
+    topic: String,
+    messages: Vec<(u64, MessageRef)>,
+}
+
+/// A bag opened for its frames: its channels, TF, camera_info and detections read, every
+/// frame's message found with its stamp, and a frame decoded only when it is asked for.
+pub struct OpenBag {
+    index: BagIndex,
+    pub topics: Vec<TopicInfo>,
+    /// The PointCloud2 or depth image topic the frames come from.
+    pub cloud_topic: String,
+    /// The colour image topic that colours depth frames, if any.
+    pub colour_topic: Option<String>,
+    pub detection_topic: Option<String>,
+    pub images: Vec<ImageTopic>,
+    /// `/tf_static` and `/tf` (empty when the bag has no TF).
+    pub tf: TfBuffer,
+    frames: Vec<FrameRef>,
+    frame_cdr: bool,
+    depth: Option<DepthSource>,
+    /// Each Detection3DArray message: header stamp, receive time, detections.
+    detections: Vec<(u64, u64, Vec<Detection>)>,
+}
+
+impl OpenBag {
+    /// Opens the bag at `path` (a ROS 2 bag folder, an `.mcap`, a `.db3` or a ROS 1 `.bag`)
+    /// by walking its record headers once; `topic` chooses the frames' channel (default:
+    /// the only PointCloud2 topic, else the depth image topic). `progress` hears the
+    /// fraction walked.
+    pub fn open(
+        path: &Path,
+        topic: Option<&str>,
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<OpenBag, FileError> {
+        let parts = bag_parts(path)?
+            .ok_or_else(|| FileError::new(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
+        let index = BagIndex::open(path, &parts, progress)?;
+        OpenBag::from_index(index, topic).map_err(|error| error.in_file(path))
+    }
+
+    /// Opens a bag held in memory (an MCAP or ROS 1 file's bytes).
+    pub fn from_bytes(bytes: &[u8], topic: Option<&str>) -> Result<OpenBag, FormatError> {
+        let container = Container::detect(Path::new(""), bytes)
+            .filter(|c| *c != Container::Sqlite)
+            .ok_or_else(|| FormatError::new("not an MCAP file: no MCAP magic at the start"))?;
+        let index = BagIndex::from_bytes(Path::new(""), container, bytes.to_vec())?;
+        OpenBag::from_index(index, topic)
+    }
+
+    /// The bag's path.
+    pub fn path(&self) -> &Path {
+        self.index.path()
+    }
+
+    /// The bag's container (of its first file).
+    pub fn container(&self) -> Container {
+        self.index.container()
+    }
+
+    /// The frames, in order, not yet decoded.
+    pub fn frames(&self) -> &[FrameRef] {
+        &self.frames
+    }
+
+    /// Decodes frame `number`: its cloud in its sensor frame, or moved by what `place` says
+    /// (a depth image is deprojected straight into the target frame), with its detections.
+    pub fn frame(&self, number: usize, place: Option<&Placer<'_>>) -> Result<Frame, FileError> {
+        self.decode_frame(number, place)
+            .map_err(|error| error.in_file(self.index.path()))
+    }
+
+    fn decode_frame(
+        &self,
+        number: usize,
+        place: Option<&Placer<'_>>,
+    ) -> Result<Frame, FormatError> {
+        let frame = self.frames.get(number).ok_or_else(|| {
+            FormatError::new(format!(
+                "topic {}: no frame {number} (the bag has {})",
+                self.cloud_topic,
+                self.frames.len()
+            ))
+        })?;
+        // Errors name the message, as the bag numbers it on its topic.
+        let message_number = frame.message_number;
+        let topic = &self.cloud_topic;
+        let data = self
+            .index
+            .read(&frame.message)
+            .map_err(|error| FormatError::new(error.message))?;
+        let placed = match place {
+            Some(place) => Some(
+                place(&self.tf, &frame.frame_id, frame.stamp_ns)
+                    .map_err(|error| FormatError::new(format!("frame {number}: {error}")))?,
+            ),
+            None => None,
+        };
+        let mut decoded = match &self.depth {
+            None => {
+                let decoded = decode_point_cloud2(&data, self.frame_cdr).map_err(|e| {
+                    FormatError::new(format!("topic {topic}: message {message_number}: {e}"))
+                })?;
+                let mut cloud = decoded.cloud;
+                if let Some(target_from_sensor) = &placed {
+                    transform_cloud_in_place(target_from_sensor, &mut cloud);
+                }
+                Frame {
+                    cloud,
+                    width: decoded.width,
+                    height: decoded.height,
+                    fields: decoded.fields,
+                    log_time_ns: frame.log_time_ns,
+                    detections: Vec::new(),
+                    intrinsics: None,
+                    placed,
+                }
+            }
+            Some(depth) => depth
+                .frame(self, frame, &data, placed)
+                .map_err(|e| FormatError::new(format!("{topic}: message {message_number}: {e}")))?,
+        };
+        decoded.detections = self.detections_of(frame);
+        Ok(decoded)
+    }
+
+    /// A frame's detections: the message of its stamp (nearest within 20 ms), else the
+    /// latest received before it.
+    fn detections_of(&self, frame: &FrameRef) -> Vec<Detection> {
+        let stamps: Vec<u64> = self.detections.iter().map(|(stamp, _, _)| *stamp).collect();
+        let by_time = || {
+            self.detections
+                .iter()
+                .rposition(|(_, log_time, _)| *log_time <= frame.log_time_ns)
+        };
+        nearest(&stamps, frame.stamp_ns, MATCH_WINDOW_NS)
+            .or_else(by_time)
+            .map(|at| self.detections[at].2.clone())
+            .unwrap_or_default()
+    }
+
+    /// Every frame decoded, as a [`Bag`].
+    pub fn into_bag(self, place: Option<&Placer<'_>>) -> Result<Bag, FileError> {
+        let frames = (0..self.frames.len())
+            .map(|number| self.frame(number, place))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Bag {
+            container: self.index.container(),
+            topics: self.topics,
+            cloud_topic: self.cloud_topic,
+            colour_topic: self.colour_topic,
+            detection_topic: self.detection_topic,
+            frames,
+            images: self.images,
+            tf: self.tf,
+        })
+    }
+}
+
+fn is_cdr(channel: &ChannelInfo) -> bool {
+    channel.encoding == "cdr"
+}
+
+fn is_readable(channel: &ChannelInfo) -> bool {
+    is_cdr(channel) || channel.encoding == "ros1"
+}
+
+/// Reads a bag held in memory (an MCAP or ROS 1 file's bytes): every frame of `topic`
+/// (default: the only PointCloud2 topic, else the depth image topic).
+pub fn read_bag(bytes: &[u8], topic: Option<&str>) -> Result<Bag, FormatError> {
+    OpenBag::from_bytes(bytes, topic)?
+        .into_bag(None)
+        .map_err(|error| FormatError::new(error.message))
+}
+
+/// Reads the bag at `path` (a ROS 2 bag folder, an `.mcap`, a `.db3` or a ROS 1 `.bag`),
+/// its frames in their sensor frames.
+pub fn read_bag_at(path: &Path, topic: Option<&str>) -> Result<Bag, FileError> {
+    read_bag_placed(path, topic, None)
+}
+
+/// [`read_bag_at`], each frame's points moved by what `place` says as they are made (a depth
+/// image is deprojected straight into the target frame).
+pub fn read_bag_placed(
+    path: &Path,
+    topic: Option<&str>,
+    place: Option<&Placer<'_>>,
+) -> Result<Bag, FileError> {
+    OpenBag::open(path, topic, &mut |_| {})?.into_bag(place)
+}
+
+/// A kept image message decoded (its pixels still borrowed).
+fn image_message<'a>(kind: Kind, cdr: bool, data: &'a [u8]) -> Result<ImageMessage<'a>, String> {
+    match kind {
+        Kind::Image => decode_image(data, cdr).map(ImageMessage::Raw),
+        _ => decode_compressed_image(data, cdr).map(ImageMessage::Compressed),
+    }
+    .map_err(|error| error.to_string())
+}
+
+/// The index of the stamp in `stamps` nearest `stamp`, within `window` ns.
+fn nearest(stamps: &[u64], stamp: u64, window: u64) -> Option<usize> {
+    stamps
+        .iter()
+        .enumerate()
+        .map(|(index, &other)| (index, other.abs_diff(stamp)))
+        .filter(|(_, distance)| *distance <= window)
+        .min_by_key(|(_, distance)| *distance)
+        .map(|(index, _)| index)
+}
+
+/// The parent namespace of an image topic: `/a/b/image_raw/compressedDepth` -> `/a/b`.
+fn camera_namespace(topic: &str) -> &str {
+    let topic = topic
+        .strip_suffix("/compressedDepth")
+        .or_else(|| topic.strip_suffix("/compressed"))
+        .unwrap_or(topic);
+    topic
+        .rsplit_once('/')
+        .map_or("", |(namespace, _)| namespace)
+}
+
+impl DepthSource {
+    /// Deprojects one depth message (`data`) with the camera_info nearest its stamp,
+    /// coloured by the colour image of its stamp, into the frame `placed` moves it to.
+    fn frame(
+        &self,
+        bag: &OpenBag,
+        frame: &FrameRef,
+        data: &[u8],
+        placed: Option<Isometry3<f64>>,
+    ) -> Result<Frame, String> {
+        let image = image_message(self.kind, self.cdr, data)?;
+        let stamp = image.stamp_ns();
+        let info_stamps: Vec<u64> = self.infos.iter().map(|info| info.stamp_ns).collect();
+        let info_number = nearest(&info_stamps, stamp, MATCH_WINDOW_NS)
+            .or_else(|| nearest(&info_stamps, stamp, u64::MAX))
+            .ok_or("no camera_info")?;
+        let intrinsics = self.infos[info_number]
+            .intrinsics()
+            .map_err(|e| format!("{}: message {info_number}: {e}", self.info_topic))?;
+        let depth = image.depth().map_err(|e| e.to_string())?;
+        let colour_data = match &self.colour {
+            Some(colour) => {
+                let stamps: Vec<u64> = colour.messages.iter().map(|(stamp, _)| *stamp).collect();
+                match nearest(&stamps, stamp, MATCH_WINDOW_NS) {
+                    Some(at) => Some((
+                        at,
+                        bag.index
+                            .read(&colour.messages[at].1)
+                            .map_err(|error| error.message)?,
+                    )),
+                    None => None,
+                }
+            }
+            None => None,
+        };
+        let colour_image = match (&self.colour, &colour_data) {
+            (Some(colour), Some((at, data))) => Some(
+                image_message(colour.kind, colour.cdr, data)
+                    .and_then(|message| message.colour().map_err(|e| e.to_string()))
+                    .map_err(|e| format!("{}: message {at}: {e}", colour.topic))?,
+            ),
+            _ => None,
+        };
+        let target_from_sensor = placed.unwrap_or_else(Isometry3::identity);
+        let mut cloud = deproject_into(&depth, &intrinsics, colour_image, &target_from_sensor)
+            .map_err(|e| e.to_string())?;
+        cloud.frame_id = frame.frame_id.clone();
+        cloud.timestamp_ns = Some(stamp);
+        let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
+        if cloud.colours.is_some() {
+            fields.push("rgb".to_owned());
+        }
+        Ok(Frame {
+            width: depth.width,
+            height: depth.height,
+            cloud,
+            fields,
+            log_time_ns: frame.log_time_ns,
+            detections: Vec::new(),
+            intrinsics: Some(intrinsics),
+            placed,
+        })
+    }
+}
