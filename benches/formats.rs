@@ -53,6 +53,7 @@ fn image_frame(compressed: bool) -> (Vec<u8>, Vec<u8>) {
         moving: false,
         ros1: false,
         camera_shift: [0.0; 3],
+        gripper: false,
     };
     let recording = record_scene(&scene(Scenario::Fig8aDrag), &options);
     let find = |part: &str| {

@@ -31,6 +31,7 @@ fn record(c: &mut Criterion) {
             counts: &counts[i],
             plan: &plans[i],
             contacts: None,
+            executed: None,
         })
         .collect();
     let context = RecordContext {

@@ -246,6 +246,7 @@ fn document_for(cloud: &Cloud, counts_override: Option<BlockCounts>) -> String {
         counts: &counts,
         plan: &plan,
         contacts: None,
+        executed: None,
     }];
     log_frame(
         &rec,
@@ -524,4 +525,120 @@ fn a_robot_bag_recording_has_the_camera_pose_and_pinhole() {
         "the fruit box's 12 edges, all in front of the camera"
     );
     assert!(!strips[0].is_empty());
+}
+
+/// A bag with the gripper's frame on /tf: `record --gripper-frame` logs the arm's executed
+/// path beside the plan, and each decision document gives the largest deviation per stage
+/// (the generated arm strays 3 mm from the plan in the middle of stage 2 only).
+#[test]
+fn the_arms_executed_path_is_recorded_with_its_deviation_per_stage() {
+    let folder = scratch("recording-executed-path");
+    let session = folder.join("session");
+    let synth = pushdrag(&[
+        "synth",
+        "--scenario",
+        "fig4a-single-push",
+        "--image-bag",
+        "mcap",
+        "--gripper",
+        "--frames",
+        "2",
+        "--out",
+        &session.to_string_lossy(),
+    ]);
+    assert!(
+        synth.status.success(),
+        "{}",
+        String::from_utf8_lossy(&synth.stderr)
+    );
+    let truth: Value =
+        serde_json::from_str(&std::fs::read_to_string(session.join("truth.json")).expect("truth"))
+            .expect("JSON");
+    assert_eq!(truth["gripper"]["frame"], "gripper_link");
+    let rrd = folder.join("executed.rrd");
+    let bag = session.join("bag").to_string_lossy().into_owned();
+    let output = pushdrag(&[
+        "record",
+        "--cloud",
+        &bag,
+        "--gripper-frame",
+        "gripper_link",
+        "-o",
+        &rrd.to_string_lossy(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let chunks = chunks_of(decode_file(&rrd));
+    let strips: Vec<Vec<rerun::components::LineStrip3D>> = values(
+        &chunks["arm/executed"],
+        rerun::LineStrips3D::descriptor_strips(),
+    );
+    assert!(
+        strips[0][0].0.len() > 20,
+        "a sample every 20 ms of the pick"
+    );
+    let gripper_times: usize = chunks["arm/gripper"]
+        .iter()
+        .filter_map(|chunk| {
+            chunk
+                .timelines()
+                .get(&rerun::TimelineName::from("ros_time"))
+        })
+        .map(|column| column.times_raw().len())
+        .sum();
+    assert_eq!(
+        gripper_times,
+        strips[0][0].0.len(),
+        "one pose per sample on ros_time"
+    );
+    let documents: Vec<Vec<rerun::components::Text>> = values(
+        &chunks["targets/1/decision"],
+        rerun::TextDocument::descriptor_text(),
+    );
+    let document = documents
+        .last()
+        .and_then(|d| d.first())
+        .expect("a document")
+        .as_str();
+    assert!(document.contains("## Executed path"), "{document}");
+    let deviation_of = |stage: &str| -> f64 {
+        let line = document
+            .lines()
+            .find(|line| line.starts_with(&format!("- {stage}:")))
+            .unwrap_or_else(|| panic!("{stage} in {document}"));
+        line.rsplit(": ")
+            .next()
+            .and_then(|text| text.strip_suffix(" mm"))
+            .and_then(|text| text.parse().ok())
+            .unwrap_or_else(|| panic!("a distance in {line}"))
+    };
+    // The arm follows the plan of the generator's truth; the recorded plan is made from the
+    // decoded bag, whose fruit centre lies within a millimetre of it (0.2 mm here).
+    let stray = deviation_of("stage 2 vertical");
+    assert!((stray - 3.0).abs() < 0.5, "stage 2 strays 3 mm: {stray}");
+    for stage in ["stage 1 horizontal", "stage 3 drag"] {
+        let deviation = deviation_of(stage);
+        assert!(deviation < 0.5, "{stage} follows the plan: {deviation}");
+    }
+    // A frame that is not on /tf is refused with the tree.
+    let missing = pushdrag(&[
+        "record",
+        "--cloud",
+        &bag,
+        "--gripper-frame",
+        "tool0",
+        "-o",
+        &folder.join("missing.rrd").to_string_lossy(),
+    ]);
+    assert_eq!(missing.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&missing.stderr);
+    assert!(
+        stderr.starts_with(&format!(
+            "error: {bag}: --gripper-frame: the gripper frame tool0 does not move on /tf"
+        )) && stderr.lines().count() == 1,
+        "{stderr}"
+    );
 }

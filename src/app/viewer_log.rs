@@ -129,6 +129,7 @@ pub(super) fn target_record<'a>(
         counts: &target.counts,
         plan: &target.plan,
         contacts: target.contacts.as_ref(),
+        executed: None,
     }
 }
 

@@ -8,11 +8,12 @@ use pushdrag::formats::session::{Session, SessionTarget};
 use pushdrag::input::CloudContents;
 use pushdrag::input::{CameraPose, OpenOptions, occupancy_targets, open_input_with, session_input};
 use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
+use pushdrag::perception::executed::{executed_path, largest_deviation};
 use pushdrag::perception::hsi::{FilterResult, HsiFilter};
 use pushdrag::perception::pipeline::{add_contacts, plan_targets};
 use pushdrag::record::{
-    BagLayout, FrameRecord, FrameTime, RecordContext, TargetRecord, log_frame, outcome_markdown,
-    send_bag_blueprint, send_blueprint,
+    BagLayout, FrameRecord, FrameTime, RecordContext, TargetRecord, log_executed_path, log_frame,
+    outcome_markdown, send_bag_blueprint, send_blueprint,
 };
 use std::path::PathBuf;
 
@@ -41,6 +42,10 @@ pub struct RecordArgs {
     /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (default base_link).
     #[arg(long, value_name = "FRAME")]
     pub roi_frame: Option<String>,
+    /// The gripper's TF frame in a bag: its path on /tf is recorded beside the plan
+    /// (`arm/executed`), with each target's largest deviation per stage in its document.
+    #[arg(long, value_name = "FRAME", requires = "cloud")]
+    pub gripper_frame: Option<String>,
     #[command(flatten)]
     pub params: ParamArgs,
     /// The recording to write.
@@ -117,6 +122,34 @@ impl FrameFeed {
             }
         }
     }
+}
+
+/// The arm's executed path in the RoI frame, with `--gripper-frame` on a bag.
+fn executed_path_of(
+    args: &RecordArgs,
+    frames: &FrameFeed,
+) -> Result<Option<(String, Vec<(u64, nalgebra::Point3<f64>)>)>, CliError> {
+    let Some(gripper_frame) = &args.gripper_frame else {
+        return Ok(None);
+    };
+    let bag = match frames {
+        FrameFeed::Bag { input, .. } => match input.frames.as_ref() {
+            pushdrag::input::FrameSource::Bag(bag) => Some((input.cloud_path.clone(), bag)),
+            pushdrag::input::FrameSource::Loaded(_) => None,
+        },
+        FrameFeed::Listed(_) => None,
+    };
+    let Some((path, bag)) = bag else {
+        return Err(CliError::Text(
+            "--gripper-frame needs a bag given with --cloud".to_owned(),
+        ));
+    };
+    let roi_from = |tf: &pushdrag::perception::tf::TfBuffer, frame: &str, stamp_ns: u64| {
+        bag.placement().roi_from(tf, frame, stamp_ns)
+    };
+    let executed = executed_path(&bag.bag().tf, gripper_frame, &roi_from)
+        .map_err(|error| FileError::new(&path, format!("--gripper-frame: {error}")))?;
+    Ok(Some((gripper_frame.clone(), executed)))
 }
 
 fn input_frames(args: &RecordArgs, params: &Params) -> Result<FrameFeed, CliError> {
@@ -253,6 +286,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default(),
     };
+    let executed = executed_path_of(args, &frames)?;
     let output = &args.output;
     let temporary = pushdrag::formats::atomic::temporary_beside(output);
     let failed = |error: String| FileError::new(output, error);
@@ -281,6 +315,9 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let multi_frame = frames.len() > 1;
     let result = (|| -> Result<(), FileError> {
         let recording_failed = |error: pushdrag::record::RecordError| failed(error.to_string());
+        if let Some((_, path)) = &executed {
+            log_executed_path(&rec, path).map_err(recording_failed)?;
+        }
         let first = first_target.as_ref().map(|(id, c)| (id.as_str(), *c));
         match &frames {
             FrameFeed::Bag { input, .. } if multi_frame => {
@@ -320,6 +357,13 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                     counts: &planned.counts,
                     plan: &planned.plan,
                     contacts: planned.contacts.as_ref(),
+                    executed: executed.as_ref().map(|(gripper_frame, path)| {
+                        let points: Vec<_> = path.iter().map(|(_, point)| *point).collect();
+                        (
+                            gripper_frame.as_str(),
+                            largest_deviation(&planned.roi, &planned.plan, &points),
+                        )
+                    }),
                 })
                 .collect();
             log_frame(

@@ -39,6 +39,10 @@ pub struct SynthArgs {
     /// With --image-bag: the camera moves 4 mm a frame along x, its pose on /tf.
     #[arg(long, requires = "image_bag")]
     pub moving: bool,
+    /// With --image-bag: after the last frame, the arm's path on /tf (base_link ->
+    /// gripper_link) along the last frame's plan, 3 mm off it in the middle of stage 2.
+    #[arg(long, requires = "image_bag")]
+    pub gripper: bool,
     /// With --image-bag: move the camera by DX,DY,DZ metres in the RoI frame.
     #[arg(long, requires = "image_bag", value_name = "DX,DY,DZ", value_parser = parse_shift, allow_hyphen_values = true)]
     pub camera_shift: Option<[f64; 3]>,
@@ -123,6 +127,9 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
     }
     if args.uncompressed {
         flags.push_str(" --uncompressed");
+    }
+    if args.gripper {
+        flags.push_str(" --gripper");
     }
     if let Some([x, y, z]) = args.camera_shift {
         let _ = write!(flags, " --camera-shift={x},{y},{z}");
@@ -247,6 +254,7 @@ fn write_image_bag(
         moving: args.moving,
         ros1: container == "ros1",
         camera_shift: args.camera_shift.unwrap_or([0.0; 3]),
+        gripper: args.gripper,
     };
     let recording = record_scene(scene, &options);
     let truth_path = args.out.join("truth.json");

@@ -8,6 +8,7 @@
 pub mod contacts;
 pub mod deproject;
 pub mod detect;
+pub mod executed;
 pub mod extrinsics;
 pub mod hsi;
 pub mod pipeline;

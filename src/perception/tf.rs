@@ -92,6 +92,24 @@ impl TfBuffer {
         }
     }
 
+    /// The stamps of every `/tf` sample of the links from `frame` up to its root, in order,
+    /// each once (none when the chain does not move).
+    pub fn sample_stamps(&self, frame: &str) -> Vec<u64> {
+        let mut stamps: Vec<u64> = self
+            .chain(frame)
+            .iter()
+            .filter_map(|child| self.links.get(child))
+            .filter_map(|link| match &link.kind {
+                LinkKind::Dynamic(samples) => Some(samples.iter().map(|(stamp, _)| *stamp)),
+                LinkKind::Static(_) => None,
+            })
+            .flatten()
+            .collect();
+        stamps.sort_unstable();
+        stamps.dedup();
+        stamps
+    }
+
     /// The frames from `frame` up to its root, `frame` first.
     fn chain(&self, frame: &str) -> Vec<String> {
         let mut chain = vec![frame.to_owned()];

@@ -4,6 +4,7 @@ use super::{RecordContext, TargetRecord};
 use crate::formats::session::Outcome;
 use crate::model::{BlockName, Cloud, Layer, PARAM_SPECS, ParamKind, Row};
 use crate::perception::hsi::{FilterResult, HsiFilter};
+use crate::planner::Stage;
 use std::fmt::Write;
 
 use crate::model::millimetres_text as mm;
@@ -92,6 +93,29 @@ pub fn decision_markdown(
         );
     }
     let _ = writeln!(text);
+    if let Some((gripper_frame, deviations)) = target.executed {
+        let _ = writeln!(
+            text,
+            "## Executed path
+
+The arm's path ({gripper_frame} on /tf) inside the RoI, against \
+             the plan; the largest distance of its points from the planned path, by the stage \
+             of the nearest planned segment:\n"
+        );
+        for stage in Stage::ALL {
+            let _ = writeln!(
+                text,
+                "- stage {} {}: {}",
+                stage.number(),
+                stage.as_str(),
+                deviations[stage.index()].map_or_else(
+                    || "no executed point".to_owned(),
+                    |d| format!("{} mm", mm(d))
+                )
+            );
+        }
+        let _ = writeln!(text);
+    }
     if let Some((_, outcome)) = context.outcomes.iter().find(|(id, _)| id == target.id) {
         let _ = writeln!(text, "## Outcome\n\n{outcome}\n");
     }

@@ -77,6 +77,9 @@ pub struct TargetRecord<'a> {
     pub plan: &'a Plan,
     /// What the gripper touches (indices into the frame's cloud), when planned on a cloud.
     pub contacts: Option<&'a crate::perception::contacts::Contacts>,
+    /// The arm's executed path against the plan: its frame and the largest deviation per
+    /// stage (metres), when a bag has the gripper frame on `/tf`.
+    pub executed: Option<(&'a str, [Option<f64>; 3])>,
 }
 
 /// What a recording is about, for its documents.
@@ -588,3 +591,4 @@ pub use blueprint::{
 };
 pub use camera::log_camera;
 pub use camera_view::log_camera_view;
+pub use series::log_executed_path;

@@ -4,9 +4,11 @@
 //! (horizontal none 0, single 1, zig-zag 2; vertical straight 0, zig-zag 1; drag none 0,
 //! drag 1), `series/{id}/n_h` the largest free ring group, `series/{id}/occupied/layer{N}`
 //! the occupied blocks of each layer, and `series/{id}/contacts` the obstacle points the
-//! gripper touches over its path.
+//! gripper touches over its path. The arm's executed path, when the bag has the gripper
+//! frame on `/tf`: `arm/executed` (the whole path) and `arm/gripper` (where the gripper is
+//! at each `/tf` sample, on `ros_time`).
 
-use super::{FrameTime, RecordError, TargetRecord, set_frame_time};
+use super::{FrameTime, ROS_TIME_TIMELINE, RecordError, TargetRecord, set_frame_time};
 use crate::model::{BlockName, Layer, Params};
 use crate::planner::{Stage, Strategy};
 use rerun::RecordingStream;
@@ -69,5 +71,37 @@ pub fn log_series(
             &rerun::Scalars::single(touched.len() as f64),
         )?;
     }
+    Ok(())
+}
+
+/// Logs the arm's executed path (`(stamp, position in the RoI frame)` samples).
+pub fn log_executed_path(
+    rec: &RecordingStream,
+    path: &[(u64, nalgebra::Point3<f64>)],
+) -> Result<(), RecordError> {
+    let positions: Vec<[f32; 3]> = path
+        .iter()
+        .map(|(_, p)| [p.x as f32, p.y as f32, p.z as f32])
+        .collect();
+    rec.log_static(
+        "arm/executed",
+        &rerun::LineStrips3D::new([positions.clone()])
+            .with_colors([rerun::Color::from_rgb(250, 200, 40)])
+            .with_radii([0.0006]),
+    )?;
+    let stamps: Vec<i64> = path
+        .iter()
+        .map(|(stamp, _)| i64::try_from(*stamp).unwrap_or(i64::MAX))
+        .collect();
+    rec.send_columns(
+        "arm/gripper",
+        [rerun::TimeColumn::new_timestamp_nanos_since_epoch(
+            ROS_TIME_TIMELINE,
+            stamps,
+        )],
+        rerun::Points3D::update_fields()
+            .with_positions(positions)
+            .columns_of_unit_batches()?,
+    )?;
     Ok(())
 }

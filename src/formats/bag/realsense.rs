@@ -32,6 +32,58 @@ pub struct RecordingOptions {
     pub ros1: bool,
     /// Added to the camera's position in the RoI frame (metres).
     pub camera_shift: [f64; 3],
+    /// After the last frame, the arm's path on `/tf` (`base_link -> gripper_link`): the
+    /// last frame's plan for the first target, 3 mm off it along x in the middle of stage 2.
+    pub gripper: bool,
+}
+
+/// The gripper's TF frame that `gripper: true` writes.
+pub const GRIPPER_FRAME: &str = "gripper_link";
+/// How far the written arm path strays from the plan in stage 2 (metres).
+pub const GRIPPER_STRAY: f64 = 0.003;
+/// The period of the arm's `/tf` samples.
+const GRIPPER_PERIOD_S: f64 = 0.02;
+
+/// The arm's path along `plan`, as `(seconds from the start, position in the RoI frame)`
+/// every 20 ms: on the plan, but [`GRIPPER_STRAY`] off it along x over the middle of stage 2
+/// (full in its middle 40 %, ramped over the 10 % either side).
+fn arm_path(plan: &crate::planner::Plan) -> Vec<(f64, nalgebra::Point3<f64>)> {
+    use crate::planner::Stage;
+    let waypoints = &plan.waypoints;
+    let Some(last) = waypoints.last() else {
+        return Vec::new();
+    };
+    let stage2: Vec<usize> = (1..waypoints.len())
+        .filter(|&i| waypoints[i].stage == Stage::Vertical)
+        .collect();
+    let span = match (stage2.first(), stage2.last()) {
+        (Some(&first), Some(&end)) => Some((waypoints[first - 1].t, waypoints[end].t)),
+        _ => None,
+    };
+    let steps = (last.t / GRIPPER_PERIOD_S).ceil() as usize;
+    (0..=steps)
+        .map(|step| {
+            let t = (step as f64 * GRIPPER_PERIOD_S).min(last.t);
+            let after = waypoints
+                .partition_point(|w| w.t < t)
+                .clamp(1, waypoints.len() - 1);
+            let (a, b) = (&waypoints[after - 1], &waypoints[after]);
+            let share = if b.t > a.t {
+                (t - a.t) / (b.t - a.t)
+            } else {
+                0.0
+            };
+            let mut position = a.position + (b.position - a.position) * share.clamp(0.0, 1.0);
+            if let Some((start, end)) = span.filter(|(start, end)| end > start) {
+                let along = (t - start) / (end - start);
+                let ramp = ((along - 0.2) / 0.1)
+                    .min((0.8 - along) / 0.1)
+                    .clamp(0.0, 1.0);
+                position.x += GRIPPER_STRAY * ramp;
+            }
+            (t, position)
+        })
+        .collect()
 }
 
 /// The bag's messages in time order, and its truth.
@@ -135,6 +187,7 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
         data: encode_tf_message(&statics, cdr),
     });
     let mut truth_frames = Vec::new();
+    let mut last_plan: Option<(u64, crate::planner::Plan)> = None;
     for index in 0..options.frames.max(1) {
         let stamp = FIRST_STAMP_NS + u64::from(index + 1) * FRAME_PERIOD_NS;
         let roi_from_camera = roi_from_camera_at(index);
@@ -278,7 +331,9 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
             .collect();
         let counts = count_points_for_targets(&rois[..1.min(rois.len())], &positions);
         if let (Some(roi), Some(counts)) = (rois.first(), counts.first()) {
-            let decision = Decision::of(&planner::plan(roi, counts, &params));
+            let plan = planner::plan(roi, counts, &params);
+            let decision = Decision::of(&plan);
+            last_plan = Some((stamp, plan));
             let mut count_map = serde_json::Map::new();
             for layer in Layer::ALL {
                 for block in BlockName::ALL {
@@ -298,6 +353,32 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
                     "drag": decision.drag.as_str(),
                 },
             }));
+        }
+    }
+    if options.gripper
+        && let Some((last_stamp, plan)) = &last_plan
+    {
+        let start = last_stamp + FRAME_PERIOD_NS;
+        for (t, position) in arm_path(plan) {
+            let stamp_ns = start + (t * 1e9).round() as u64;
+            let roi_from_gripper = Isometry3::from_parts(
+                Translation3::from(position.coords),
+                UnitQuaternion::identity(),
+            );
+            messages.push(MessageToWrite {
+                topic: "/tf".to_owned(),
+                schema: TF_MESSAGE,
+                time_ns: stamp_ns,
+                data: encode_tf_message(
+                    &[StampedTransform {
+                        stamp_ns,
+                        parent: "base_link".to_owned(),
+                        child: GRIPPER_FRAME.to_owned(),
+                        parent_from_child: base_from_roi * roi_from_gripper,
+                    }],
+                    cdr,
+                ),
+            });
         }
     }
     messages.sort_by_key(|m| m.time_ns);
@@ -324,6 +405,10 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
         "depth": if options.compressed { "png" } else { "raw" },
         "moving": options.moving,
         "det_frame": "optical",
+        "gripper": options.gripper.then(|| serde_json::json!({
+            "frame": GRIPPER_FRAME,
+            "largest_deviation_mm": [0.0, GRIPPER_STRAY * 1000.0, 0.0],
+        })),
         "topics": topic_names,
     });
     Recording { messages, truth }
