@@ -124,11 +124,14 @@ impl FrameFeed {
     }
 }
 
+/// The gripper's TF frame and its path: `(stamp, position in the RoI frame)` samples.
+type ExecutedPath = (String, Vec<(u64, nalgebra::Point3<f64>)>);
+
 /// The arm's executed path in the RoI frame, with `--gripper-frame` on a bag.
 fn executed_path_of(
     args: &RecordArgs,
     frames: &FrameFeed,
-) -> Result<Option<(String, Vec<(u64, nalgebra::Point3<f64>)>)>, CliError> {
+) -> Result<Option<ExecutedPath>, CliError> {
     let Some(gripper_frame) = &args.gripper_frame else {
         return Ok(None);
     };
