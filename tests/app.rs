@@ -788,3 +788,78 @@ fn a_robot_bag_folder_opens_with_its_camera() {
     assert!(paths.iter().any(|p| p == "/camera"), "{paths:?}");
     assert!(paths.iter().any(|p| p == "/camera/image"), "{paths:?}");
 }
+
+/// Waits until the whole-bag plan has stopped (done, failed or cancelled).
+fn bag_plan_finished(workbench: &mut Workbench) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while workbench.bag_plan.as_ref().is_some_and(|plan| plan.running) {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the whole-bag plan finishes"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        workbench.poll();
+    }
+}
+
+/// Every frame of a bag planned in the background: each frame's decisions as the frame
+/// itself plans them; a threshold change re-plans them from their counts at once, a
+/// geometry change marks them stale; cancelling stops the job; jumping to a frame from the
+/// list does not stop it.
+#[test]
+fn every_frame_of_a_bag_is_planned_in_the_background() {
+    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/robot-fig4a-single-push/bag");
+    let (mut workbench, _logged) = workbench();
+    workbench.open_dropped(&bag);
+    loaded(&mut workbench);
+    workbench.apply(Action::PlanBag { every: 1 });
+    // Jumping to a frame while it runs: both finish.
+    workbench.apply(Action::SetFrame(2));
+    loaded(&mut workbench);
+    bag_plan_finished(&mut workbench);
+    let plan = workbench.bag_plan.as_ref().expect("a whole-bag plan");
+    assert_eq!(plan.total, 3);
+    let frames: Vec<usize> = plan.frames.iter().map(|f| f.frame).collect();
+    assert_eq!(frames, [0, 1, 2]);
+    assert!(plan.error.is_none(), "{:?}", plan.error);
+    // Frame 2 as the view analysed it, and as the whole-bag plan did.
+    let view = workbench.view.as_ref().expect("a view");
+    assert_eq!(view.frame, 2);
+    let shown: Vec<String> = view
+        .analysis
+        .targets
+        .iter()
+        .map(|(_, t)| t.plan.horizontal.strategy.as_str().to_owned())
+        .collect();
+    let planned: Vec<String> = plan.frames[2]
+        .targets
+        .iter()
+        .map(|t| t.plan.horizontal.strategy.as_str().to_owned())
+        .collect();
+    assert_eq!(shown, planned);
+    assert_eq!(planned, ["single"], "five free ring blocks >= t_h 4");
+    assert!(plan.frames[0].stamp_ns < plan.frames[2].stamp_ns);
+    // t_h 6 > n_h 5: every frame's stage 1 turns to a zig-zag, from the kept counts.
+    workbench.apply(Action::SetParam(ParamKey::ThresholdH, ParamValue::Count(6)));
+    let plan = workbench.bag_plan.as_ref().expect("a whole-bag plan");
+    assert!(!plan.stale);
+    assert!(
+        plan.frames
+            .iter()
+            .all(|f| f.targets[0].plan.horizontal.strategy.as_str() == "zigzag"),
+        "re-planned at once"
+    );
+    // A geometry change needs counting again.
+    workbench.apply(Action::SetParam(
+        ParamKey::BlockMargin,
+        ParamValue::Positive(0.012),
+    ));
+    assert!(workbench.bag_plan.as_ref().expect("a plan").stale);
+    // Cancelled at once: it stops, keeping what it planned.
+    workbench.apply(Action::PlanBag { every: 2 });
+    workbench.apply(Action::CancelBagPlan);
+    bag_plan_finished(&mut workbench);
+    let plan = workbench.bag_plan.as_ref().expect("a whole-bag plan");
+    assert_eq!(plan.total, 2, "frames 0 and 2");
+    assert!(plan.frames.len() <= 2);
+}

@@ -22,6 +22,11 @@ pub enum Action {
     Next,
     Previous,
     SetFrame(usize),
+    /// Plan every `every`th frame of the shown bag in the background.
+    PlanBag {
+        every: usize,
+    },
+    CancelBagPlan,
     SelectTarget(usize),
     SetParam(ParamKey, ParamValue),
     ResetParam(ParamKey),
@@ -61,6 +66,20 @@ impl Workbench {
 
     /// Applies one action; what fails is said in the panel's messages.
     pub fn apply(&mut self, action: Action) {
+        let tunes = matches!(
+            action,
+            Action::SetParam(..)
+                | Action::ResetParam(_)
+                | Action::ResetAll { .. }
+                | Action::SetFilter(_)
+        );
+        self.apply_one(action);
+        if tunes {
+            self.follow_tuning_in_bag_plan();
+        }
+    }
+
+    fn apply_one(&mut self, action: Action) {
         match action {
             Action::OpenPath(path) => self.open_path(&path),
             Action::OpenDropped(path) => self.open_dropped(&path),
@@ -68,6 +87,8 @@ impl Workbench {
             Action::Next => self.next(),
             Action::Previous => self.previous(),
             Action::SetFrame(frame) => self.set_frame(frame),
+            Action::PlanBag { every } => self.start_bag_plan(every),
+            Action::CancelBagPlan => self.cancel_bag_plan(),
             Action::SelectTarget(index) => self.select_target(index),
             Action::SetParam(key, value) => {
                 if let Err(error) = self.set_param(key, value) {

@@ -203,6 +203,7 @@ impl Workbench {
         while let Ok(finished) = self.receiver.try_recv() {
             changed |= self.install(finished);
         }
+        changed |= self.poll_bag_plan();
         changed | self.flush_outcome_if_due(Instant::now())
     }
 

@@ -6,6 +6,7 @@
 //! `record` feature); the window ([`run`]) and the panel's widgets need the `viewer` feature.
 
 pub mod action;
+pub mod bag_plan;
 mod bug_report;
 mod labels;
 mod loader;

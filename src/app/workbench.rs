@@ -148,6 +148,8 @@ pub struct Workbench {
     pub(super) generation: u64,
     pub(super) sender: Sender<Finished>,
     pub(super) receiver: Receiver<Finished>,
+    /// Every frame of the shown bag planned in the background, when asked for.
+    pub bag_plan: Option<super::bag_plan::BagPlan>,
 }
 
 impl Workbench {
@@ -176,6 +178,7 @@ impl Workbench {
             generation: 0,
             sender,
             receiver,
+            bag_plan: None,
         }
     }
 

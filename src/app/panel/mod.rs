@@ -2,6 +2,7 @@
 //! playback, outcome labels, parameters and the bug report. Every action goes through the
 //! [`Workbench`].
 
+mod bag;
 mod decision;
 mod labels;
 mod parameters;
@@ -80,6 +81,7 @@ pub fn panel_ui(ui: &mut egui::Ui, workbench: &Workbench, state: &mut PanelState
         .show(ui, |ui| {
             sessions::sessions_ui(ui, workbench, state, &mut actions);
             sessions::targets_ui(ui, workbench, &mut actions);
+            bag::bag_ui(ui, workbench, &mut actions);
             decision::decision_ui(ui, workbench, &mut actions);
             labels::playback_ui(ui, workbench, &mut actions);
             labels::outcome_ui(ui, workbench, &mut actions);

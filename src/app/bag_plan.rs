@@ -1,0 +1,257 @@
+//! Every frame of a bag planned in the background, so the operator sees where a decision
+//! flips: a job of its own (beside the loader's, so jumping to a frame does not stop it)
+//! decodes, filters, counts and plans each frame (or every Nth) under the tuning it was
+//! given, frame by frame through a channel, until done or cancelled. A change of a threshold
+//! re-plans the finished frames from their kept counts at once; a change of the geometry or
+//! the filter marks them stale (they need counting again).
+
+use super::workbench::{Tuning, Workbench};
+use crate::formats::session::Session;
+use crate::input::{FrameSource, target_source};
+use crate::model::{BlockCounts, ParamGroup, ParamKey, Params};
+use crate::perception::pipeline::FrameAnalysis;
+use crate::planner::{self, Plan, Strategy};
+use crate::roi::Roi;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, channel};
+
+/// One target of one planned frame: its RoI and counts (kept for re-planning) and plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameTarget {
+    pub id: String,
+    pub roi: Roi,
+    pub counts: BlockCounts,
+    pub plan: Plan,
+}
+
+impl FrameTarget {
+    /// The three stages' strategies.
+    pub fn strategies(&self) -> [Strategy; 3] {
+        [
+            Strategy::Horizontal(self.plan.horizontal.strategy),
+            Strategy::Vertical(self.plan.vertical.strategy),
+            Strategy::Drag(self.plan.drag.strategy),
+        ]
+    }
+}
+
+/// One planned frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FramePlan {
+    pub frame: usize,
+    pub stamp_ns: Option<u64>,
+    pub targets: Vec<FrameTarget>,
+}
+
+enum Event {
+    Frame(FramePlan),
+    Failed(String),
+    Done,
+}
+
+/// The whole-bag plan of the shown input.
+pub struct BagPlan {
+    /// The entry it was made for.
+    pub path: PathBuf,
+    /// How many frames it plans (every `every`th of the bag's).
+    pub total: usize,
+    pub every: usize,
+    /// The frames planned so far, in frame order.
+    pub frames: Vec<FramePlan>,
+    pub running: bool,
+    /// The geometry or the filter changed after the frames were counted.
+    pub stale: bool,
+    pub error: Option<String>,
+    /// What the frames were counted under.
+    counted_with: Tuning,
+    cancel: Arc<AtomicBool>,
+    events: Receiver<Event>,
+}
+
+impl BagPlan {
+    /// The frames where some target's decision differs from the frame before.
+    pub fn flips(&self) -> Vec<usize> {
+        self.frames
+            .windows(2)
+            .filter(|pair| {
+                let decisions = |plan: &FramePlan| -> Vec<(String, [Strategy; 3])> {
+                    plan.targets
+                        .iter()
+                        .map(|t| (t.id.clone(), t.strategies()))
+                        .collect()
+                };
+                decisions(&pair[0]) != decisions(&pair[1])
+            })
+            .map(|pair| pair[1].frame)
+            .collect()
+    }
+}
+
+/// Whether two parameter sets count alike (no geometry key differs).
+fn count_alike(a: &Params, b: &Params) -> bool {
+    ParamKey::ALL
+        .iter()
+        .filter(|key| key.spec().group == ParamGroup::Geometry)
+        .all(|key| a.value(*key) == b.value(*key))
+}
+
+impl Workbench {
+    /// Starts planning every `every`th frame of the shown bag under the tuning of now (a
+    /// plan in progress is cancelled).
+    pub fn start_bag_plan(&mut self, every: usize) {
+        self.cancel_bag_plan();
+        let Some(view) = &self.view else { return };
+        let every = every.max(1);
+        let frames: Arc<FrameSource> = view.frames.clone();
+        let total = frames.len().div_ceil(every);
+        if frames.len() < 2 {
+            self.error("error: planning every frame needs a bag of several frames".to_owned());
+            return;
+        }
+        let tuning = Tuning {
+            params: view.params.clone(),
+            hsi_filter: view.hsi_filter.clone(),
+        };
+        let session_targets = view
+            .session
+            .as_ref()
+            .filter(|session| !session.targets.is_empty())
+            .map(Session::target_source);
+        let cloud_path = view.cloud_path.clone();
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (sender, events) = channel();
+        let job_tuning = tuning.clone();
+        let job_cancel = cancel.clone();
+        let spawned = std::thread::Builder::new()
+            .name("pushdrag-bag-plan".to_owned())
+            .spawn(move || {
+                for frame in (0..frames.len()).step_by(every) {
+                    if job_cancel.load(Ordering::Relaxed) {
+                        return;
+                    }
+                    let shown = match frames.get(frame, &cloud_path) {
+                        Ok(shown) => shown,
+                        Err(error) => {
+                            sender.send(Event::Failed(error.to_string())).ok();
+                            return;
+                        }
+                    };
+                    let source = session_targets
+                        .clone()
+                        .unwrap_or_else(|| target_source(None, &shown));
+                    let analysis = FrameAnalysis::new(
+                        shown.cloud_in_roi.clone(),
+                        &job_tuning.hsi_filter,
+                        source,
+                        &job_tuning.params,
+                    );
+                    let targets = analysis
+                        .targets
+                        .into_iter()
+                        .map(|(id, planned)| FrameTarget {
+                            id,
+                            roi: planned.roi,
+                            counts: planned.counts,
+                            plan: planned.plan,
+                        })
+                        .collect();
+                    let planned = FramePlan {
+                        frame,
+                        stamp_ns: shown.stamp_ns,
+                        targets,
+                    };
+                    if sender.send(Event::Frame(planned)).is_err() {
+                        return;
+                    }
+                }
+                sender.send(Event::Done).ok();
+            });
+        if let Err(error) = spawned {
+            self.error(format!("error: cannot start planning the bag: {error}"));
+            return;
+        }
+        self.bag_plan = Some(BagPlan {
+            path: view.path.clone(),
+            total,
+            every,
+            frames: Vec::with_capacity(total),
+            running: true,
+            stale: false,
+            error: None,
+            counted_with: tuning,
+            cancel,
+            events,
+        });
+    }
+
+    /// Stops the whole-bag plan in progress (what it planned stays).
+    pub fn cancel_bag_plan(&mut self) {
+        if let Some(plan) = &mut self.bag_plan {
+            plan.cancel.store(true, Ordering::Relaxed);
+            plan.running = false;
+        }
+    }
+
+    /// Takes the frames the whole-bag plan finished; returns whether any arrived.
+    pub(super) fn poll_bag_plan(&mut self) -> bool {
+        let shown = self.view.as_ref().map(|v| v.path.clone());
+        let params = self.view.as_ref().map(|v| v.params.clone());
+        let Some(plan) = &mut self.bag_plan else {
+            return false;
+        };
+        if Some(&plan.path) != shown.as_ref() {
+            // Another entry is shown: the plan is for what is gone.
+            plan.cancel.store(true, Ordering::Relaxed);
+            self.bag_plan = None;
+            return true;
+        }
+        let mut changed = false;
+        while let Ok(event) = plan.events.try_recv() {
+            changed = true;
+            match event {
+                Event::Frame(mut frame) => {
+                    // A threshold changed while it ran: planned again from its counts.
+                    if let Some(params) =
+                        params.as_ref().filter(|p| **p != plan.counted_with.params)
+                        && !plan.stale
+                    {
+                        for target in &mut frame.targets {
+                            target.plan = planner::plan(&target.roi, &target.counts, params);
+                        }
+                    }
+                    plan.frames.push(frame);
+                }
+                Event::Failed(error) => {
+                    plan.error = Some(error);
+                    plan.running = false;
+                }
+                Event::Done => plan.running = false,
+            }
+        }
+        changed
+    }
+
+    /// Brings the whole-bag plan in line with the view's tuning after a change: re-planned
+    /// from the kept counts when they still hold, else marked stale.
+    pub(super) fn follow_tuning_in_bag_plan(&mut self) {
+        let (Some(view), Some(plan)) = (&self.view, &mut self.bag_plan) else {
+            return;
+        };
+        if plan.path != view.path {
+            return;
+        }
+        if !count_alike(&plan.counted_with.params, &view.params)
+            || plan.counted_with.hsi_filter != view.hsi_filter
+        {
+            plan.stale = true;
+            return;
+        }
+        for frame in &mut plan.frames {
+            for target in &mut frame.targets {
+                target.plan = planner::plan(&target.roi, &target.counts, &view.params);
+            }
+        }
+    }
+}
