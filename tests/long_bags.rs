@@ -1,65 +1,17 @@
 //! Long bags open by their index: opening reads record headers, message headers and the
 //! small topics, never a frame's points; a frame is decoded when it is asked for, so a
 //! damaged frame spoils only itself and memory does not grow with the bag's length.
-// A counting global allocator needs `unsafe impl GlobalAlloc`; it only forwards to `System`.
-#![allow(unsafe_code)]
-
 mod common;
+use common::counting::{CountingAllocator, peak_while};
 use common::{pushdrag, scratch};
 use pushdrag::formats::bag::OpenBag;
 use pushdrag::formats::bag::writer::BagWriter;
 use pushdrag::formats::bag::{Detection, FrameToWrite};
 use pushdrag::model::Cloud;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::path::{Path, PathBuf};
-
-/// Tracks, per thread, the bytes allocated now and their peak since the last reset.
-struct CountingAllocator;
-
-thread_local! {
-    static CURRENT: Cell<isize> = const { Cell::new(0) };
-    static PEAK: Cell<isize> = const { Cell::new(0) };
-}
-
-fn record(change: isize) {
-    let _ = CURRENT.try_with(|current| {
-        let now = current.get() + change;
-        current.set(now);
-        let _ = PEAK.try_with(|peak| peak.set(peak.get().max(now)));
-    });
-}
-
-// SAFETY: every call is forwarded unchanged to the system allocator.
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        record(layout.size() as isize);
-        // SAFETY: forwarded with the caller's layout.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        record(-(layout.size() as isize));
-        // SAFETY: forwarded with the caller's pointer and layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        record(new_size as isize - layout.size() as isize);
-        // SAFETY: forwarded with the caller's arguments.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
-
-/// The peak of bytes allocated by this thread while `run` runs, above what was allocated
-/// before it.
-fn peak_while<T>(run: impl FnOnce() -> T) -> (T, isize) {
-    let before = CURRENT.with(Cell::get);
-    PEAK.with(|peak| peak.set(before));
-    let value = run();
-    (value, PEAK.with(Cell::get) - before)
-}
 
 const WIDTH: u32 = 64;
 const HEIGHT: u32 = 48;

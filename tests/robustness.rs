@@ -1,54 +1,15 @@
 //! Hostile files: every truncation and a few thousand seeded byte mutations of a fixture of
 //! each format give `Ok` or `Err`, never a panic, each within 1 s, and never allocate more
 //! than 4x the input plus a fixed 64 MiB at their peak.
-// A counting global allocator needs `unsafe impl GlobalAlloc`; it only forwards to `System`.
-#![allow(unsafe_code)]
-
 use pushdrag::formats::bag::{Detection, FrameToWrite, read_bag, write_bag};
 use pushdrag::formats::pcd::{PcdEncoding, read_pcd, write_pcd};
 use pushdrag::formats::ply::{read_ply, write_ply};
 use pushdrag::model::Cloud;
 
 mod common;
+use common::counting::{CountingAllocator, peak_while};
 use common::tiny_bag::{self, Spoil};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::time::{Duration, Instant};
-
-/// Tracks, per thread, the bytes allocated now and their peak since the last reset.
-struct CountingAllocator;
-
-thread_local! {
-    static CURRENT: Cell<isize> = const { Cell::new(0) };
-    static PEAK: Cell<isize> = const { Cell::new(0) };
-}
-
-fn record(change: isize) {
-    let _ = CURRENT.try_with(|current| {
-        let now = current.get() + change;
-        current.set(now);
-        let _ = PEAK.try_with(|peak| peak.set(peak.get().max(now)));
-    });
-}
-
-// SAFETY: every call is forwarded unchanged to the system allocator.
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        record(layout.size() as isize);
-        // SAFETY: forwarded with the caller's layout.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        record(-(layout.size() as isize));
-        // SAFETY: forwarded with the caller's pointer and layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        record(new_size as isize - layout.size() as isize);
-        // SAFETY: forwarded with the caller's arguments.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -57,12 +18,9 @@ const FIXED_ALLOWANCE: isize = 64 * 1024 * 1024;
 
 /// Runs `parse` on `input` and checks: no panic, within 1 s, bounded peak allocation.
 fn check_one(name: &str, input: &[u8], parse: fn(&[u8]) -> bool) -> bool {
-    let start_current = CURRENT.with(Cell::get);
-    PEAK.with(|peak| peak.set(start_current));
     let started = Instant::now();
-    let result = std::panic::catch_unwind(|| parse(input));
+    let (result, peak) = peak_while(|| std::panic::catch_unwind(|| parse(input)));
     let elapsed = started.elapsed();
-    let peak = PEAK.with(Cell::get) - start_current;
     let Ok(parsed) = result else {
         panic!("{name}: panicked on {} bytes", input.len());
     };
