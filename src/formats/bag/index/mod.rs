@@ -90,6 +90,8 @@ pub struct BagIndex {
     /// Channel key -> its messages in receive-time order.
     pub messages: BTreeMap<u32, Vec<MessageRef>>,
     chunks: Vec<ChunkRef>,
+    /// The first bytes (or all) of each message in a compressed chunk, by (chunk, offset).
+    kept: BTreeMap<(u32, u64), Vec<u8>>,
     /// The last decompressed chunks read.
     cache: Mutex<VecDeque<(u32, Arc<Vec<u8>>)>>,
 }
@@ -113,6 +115,7 @@ impl BagIndex {
             channels: BTreeMap::new(),
             messages: BTreeMap::new(),
             chunks: Vec::new(),
+            kept: BTreeMap::new(),
             cache: Mutex::new(VecDeque::new()),
         };
         let total = parts.len().max(1) as f32;
@@ -245,6 +248,7 @@ impl BagIndex {
             channels: BTreeMap::new(),
             messages: BTreeMap::new(),
             chunks: Vec::new(),
+            kept: BTreeMap::new(),
             cache: Mutex::new(VecDeque::new()),
         };
         index
@@ -325,6 +329,11 @@ impl BagIndex {
             self.messages.entry(*key).or_default();
         }
         self.chunks.extend(walked.chunks);
+        self.kept.extend(
+            walked.kept.into_iter().map(|((chunk, offset), bytes)| {
+                ((chunk.saturating_add(chunk_base), offset), bytes)
+            }),
+        );
         Ok(())
     }
 
@@ -419,6 +428,12 @@ impl BagIndex {
                 length,
                 ..
             } => {
+                // What the walk kept: a small message whole, or a long one's first bytes.
+                if let Some(kept) = self.kept.get(&(chunk, offset))
+                    && (kept.len() as u64) >= length
+                {
+                    return Ok(kept[..length as usize].to_vec());
+                }
                 let inflated = self.chunk(chunk)?;
                 offset
                     .checked_add(length)

@@ -24,7 +24,15 @@ pub(super) struct PartIndex {
     pub(super) chunks: Vec<ChunkRef>,
     /// The most a chunk of this file may decompress to.
     pub(super) limit: u64,
+    /// Of each message in a compressed chunk, by (chunk, offset): the message whole when it
+    /// is small, else its first bytes (its header), so that opening need not decompress the
+    /// chunk again.
+    pub(super) kept: BTreeMap<(u32, u64), Vec<u8>>,
 }
+
+/// A message in a compressed chunk at most this long is kept whole on the walk; of a longer
+/// one, this many first bytes.
+pub(super) const KEPT_BYTES: u64 = 4096;
 
 impl PartIndex {
     pub(super) fn new(part: u16) -> PartIndex {
@@ -35,7 +43,35 @@ impl PartIndex {
             messages: Vec::new(),
             chunks: Vec::new(),
             limit: 0,
+            kept: BTreeMap::new(),
         }
+    }
+
+    /// Notes a message at `offset..offset + length` of `source` (in compressed chunk
+    /// `chunk`, or in the file), keeping its first bytes when it is in a compressed chunk.
+    fn add_message(
+        &mut self,
+        source: &dyn Source,
+        channel: u32,
+        log_time: u64,
+        chunk: Option<u32>,
+        (offset, length): (u64, u64),
+    ) -> Result<(), FormatError> {
+        if let Some(chunk) = chunk {
+            let kept = source.bytes(offset, length.min(KEPT_BYTES), "a message")?;
+            self.kept.insert((chunk, offset), kept.into_owned());
+        }
+        self.messages.push((
+            channel,
+            log_time,
+            Location::Span {
+                part: self.part,
+                chunk,
+                offset,
+                length,
+            },
+        ));
+        Ok(())
     }
 
     /// Notes a compressed chunk; returns its number in this file.
@@ -235,16 +271,18 @@ pub(super) fn walk_mcap(
                     .map_err(in_chunk)?;
                 let channel = u32::from(u16_at(&fields, 0));
                 let log_time = u64_at(&fields, 6);
-                walked.messages.push((
-                    channel,
-                    log_time,
-                    Location::Span {
-                        part: walked.part,
+                walked
+                    .add_message(
+                        source,
+                        channel,
+                        log_time,
                         chunk,
-                        offset: body_start + MCAP_MESSAGE_HEADER,
-                        length: body_length - MCAP_MESSAGE_HEADER,
-                    },
-                ));
+                        (
+                            body_start + MCAP_MESSAGE_HEADER,
+                            body_length - MCAP_MESSAGE_HEADER,
+                        ),
+                    )
+                    .map_err(in_chunk)?;
             }
             MCAP_CHUNK => {
                 if inside_chunk {
@@ -404,16 +442,7 @@ pub(super) fn walk_ros1(
             ros1::OP_MESSAGE_DATA => {
                 let connection = record.u32_field("conn")?;
                 let time = ros1::time_field(&record)?;
-                walked.messages.push((
-                    connection,
-                    time,
-                    Location::Span {
-                        part: walked.part,
-                        chunk,
-                        offset: data_start,
-                        length: data_length,
-                    },
-                ));
+                walked.add_message(source, connection, time, chunk, (data_start, data_length))?;
             }
             ros1::OP_CONNECTION => {
                 let body = source.bytes(data_start, data_length, "a connection record")?;
