@@ -394,7 +394,7 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
     if cdr {
         topic_names["det"] = "/detections".into();
     }
-    let truth = serde_json::json!({
+    let mut truth = serde_json::json!({
         "frames": truth_frames,
         "target_roi": target.map(|t| serde_json::json!({
             "center": [t.center.x, t.center.y, t.center.z],
@@ -405,11 +405,13 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
         "depth": if options.compressed { "png" } else { "raw" },
         "moving": options.moving,
         "det_frame": "optical",
-        "gripper": options.gripper.then(|| serde_json::json!({
-            "frame": GRIPPER_FRAME,
-            "largest_deviation_mm": [0.0, GRIPPER_STRAY * 1000.0, 0.0],
-        })),
         "topics": topic_names,
     });
+    if options.gripper {
+        truth["gripper"] = serde_json::json!({
+            "frame": GRIPPER_FRAME,
+            "largest_deviation_mm": [0.0, GRIPPER_STRAY * 1000.0, 0.0],
+        });
+    }
     Recording { messages, truth }
 }
