@@ -1,8 +1,10 @@
 //! The app's latency on a D435-sized frame (407,040 points with rgb) with 3 targets: from a
 //! parameter change in the panel to the new plan handed to the viewer (the log messages
-//! flushed into the viewer's channel, as the window feeds it). A threshold (`t_h`) re-plans;
-//! a geometry change (`block_margin`) recounts. Goals: 5 ms and 20 ms. An HSI filter change
-//! (refilter, recount, the cloud re-sent) is measured too.
+//! flushed into the viewer's channel, as the window feeds it). A threshold (`t_h`) re-plans
+//! on the UI thread (goal 5 ms). A geometry change (`block_margin`, recount; goal 20 ms) and
+//! an HSI filter change (refilter, recount, the cloud re-sent) run in the background: for
+//! those the UI thread's own time is measured too (the change, then every poll until the
+//! result is installed; goal 16 ms in all), and the longest single block is printed.
 
 mod common;
 
@@ -100,12 +102,14 @@ fn workbench() -> (Workbench, viewer_channel::Receiver) {
 }
 
 /// Times `change(n)` for the next `iterations` values of the running count `n` (so each
-/// change is a real one); the viewer's channel is drained outside the timing.
+/// change is a real one), until its log is in the viewer's channel; the channel is drained
+/// outside the timing.
 fn time_changes(
     workbench: &mut Workbench,
     receiver: &viewer_channel::Receiver,
     changes: &mut u64,
     iterations: u64,
+    ui_only: bool,
     mut change: impl FnMut(&mut Workbench, u64),
 ) -> Duration {
     let mut total = Duration::ZERO;
@@ -113,65 +117,166 @@ fn time_changes(
         *changes += 1;
         let started = Instant::now();
         change(workbench, *changes);
-        total += started.elapsed();
+        let on_ui_thread = started.elapsed();
+        // The app hands its log over without waiting; the latency runs until it is in the
+        // viewer's channel.
+        workbench.flush_viewer();
+        total += if ui_only {
+            on_ui_thread
+        } else {
+            started.elapsed()
+        };
         receiver.drain();
     }
     total
 }
+
+/// The UI thread's time and the whole latency of background changes, as `time_changes`; the
+/// thread polls every 200 µs, as a window repainting while a job runs would.
+struct Background {
+    ui: Duration,
+    latency: Duration,
+    /// Every single stretch the UI thread spent in a call (the change, each poll).
+    blocks: Vec<Duration>,
+}
+
+fn time_background_changes(
+    workbench: &mut Workbench,
+    receiver: &viewer_channel::Receiver,
+    changes: &mut u64,
+    iterations: u64,
+    mut change: impl FnMut(&mut Workbench, u64),
+) -> Background {
+    let mut measured = Background {
+        ui: Duration::ZERO,
+        latency: Duration::ZERO,
+        blocks: Vec::new(),
+    };
+    for _ in 0..iterations {
+        *changes += 1;
+        let started = Instant::now();
+        change(workbench, *changes);
+        let mut block = started.elapsed();
+        measured.ui += block;
+        measured.blocks.push(block);
+        loop {
+            let polled = Instant::now();
+            workbench.poll();
+            let done = !workbench.is_retuning();
+            block = polled.elapsed();
+            measured.ui += block;
+            measured.blocks.push(block);
+            if done {
+                break;
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        workbench.flush_viewer();
+        measured.latency += started.elapsed();
+        receiver.drain();
+    }
+    measured
+}
+
+/// A change made to the workbench, given the running count.
+type ChangeFn = dyn Fn(&mut Workbench, u64);
 
 fn latency(c: &mut Criterion) {
     let (mut workbench, receiver) = workbench();
     receiver.drain();
     let mut changes = 0;
     let mut group = c.benchmark_group("app change to viewer, 407,040 points, 3 targets");
-    group.bench_function("threshold t_h (re-plan)", |b| {
-        b.iter_custom(|iterations| {
-            time_changes(
-                &mut workbench,
-                &receiver,
-                &mut changes,
-                iterations,
-                |workbench, i| {
-                    let t_h = if i % 2 == 0 { 6 } else { 4 };
-                    workbench
-                        .set_param(ParamKey::ThresholdH, ParamValue::Count(t_h))
-                        .expect("valid");
-                },
-            )
+    for ui_only in [false, true] {
+        let label = if ui_only {
+            "threshold t_h (re-plan): UI thread"
+        } else {
+            "threshold t_h (re-plan)"
+        };
+        group.bench_function(label, |b| {
+            b.iter_custom(|iterations| {
+                time_changes(
+                    &mut workbench,
+                    &receiver,
+                    &mut changes,
+                    iterations,
+                    ui_only,
+                    |workbench, i| {
+                        let t_h = if i % 2 == 0 { 6 } else { 4 };
+                        workbench
+                            .set_param(ParamKey::ThresholdH, ParamValue::Count(t_h))
+                            .expect("valid");
+                    },
+                )
+            });
         });
-    });
-    group.bench_function("geometry block_margin (recount)", |b| {
-        b.iter_custom(|iterations| {
-            time_changes(
-                &mut workbench,
-                &receiver,
-                &mut changes,
-                iterations,
-                |workbench, i| {
-                    let margin = if i % 2 == 0 { 0.006 } else { 0.005 };
-                    workbench
-                        .set_param(ParamKey::BlockMargin, ParamValue::Positive(margin))
-                        .expect("valid");
-                },
-            )
-        });
-    });
-    group.bench_function("HSI filter (refilter, recount, re-send the cloud)", |b| {
-        b.iter_custom(|iterations| {
-            time_changes(
-                &mut workbench,
-                &receiver,
-                &mut changes,
-                iterations,
-                |workbench, i| {
-                    let mut filter = pushdrag::perception::hsi::HsiFilter::default();
-                    filter.rules[0].intensity = Some([if i % 2 == 0 { 0.5 } else { 0.45 }, 1.0]);
-                    workbench.set_filter(filter);
-                },
-            )
-        });
-    });
+    }
+    let mut blocks: Vec<Duration> = Vec::new();
+    let geometry = |workbench: &mut Workbench, i: u64| {
+        let margin = if i.is_multiple_of(2) { 0.006 } else { 0.005 };
+        workbench
+            .set_param(ParamKey::BlockMargin, ParamValue::Positive(margin))
+            .expect("valid");
+    };
+    let filter = |workbench: &mut Workbench, i: u64| {
+        let mut filter = pushdrag::perception::hsi::HsiFilter::default();
+        filter.rules[0].intensity = Some([if i.is_multiple_of(2) { 0.5 } else { 0.45 }, 1.0]);
+        workbench.set_filter(filter);
+    };
+    let changes_of: [(&str, &ChangeFn); 2] = [
+        ("geometry block_margin (recount)", &geometry),
+        ("HSI filter (refilter, recount, re-send the cloud)", &filter),
+    ];
+    for (name, change) in changes_of {
+        for ui_only in [false, true] {
+            let label = if ui_only {
+                format!("{name}: UI thread")
+            } else {
+                name.to_owned()
+            };
+            group.bench_function(label, |b| {
+                b.iter_custom(|iterations| {
+                    let measured = time_background_changes(
+                        &mut workbench,
+                        &receiver,
+                        &mut changes,
+                        iterations,
+                        change,
+                    );
+                    blocks.extend(
+                        measured
+                            .blocks
+                            .iter()
+                            .filter(|b| **b > Duration::from_micros(50)),
+                    );
+                    if ui_only {
+                        measured.ui
+                    } else {
+                        measured.latency
+                    }
+                });
+            });
+        }
+    }
     group.finish();
+    blocks.sort_unstable();
+    let at = |fraction: f64| {
+        blocks
+            .get(((blocks.len() as f64 * fraction) as usize).min(blocks.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or_default()
+    };
+    println!(
+        "UI thread's blocks over 50 us on background changes: {}, median {:?}, 99th percentile \
+         {:?}, longest {:?}, over 16 ms: {}",
+        blocks.len(),
+        at(0.5),
+        at(0.99),
+        blocks.last().copied().unwrap_or_default(),
+        blocks
+            .iter()
+            .filter(|b| **b > Duration::from_millis(16))
+            .count()
+    );
     println!(
         "last change: {:?}",
         workbench.last_update.as_ref().map(|u| (u.what, u.elapsed))

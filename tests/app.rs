@@ -33,7 +33,10 @@ fn workbench() -> (Workbench, Arc<Mutex<Vec<String>>>) {
     (Workbench::new(feed), logged)
 }
 
-fn take(logged: &Arc<Mutex<Vec<String>>>) -> Vec<String> {
+/// The entity paths handed to the feed since the last call (the workbench hands its log to
+/// the viewer without waiting: this waits for what it handed over).
+fn take(workbench: &Workbench, logged: &Arc<Mutex<Vec<String>>>) -> Vec<String> {
+    workbench.flush_viewer();
     std::mem::take(&mut *logged.lock().expect("not poisoned"))
 }
 
@@ -90,7 +93,7 @@ fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
     let (mut workbench, logged) = workbench();
     workbench.open_path(&folder.join("fig4a-single-push"));
     loaded(&mut workbench);
-    let first = take(&logged);
+    let first = take(&workbench, &logged);
     assert!(
         first.iter().any(|p| p == "/cloud"),
         "the cloud is logged on open"
@@ -104,7 +107,7 @@ fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
         .set_param(ParamKey::ThresholdH, ParamValue::Count(6))
         .expect("t_h 6 is valid");
     assert_eq!(stage1(&workbench), "zigzag", "five free blocks < t_h 6");
-    let relogged = take(&logged);
+    let relogged = take(&workbench, &logged);
     assert!(
         relogged.iter().any(|p| p == "/targets/1/plan/stage1"),
         "the plan is re-logged: {relogged:?}"
@@ -129,11 +132,14 @@ fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
         Some("re-planned")
     );
 
-    // A geometry change recounts: the blocks and the obstacle points, still not the cloud.
+    // A geometry change recounts, in the background: the blocks and the obstacle points,
+    // still not the cloud.
     workbench
         .set_param(ParamKey::BlockMargin, ParamValue::Positive(0.012))
         .expect("valid");
-    let relogged = take(&logged);
+    assert!(workbench.is_retuning(), "recounted off the UI thread");
+    loaded(&mut workbench);
+    let relogged = take(&workbench, &logged);
     assert!(relogged.iter().any(|p| p == "/targets/1/roi/layer4/R_C"));
     assert!(relogged.iter().any(|p| p == "/cloud/obstacles"));
     assert!(!relogged.iter().any(|p| p == "/cloud"));
@@ -155,6 +161,7 @@ fn a_threshold_change_replans_and_relogs_the_plan_but_not_the_cloud() {
 
     // Revert: back to the saved values, the saved decision.
     workbench.reset_all(false);
+    loaded(&mut workbench);
     assert_eq!(stage1(&workbench), "single");
     assert!(workbench.changed_keys().is_empty());
 }
@@ -329,7 +336,7 @@ fn playback_and_hover_and_report() {
     workbench.reports_folder = folder.join("reports");
     workbench.open_path(&folder.join("fig8a-drag"));
     loaded(&mut workbench);
-    take(&logged);
+    take(&workbench, &logged);
 
     workbench.play();
     workbench.seek_stage(Stage::Drag);
@@ -357,14 +364,23 @@ fn playback_and_hover_and_report() {
         pushdrag::model::Layer::Above,
         pushdrag::model::BlockName::L_F,
     )));
-    assert_eq!(take(&logged), vec!["/targets/1/highlight".to_owned()]);
+    assert_eq!(
+        take(&workbench, &logged),
+        vec!["/targets/1/highlight".to_owned()]
+    );
     workbench.hover(Some((
         pushdrag::model::Layer::Above,
         pushdrag::model::BlockName::L_F,
     )));
-    assert!(take(&logged).is_empty(), "the same block is not re-logged");
+    assert!(
+        take(&workbench, &logged).is_empty(),
+        "the same block is not re-logged"
+    );
     workbench.hover(None);
-    assert_eq!(take(&logged), vec!["/targets/1/highlight".to_owned()]);
+    assert_eq!(
+        take(&workbench, &logged),
+        vec!["/targets/1/highlight".to_owned()]
+    );
 
     let report = workbench.write_report().expect("a report");
     assert!(report.starts_with(folder.join("reports")));
@@ -435,7 +451,7 @@ fn the_frame_slider_analyses_another_frame_of_a_bag() {
     let view = workbench.view.as_ref().expect("a view");
     assert_eq!((view.frame, view.frames.len()), (0, 3));
     let first_cloud = view.analysis.cloud_in_roi.positions.clone();
-    take(&logged);
+    take(&workbench, &logged);
     workbench.set_frame(2);
     loaded(&mut workbench);
     let view = workbench.view.as_ref().expect("a view");
@@ -454,7 +470,7 @@ fn the_frame_slider_analyses_another_frame_of_a_bag() {
             .as_str(),
         "drag"
     );
-    let relogged = take(&logged);
+    let relogged = take(&workbench, &logged);
     assert!(
         relogged.iter().any(|p| p == "/cloud"),
         "the new frame's cloud is shown"
@@ -591,7 +607,7 @@ fn typing_is_saved_once_it_pauses_not_on_every_keystroke() {
     loaded(&mut workbench);
     let file = folder.join("fig8a-drag").join("session.toml");
     let before = std::fs::read_to_string(&file).expect("read");
-    take(&logged);
+    take(&workbench, &logged);
     let start = std::time::Instant::now();
     let mut typed = Outcome::default();
     for (step, text) in ["a", "a le", "a leaf"].into_iter().enumerate() {
@@ -608,7 +624,10 @@ fn typing_is_saved_once_it_pauses_not_on_every_keystroke() {
             "not saved while typing"
         );
     }
-    assert!(take(&logged).is_empty(), "nothing re-logged while typing");
+    assert!(
+        take(&workbench, &logged).is_empty(),
+        "nothing re-logged while typing"
+    );
     assert_eq!(
         workbench.shown_outcome("1").note,
         "a leaf",
@@ -630,7 +649,9 @@ fn typing_is_saved_once_it_pauses_not_on_every_keystroke() {
         "a leaf"
     );
     assert!(
-        take(&logged).iter().any(|p| p == "/targets/1/decision"),
+        take(&workbench, &logged)
+            .iter()
+            .any(|p| p == "/targets/1/decision"),
         "re-logged once saved"
     );
 
@@ -784,7 +805,7 @@ fn a_robot_bag_folder_opens_with_its_camera() {
     assert_eq!(view.frames.len(), 3);
     assert!(view.camera.is_some(), "the shown frame's camera pose");
     assert_eq!(target_ids(&workbench), ["1"], "the detection is the target");
-    let paths = take(&logged);
+    let paths = take(&workbench, &logged);
     assert!(paths.iter().any(|p| p == "/camera"), "{paths:?}");
     assert!(paths.iter().any(|p| p == "/camera/image"), "{paths:?}");
 }
@@ -862,4 +883,191 @@ fn every_frame_of_a_bag_is_planned_in_the_background() {
     let plan = workbench.bag_plan.as_ref().expect("a whole-bag plan");
     assert_eq!(plan.total, 2, "frames 0 and 2");
     assert!(plan.frames.len() <= 2);
+}
+
+/// A filter that drops the points darker than `intensity`.
+fn dark_points_dropped(intensity: f32) -> pushdrag::perception::hsi::HsiFilter {
+    use pushdrag::perception::hsi::{Action as RuleAction, HsiFilter, HsiRule};
+    HsiFilter {
+        rules: vec![HsiRule {
+            name: "dark".to_owned(),
+            action: RuleAction::Drop,
+            hue: None,
+            saturation: None,
+            intensity: Some([0.0, intensity]),
+        }],
+    }
+}
+
+fn kept_points(workbench: &Workbench) -> usize {
+    let view = workbench.view.as_ref().expect("a view");
+    view.analysis.filter.kept.iter().filter(|k| **k).count()
+}
+
+/// A filter change is a pass over every point: it runs in the background, the call returns
+/// with the view as it was, and what the user changes meanwhile (a threshold, the filter
+/// again) is in what is installed.
+#[test]
+fn a_filter_change_is_redone_in_the_background_with_the_changes_made_meanwhile() {
+    let folder = copy_sessions("app-retune", &["fig4a-single-push"]);
+    let (mut workbench, logged) = workbench();
+    workbench.apply(Action::OpenPath(folder.join("fig4a-single-push")));
+    loaded(&mut workbench);
+    take(&workbench, &logged);
+    let kept_before = kept_points(&workbench);
+
+    workbench.apply(Action::SetFilter(dark_points_dropped(0.3)));
+    assert!(workbench.is_retuning());
+    assert_eq!(
+        kept_points(&workbench),
+        kept_before,
+        "the view is unchanged"
+    );
+    assert!(take(&workbench, &logged).is_empty(), "nothing logged yet");
+    // Meanwhile: a threshold (re-planned at once) and the filter again (gathered).
+    workbench.apply(Action::SetParam(ParamKey::ThresholdH, ParamValue::Count(6)));
+    workbench.apply(Action::SetFilter(dark_points_dropped(0.6)));
+    loaded(&mut workbench);
+
+    let view = workbench.view.as_ref().expect("a view");
+    assert_eq!(view.hsi_filter, dark_points_dropped(0.6));
+    let expected = dark_points_dropped(0.6).apply(&view.analysis.cloud_in_roi);
+    assert_eq!(
+        view.analysis.filter.kept, expected.kept,
+        "the last filter's"
+    );
+    assert_ne!(kept_points(&workbench), kept_before);
+    let (_, target) = view.target().expect("a target");
+    assert_eq!(view.params.t_h, 6);
+    assert_eq!(
+        target.plan,
+        pushdrag::planner::plan(&target.roi, &target.counts, &view.params),
+        "planned under the threshold moved meanwhile"
+    );
+    assert_eq!(
+        workbench.last_update.as_ref().map(|u| u.what),
+        Some("refiltered and recounted")
+    );
+    assert!(
+        take(&workbench, &logged).iter().any(|p| p == "/cloud"),
+        "the cloud re-sent"
+    );
+}
+
+/// Pick attempts in a bag: marked at a frame with its stamp, labelled there (not on the
+/// target across the bag), and kept across a session switch, a restart and a kill (nothing
+/// runs at exit); `report`'s season reads them as attempts.
+#[test]
+fn attempt_labels_survive_a_switch_a_restart_and_a_kill() {
+    let folder = copy_sessions("app-attempts", &["mcap-fig8a-drag", "fig4a-single-push"]);
+    let bag = folder.join("mcap-fig8a-drag");
+    let open_bag_at_frame_2 = |workbench: &mut Workbench| {
+        let index = workbench
+            .entries
+            .iter()
+            .position(|e| e.name == "mcap-fig8a-drag")
+            .expect("listed");
+        workbench.apply(Action::Select(index));
+        loaded(workbench);
+        workbench.apply(Action::SetFrame(2));
+        loaded(workbench);
+    };
+    let (mut workbench, _logged) = workbench();
+    workbench.apply(Action::OpenPath(folder.clone()));
+    loaded(&mut workbench);
+    open_bag_at_frame_2(&mut workbench);
+    let stamp = workbench.view.as_ref().expect("a view").frames.stamp_ns(2);
+    workbench.apply(Action::MarkAttempt {
+        target: "1".to_owned(),
+        marked: true,
+    });
+    let on_disk = Session::load(&bag).expect("loads");
+    assert_eq!(on_disk.attempts.len(), 1);
+    assert_eq!(
+        (on_disk.attempts[0].frame, on_disk.attempts[0].stamp_ns),
+        (2, stamp)
+    );
+    assert!(stamp.is_some(), "a bag frame has its header stamp");
+
+    // Typed, saved once typing pauses: into the attempt, not the target.
+    let typed = Outcome {
+        drag: StageOutcome::Failure,
+        note: "a leaf slid back over the fruit".to_owned(),
+        ..Outcome::default()
+    };
+    let start = std::time::Instant::now();
+    workbench.edit_outcome_at("1", typed.clone(), true, start);
+    assert!(workbench.flush_outcome_if_due(start + pushdrag::app::SAVE_PAUSE));
+    let on_disk = Session::load(&bag).expect("loads");
+    let attempt = on_disk.attempt(2, "1").expect("the attempt");
+    assert_eq!(
+        attempt.outcome.as_ref().map(|o| o.note.as_str()),
+        Some(typed.note.as_str())
+    );
+    assert_ne!(
+        on_disk.outcome("1").note,
+        typed.note,
+        "the target's own label is untouched"
+    );
+
+    // Another frame shows the target's label; a switch and back shows the attempt's.
+    workbench.apply(Action::SetFrame(0));
+    loaded(&mut workbench);
+    assert_ne!(workbench.shown_outcome("1").note, typed.note);
+    let other = workbench
+        .entries
+        .iter()
+        .position(|e| e.name == "fig4a-single-push")
+        .expect("listed");
+    workbench.apply(Action::Select(other));
+    loaded(&mut workbench);
+    open_bag_at_frame_2(&mut workbench);
+    assert_eq!(workbench.shown_outcome("1").note, typed.note);
+    assert_eq!(workbench.shown_outcome("1").drag, StageOutcome::Failure);
+
+    // A labelled attempt is not unmarked (its label would be lost).
+    workbench.apply(Action::MarkAttempt {
+        target: "1".to_owned(),
+        marked: false,
+    });
+    assert!(
+        workbench
+            .messages
+            .iter()
+            .any(|m| m.is_error && m.text.contains("clear its outcome"))
+    );
+    assert!(
+        Session::load(&bag)
+            .expect("loads")
+            .attempt(2, "1")
+            .is_some()
+    );
+
+    // Killed: nothing runs at exit. A new app shows the attempt's label at its frame.
+    std::mem::forget(workbench);
+    let (mut restarted, _logged) = self::workbench();
+    restarted.apply(Action::OpenPath(folder.clone()));
+    loaded(&mut restarted);
+    open_bag_at_frame_2(&mut restarted);
+    assert_eq!(restarted.shown_outcome("1").note, typed.note);
+
+    // The season counts it as an attempt, with its own outcome.
+    let season = pushdrag::research::season::read_season(
+        std::slice::from_ref(&bag),
+        None,
+        &|| false,
+        &|| {},
+    )
+    .expect("read");
+    let attempts: Vec<_> = season
+        .targets
+        .iter()
+        .filter(|t| t.attempt_frame == Some(2))
+        .collect();
+    assert_eq!(attempts.len(), 1);
+    assert_eq!(attempts[0].id, "1 @ frame 2");
+    assert_eq!(
+        attempts[0].outcome.as_ref().map(|o| o.drag),
+        Some(StageOutcome::Failure)
+    );
 }

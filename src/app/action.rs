@@ -44,6 +44,11 @@ pub enum Action {
     },
     /// Save the outcome being typed now (the field lost focus).
     FlushOutcome,
+    /// Mark (or unmark) a target at the frame shown as a pick attempt of the bag.
+    MarkAttempt {
+        target: String,
+        marked: bool,
+    },
     /// Read the shown session's labels again (another writer saved it).
     ReloadLabels,
     Hover(Option<(Layer, BlockName)>),
@@ -105,6 +110,7 @@ impl Workbench {
                 typing,
             } => self.edit_outcome_at(&target, outcome, typing, Instant::now()),
             Action::FlushOutcome => self.flush_outcome(),
+            Action::MarkAttempt { target, marked } => self.mark_attempt(&target, marked),
             Action::ReloadLabels => self.reload_labels(),
             Action::Hover(block) => self.hover(block),
             Action::Play => self.play(),

@@ -6,7 +6,7 @@
 
 use super::viewer_log::LogParts;
 use super::workbench::Workbench;
-use crate::formats::session::{Outcome, OutcomeField, OutcomePatch};
+use crate::formats::session::{Outcome, OutcomeField, OutcomePatch, Pick};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -20,7 +20,8 @@ const RETRY_AFTER: Duration = Duration::from_secs(5);
 pub(crate) struct Draft {
     /// The session file it belongs to (the view may have moved on).
     session_file: PathBuf,
-    target: String,
+    /// The target, or its attempt at the frame shown when the edit began.
+    pick: Pick,
     /// The outcome as it was when the edit began.
     base: Outcome,
     edited: Outcome,
@@ -28,14 +29,29 @@ pub(crate) struct Draft {
 }
 
 impl Workbench {
-    /// The outcome the panel shows for a target: the one being edited, else the saved one.
+    /// What a target's label is at the frame shown: its attempt there when one is marked,
+    /// else the target.
+    pub fn pick_of(&self, target_id: &str) -> Pick {
+        match self
+            .view
+            .as_ref()
+            .and_then(|v| v.session.as_ref().map(|s| (v, s)))
+        {
+            Some((view, session)) => session.pick_at(view.frame, target_id),
+            None => Pick::Target(target_id.to_owned()),
+        }
+    }
+
+    /// The outcome the panel shows for a target (at the frame shown): the one being edited,
+    /// else the saved one.
     pub fn shown_outcome(&self, target_id: &str) -> Outcome {
         let Some(view) = &self.view else {
             return Outcome::default();
         };
+        let pick = self.pick_of(target_id);
         match &self.draft {
             Some(draft)
-                if draft.target == target_id
+                if draft.pick == pick
                     && view
                         .session
                         .as_ref()
@@ -43,7 +59,7 @@ impl Workbench {
             {
                 draft.edited.clone()
             }
-            _ => view.outcome(target_id),
+            _ => view.pick_outcome(&pick),
         }
     }
 
@@ -75,10 +91,11 @@ impl Workbench {
             self.error("error: a cloud opened alone has no session to label");
             return;
         };
+        let pick = self.pick_of(target_id);
         let same = self
             .draft
             .as_ref()
-            .is_some_and(|d| d.target == target_id && d.session_file == session_file);
+            .is_some_and(|d| d.pick == pick && d.session_file == session_file);
         if !same {
             self.flush_outcome();
         }
@@ -91,11 +108,11 @@ impl Workbench {
                 let base = self
                     .view
                     .as_ref()
-                    .map(|v| v.outcome(target_id))
+                    .map(|v| v.pick_outcome(&pick))
                     .unwrap_or_default();
                 self.draft = Some(Draft {
                     session_file,
-                    target: target_id.to_owned(),
+                    pick,
                     base,
                     edited: outcome,
                     last_edit: now,
@@ -148,7 +165,7 @@ impl Workbench {
             .fields
             .push((OutcomeField::At, crate::store::now_rfc3339()));
         let result = crate::store::edit_session(&draft.session_file, |session| {
-            session.apply_outcome_patch(&draft.target, &patch)
+            session.apply_pick_patch(&draft.pick, &patch)
         });
         match result {
             Ok((saved, _)) => {
@@ -161,7 +178,7 @@ impl Workbench {
                 {
                     view.session = Some(saved);
                     self.refresh_badges();
-                    self.relog("outcome saved", LogParts::DECISION, started);
+                    self.relog("outcome saved", LogParts::DECISION, None, started);
                 }
             }
             Err(error) => {
@@ -178,6 +195,54 @@ impl Workbench {
         }
     }
 
+    /// Marks (or unmarks) target `target_id` at the frame shown as a pick attempt, with the
+    /// frame's stamp, saved at once (under the session's lock, into the file as it is now).
+    /// An attempt with an outcome is not unmarked: its label would be lost.
+    pub fn mark_attempt(&mut self, target_id: &str, marked: bool) {
+        // A draft goes where it was typed before the pick it labels changes.
+        self.flush_outcome();
+        let Some(view) = &self.view else { return };
+        let Some(session) = &view.session else {
+            self.error("error: a cloud opened alone has no session to mark attempts in");
+            return;
+        };
+        let (frame, stamp_ns, file) =
+            (view.frame, view.frames.stamp_ns(view.frame), session.file());
+        let result = crate::store::edit_session(&file, |session| {
+            if marked {
+                return session.add_attempt(frame, stamp_ns, target_id);
+            }
+            if let Some(attempt) = session.attempt(frame, target_id)
+                && attempt.outcome.is_some()
+            {
+                return Err(crate::formats::FileError::new(
+                    &session.file(),
+                    format!(
+                        "attempt {} is labelled: clear its outcome before unmarking it",
+                        attempt.name()
+                    ),
+                ));
+            }
+            session.remove_attempt(frame, target_id)
+        });
+        match result {
+            Ok((saved, changed)) => {
+                if let Some(view) = &mut self.view {
+                    view.session = Some(saved);
+                }
+                self.refresh_badges();
+                self.relog("attempt marked", LogParts::DECISION, None, Instant::now());
+                if changed {
+                    self.info(format!(
+                        "{} target {target_id} at frame {frame} as a pick attempt",
+                        if marked { "marked" } else { "unmarked" }
+                    ));
+                }
+            }
+            Err(error) => self.error(format!("error: {error}")),
+        }
+    }
+
     /// Reads the shown session's labels again from disk (after another writer), keeping a
     /// draft being typed.
     pub fn reload_labels(&mut self) {
@@ -185,11 +250,17 @@ impl Workbench {
         let Some(session) = &view.session else { return };
         match crate::formats::session::Session::load(&session.file()) {
             Ok(fresh) => {
-                let changed = fresh.targets != session.targets;
+                let changed =
+                    fresh.targets != session.targets || fresh.attempts != session.attempts;
                 view.session = Some(fresh);
                 if changed {
                     self.refresh_badges();
-                    self.relog("labels read again", LogParts::DECISION, Instant::now());
+                    self.relog(
+                        "labels read again",
+                        LogParts::DECISION,
+                        None,
+                        Instant::now(),
+                    );
                 }
             }
             Err(error) => {

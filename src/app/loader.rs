@@ -4,6 +4,7 @@
 //! tuned or outcomes typed while it ran).
 
 use super::sessions::Entry;
+use super::viewer_log::whole_cloud;
 use super::workbench::{Tuning, View, Workbench};
 use crate::formats::FileError;
 use crate::formats::session::Session;
@@ -11,7 +12,7 @@ use crate::input::{CameraPose, FrameSource};
 use crate::model::Params;
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{FrameAnalysis, TargetSource};
-use crate::record::CloudFacts;
+use crate::record::{CloudFacts, CloudParts};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -25,18 +26,19 @@ pub struct Loading {
 
 /// A finished job.
 pub(super) struct Finished {
-    generation: u64,
-    result: Result<JobResult, String>,
+    pub(super) generation: u64,
+    pub(super) result: Result<JobResult, String>,
 }
 
 /// What a job computed.
-enum JobResult {
+pub(super) enum JobResult {
     Entry(Box<LoadedEntry>),
     Frame(Box<AnalysedFrame>),
+    Retuned(Box<super::retune::Retuned>),
 }
 
 /// An entry opened from disk, with the tuning it was analysed under.
-struct LoadedEntry {
+pub(super) struct LoadedEntry {
     entry: usize,
     session: Option<Session>,
     title: String,
@@ -45,17 +47,20 @@ struct LoadedEntry {
     camera: Option<CameraPose>,
     frame: usize,
     analysis: FrameAnalysis,
+    /// The cloud's entities, built here rather than on the UI thread.
+    cloud: CloudParts,
     tuning: Tuning,
     saved: Tuning,
 }
 
 /// Another frame of the view's input, analysed under the tuning it was given.
-struct AnalysedFrame {
+pub(super) struct AnalysedFrame {
     /// The entry it belongs to (the view may have moved on).
     path: PathBuf,
     frame: usize,
     camera: Option<CameraPose>,
     analysis: FrameAnalysis,
+    cloud: CloudParts,
     tuning: Tuning,
 }
 
@@ -99,6 +104,7 @@ fn load_entry(
         Some(_) => input.title(),
         None => entry.name.clone(),
     };
+    let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
     Ok(Box::new(LoadedEntry {
         entry: entry_index,
         session: input.session,
@@ -108,6 +114,7 @@ fn load_entry(
         camera: shown.camera,
         frame,
         analysis,
+        cloud,
         tuning,
         saved,
     }))
@@ -187,11 +194,13 @@ impl Workbench {
                 source,
                 &tuning.params,
             );
+            let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
             Ok(JobResult::Frame(Box::new(AnalysedFrame {
                 path,
                 frame,
                 camera: shown.camera,
                 analysis,
+                cloud,
                 tuning,
             })))
         });
@@ -207,10 +216,11 @@ impl Workbench {
         changed | self.flush_outcome_if_due(Instant::now())
     }
 
-    /// Waits (at most `timeout`) for the load in progress; returns whether none is left.
+    /// Waits (at most `timeout`) for the load in progress and the change being redone in the
+    /// background; returns whether none is left.
     pub fn wait_for_load(&mut self, timeout: Duration) -> bool {
         let deadline = Instant::now() + timeout;
-        while self.loading.is_some() {
+        while self.loading.is_some() || self.retuning.is_some() {
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 return false;
@@ -226,6 +236,15 @@ impl Workbench {
     }
 
     fn install(&mut self, finished: Finished) -> bool {
+        let finished = match finished.result {
+            Ok(JobResult::Retuned(retuned)) => {
+                return self.install_retuned(finished.generation, *retuned);
+            }
+            result => Finished {
+                generation: finished.generation,
+                result,
+            },
+        };
         let is_current = self
             .loading
             .as_ref()
@@ -237,6 +256,7 @@ impl Workbench {
         match finished.result {
             Ok(JobResult::Entry(loaded)) => self.install_entry(*loaded),
             Ok(JobResult::Frame(analysed)) => self.install_frame(*analysed),
+            Ok(JobResult::Retuned(_)) => {}
             Err(error) => {
                 if let Some(entry) = self.current.and_then(|i| self.entries.get_mut(i)) {
                     entry.problem = Some(error.clone());
@@ -287,11 +307,11 @@ impl Workbench {
             hovered: None,
             sample_times: Vec::new(),
         });
-        self.log_new_recording_or_say();
+        self.log_new_recording_or_say(&loaded.cloud);
     }
 
     /// Puts another frame's analysis into the view it was made for; a parameter or the
-    /// filter changed while it ran are applied to it before it is shown.
+    /// filter changed while it ran are redone on it in the background once it is shown.
     fn install_frame(&mut self, analysed: AnalysedFrame) {
         let Some(view) = &mut self.view else { return };
         if view.path != analysed.path {
@@ -300,9 +320,8 @@ impl Workbench {
         view.frame = analysed.frame;
         view.camera = analysed.camera;
         view.analysis = analysed.analysis;
-        if view.params != analysed.tuning.params || view.hsi_filter != analysed.tuning.hsi_filter {
-            view.analysis.refilter(&view.hsi_filter, &view.params);
-        }
+        let tuned_meanwhile =
+            view.params != analysed.tuning.params || view.hsi_filter != analysed.tuning.hsi_filter;
         view.selected_target = view
             .selected_target
             .min(view.analysis.targets.len().saturating_sub(1));
@@ -310,6 +329,9 @@ impl Workbench {
         view.cloud_facts = CloudFacts::of(&view.analysis.cloud_in_roi);
         self.last_update = None;
         self.playback.from = 0.0;
-        self.log_new_recording_or_say();
+        self.log_new_recording_or_say(&analysed.cloud);
+        if tuned_meanwhile {
+            self.start_retune(super::retune::Redo::Filter, Instant::now());
+        }
     }
 }

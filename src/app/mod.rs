@@ -12,6 +12,7 @@ mod labels;
 mod loader;
 #[cfg(feature = "viewer")]
 mod panel;
+mod retune;
 mod sessions;
 mod tuning;
 mod viewer_log;

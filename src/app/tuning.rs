@@ -2,8 +2,9 @@
 //! (re-plan, recolour, recount, refilter), reverting, saving into the session, and tuning kept
 //! per entry while the app runs.
 
+use super::retune::Redo;
 use super::viewer_log::LogParts;
-use super::workbench::{Update, Workbench};
+use super::workbench::Workbench;
 use crate::model::{ParamGroup, ParamKey, ParamSpec, ParamValue, Params};
 use crate::perception::hsi::HsiFilter;
 use std::time::Instant;
@@ -13,17 +14,6 @@ use std::time::Instant;
 pub(super) struct Tuning {
     pub(super) params: Params,
     pub(super) hsi_filter: HsiFilter,
-}
-
-/// How a parameter's change propagates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Redo {
-    /// Only the paths change.
-    Plan,
-    /// Blocks change colour (which are occupied), the paths may change.
-    Occupancy,
-    /// Blocks move: recount.
-    Geometry,
 }
 
 fn redo_for(spec: &ParamSpec) -> Redo {
@@ -73,8 +63,8 @@ impl Workbench {
         }
     }
 
-    /// Sets a parameter from the panel and re-plans: the paths only, the block colours too
-    /// (`min_points`), or a recount (geometry).
+    /// Sets a parameter from the panel and re-plans: the paths only, here; the block colours
+    /// too (`min_points`) or a recount (geometry), in the background.
     pub fn set_param(&mut self, key: ParamKey, value: ParamValue) -> Result<(), String> {
         let started = Instant::now();
         let Some(view) = &mut self.view else {
@@ -86,26 +76,18 @@ impl Workbench {
         view.params
             .set_value(key, value)
             .map_err(|e| e.to_string())?;
-        let (what, parts) = match redo_for(key.spec()) {
+        match redo_for(key.spec()) {
             Redo::Plan => {
                 view.analysis.replan(&view.params);
-                ("re-planned", LogParts::PLAN)
+                self.relog("re-planned", LogParts::PLAN, None, started);
             }
-            Redo::Occupancy => {
-                view.analysis.replan(&view.params);
-                ("re-planned, blocks recoloured", LogParts::BLOCKS)
-            }
-            Redo::Geometry => {
-                view.analysis.recount(&view.params);
-                ("recounted and re-planned", LogParts::BLOCKS)
-            }
-        };
-        self.relog(what, parts, started);
+            redo => self.start_retune(redo, started),
+        }
         Ok(())
     }
 
     /// Changes the HSI filter: refilters, detects again when the targets are detected,
-    /// recounts and re-plans.
+    /// recounts and re-plans, in the background.
     pub fn set_filter(&mut self, filter: HsiFilter) {
         let started = Instant::now();
         if let Err(error) = filter.validate() {
@@ -116,25 +98,8 @@ impl Workbench {
         if view.hsi_filter == filter {
             return;
         }
-        let ids_before: Vec<String> = view
-            .analysis
-            .target_ids()
-            .into_iter()
-            .map(str::to_owned)
-            .collect();
         view.hsi_filter = filter;
-        view.analysis.refilter(&view.hsi_filter, &view.params);
-        if view.analysis.target_ids() != ids_before {
-            // Other targets: start the recording over, so no old one stays in the view.
-            view.selected_target = 0;
-            self.log_new_recording_or_say();
-            self.last_update = Some(Update {
-                what: "refiltered, targets detected again",
-                elapsed: started.elapsed(),
-            });
-            return;
-        }
-        self.relog("refiltered and recounted", LogParts::ALL, started);
+        self.start_retune(Redo::Filter, started);
     }
 
     /// Puts a parameter back to its saved value.
@@ -148,21 +113,34 @@ impl Workbench {
     }
 
     /// Puts every parameter and the filter back to their saved values (`defaults`: to the
-    /// built-in defaults).
+    /// built-in defaults): re-planned here when only paths change, else in the background.
     pub fn reset_all(&mut self, defaults: bool) {
-        let Some(view) = &self.view else { return };
-        let (target, filter) = if defaults {
+        let started = Instant::now();
+        let Some(view) = &mut self.view else { return };
+        let (params, filter) = if defaults {
             (Params::default(), HsiFilter::default())
         } else {
             (view.saved_params.clone(), view.saved_filter.clone())
         };
-        let started = Instant::now();
-        if let Some(view) = &mut self.view {
-            view.params = target;
-            view.hsi_filter = filter;
-            view.analysis.refilter(&view.hsi_filter, &view.params);
+        let redo = if filter != view.hsi_filter {
+            Redo::Filter
+        } else {
+            params
+                .changed_from(&view.params)
+                .into_iter()
+                .map(|key| redo_for(key.spec()))
+                .max()
+                .unwrap_or(Redo::Plan)
+        };
+        view.params = params;
+        view.hsi_filter = filter;
+        match redo {
+            Redo::Plan => {
+                view.analysis.replan(&view.params);
+                self.relog("reset and re-planned", LogParts::PLAN, None, started);
+            }
+            redo => self.start_retune(redo, started),
         }
-        self.relog("reset, recounted and re-planned", LogParts::ALL, started);
     }
 
     /// The keys whose value differs from the saved one.

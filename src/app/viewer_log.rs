@@ -2,19 +2,17 @@
 //! only the parts it touched (the cloud, the blocks, the plans; the decisions always).
 
 use super::workbench::{Update, View, ViewerCommand, Workbench};
-use crate::model::{BlockName, Layer};
-use crate::record::{self, RecordContext, RecordError, TargetRecord, outcome_markdown};
+use crate::input::CameraPose;
+use crate::model::{BlockName, Layer, Params};
+use crate::perception::pipeline::FrameAnalysis;
+use crate::record::{self, CloudParts, RecordContext, RecordError, TargetRecord, outcome_markdown};
 use rerun::RecordingStream;
 use std::time::Instant;
 
 impl View {
     /// The targets as the recording takes them.
     pub(super) fn target_records(&self) -> Vec<TargetRecord<'_>> {
-        self.analysis
-            .targets
-            .iter()
-            .map(|(id, target)| target_record(id, target))
-            .collect()
+        target_records(&self.analysis)
     }
 
     /// What the recording's documents say of the view.
@@ -31,8 +29,9 @@ impl View {
 }
 
 impl Workbench {
-    /// A fresh recording for the view: blueprint, cloud, and every target.
-    pub(super) fn log_new_recording(&mut self) -> Result<(), RecordError> {
+    /// A fresh recording for the view: blueprint, the cloud (built by the job that made the
+    /// analysis), and every target.
+    pub(super) fn log_new_recording(&mut self, cloud: &CloudParts) -> Result<(), RecordError> {
         let Some(view) = &mut self.view else {
             return Ok(());
         };
@@ -63,24 +62,32 @@ impl Workbench {
         record::send_layout(&rec, first, layout, false)?;
         rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
         view.sample_times = vec![Vec::new(); view.analysis.targets.len()];
-        log_view(&rec, view, LogParts::ALL)?;
-        rec.flush_blocking()?;
+        log_view(&rec, view, LogParts::ALL, Some(cloud))?;
+        // Handed to the viewer without waiting for it: the UI thread does not block.
+        rec.flush_async()?;
         self.rec = Some(rec);
         Ok(())
     }
 
     /// [`Workbench::log_new_recording`], an error said in the panel.
-    pub(super) fn log_new_recording_or_say(&mut self) {
-        if let Err(error) = self.log_new_recording() {
+    pub(super) fn log_new_recording_or_say(&mut self, cloud: &CloudParts) {
+        if let Err(error) = self.log_new_recording(cloud) {
             self.error(format!("error: the viewer: {error}"));
         }
     }
 
-    pub(super) fn relog(&mut self, what: &'static str, parts: LogParts, started: Instant) {
+    /// Logs `parts` of the view again, with `cloud` when the change rebuilt cloud entities.
+    pub(super) fn relog(
+        &mut self,
+        what: &'static str,
+        parts: LogParts,
+        cloud: Option<&CloudParts>,
+        started: Instant,
+    ) {
         let (Some(view), Some(rec)) = (&mut self.view, &self.rec) else {
             return;
         };
-        let result = log_view(rec, view, parts).and_then(|()| Ok(rec.flush_blocking()?));
+        let result = log_view(rec, view, parts, cloud).and_then(|()| Ok(rec.flush_async()?));
         if let Err(error) = result {
             self.error(format!("error: the viewer: {error}"));
         }
@@ -88,6 +95,14 @@ impl Workbench {
             what,
             elapsed: started.elapsed(),
         });
+    }
+
+    /// Waits until everything logged so far has reached the viewer's feed (tests and
+    /// benchmarks; the app itself never waits for the viewer).
+    pub fn flush_viewer(&self) {
+        if let Some(rec) = &self.rec {
+            let _ = rec.flush_blocking();
+        }
     }
 
     /// Highlights a block of the selected target in the 3D view (or none).
@@ -113,10 +128,45 @@ impl Workbench {
                 .and_then(|()| record::log_highlight(rec, None, &target_record(id, target), block));
         }
         view.hovered = hovered;
-        if let Err(error) = result.and_then(|()| Ok(rec.flush_blocking()?)) {
+        if let Err(error) = result.and_then(|()| Ok(rec.flush_async()?)) {
             self.error(format!("error: the viewer: {error}"));
         }
     }
+}
+
+/// The analysis's targets as the recording takes them.
+pub(super) fn target_records(analysis: &FrameAnalysis) -> Vec<TargetRecord<'_>> {
+    analysis
+        .targets
+        .iter()
+        .map(|(id, target)| target_record(id, target))
+        .collect()
+}
+
+/// The whole cloud's entities for `analysis` (and the camera's image): built by the job that
+/// made the analysis, off the UI thread.
+pub(super) fn whole_cloud(
+    analysis: &FrameAnalysis,
+    params: &Params,
+    camera: Option<&CameraPose>,
+) -> CloudParts {
+    CloudParts::whole(
+        &analysis.cloud_in_roi,
+        &target_records(analysis),
+        params,
+        Some(&analysis.filter.kept),
+        camera,
+    )
+}
+
+/// The obstacle points of `analysis` (what moves when blocks move or change colour).
+pub(super) fn obstacle_cloud(analysis: &FrameAnalysis, params: &Params) -> CloudParts {
+    CloudParts::obstacles(
+        &analysis.cloud_in_roi,
+        &target_records(analysis),
+        params,
+        Some(&analysis.filter.kept),
+    )
 }
 
 pub(super) fn target_record<'a>(
@@ -133,58 +183,62 @@ pub(super) fn target_record<'a>(
     }
 }
 
-/// Which parts of the view to log.
+/// Which parts of the view to log besides the cloud's entities (those come built, from the
+/// job that made the analysis).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) struct LogParts {
-    cloud: bool,
     blocks: bool,
     plan: bool,
 }
 
 impl LogParts {
+    /// Blocks, plans and decisions.
     pub(super) const ALL: LogParts = LogParts {
-        cloud: true,
-        blocks: true,
-        plan: true,
-    };
-    /// Blocks, the points in occupied blocks, plans and decisions.
-    pub(super) const BLOCKS: LogParts = LogParts {
-        cloud: false,
         blocks: true,
         plan: true,
     };
     pub(super) const PLAN: LogParts = LogParts {
-        cloud: false,
         blocks: false,
         plan: true,
     };
     pub(super) const DECISION: LogParts = LogParts {
-        cloud: false,
         blocks: false,
         plan: false,
     };
 }
 
+/// Each shown target's outcome as markdown, when labelled: its attempt's at the frame shown
+/// when one is marked there, else the target's.
 pub(super) fn outcomes_of(view: &View) -> Vec<(String, String)> {
-    view.session
-        .iter()
-        .flat_map(|s| &s.targets)
-        .filter_map(|t| {
-            t.outcome
-                .as_ref()
-                .map(|o| (t.id.clone(), outcome_markdown(o)))
+    let Some(session) = &view.session else {
+        return Vec::new();
+    };
+    view.analysis
+        .target_ids()
+        .into_iter()
+        .filter_map(|id| {
+            let outcome = match session.attempt(view.frame, id) {
+                Some(attempt) => attempt.outcome.as_ref(),
+                None => session
+                    .targets
+                    .iter()
+                    .find(|t| t.id == id)
+                    .and_then(|t| t.outcome.as_ref()),
+            };
+            outcome.map(|o| (id.to_owned(), outcome_markdown(o)))
         })
         .collect()
 }
 
-/// Logs the chosen parts of the view; the decisions always.
+/// Logs the chosen parts of the view and `cloud`; the decisions always.
 pub(super) fn log_view(
     rec: &RecordingStream,
     view: &mut View,
     parts: LogParts,
+    cloud: Option<&CloudParts>,
 ) -> Result<(), RecordError> {
     let mut sample_times = std::mem::take(&mut view.sample_times);
-    let result = log_view_parts(rec, view, &mut sample_times, parts);
+    let result = log_view_parts(rec, view, &mut sample_times, parts, cloud);
     view.sample_times = sample_times;
     result
 }
@@ -195,6 +249,7 @@ fn log_view_parts(
     view: &View,
     all_sample_times: &mut Vec<Vec<f64>>,
     parts: LogParts,
+    cloud: Option<&CloudParts>,
 ) -> Result<(), RecordError> {
     // A bag frame's own timeline comes with the robot-recordings work; a view logs one frame.
     let frame = None;
@@ -202,43 +257,17 @@ fn log_view_parts(
     let context = view.record_context(&outcomes);
     let targets = view.target_records();
     let filter = Some((&view.hsi_filter, &view.analysis.filter));
-    if parts.cloud
-        && let Some(camera) = view.camera
-    {
-        record::log_camera(rec, frame, &camera)?;
+    if let Some(cloud) = cloud {
+        if let Some(camera) = view.camera {
+            record::log_camera(rec, frame, &camera)?;
+        }
+        cloud.log(rec, frame)?;
     }
     if let Some(camera) = view
         .camera
-        .filter(|_| parts.cloud || parts.blocks || parts.plan)
+        .filter(|_| cloud.is_some() || parts.blocks || parts.plan)
     {
-        record::log_camera_view(
-            rec,
-            frame,
-            &camera,
-            &view.analysis.cloud_in_roi,
-            &targets,
-            &view.params,
-            parts.cloud,
-        )?;
-    }
-    if parts.cloud {
-        record::log_cloud(
-            rec,
-            frame,
-            &view.analysis.cloud_in_roi,
-            &targets,
-            &view.params,
-            Some(&view.analysis.filter.kept),
-        )?;
-    } else if parts.blocks {
-        record::log_obstacles(
-            rec,
-            frame,
-            &view.analysis.cloud_in_roi,
-            &targets,
-            &view.params,
-            Some(&view.analysis.filter.kept),
-        )?;
+        record::log_camera_view(rec, frame, &camera, &targets, &view.params)?;
     }
     all_sample_times.resize(targets.len(), Vec::new());
     for (target, sample_times) in targets.iter().zip(all_sample_times.iter_mut()) {

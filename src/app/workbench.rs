@@ -47,7 +47,8 @@ pub struct Message {
     pub is_error: bool,
 }
 
-/// What a change redid, and how long from the change to the log messages handed to the feed.
+/// What a change redid, and how long from the change to its log messages handed over to the
+/// viewer (a background change: to its result installed and handed over).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Update {
     pub what: &'static str,
@@ -115,11 +116,20 @@ impl View {
         starts
     }
 
-    /// A target's outcome as the view's session holds it.
+    /// A target's outcome at the frame shown, as the view's session holds it: its attempt's
+    /// there when one is marked, else the target's.
     pub fn outcome(&self, target_id: &str) -> Outcome {
         self.session
             .as_ref()
-            .map(|s| s.outcome(target_id))
+            .map(|s| s.pick_outcome(&s.pick_at(self.frame, target_id)))
+            .unwrap_or_default()
+    }
+
+    /// A pick's outcome as the view's session holds it.
+    pub fn pick_outcome(&self, pick: &crate::formats::session::Pick) -> Outcome {
+        self.session
+            .as_ref()
+            .map(|s| s.pick_outcome(pick))
             .unwrap_or_default()
     }
 }
@@ -150,6 +160,8 @@ pub struct Workbench {
     pub(super) receiver: Receiver<Finished>,
     /// Every frame of the shown bag planned in the background, when asked for.
     pub bag_plan: Option<super::bag_plan::BagPlan>,
+    /// A change being redone in the background (recount, refilter).
+    pub(super) retuning: Option<super::retune::Retuning>,
 }
 
 impl Workbench {
@@ -179,6 +191,7 @@ impl Workbench {
             sender,
             receiver,
             bag_plan: None,
+            retuning: None,
         }
     }
 

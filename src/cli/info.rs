@@ -158,7 +158,15 @@ fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
                 scope.spawn(move || {
                     (worker..count)
                         .step_by(workers)
-                        .map(|number| Ok((number, FrameFacts::of(&bag.frame(number, None)?))))
+                        .map(|number| {
+                            // The first frame tells the fields and colour; the others are
+                            // counted and bounded without decoding their colour image.
+                            let frame = match number {
+                                0 => bag.frame(number, None)?,
+                                _ => bag.frame_without_colour(number)?,
+                            };
+                            Ok((number, FrameFacts::of(&frame)))
+                        })
                         .collect::<Result<Vec<_>, FileError>>()
                 })
             })

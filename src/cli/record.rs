@@ -56,7 +56,7 @@ pub struct RecordArgs {
 /// One frame to record: its cloud and its targets' boxes with ids.
 #[derive(Clone)]
 struct InputFrame {
-    cloud: Option<Cloud>,
+    cloud: Option<std::sync::Arc<Cloud>>,
     targets: Vec<(String, TargetBox)>,
     /// Counts given (an occupancy file, or a session's filtered cloud), else counted from
     /// the cloud.
@@ -204,7 +204,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<FrameFeed, CliErro
         .into());
     }
     Ok(FrameFeed::Listed(vec![InputFrame {
-        cloud: Some(cloud),
+        cloud: Some(std::sync::Arc::new(cloud)),
         targets: numbered(targets),
         counts: None,
         filter: None,
@@ -377,7 +377,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                         index: index as i64,
                         stamp_ns,
                     }),
-                    cloud: frame.cloud.as_ref(),
+                    cloud: frame.cloud.as_deref(),
                     targets: &targets,
                     filter: frame.filter.as_ref().map(|result| (&hsi_filter, result)),
                     camera: frame.camera.as_ref(),

@@ -216,7 +216,7 @@ fn place_frame(
         .flatten()
         .collect();
     Ok(InputFrame {
-        cloud_in_roi: cloud,
+        cloud_in_roi: Arc::new(cloud),
         detections,
         stamp_ns,
         camera: (*placement != Placement::AsIs).then_some(CameraPose {

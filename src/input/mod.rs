@@ -53,7 +53,7 @@ pub fn read_cloud(path: &Path, frame: usize, topic: Option<&str>) -> Result<Clou
 
 /// One frame of an input, in the RoI frame, with the targets that came with it.
 pub struct InputFrame {
-    pub cloud_in_roi: Cloud,
+    pub cloud_in_roi: Arc<Cloud>,
     /// A bag's detections of this frame, in the RoI frame (empty for PCD and PLY).
     pub detections: Vec<(String, TargetBox)>,
     /// The header stamp of a bag's frame.
@@ -260,6 +260,36 @@ pub fn analyse_session(session: &Session, params: &Params) -> Result<FrameAnalys
     input.analyse(input.default_frame, &session.hsi_filter, params)
 }
 
+/// The analysis of each frame of a session's bag that holds a pick attempt, under `params`,
+/// in frame order (the bag opened once; nothing for a session without attempts).
+pub fn analyse_attempt_frames(
+    session: &Session,
+    params: &Params,
+) -> Result<Vec<(usize, FrameAnalysis)>, FileError> {
+    let mut frames: Vec<usize> = session.attempts.iter().map(|a| a.frame).collect();
+    frames.sort_unstable();
+    frames.dedup();
+    if frames.is_empty() {
+        return Ok(Vec::new());
+    }
+    let input = session_input(session.clone())?;
+    frames
+        .into_iter()
+        .map(|frame| {
+            if frame >= input.frames.len() {
+                return Err(FileError::new(
+                    &session.file(),
+                    format!(
+                        "an attempt is at frame {frame}, but the bag has {} frames",
+                        input.frames.len()
+                    ),
+                ));
+            }
+            Ok((frame, input.analyse(frame, &session.hsi_filter, params)?))
+        })
+        .collect()
+}
+
 /// Plans a session's targets: on its cloud (see [`analyse_session`]), or, for a session kept
 /// without a cloud, on its targets' occupied blocks.
 pub fn plan_session_targets(
@@ -312,12 +342,12 @@ fn open_cloud(
         let file = read_cloud_bytes(path, &read_bytes(path, CLOUD_FILE_LIMIT)?)?;
         let roi_from_camera = session.and_then(|s| s.roi_from_camera);
         FrameSource::Loaded(vec![Arc::new(InputFrame {
-            cloud_in_roi: match &roi_from_camera {
+            cloud_in_roi: Arc::new(match &roi_from_camera {
                 Some(roi_from_camera) => {
                     crate::perception::extrinsics::transform_cloud(roi_from_camera, &file.cloud)
                 }
                 None => file.cloud,
-            },
+            }),
             detections: Vec::new(),
             stamp_ns: None,
             camera: roi_from_camera.map(|roi_from_camera| CameraPose {

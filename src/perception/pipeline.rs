@@ -10,6 +10,7 @@ use super::hsi::{FilterResult, HsiFilter};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
 use crate::planner::{self, Plan};
 use crate::roi::{Roi, count_points_for_targets};
+use std::sync::Arc;
 
 /// A target's RoI, block counts and plan.
 #[derive(Clone, Debug)]
@@ -80,11 +81,12 @@ pub enum TargetSource {
 /// A frame's cloud in the RoI frame, what the HSI filter kept of it, and its planned targets.
 #[derive(Clone, Debug)]
 pub struct FrameAnalysis {
-    pub cloud_in_roi: Cloud,
+    /// Shared with the input's frame and with background jobs (never copied).
+    pub cloud_in_roi: Arc<Cloud>,
     pub filter: FilterResult,
     pub source: TargetSource,
-    /// The positions the filter kept: what the blocks count.
-    kept_positions: Vec<[f32; 3]>,
+    /// The positions the filter kept: what the blocks count (shared with clones).
+    kept_positions: Arc<[[f32; 3]]>,
     pub targets: Vec<(String, PlannedTarget)>,
     /// Per target, the points near its gripper paths (for the contacts of the next re-plan).
     near: Vec<Option<NearPoints>>,
@@ -93,7 +95,7 @@ pub struct FrameAnalysis {
 impl FrameAnalysis {
     /// Filters, finds the targets (given, or detected), counts and plans.
     pub fn new(
-        cloud_in_roi: Cloud,
+        cloud_in_roi: Arc<Cloud>,
         hsi_filter: &HsiFilter,
         source: TargetSource,
         params: &Params,
@@ -103,7 +105,7 @@ impl FrameAnalysis {
             cloud_in_roi,
             filter,
             source,
-            kept_positions: Vec::new(),
+            kept_positions: Arc::from(Vec::new()),
             targets: Vec::new(),
             near: Vec::new(),
         };
@@ -164,12 +166,13 @@ impl FrameAnalysis {
             .zip(&self.filter.kept)
             .filter(|(_, keep)| **keep)
             .map(|(p, _)| *p)
-            .collect();
+            .collect::<Vec<_>>()
+            .into();
         let targets: Vec<(String, TargetBox)> = match &self.source {
             TargetSource::Given(targets) => targets.clone(),
             TargetSource::Detector => {
                 let filtered = Cloud {
-                    positions: self.kept_positions.clone(),
+                    positions: self.kept_positions.to_vec(),
                     colours: self.cloud_in_roi.colours.as_ref().map(|colours| {
                         colours
                             .iter()
@@ -244,7 +247,7 @@ mod tests {
     fn replan_keeps_the_counts_and_recount_follows_the_geometry() {
         let params = Params::default();
         let mut analysis = FrameAnalysis::new(
-            cloud_with_leaf_under_right(),
+            Arc::new(cloud_with_leaf_under_right()),
             &HsiFilter { rules: Vec::new() },
             TargetSource::Given(vec![target()]),
             &params,

@@ -105,27 +105,33 @@ fn image_of(cloud: &Cloud, pinhole: &Intrinsics) -> Option<Vec<u8>> {
     Some(colours.iter().flatten().copied().collect())
 }
 
-/// Logs the targets over the camera's image at `frame`, and the image itself when `image`
-/// (nothing without a pinhole).
+/// Where the camera's colour image is logged, under its pinhole.
+pub(super) const CAMERA_COLOUR_PATH: &str = "camera/image/colour";
+
+/// The camera's colour image, when `cloud` is its organized, coloured image (none without a
+/// pinhole).
+pub(super) fn camera_image(cloud: &Cloud, camera: &CameraPose) -> Option<rerun::Image> {
+    let pinhole = camera.intrinsics.as_ref()?;
+    let rgb = image_of(cloud, pinhole)?;
+    Some(rerun::Image::from_rgb24(
+        rgb,
+        [pinhole.width, pinhole.height],
+    ))
+}
+
+/// Logs the targets over the camera's image at `frame` (nothing without a pinhole); the image
+/// itself goes with the cloud ([`super::CloudParts`]).
 pub fn log_camera_view(
     rec: &RecordingStream,
     frame: Option<FrameTime>,
     camera: &CameraPose,
-    cloud: &Cloud,
     targets: &[TargetRecord<'_>],
     params: &Params,
-    image: bool,
 ) -> Result<(), RecordError> {
     let Some(pinhole) = &camera.intrinsics else {
         return Ok(());
     };
     set_frame_time(rec, frame);
-    if let Some(rgb) = image.then(|| image_of(cloud, pinhole)).flatten() {
-        rec.log(
-            format!("{}/colour", super::camera::CAMERA_IMAGE_PATH),
-            &rerun::Image::from_rgb24(rgb, [pinhole.width, pinhole.height]),
-        )?;
-    }
     let camera_from_roi = camera.roi_from_camera.inverse();
     for target in targets {
         let base = format!("{}/targets/{}", super::camera::CAMERA_IMAGE_PATH, target.id);

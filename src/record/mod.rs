@@ -28,6 +28,7 @@ mod blueprint;
 mod camera;
 mod camera_view;
 pub mod charts;
+mod cloud;
 mod document;
 mod gripper;
 pub mod series;
@@ -150,106 +151,6 @@ fn set_frame_time(rec: &RecordingStream, frame: Option<FrameTime>) {
         }
     }
     rec.set_time(PICK_TIMELINE, Duration::ZERO);
-}
-
-/// Logs the cloud (the points the HSI filter kept, when `kept` is given; those it dropped
-/// go to `cloud/filtered`) and the points that fall in an occupied block of any target.
-pub fn log_cloud(
-    rec: &RecordingStream,
-    frame: Option<FrameTime>,
-    cloud: &Cloud,
-    targets: &[TargetRecord<'_>],
-    params: &Params,
-    kept: Option<&[bool]>,
-) -> Result<(), RecordError> {
-    set_frame_time(rec, frame);
-    let is_kept = |index: usize| is_kept(kept, index);
-    let finite = |p: &[f32; 3]| p.iter().all(|v| v.is_finite());
-    let select = |keep: bool| -> (Vec<[f32; 3]>, Vec<rerun::Color>) {
-        let chosen = cloud
-            .positions
-            .iter()
-            .enumerate()
-            .filter(|&(index, p)| finite(p) && is_kept(index) == keep);
-        match &cloud.colours {
-            Some(colours) => chosen
-                .map(|(index, p)| (*p, colour(colours.get(index).copied().unwrap_or(GREY))))
-                .unzip(),
-            None => (chosen.map(|(_, p)| *p).collect(), vec![colour(GREY)]),
-        }
-    };
-    let (positions, colours) = select(true);
-    rec.log(
-        "cloud",
-        &rerun::Points3D::new(positions)
-            .with_colors(colours)
-            .with_radii([0.0008]),
-    )?;
-    if kept.is_some() {
-        let (dropped, _) = select(false);
-        rec.log(
-            "cloud/filtered",
-            &rerun::Points3D::new(dropped)
-                .with_colors([colour([150, 90, 200])])
-                .with_radii([0.0008]),
-        )?;
-    }
-    log_obstacles(rec, frame, cloud, targets, params, kept)
-}
-
-/// Logs `cloud/obstacles`: the (kept) points that lie in an occupied block of any target, and
-/// so not in a target's own box. What changes when the blocks move or `min_points` changes.
-pub fn log_obstacles(
-    rec: &RecordingStream,
-    frame: Option<FrameTime>,
-    cloud: &Cloud,
-    targets: &[TargetRecord<'_>],
-    params: &Params,
-    kept: Option<&[bool]>,
-) -> Result<(), RecordError> {
-    set_frame_time(rec, frame);
-    let is_kept = |index: usize| is_kept(kept, index);
-    let occupied_blocks: Vec<Vec<crate::roi::Block>> = targets
-        .iter()
-        .map(|target| {
-            target
-                .roi
-                .blocks()
-                .filter(|b| {
-                    target
-                        .counts
-                        .is_occupied(b.layer, b.name, params.min_points)
-                })
-                .collect()
-        })
-        .collect();
-    let obstacles: Vec<[f32; 3]> = cloud
-        .positions
-        .iter()
-        .enumerate()
-        .filter(|&(index, _)| is_kept(index))
-        .map(|(_, p)| p)
-        .filter(|p| {
-            let q = nalgebra::Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-            targets
-                .iter()
-                .zip(&occupied_blocks)
-                .any(|(target, blocks)| {
-                    let (low, high) = target.roi.bounds();
-                    crate::model::within_half_open(&low, &high, &q)
-                        && !target.roi.target.contains(&q)
-                        && blocks.iter().any(|block| block.contains(&q))
-                })
-        })
-        .copied()
-        .collect();
-    rec.log(
-        "cloud/obstacles",
-        &rerun::Points3D::new(obstacles)
-            .with_colors([colour(OBSTACLE)])
-            .with_radii([0.0012]),
-    )?;
-    Ok(())
 }
 
 /// A name as an entity path part or a file name: letters, digits, `-` and `_` kept, every
@@ -406,9 +307,20 @@ pub fn log_plan_over(
     }
     let sample_times: Vec<f64> = samples.iter().map(|&(t, _)| t).collect();
     let translations: Vec<[f32; 3]> = samples.iter().map(|&(_, p)| point(p)).collect();
-    let trails: Vec<rerun::components::LineStrip3D> = (1..=translations.len())
-        .map(|length| {
-            rerun::components::LineStrip3D::from_iter(translations[..length].iter().copied())
+    // The path travelled so far: the waypoints passed, then the gripper. Samples between two
+    // waypoints lie on their segment, so this is the line through every earlier sample, in
+    // as many points as waypoints rather than samples (a strip per sample: quadratic else).
+    let trails: Vec<rerun::components::LineStrip3D> = samples
+        .iter()
+        .map(|&(t, position)| {
+            let passed = plan
+                .waypoints
+                .iter()
+                .take_while(|waypoint| waypoint.t < t - 1e-9)
+                .map(|waypoint| point(waypoint.position));
+            rerun::components::LineStrip3D::from_iter(
+                passed.chain(std::iter::once(point(position))),
+            )
         })
         .collect();
     let mut indexes = vec![rerun::TimeColumn::new_duration_secs(
@@ -557,18 +469,11 @@ pub fn log_frame(
     }
     if let Some(cloud) = frame.cloud {
         let kept = frame.filter.map(|(_, result)| result.kept.as_slice());
-        log_cloud(rec, frame.frame, cloud, frame.targets, context.params, kept)?;
+        CloudParts::whole(cloud, frame.targets, context.params, kept, frame.camera)
+            .log(rec, frame.frame)?;
     }
-    if let (Some(camera), Some(cloud)) = (frame.camera, frame.cloud) {
-        log_camera_view(
-            rec,
-            frame.frame,
-            camera,
-            cloud,
-            frame.targets,
-            context.params,
-            true,
-        )?;
+    if let (Some(camera), Some(_)) = (frame.camera, frame.cloud) {
+        log_camera_view(rec, frame.frame, camera, frame.targets, context.params)?;
     }
     let facts = frame.cloud.map(CloudFacts::of);
     for target in frame.targets {
@@ -591,4 +496,5 @@ pub use blueprint::{
 };
 pub use camera::log_camera;
 pub use camera_view::log_camera_view;
+pub use cloud::{CloudParts, log_cloud, log_obstacles};
 pub use series::log_executed_path;

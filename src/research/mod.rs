@@ -112,6 +112,8 @@ pub struct StudyTarget {
     pub outcome: Option<Outcome>,
     /// Counted from a cloud (a geometry change needs a recount), or given as occupied blocks.
     pub from_cloud: bool,
+    /// The bag frame of a pick attempt (`[[attempts]]`); none for a session's own target.
+    pub attempt_frame: Option<usize>,
 }
 
 impl StudyTarget {
@@ -163,9 +165,54 @@ pub fn study_targets(
                 params: session.params.clone(),
                 outcome: target.and_then(|t| t.outcome.clone()),
                 from_cloud: session.cloud.is_some(),
+                attempt_frame: None,
             })
         })
         .collect())
+}
+
+/// A session's pick attempts as study targets (`1 @ frame 42`), each counted in its frame's
+/// analysis (`analyses`: per attempted frame, as [`crate::input::analyse_attempt_frames`]
+/// gives them).
+pub fn attempt_targets(
+    session: &Session,
+    analyses: &[(usize, crate::perception::pipeline::FrameAnalysis)],
+) -> Result<Vec<StudyTarget>, String> {
+    session
+        .attempts
+        .iter()
+        .map(|attempt| {
+            let planned = analyses
+                .iter()
+                .find(|(frame, _)| *frame == attempt.frame)
+                .and_then(|(_, analysis)| {
+                    analysis
+                        .targets
+                        .iter()
+                        .find(|(id, _)| *id == attempt.target)
+                })
+                .map(|(_, planned)| planned)
+                .ok_or_else(|| {
+                    format!(
+                        "attempt {}: frame {} has no target `{}`",
+                        attempt.name(),
+                        attempt.frame,
+                        attempt.target
+                    )
+                })?;
+            Ok(StudyTarget {
+                session: session.name.clone(),
+                id: attempt.name(),
+                tags: session.tags.clone(),
+                target: planned.roi.target,
+                counts: planned.counts,
+                params: session.params.clone(),
+                outcome: attempt.outcome.clone(),
+                from_cloud: true,
+                attempt_frame: Some(attempt.frame),
+            })
+        })
+        .collect()
 }
 
 /// One group of the success table.

@@ -2,10 +2,10 @@
 //! read in one pass (with a recount under changed geometry when asked), stoppable between
 //! sessions. `report`, `whatif`, `sweep` and their benchmarks all read seasons this way.
 
-use super::{Change, StudyTarget, strategies, study_targets};
+use super::{Change, StudyTarget, attempt_targets, strategies, study_targets};
 use crate::formats::FileError;
 use crate::formats::session::{SESSION_FILE, Session};
-use crate::input::{analyse_session, occupancy_targets};
+use crate::input::{analyse_attempt_frames, analyse_session, occupancy_targets};
 use crate::model::{BlockCounts, Params};
 use crate::perception::pipeline::PlannedTarget;
 use std::path::PathBuf;
@@ -79,6 +79,12 @@ pub fn read_season(
         let study =
             study_targets(&session, counted).map_err(|message| FileError::new(folder, message))?;
         targets.extend(study);
+        // A bag's pick attempts: each frame with one analysed once.
+        let mut attempted = analyse_attempt_frames(&session, &session.params)?;
+        targets.extend(
+            attempt_targets(&session, &attempted)
+                .map_err(|message| FileError::new(&session.file(), message))?,
+        );
         if let Some(apply) = recount {
             let mut params = session.params.clone();
             apply(&mut params);
@@ -93,7 +99,39 @@ pub fn read_season(
                     occupancy_targets(&session, &params),
                 ),
             };
-            changes.extend(session_changes(&session, &old, &new));
+            let target_outcome = |id: &str| {
+                session
+                    .targets
+                    .iter()
+                    .find(|t| t.id == id)
+                    .and_then(|t| t.outcome.clone())
+            };
+            changes.extend(session_changes(
+                &session,
+                &old,
+                &new,
+                |id| id.to_owned(),
+                target_outcome,
+            ));
+            for (frame, analysis) in &mut attempted {
+                let old = analysis.targets.clone();
+                analysis.recount(&params);
+                let frame = *frame;
+                let attempts_here = |id: &str| session.attempt(frame, id);
+                // Only the attempted targets of the frame count.
+                let (old, new): (Vec<_>, Vec<_>) = old
+                    .into_iter()
+                    .zip(analysis.targets.clone())
+                    .filter(|((id, _), _)| attempts_here(id).is_some())
+                    .unzip();
+                changes.extend(session_changes(
+                    &session,
+                    &old,
+                    &new,
+                    |id| attempts_here(id).map_or_else(|| id.to_owned(), |a| a.name()),
+                    |id| attempts_here(id).and_then(|a| a.outcome.clone()),
+                ));
+            }
         }
         read += 1;
         tick();
@@ -106,11 +144,14 @@ pub fn read_season(
     })
 }
 
-/// The targets of one session whose strategies differ between two plans of it.
+/// The targets of one session whose strategies differ between two plans of it, named and
+/// labelled by `name_of` and `outcome_of` (a target's, or an attempt's).
 fn session_changes(
     session: &Session,
     old: &[(String, PlannedTarget)],
     new: &[(String, PlannedTarget)],
+    name_of: impl Fn(&str) -> String,
+    outcome_of: impl Fn(&str) -> Option<crate::formats::session::Outcome>,
 ) -> Vec<Change> {
     let mut changes = Vec::new();
     for ((id, old), (_, new)) in old.iter().zip(new) {
@@ -119,13 +160,9 @@ fn session_changes(
         if old != new {
             changes.push(Change {
                 session: session.name.clone(),
-                id: id.clone(),
+                id: name_of(id),
                 stages: [(old[0], new[0]), (old[1], new[1]), (old[2], new[2])],
-                outcome: session
-                    .targets
-                    .iter()
-                    .find(|t| &t.id == id)
-                    .and_then(|t| t.outcome.clone()),
+                outcome: outcome_of(id),
             });
         }
     }

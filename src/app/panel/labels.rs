@@ -82,6 +82,12 @@ pub(super) fn outcome_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
     let Some((id, _)) = view.target() else { return };
     let id = id.clone();
     let has_session = view.session.is_some();
+    let in_bag = view.frames.len() > 1;
+    let attempt = view
+        .session
+        .as_ref()
+        .and_then(|session| session.attempt(view.frame, &id))
+        .cloned();
     let mut edited = workbench.shown_outcome(&id);
     let editing = &mut edited;
     // A choice is saved at once; typed text once typing pauses or the field is left.
@@ -96,6 +102,41 @@ pub(super) fn outcome_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
                     RichText::new("a cloud opened alone: open its session to save labels").weak(),
                 );
                 return;
+            }
+            if in_bag {
+                // A bag holds many picks: the label goes to the attempt at this frame.
+                let mut marked = attempt.is_some();
+                let labelled = attempt.as_ref().is_some_and(|a| a.outcome.is_some());
+                let checkbox = ui
+                    .add_enabled(
+                        !labelled,
+                        egui::Checkbox::new(
+                            &mut marked,
+                            format!("pick attempt at frame {}", view.frame),
+                        ),
+                    )
+                    .on_hover_text(
+                        "the outcome below is this attempt's (saved with the frame's stamp), \
+                         not the target's across the bag",
+                    )
+                    .on_disabled_hover_text("labelled: its outcome would be lost");
+                if checkbox.changed() {
+                    actions.push(Action::MarkAttempt {
+                        target: id.clone(),
+                        marked,
+                    });
+                }
+                let attempts = view.session.as_ref().map_or(0, |s| s.attempts.len());
+                ui.label(
+                    RichText::new(match &attempt {
+                        Some(_) => format!("labelling attempt {id} @ frame {}", view.frame),
+                        None => format!(
+                            "labelling target {id} across the bag ({attempts} attempts marked)"
+                        ),
+                    })
+                    .small()
+                    .weak(),
+                );
             }
             egui::Grid::new("outcome-grid")
                 .num_columns(2)

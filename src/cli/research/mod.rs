@@ -221,7 +221,12 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
                 })
             })
             .collect();
-        let mut document = serde_json::json!({ "groups": groups });
+        let attempts = targets.iter().filter(|t| t.attempt_frame.is_some()).count();
+        let mut document = serde_json::json!({
+            "groups": groups,
+            "targets": targets.len(),
+            "bag_attempts": attempts,
+        });
         if let Some((read, total)) = partial {
             document["partial"] = serde_json::json!({ "sessions_read": read, "sessions": total });
         }
@@ -253,12 +258,7 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
         }
         return Ok(text);
     }
-    Ok(report_text(
-        &rows,
-        args.by.as_deref(),
-        targets.len(),
-        partial,
-    ))
+    Ok(report_text(&rows, args.by.as_deref(), &targets, partial))
 }
 
 fn csv_field(text: &str) -> String {
@@ -269,7 +269,20 @@ fn csv_field(text: &str) -> String {
     }
 }
 
-fn report_text(rows: &[GroupRow], by: Option<&str>, targets: usize, partial: Partial) -> String {
+fn report_text(
+    rows: &[GroupRow],
+    by: Option<&str>,
+    targets: &[StudyTarget],
+    partial: Partial,
+) -> String {
+    let attempts = targets.iter().filter(|t| t.attempt_frame.is_some()).count();
+    let targets = match attempts {
+        0 => format!("{} targets", targets.len()),
+        _ => format!(
+            "{} targets, {attempts} of them pick attempts in bags",
+            targets.len()
+        ),
+    };
     let labelled: u64 = rows
         .iter()
         .map(|r| r.stages[3].attempts + r.without_obstacles)
@@ -277,7 +290,7 @@ fn report_text(rows: &[GroupRow], by: Option<&str>, targets: usize, partial: Par
     let mut text = partial_note(partial);
     let _ = writeln!(
         text,
-        "success rates over {targets} targets ({} group{}{}); attempts count labelled targets \
+        "success rates over {targets} ({} group{}{}); attempts count labelled targets \
          with obstacles in the stage's layers; 95% Wilson intervals",
         rows.len(),
         if rows.len() == 1 { "" } else { "s" },
@@ -500,7 +513,7 @@ mod tests {
         assert!(targets.is_empty());
         assert_eq!(partial, Some((0, folders.len())));
         let rows = research::success_table(&targets, None);
-        let text = report_text(&rows, None, 0, partial);
+        let text = report_text(&rows, None, &[], partial);
         let expected = format!(
             "PARTIAL: interrupted (Ctrl-C) after 0 of {} sessions",
             folders.len()

@@ -26,6 +26,10 @@
 //! horizontal = "success"
 //! [targets.occupied]          # optional: the occupied blocks per layer, instead of a cloud
 //! 1 = ["L_F", "C_F"]
+//! [[attempts]]                # a bag's pick attempts: a target at a frame, with the
+//! frame = 42                  # frame's header stamp, each with its own [attempts.outcome]
+//! stamp = 1718000000123456789
+//! target = "1"
 //! ```
 //!
 //! `[cloud]` may be left out when every target has `occupied` (labelled picks kept without
@@ -34,8 +38,10 @@
 //! Loading checks everything and names the file and the key at fault; saving edits the
 //! document in place (unknown keys and comments survive) and replaces the file atomically.
 
+mod attempts;
 mod outcome;
 
+pub use attempts::{Attempt, Pick};
 pub use outcome::{FieldChange, Outcome, OutcomeField, OutcomePatch, StageOutcome};
 
 use super::FileError;
@@ -86,6 +92,8 @@ pub struct Session {
     pub params: Params,
     pub hsi_filter: HsiFilter,
     pub targets: Vec<SessionTarget>,
+    /// Pick attempts marked in the session's bag (`[[attempts]]`), each with its outcome.
+    pub attempts: Vec<Attempt>,
     /// The document as read, for saving edits without losing anything.
     document: toml_edit::DocumentMut,
 }
@@ -289,6 +297,7 @@ impl Session {
                 });
             }
         }
+        let attempts = attempts::parse_attempts(root, file)?;
         let occupancy_only =
             !targets.is_empty() && targets.iter().all(|t: &SessionTarget| t.occupied.is_some());
         if cloud.is_none() && !occupancy_only {
@@ -310,6 +319,7 @@ impl Session {
             params,
             hsi_filter,
             targets,
+            attempts,
             document,
         })
     }

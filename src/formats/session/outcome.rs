@@ -233,21 +233,7 @@ impl Session {
             .position(|t| t.id == target_id)
             .ok_or_else(|| error(&file, format!("no target `{target_id}`")))?;
         let mut outcome = self.targets[index].outcome.clone().unwrap_or_default();
-        let mut changes = Vec::new();
-        for (field, text) in &patch.fields {
-            let before = outcome.get(*field).to_owned();
-            outcome
-                .set(*field, text)
-                .map_err(|message| error(&file, format!("target {target_id}: {message}")))?;
-            if before != *text {
-                changes.retain(|c: &FieldChange| c.field != *field);
-                changes.push(FieldChange {
-                    field: *field,
-                    before,
-                    after: text.clone(),
-                });
-            }
-        }
+        let changes = patched(&mut outcome, patch, &format!("target {target_id}"), &file)?;
         let tables = self
             .document
             .get_mut("targets")
@@ -256,22 +242,64 @@ impl Session {
         let table = tables
             .get_mut(index)
             .ok_or_else(|| error(&file, format!("no target `{target_id}`")))?;
-        let entry = table
-            .entry("outcome")
-            .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
-        let outcome_table = entry.as_table_like_mut().ok_or_else(|| {
-            error(
-                &file,
-                format!("target {target_id}: `outcome` must be a table"),
-            )
-        })?;
-        for (field, _) in &patch.fields {
-            let value = toml_edit::Value::from(outcome.get(*field));
-            set_keeping_decor(outcome_table, field.key(), value);
-        }
+        write_outcome(
+            table,
+            &outcome,
+            patch,
+            &format!("target {target_id}"),
+            &file,
+        )?;
         self.targets[index].outcome = Some(outcome);
         Ok(changes)
     }
+}
+
+/// Applies `patch` to `outcome` (`what` names the pick in errors); returns the fields whose
+/// value changed. On an error `outcome` may be half changed: callers patch a copy.
+pub(super) fn patched(
+    outcome: &mut Outcome,
+    patch: &OutcomePatch,
+    what: &str,
+    file: &Path,
+) -> Result<Vec<FieldChange>, FileError> {
+    let mut changes = Vec::new();
+    for (field, text) in &patch.fields {
+        let before = outcome.get(*field).to_owned();
+        outcome
+            .set(*field, text)
+            .map_err(|message| error(file, format!("{what}: {message}")))?;
+        if before != *text {
+            changes.retain(|c: &FieldChange| c.field != *field);
+            changes.push(FieldChange {
+                field: *field,
+                before,
+                after: text.clone(),
+            });
+        }
+    }
+    Ok(changes)
+}
+
+/// Writes the fields `patch` sets, as `outcome` has them, into `table`'s `outcome` table,
+/// keeping the other fields, their comments and everything else.
+pub(super) fn write_outcome(
+    table: &mut toml_edit::Table,
+    outcome: &Outcome,
+    patch: &OutcomePatch,
+    what: &str,
+    file: &Path,
+) -> Result<(), FileError> {
+    let entry = table
+        .entry("outcome")
+        .or_insert(toml_edit::Item::Table(toml_edit::Table::new()));
+    let outcome_table = entry
+        .as_table_like_mut()
+        .ok_or_else(|| error(file, format!("{what}: `outcome` must be a table")))?;
+    for (field, _) in &patch.fields {
+        let value = toml_edit::Value::from(outcome.get(*field));
+        set_keeping_decor(outcome_table, field.key(), value);
+    }
+    Ok(())
 }
 
 /// Reads `[targets.outcome]`; missing fields are unknown or empty.

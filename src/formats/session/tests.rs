@@ -224,3 +224,87 @@ fn a_filter_range_low_above_high_is_refused_before_saving() {
     let message = Session::load(&folder).expect_err("refused").to_string();
     assert!(message.contains("low must not exceed high"), "{message}");
 }
+
+#[test]
+fn attempts_are_read_added_labelled_and_removed_keeping_the_rest_of_the_file() {
+    let folder = folder("attempts");
+    let text = "# my notes\nname = \"bag\"\n[cloud]\npath = \"cloud.pcd\"\n\n[[targets]]\nid = \"1\"\ncenter = [0.0, 0.0, 0.0]\nsize = [0.03, 0.03, 0.04]\n\n[[attempts]]\nframe = 4\nstamp = 1718000000123456789\ntarget = \"1\" # the first try\n";
+    std::fs::write(folder.join(SESSION_FILE), text).expect("written");
+    let mut session = Session::load(&folder).expect("loads");
+    assert_eq!(
+        session.attempts,
+        vec![Attempt {
+            frame: 4,
+            stamp_ns: Some(1_718_000_000_123_456_789),
+            target: "1".to_owned(),
+            outcome: None,
+        }]
+    );
+    assert!(
+        !session.add_attempt(4, None, "1").expect("adds"),
+        "already marked"
+    );
+    assert!(session.add_attempt(9, Some(5), "1").expect("adds"));
+    let mut patch = OutcomePatch::default();
+    patch.set(OutcomeField::Drag, "failure").expect("valid");
+    let changes = session
+        .apply_attempt_patch(9, "1", &patch)
+        .expect("patched");
+    assert_eq!(changes.len(), 1);
+    assert!(
+        session.apply_attempt_patch(3, "1", &patch).is_err(),
+        "no attempt there"
+    );
+    session.save().expect("saved");
+    let saved = std::fs::read_to_string(folder.join(SESSION_FILE)).expect("read");
+    assert!(
+        saved.contains("# my notes") && saved.contains("# the first try"),
+        "{saved}"
+    );
+    let mut reread = Session::load(&folder).expect("loads");
+    assert_eq!(reread.attempts.len(), 2);
+    assert_eq!(
+        reread
+            .pick_outcome(&Pick::Attempt {
+                frame: 9,
+                target: "1".to_owned()
+            })
+            .drag,
+        StageOutcome::Failure
+    );
+    assert_eq!(
+        reread.outcome("1").drag,
+        StageOutcome::Unknown,
+        "the target's own label"
+    );
+    assert!(reread.remove_attempt(4, "1").expect("removed"));
+    reread.save().expect("saved");
+    assert_eq!(Session::load(&folder).expect("loads").attempts.len(), 1);
+}
+
+#[test]
+fn a_malformed_attempt_names_its_key() {
+    let folder = folder("bad-attempt");
+    for (attempt, expected) in [
+        (
+            "frame = -1\ntarget = \"1\"",
+            "attempts[0].frame` must be a whole number",
+        ),
+        ("target = \"1\"", "attempts[0].frame is missing"),
+        ("frame = 2", "attempts[0].target is missing"),
+        (
+            "frame = 2\ntarget = \"1\"\n[[attempts]]\nframe = 2\ntarget = \"1\"",
+            "listed twice",
+        ),
+        (
+            "frame = 2\ntarget = \"1\"\n[attempts.outcome]\ndrag = \"maybe\"",
+            "1 @ frame 2",
+        ),
+    ] {
+        let text =
+            format!("name = \"bag\"\n[cloud]\npath = \"cloud.pcd\"\n[[attempts]]\n{attempt}\n");
+        std::fs::write(folder.join(SESSION_FILE), text).expect("written");
+        let error = Session::load(&folder).expect_err("refused").to_string();
+        assert!(error.contains(expected), "{error} (wanted {expected})");
+    }
+}

@@ -155,7 +155,15 @@ impl OpenBag {
     /// Decodes frame `number`: its cloud in its sensor frame, or moved by what `place` says
     /// (a depth image is deprojected straight into the target frame), with its detections.
     pub fn frame(&self, number: usize, place: Option<&Placer<'_>>) -> Result<Frame, FileError> {
-        self.decode_frame(number, place)
+        self.decode_frame(number, place, true)
+            .map_err(|error| error.in_file(self.index.path()))
+    }
+
+    /// Frame `number` in its sensor frame without its colour image (a depth frame's points
+    /// then carry no colour): for counting and bounding points, where decoding the colour
+    /// image would be most of the work.
+    pub fn frame_without_colour(&self, number: usize) -> Result<Frame, FileError> {
+        self.decode_frame(number, None, false)
             .map_err(|error| error.in_file(self.index.path()))
     }
 
@@ -163,6 +171,7 @@ impl OpenBag {
         &self,
         number: usize,
         place: Option<&Placer<'_>>,
+        with_colour: bool,
     ) -> Result<Frame, FormatError> {
         let frame = self.frames.get(number).ok_or_else(|| {
             FormatError::new(format!(
@@ -206,7 +215,7 @@ impl OpenBag {
                 }
             }
             Some(depth) => depth
-                .frame(self, frame, &data, placed)
+                .frame(self, frame, &data, placed, with_colour)
                 .map_err(|e| FormatError::new(format!("{topic}: message {message_number}: {e}")))?,
         };
         decoded.detections = self.detections_of(frame);
@@ -318,6 +327,7 @@ impl DepthSource {
         frame: &FrameRef,
         data: &[u8],
         placed: Option<Isometry3<f64>>,
+        with_colour: bool,
     ) -> Result<Frame, String> {
         let image = image_message(self.kind, self.cdr, data)?;
         let stamp = image.stamp_ns();
@@ -329,7 +339,7 @@ impl DepthSource {
             .intrinsics()
             .map_err(|e| format!("{}: message {info_number}: {e}", self.info_topic))?;
         let depth = image.depth().map_err(|e| e.to_string())?;
-        let colour_data = match &self.colour {
+        let colour_data = match self.colour.as_ref().filter(|_| with_colour) {
             Some(colour) => {
                 let stamps: Vec<u64> = colour.messages.iter().map(|(stamp, _)| *stamp).collect();
                 match nearest(&stamps, stamp, MATCH_WINDOW_NS) {
