@@ -118,21 +118,22 @@ struct FrameFacts {
 }
 
 impl FrameFacts {
-    fn of(frame: &pushdrag::formats::bag::Frame) -> FrameFacts {
+    fn of(frame: &pushdrag::formats::bag::FrameSummary) -> FrameFacts {
+        let cloud = &frame.cloud;
         FrameFacts {
             json: FrameJson {
-                points: frame.cloud.len(),
-                finite: frame.cloud.finite_count(),
-                width: frame.width,
-                height: frame.height,
-                frame_id: frame.cloud.frame_id.clone(),
+                points: cloud.points,
+                finite: cloud.finite,
+                width: cloud.width,
+                height: cloud.height,
+                frame_id: cloud.frame_id.clone(),
                 log_time_ns: frame.log_time_ns,
-                stamp_ns: frame.cloud.timestamp_ns,
-                detections: frame.detections.len(),
+                stamp_ns: Some(cloud.stamp_ns),
+                detections: frame.detections,
             },
-            bounds: frame.cloud.bounds(),
-            fields: frame.fields.clone(),
-            colour: frame.cloud.colours.is_some(),
+            bounds: cloud.bounds,
+            fields: cloud.fields.clone(),
+            colour: cloud.colour,
         }
     }
 }
@@ -145,7 +146,8 @@ fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
         .iter()
         .find(|t| t.topic == bag.cloud_topic)
         .map_or_else(String::new, |t| t.encoding.clone());
-    // Each frame decoded in turn and dropped, the frames shared out between the cores.
+    // Each frame counted in turn (its points not kept), the frames shared out between the
+    // cores.
     let count = bag.frames().len();
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
@@ -156,16 +158,12 @@ fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
         let handles: Vec<_> = (0..workers)
             .map(|worker| {
                 scope.spawn(move || {
+                    let mut buffer = Vec::new();
                     (worker..count)
                         .step_by(workers)
                         .map(|number| {
-                            // The first frame tells the fields and colour; the others are
-                            // counted and bounded without decoding their colour image.
-                            let frame = match number {
-                                0 => bag.frame(number, None)?,
-                                _ => bag.frame_without_colour(number)?,
-                            };
-                            Ok((number, FrameFacts::of(&frame)))
+                            let summary = bag.frame_summary(number, &mut buffer)?;
+                            Ok((number, FrameFacts::of(&summary)))
                         })
                         .collect::<Result<Vec<_>, FileError>>()
                 })

@@ -59,15 +59,52 @@ pub fn deproject(
     deproject_into(depth, intrinsics, colour, &Isometry3::identity())
 }
 
-/// [`deproject`], each point moved by `target_from_camera` in the same pass: with `d(u, v) =
-/// R ((u - cx) / fx, (v - cy) / fy, 1)` the point is `z d(u, v) + t`, so a pixel costs six
-/// multiply-adds (the directions are summed per column and per row once).
-pub fn deproject_into(
+/// What a depth image deprojects to, in the camera's optical frame, counted and bounded
+/// without building the cloud: the points with a depth, and their `(min, max)`. Each point
+/// is computed as [`deproject`] computes it.
+pub fn summarize(
     depth: &DepthImage,
     intrinsics: &Intrinsics,
-    colour: Option<ColourImage>,
-    target_from_camera: &Isometry3<f64>,
-) -> Result<Cloud, DeprojectError> {
+) -> Result<DepthSummary, DeprojectError> {
+    check(depth, intrinsics)?;
+    let Intrinsics { fx, fy, cx, cy, .. } = *intrinsics;
+    let width = depth.width as usize;
+    let by_column: Vec<f32> = (0..width).map(|u| ((u as f64 - cx) / fx) as f32).collect();
+    let mut finite = 0;
+    let (mut low, mut high) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for (v, row) in depth.depth_m.chunks_exact(width.max(1)).enumerate() {
+        let by_row = ((v as f64 - cy) / fy) as f32;
+        for (&z, &column) in row.iter().zip(&by_column) {
+            if z > 0.0 && z.is_finite() {
+                finite += 1;
+                for (axis, value) in [column * z, by_row * z, z].into_iter().enumerate() {
+                    if value < low[axis] {
+                        low[axis] = value;
+                    }
+                    if value > high[axis] {
+                        high[axis] = value;
+                    }
+                }
+            }
+        }
+    }
+    Ok(DepthSummary {
+        finite,
+        bounds: (finite > 0).then_some((low, high)),
+    })
+}
+
+/// What [`summarize`] counts of a depth image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DepthSummary {
+    /// Pixels with a depth (a finite point).
+    pub finite: usize,
+    /// `(min, max)` of their points.
+    pub bounds: Option<([f32; 3], [f32; 3])>,
+}
+
+/// The image and the camera_info agree on the size, and the focal lengths are usable.
+fn check(depth: &DepthImage, intrinsics: &Intrinsics) -> Result<(), DeprojectError> {
     if (depth.width, depth.height) != (intrinsics.width, intrinsics.height) {
         return Err(DeprojectError::SizeMismatch {
             image_width: depth.width,
@@ -84,6 +121,20 @@ pub fn deproject_into(
             fy: fy.to_string(),
         });
     }
+    Ok(())
+}
+
+/// [`deproject`], each point moved by `target_from_camera` in the same pass: with `d(u, v) =
+/// R ((u - cx) / fx, (v - cy) / fy, 1)` the point is `z d(u, v) + t`, so a pixel costs six
+/// multiply-adds (the directions are summed per column and per row once).
+pub fn deproject_into(
+    depth: &DepthImage,
+    intrinsics: &Intrinsics,
+    colour: Option<ColourImage>,
+    target_from_camera: &Isometry3<f64>,
+) -> Result<Cloud, DeprojectError> {
+    check(depth, intrinsics)?;
+    let Intrinsics { fx, fy, cx, cy, .. } = *intrinsics;
     let rotation = target_from_camera.rotation.to_rotation_matrix();
     let r = rotation.matrix();
     let t = target_from_camera.translation.vector;
@@ -147,6 +198,27 @@ mod tests {
         width: 4,
         height: 2,
     };
+
+    #[test]
+    fn a_summary_counts_and_bounds_the_points_deproject_makes() {
+        let depth = DepthImage {
+            width: 4,
+            height: 2,
+            depth_m: vec![0.5, 0.0, f32::NAN, 1.0, 0.25, 0.3, -1.0, 0.75],
+        };
+        let cloud = deproject(&depth, &D435, None).expect("deprojects");
+        let summary = summarize(&depth, &D435).expect("summarizes");
+        assert_eq!(summary.finite, cloud.finite_count());
+        assert_eq!(summary.finite, 5, "no return, NaN and a negative depth are no point");
+        assert_eq!(summary.bounds, cloud.bounds());
+        let empty = DepthImage {
+            depth_m: vec![0.0; 8],
+            ..depth.clone()
+        };
+        assert_eq!(summarize(&empty, &D435).expect("summarizes").bounds, None);
+        let wrong_size = Intrinsics { width: 5, ..D435 };
+        assert!(summarize(&depth, &wrong_size).is_err());
+    }
 
     #[test]
     fn pixels_go_through_the_pinhole_and_no_return_is_nan() {

@@ -24,11 +24,13 @@ pub mod tf_message;
 pub mod writer;
 
 pub use detection3d::{Detection, decode_detection3d_array, encode_detection3d_array};
-pub use point_cloud2::{DecodedCloud, decode_point_cloud2, encode_point_cloud2};
+pub use point_cloud2::{
+    CloudSummary, DecodedCloud, decode_point_cloud2, encode_point_cloud2, summarize_point_cloud2,
+};
 pub use serialization::MessageError;
 pub use writer::{FrameToWrite, write_bag};
 
-pub use frames::{FrameRef, OpenBag, read_bag, read_bag_at, read_bag_placed};
+pub use frames::{FrameRef, FrameSummary, OpenBag, read_bag, read_bag_at, read_bag_placed};
 pub use records::ChannelInfo;
 
 use crate::model::Cloud;

@@ -27,138 +27,262 @@ fn scalar_of_datatype(datatype: u8) -> Option<Scalar> {
     })
 }
 
-/// Decodes a PointCloud2 message (CDR when `cdr`, else ROS 1).
-pub fn decode_point_cloud2(data: &[u8], cdr: bool) -> Result<DecodedCloud, MessageError> {
-    let mut message = if cdr {
-        Message::cdr(data)?
-    } else {
-        Message::ros1(data)
-    };
-    let (stamp, frame_id) = message.header()?;
-    let height = message.u32("height")?;
-    let width = message.u32("width")?;
-    let field_count = message.sequence(13, "fields")?;
-    let mut fields = Vec::with_capacity(field_count);
-    for _ in 0..field_count {
-        let name = message.string("field name")?;
-        let offset = message.u32("field offset")? as usize;
-        let datatype = message.u8("field datatype")?;
-        let count = message.u32("field count")? as usize;
-        let scalar = scalar_of_datatype(datatype).ok_or_else(|| {
-            MessageError::Invalid(format!("field {name}: datatype {datatype} is not 1..8"))
-        })?;
-        fields.push(PointField {
-            name,
-            offset,
-            scalar,
-            count,
-        });
-    }
-    let is_bigendian = message.u8("is_bigendian")? != 0;
-    let point_step = message.u32("point_step")? as usize;
-    let row_step = message.u32("row_step")? as usize;
-    let data_length = message.sequence(1, "data")?;
-    let cloud_data = message.bytes(data_length, "data")?;
-    // is_dense only promises that no point is NaN; the points are read either way.
-    message.u8("is_dense")?;
+/// A PointCloud2 message's header and layout, checked against the bytes it holds.
+struct Layout<'a> {
+    stamp: u64,
+    frame_id: String,
+    width: u32,
+    height: u32,
+    fields: Vec<PointField>,
+    x: usize,
+    y: usize,
+    z: usize,
+    /// The packed rgb/rgba field, when there is one.
+    colour: Option<usize>,
+    is_bigendian: bool,
+    point_step: usize,
+    row_step: usize,
+    data: &'a [u8],
+}
 
-    let find = |name: &str| fields.iter().find(|f| f.name == name);
-    let (Some(x), Some(y), Some(z)) = (find("x"), find("y"), find("z")) else {
-        let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
-        return Err(MessageError::Invalid(format!(
-            "fields have no x, y and z (they are {})",
-            names.join(", ")
-        )));
-    };
-    let colour = find("rgb")
-        .or_else(|| find("rgba"))
-        .filter(|f| f.scalar.size() == 4);
-    for field in [Some(x), Some(y), Some(z), colour].into_iter().flatten() {
-        let end = field.offset + field.scalar.size() * field.count.max(1);
-        if end > point_step {
+impl<'a> Layout<'a> {
+    /// Reads the message's header and fields (CDR when `cdr`, else ROS 1) and checks that
+    /// every point lies within the data.
+    fn parse(message_bytes: &'a [u8], cdr: bool) -> Result<Layout<'a>, MessageError> {
+        let mut message = if cdr {
+            Message::cdr(message_bytes)?
+        } else {
+            Message::ros1(message_bytes)
+        };
+        let (stamp, frame_id) = message.header()?;
+        let height = message.u32("height")?;
+        let width = message.u32("width")?;
+        let field_count = message.sequence(13, "fields")?;
+        let mut fields = Vec::with_capacity(field_count);
+        for _ in 0..field_count {
+            let name = message.string("field name")?;
+            let offset = message.u32("field offset")? as usize;
+            let datatype = message.u8("field datatype")?;
+            let count = message.u32("field count")? as usize;
+            let scalar = scalar_of_datatype(datatype).ok_or_else(|| {
+                MessageError::Invalid(format!("field {name}: datatype {datatype} is not 1..8"))
+            })?;
+            fields.push(PointField {
+                name,
+                offset,
+                scalar,
+                count,
+            });
+        }
+        let is_bigendian = message.u8("is_bigendian")? != 0;
+        let point_step = message.u32("point_step")? as usize;
+        let row_step = message.u32("row_step")? as usize;
+        let data_length = message.sequence(1, "data")?;
+        let data = message.bytes(data_length, "data")?;
+        // is_dense only promises that no point is NaN; the points are read either way.
+        message.u8("is_dense")?;
+
+        let position = |name: &str| fields.iter().position(|f| f.name == name);
+        let (Some(x), Some(y), Some(z)) = (position("x"), position("y"), position("z")) else {
+            let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
             return Err(MessageError::Invalid(format!(
-                "point_step {point_step} smaller than field {} end {end}",
-                field.name
+                "fields have no x, y and z (they are {})",
+                names.join(", ")
+            )));
+        };
+        let colour = position("rgb")
+            .or_else(|| position("rgba"))
+            .filter(|&at| fields[at].scalar.size() == 4);
+        for field in [Some(x), Some(y), Some(z), colour]
+            .into_iter()
+            .flatten()
+            .map(|at| &fields[at])
+        {
+            let end = field.offset + field.scalar.size() * field.count.max(1);
+            if end > point_step {
+                return Err(MessageError::Invalid(format!(
+                    "point_step {point_step} smaller than field {} end {end}",
+                    field.name
+                )));
+            }
+        }
+        let (width_usize, height_usize) = (width as usize, height as usize);
+        if width_usize.saturating_mul(point_step) > row_step {
+            return Err(MessageError::Invalid(format!(
+                "row_step {row_step} is smaller than width {width} x point_step {point_step}"
             )));
         }
-    }
-    let (width_usize, height_usize) = (width as usize, height as usize);
-    if width_usize.saturating_mul(point_step) > row_step {
-        return Err(MessageError::Invalid(format!(
-            "row_step {row_step} is smaller than width {width} x point_step {point_step}"
-        )));
-    }
-    let needed = if height_usize == 0 || width_usize == 0 {
-        0
-    } else {
-        (height_usize - 1)
-            .saturating_mul(row_step)
-            .saturating_add(width_usize * point_step)
-    };
-    if needed > cloud_data.len() {
-        return Err(MessageError::Invalid(format!(
-            "data holds {} bytes but {height} rows of row_step {row_step} need {needed}",
-            cloud_data.len()
-        )));
-    }
-    let points = width_usize * height_usize;
-    let mut positions = Vec::with_capacity(points);
-    let mut colours = colour.map(|_| Vec::with_capacity(points));
-    // The common layout (little-endian float x, y, z and a 4-byte colour) is read with
-    // fixed offsets: a reader of each field's type per value is several times slower.
-    let common_layout = !is_bigendian && [x, y, z].iter().all(|f| f.scalar == Scalar::F32);
-    if common_layout {
-        let f32_at = |point: &[u8], offset: usize| {
-            let mut raw = [0u8; 4];
-            raw.copy_from_slice(&point[offset..offset + 4]);
-            f32::from_le_bytes(raw)
+        let needed = if height_usize == 0 || width_usize == 0 {
+            0
+        } else {
+            (height_usize - 1)
+                .saturating_mul(row_step)
+                .saturating_add(width_usize * point_step)
         };
-        let (x_at, y_at, z_at) = (x.offset, y.offset, z.offset);
-        let colour_at = colour.map(|f| f.offset);
-        for row in 0..height_usize {
-            let row_data = &cloud_data[row * row_step..row * row_step + width_usize * point_step];
-            for point in row_data.chunks_exact(point_step) {
-                positions.push([
-                    f32_at(point, x_at),
-                    f32_at(point, y_at),
-                    f32_at(point, z_at),
-                ]);
-                if let (Some(colours), Some(at)) = (colours.as_mut(), colour_at) {
-                    let mut raw = [0u8; 4];
-                    raw.copy_from_slice(&point[at..at + 4]);
-                    colours.push(unpack_rgb(u32::from_le_bytes(raw)));
+        if needed > data.len() {
+            return Err(MessageError::Invalid(format!(
+                "data holds {} bytes but {height} rows of row_step {row_step} need {needed}",
+                data.len()
+            )));
+        }
+        Ok(Layout {
+            stamp,
+            frame_id,
+            width,
+            height,
+            fields,
+            x,
+            y,
+            z,
+            colour,
+            is_bigendian,
+            point_step,
+            row_step,
+            data,
+        })
+    }
+
+    fn points(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// Hands every point's position (and packed colour, when `with_colour` and the message
+    /// has one) to `visit`, in row order.
+    fn visit(&self, with_colour: bool, mut visit: impl FnMut([f32; 3], Option<u32>)) {
+        let (width, height) = (self.width as usize, self.height as usize);
+        let (x, y, z) = (
+            &self.fields[self.x],
+            &self.fields[self.y],
+            &self.fields[self.z],
+        );
+        let colour = self
+            .colour
+            .filter(|_| with_colour)
+            .map(|at| &self.fields[at]);
+        // The common layout (little-endian float x, y, z and a 4-byte colour) is read with
+        // fixed offsets: a reader of each field's type per value is several times slower.
+        let common_layout = !self.is_bigendian && [x, y, z].iter().all(|f| f.scalar == Scalar::F32);
+        if common_layout {
+            let u32_at = |point: &[u8], offset: usize| {
+                let mut raw = [0u8; 4];
+                raw.copy_from_slice(&point[offset..offset + 4]);
+                u32::from_le_bytes(raw)
+            };
+            let f32_at = |point: &[u8], offset: usize| f32::from_bits(u32_at(point, offset));
+            let (x_at, y_at, z_at) = (x.offset, y.offset, z.offset);
+            let colour_at = colour.map(|f| f.offset);
+            for row in 0..height {
+                let start = row * self.row_step;
+                let row_data = &self.data[start..start + width * self.point_step];
+                for point in row_data.chunks_exact(self.point_step) {
+                    visit(
+                        [
+                            f32_at(point, x_at),
+                            f32_at(point, y_at),
+                            f32_at(point, z_at),
+                        ],
+                        colour_at.map(|at| u32_at(point, at)),
+                    );
                 }
             }
-        }
-    } else {
-        for row in 0..height_usize {
-            let row_data = &cloud_data[row * row_step..];
-            for column in 0..width_usize {
-                let point = &row_data[column * point_step..];
-                let value = |field: &PointField| {
-                    field.scalar.read_f32(&point[field.offset..], is_bigendian)
-                };
-                positions.push([value(x), value(y), value(z)]);
-                if let (Some(colours), Some(field)) = (colours.as_mut(), colour) {
-                    colours.push(unpack_rgb(
-                        field.scalar.read_bits(&point[field.offset..], is_bigendian),
-                    ));
+        } else {
+            let big = self.is_bigendian;
+            for row in 0..height {
+                let row_data = &self.data[row * self.row_step..];
+                for column in 0..width {
+                    let point = &row_data[column * self.point_step..];
+                    let value =
+                        |field: &PointField| field.scalar.read_f32(&point[field.offset..], big);
+                    visit(
+                        [value(x), value(y), value(z)],
+                        colour.map(|field| field.scalar.read_bits(&point[field.offset..], big)),
+                    );
                 }
             }
         }
     }
+
+    fn field_names(&self) -> Vec<String> {
+        self.fields.iter().map(|f| f.name.clone()).collect()
+    }
+}
+
+/// Decodes a PointCloud2 message (CDR when `cdr`, else ROS 1).
+pub fn decode_point_cloud2(data: &[u8], cdr: bool) -> Result<DecodedCloud, MessageError> {
+    let layout = Layout::parse(data, cdr)?;
+    let points = layout.points();
+    let mut positions = Vec::with_capacity(points);
+    let mut colours = layout.colour.map(|_| Vec::with_capacity(points));
+    layout.visit(true, |position, colour| {
+        positions.push(position);
+        if let (Some(colours), Some(packed)) = (colours.as_mut(), colour) {
+            colours.push(unpack_rgb(packed));
+        }
+    });
+    let (width, height) = (layout.width, layout.height);
+    let fields = layout.field_names();
     let cloud = Cloud {
         positions,
         colours,
         organized: (height > 1).then_some((width, height)),
-        frame_id,
-        timestamp_ns: Some(stamp),
+        frame_id: layout.frame_id,
+        timestamp_ns: Some(layout.stamp),
     };
     Ok(DecodedCloud {
         cloud,
         width,
         height,
-        fields: fields.into_iter().map(|f| f.name).collect(),
+        fields,
+    })
+}
+
+/// What a PointCloud2 message holds, counted without keeping its points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CloudSummary {
+    pub width: u32,
+    pub height: u32,
+    pub fields: Vec<String>,
+    pub points: usize,
+    /// Points whose x, y and z are all finite.
+    pub finite: usize,
+    /// `(min, max)` over the finite points.
+    pub bounds: Option<([f32; 3], [f32; 3])>,
+    pub colour: bool,
+    pub frame_id: String,
+    pub stamp_ns: u64,
+}
+
+/// Counts and bounds a PointCloud2 message's points in one pass over its bytes, without
+/// decoding them into a cloud (what `info` needs of every frame).
+pub fn summarize_point_cloud2(data: &[u8], cdr: bool) -> Result<CloudSummary, MessageError> {
+    let layout = Layout::parse(data, cdr)?;
+    let mut finite = 0;
+    let (mut low, mut high) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    layout.visit(false, |position, _| {
+        if position.iter().all(|v| v.is_finite()) {
+            finite += 1;
+            // Plain comparisons (the values are finite): `f32::min` also orders NaNs.
+            for axis in 0..3 {
+                let value = position[axis];
+                if value < low[axis] {
+                    low[axis] = value;
+                }
+                if value > high[axis] {
+                    high[axis] = value;
+                }
+            }
+        }
+    });
+    Ok(CloudSummary {
+        width: layout.width,
+        height: layout.height,
+        fields: layout.field_names(),
+        points: layout.points(),
+        finite,
+        bounds: (finite > 0).then_some((low, high)),
+        colour: layout.colour.is_some(),
+        frame_id: layout.frame_id,
+        stamp_ns: layout.stamp,
     })
 }
 

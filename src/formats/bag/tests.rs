@@ -148,3 +148,37 @@ fn bag_round_trips_with_detections() {
         "{error}"
     );
 }
+
+#[test]
+fn a_summary_counts_and_bounds_what_the_decoder_reads() {
+    let mut cloud = sample_cloud();
+    cloud.organized = None;
+    cloud.positions.push([f32::NAN, 1.0, 2.0]);
+    cloud.positions.push([-3.0, 9.0, 0.5]);
+    if let Some(colours) = cloud.colours.as_mut() {
+        colours.extend([[1, 2, 3], [4, 5, 6]]);
+    }
+    let message = encode_point_cloud2(&cloud, 42);
+    let decoded = decode_point_cloud2(&message, true).expect("decodes");
+    let summary = summarize_point_cloud2(&message, true).expect("summarizes");
+    assert_eq!(summary.points, decoded.cloud.len());
+    assert_eq!(summary.finite, decoded.cloud.finite_count());
+    assert_eq!(
+        summary.finite,
+        cloud.len() - 2,
+        "the NaN points are not finite"
+    );
+    assert_eq!(summary.bounds, decoded.cloud.bounds());
+    assert_eq!(summary.bounds.map(|(low, _)| low[0]), Some(-3.0));
+    assert_eq!(summary.fields, decoded.fields);
+    assert_eq!(
+        (summary.width, summary.height),
+        (decoded.width, decoded.height)
+    );
+    assert_eq!(summary.colour, decoded.cloud.colours.is_some());
+    assert_eq!(summary.stamp_ns, 42);
+    // A message cut short is refused as the decoder refuses it.
+    let cut = &message[..message.len() - 8];
+    assert!(summarize_point_cloud2(cut, true).is_err());
+    assert!(decode_point_cloud2(cut, true).is_err());
+}

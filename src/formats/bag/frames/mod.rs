@@ -11,10 +11,11 @@ use super::camera_info::CameraInfo;
 use super::container::{Container, bag_parts};
 use super::image::{ImageMessage, decode_compressed_image, decode_image};
 use super::index::{BagIndex, MessageRef};
+use super::point_cloud2::{CloudSummary, summarize_point_cloud2};
 use super::records::ChannelInfo;
 use super::{Bag, Detection, Frame, ImageTopic, TopicInfo, decode_point_cloud2};
 use crate::formats::{FileError, FormatError};
-use crate::perception::deproject::deproject_into;
+use crate::perception::deproject::{DepthImage, Intrinsics, deproject_into};
 use crate::perception::extrinsics::transform_cloud_in_place;
 use crate::perception::tf::TfBuffer;
 use nalgebra::Isometry3;
@@ -92,6 +93,14 @@ struct ColourSource {
     messages: Vec<(u64, MessageRef)>,
 }
 
+/// What `info` tells of one frame: its points counted, its log time and its detections.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameSummary {
+    pub cloud: CloudSummary,
+    pub log_time_ns: u64,
+    pub detections: usize,
+}
+
 /// A bag opened for its frames: its channels, TF, camera_info and detections read, every
 /// frame's message found with its stamp, and a frame decoded only when it is asked for.
 pub struct OpenBag {
@@ -157,6 +166,53 @@ impl OpenBag {
     pub fn frame(&self, number: usize, place: Option<&Placer<'_>>) -> Result<Frame, FileError> {
         self.decode_frame(number, place, true)
             .map_err(|error| error.in_file(self.index.path()))
+    }
+
+    /// What frame `number` holds (its points counted and bounded, its stamp and detections),
+    /// without keeping its points: a PointCloud2 is read in one pass over its bytes, a depth
+    /// image deprojected without its colour image.
+    /// `buffer` holds the message meanwhile (kept by a caller that reads frame after frame).
+    pub fn frame_summary(
+        &self,
+        number: usize,
+        buffer: &mut Vec<u8>,
+    ) -> Result<FrameSummary, FileError> {
+        let fail = |error: FormatError| error.in_file(self.index.path());
+        let frame = self.frames.get(number).ok_or_else(|| {
+            fail(FormatError::new(format!(
+                "topic {}: no frame {number} (the bag has {})",
+                self.cloud_topic,
+                self.frames.len()
+            )))
+        })?;
+        let detections = self.detections_of(frame).len();
+        let cloud = match &self.depth {
+            None => {
+                self.index.read_into(&frame.message, buffer)?;
+                summarize_point_cloud2(buffer, self.frame_cdr).map_err(|e| {
+                    fail(FormatError::new(format!(
+                        "topic {}: message {}: {e}",
+                        self.cloud_topic, frame.message_number
+                    )))
+                })?
+            }
+            Some(depth) => {
+                self.index.read_into(&frame.message, buffer)?;
+                depth
+                    .summary(frame, buffer, self.colour_topic.is_some())
+                    .map_err(|e| {
+                        fail(FormatError::new(format!(
+                            "{}: message {}: {e}",
+                            self.cloud_topic, frame.message_number
+                        )))
+                    })?
+            }
+        };
+        Ok(FrameSummary {
+            cloud,
+            log_time_ns: frame.log_time_ns,
+            detections,
+        })
     }
 
     /// Frame `number` in its sensor frame without its colour image (a depth frame's points
@@ -319,16 +375,9 @@ fn camera_namespace(topic: &str) -> &str {
 }
 
 impl DepthSource {
-    /// Deprojects one depth message (`data`) with the camera_info nearest its stamp,
-    /// coloured by the colour image of its stamp, into the frame `placed` moves it to.
-    fn frame(
-        &self,
-        bag: &OpenBag,
-        frame: &FrameRef,
-        data: &[u8],
-        placed: Option<Isometry3<f64>>,
-        with_colour: bool,
-    ) -> Result<Frame, String> {
+    /// A depth message's image, the pinhole of the camera_info nearest its stamp, and the
+    /// stamp.
+    fn depth_of(&self, data: &[u8]) -> Result<(DepthImage, Intrinsics, u64), String> {
         let image = image_message(self.kind, self.cdr, data)?;
         let stamp = image.stamp_ns();
         let info_stamps: Vec<u64> = self.infos.iter().map(|info| info.stamp_ns).collect();
@@ -339,6 +388,43 @@ impl DepthSource {
             .intrinsics()
             .map_err(|e| format!("{}: message {info_number}: {e}", self.info_topic))?;
         let depth = image.depth().map_err(|e| e.to_string())?;
+        Ok((depth, intrinsics, stamp))
+    }
+
+    /// A depth message's points counted and bounded in its optical frame (the colour image
+    /// is not read: `colour` says whether the bag has one).
+    fn summary(&self, frame: &FrameRef, data: &[u8], colour: bool) -> Result<CloudSummary, String> {
+        let (depth, intrinsics, stamp) = self.depth_of(data)?;
+        let counted = crate::perception::deproject::summarize(&depth, &intrinsics)
+            .map_err(|e| e.to_string())?;
+        let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
+        if colour {
+            fields.push("rgb".to_owned());
+        }
+        Ok(CloudSummary {
+            width: depth.width,
+            height: depth.height,
+            fields,
+            points: depth.depth_m.len(),
+            finite: counted.finite,
+            bounds: counted.bounds,
+            colour,
+            frame_id: frame.frame_id.clone(),
+            stamp_ns: stamp,
+        })
+    }
+
+    /// Deprojects one depth message (`data`) with the camera_info nearest its stamp,
+    /// coloured by the colour image of its stamp, into the frame `placed` moves it to.
+    fn frame(
+        &self,
+        bag: &OpenBag,
+        frame: &FrameRef,
+        data: &[u8],
+        placed: Option<Isometry3<f64>>,
+        with_colour: bool,
+    ) -> Result<Frame, String> {
+        let (depth, intrinsics, stamp) = self.depth_of(data)?;
         let colour_data = match self.colour.as_ref().filter(|_| with_colour) {
             Some(colour) => {
                 let stamps: Vec<u64> = colour.messages.iter().map(|(stamp, _)| *stamp).collect();

@@ -16,6 +16,7 @@ use crate::formats::{FileError, FormatError};
 use std::borrow::Cow;
 use std::collections::{BTreeMap, VecDeque};
 use std::fs::File;
+use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use walk::{
@@ -401,6 +402,38 @@ impl BagIndex {
     pub fn read(&self, message: &MessageRef) -> Result<Vec<u8>, FileError> {
         self.read_location(message.location)
             .map_err(|error| error.in_file(&self.path))
+    }
+
+    /// [`BagIndex::read`] into `buffer` (replacing what it held): a message read in place
+    /// from the file reuses the buffer's memory, so a reader of frame after frame does not
+    /// fault in fresh pages for each.
+    pub fn read_into(&self, message: &MessageRef, buffer: &mut Vec<u8>) -> Result<(), FileError> {
+        if let Location::Span {
+            part,
+            chunk: None,
+            offset,
+            length,
+        } = message.location
+            && let Some(Opened::File { file, length: size }) = self.files.get(usize::from(part))
+        {
+            // The span was checked against the file's length when the walk found it; checked
+            // again, as the file may have shrunk since.
+            let fits = offset.checked_add(length).is_some_and(|end| end <= *size);
+            let length = usize::try_from(length)
+                .ok()
+                .filter(|_| fits)
+                .ok_or_else(|| {
+                    FormatError::new(format!("byte {offset}: a message runs past the end"))
+                        .in_file(&self.path)
+                })?;
+            // Filled whole by the read: only a longer buffer needs zeroing first.
+            buffer.resize(length, 0);
+            return file.read_exact_at(buffer, offset).map_err(|error| {
+                FormatError::new(format!("byte {offset}: cannot read: {error}")).in_file(&self.path)
+            });
+        }
+        *buffer = self.read(message)?;
+        Ok(())
     }
 
     fn read_location(&self, location: Location) -> Result<Vec<u8>, FormatError> {
