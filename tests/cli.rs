@@ -438,6 +438,14 @@ fn bad_clouds_and_targets_exit_2_naming_the_place() {
         "gone.ply",
         "cannot open",
     );
+    // A folder that is not a bag (here, a session's): said so, not "Is a directory".
+    let session = folder.join("a-session");
+    std::fs::create_dir_all(&session).expect("folder");
+    assert_bad_input(
+        &["info", &session.to_string_lossy()],
+        "a-session",
+        "is a folder, not a file",
+    );
 }
 
 /// A session folder: a cloud with twelve silver (table) points in layer 4's R_C of target 1

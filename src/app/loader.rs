@@ -12,7 +12,7 @@ use crate::input::{CameraPose, FrameSource};
 use crate::model::Params;
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{FrameAnalysis, TargetSource};
-use crate::record::{CloudFacts, CloudParts};
+use crate::record::{CloudFacts, PreparedLog};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -48,7 +48,7 @@ pub(super) struct LoadedEntry {
     frame: usize,
     analysis: FrameAnalysis,
     /// The cloud's entities, built here rather than on the UI thread.
-    cloud: CloudParts,
+    cloud: PreparedLog,
     tuning: Tuning,
     saved: Tuning,
 }
@@ -60,7 +60,7 @@ pub(super) struct AnalysedFrame {
     frame: usize,
     camera: Option<CameraPose>,
     analysis: FrameAnalysis,
-    cloud: CloudParts,
+    cloud: PreparedLog,
     tuning: Tuning,
 }
 

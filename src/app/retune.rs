@@ -6,11 +6,11 @@
 //! does not pile up threads, and a result is installed only into the view it was made for.
 
 use super::loader::{Finished, JobResult};
-use super::viewer_log::{LogParts, obstacle_cloud, whole_cloud};
+use super::viewer_log::{LogInput, LogParts, log_parts, obstacle_cloud, outcomes_of, whole_cloud};
 use super::workbench::{Tuning, Workbench};
 use crate::input::CameraPose;
 use crate::perception::pipeline::FrameAnalysis;
-use crate::record::CloudParts;
+use crate::record::PreparedLog;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -56,7 +56,83 @@ pub(super) struct Retuned {
     redo: Redo,
     tuning: Tuning,
     analysis: FrameAnalysis,
-    cloud: CloudParts,
+    cloud: PreparedLog,
+    /// The view's log messages, made by the job (when it could: the same targets).
+    prelogged: Option<Prelogged>,
+}
+
+/// A view's log made on the job's thread, into a stream of the shown recording's id: handed
+/// to the viewer as it is when nothing it was made from changed meanwhile.
+pub(super) struct Prelogged {
+    messages: Vec<rerun::log::LogMsg>,
+    store_id: rerun::StoreId,
+    /// What it was made from, besides the tuning: checked again at install.
+    outcomes: Vec<(String, String)>,
+    sample_times_before: Vec<Vec<f64>>,
+    /// The pick-timeline sample times its plans logged.
+    sample_times: Vec<Vec<f64>>,
+}
+
+/// What a job logs its view with, copied from the view when it starts.
+struct JobLog {
+    store_id: rerun::StoreId,
+    title: String,
+    outcomes: Vec<(String, String)>,
+    cloud_facts: crate::record::CloudFacts,
+    sample_times: Vec<Vec<f64>>,
+    target_ids: Vec<String>,
+}
+
+/// Logs the view's parts for `analysis` into a stream of `log.store_id` whose messages are
+/// collected, not sent: the UI thread hands them to the viewer at install.
+fn prelog(
+    log: JobLog,
+    analysis: &FrameAnalysis,
+    tuning: &Tuning,
+    camera: Option<CameraPose>,
+    parts: LogParts,
+    cloud: &PreparedLog,
+) -> Option<Prelogged> {
+    let collected = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let sink = collected.clone();
+    let rec = rerun::RecordingStreamBuilder::new(log.store_id.application_id().clone())
+        .recording_id(log.store_id.recording_id().clone())
+        .buffered()
+        .ok()?;
+    rec.set_sink(Box::new(rerun::sink::CallbackSink::new(
+        move |messages: &[rerun::log::LogMsg]| {
+            if let Ok(mut kept) = sink.lock() {
+                // The data only: the shown recording has its store info already.
+                kept.extend(
+                    messages
+                        .iter()
+                        .filter(|m| matches!(m, rerun::log::LogMsg::ArrowMsg(..)))
+                        .cloned(),
+                );
+            }
+        },
+    )));
+    let input = LogInput {
+        analysis,
+        params: &tuning.params,
+        hsi_filter: &tuning.hsi_filter,
+        camera,
+        title: &log.title,
+        outcomes: &log.outcomes,
+        cloud_facts: log.cloud_facts,
+    };
+    let mut sample_times = log.sample_times.clone();
+    log_parts(&rec, &input, &mut sample_times, parts, Some(cloud)).ok()?;
+    rec.flush_blocking().ok()?;
+    drop(rec);
+    let messages = std::mem::take(&mut *collected.lock().ok()?);
+    Some(Prelogged {
+        messages,
+        store_id: log.store_id,
+        outcomes: log.outcomes,
+        sample_times_before: log.sample_times,
+        sample_times,
+    })
 }
 
 /// Redoes `redo` on `analysis` under `tuning`, and builds the cloud's entities it changed
@@ -67,7 +143,7 @@ fn retune(
     redo: Redo,
     tuning: &Tuning,
     camera: Option<&CameraPose>,
-) -> (FrameAnalysis, CloudParts) {
+) -> (FrameAnalysis, PreparedLog) {
     match redo {
         Redo::Filter => analysis.refilter(&tuning.hsi_filter, &tuning.params),
         Redo::Geometry => analysis.recount(&tuning.params),
@@ -78,6 +154,14 @@ fn retune(
         Redo::Geometry | Redo::Occupancy | Redo::Plan => obstacle_cloud(&analysis, &tuning.params),
     };
     (analysis, cloud)
+}
+
+/// What a redo re-logs besides the cloud's built entities.
+fn parts_for(redo: Redo) -> LogParts {
+    match redo {
+        Redo::Plan => LogParts::PLAN,
+        Redo::Occupancy | Redo::Geometry | Redo::Filter => LogParts::ALL,
+    }
 }
 
 impl Workbench {
@@ -103,6 +187,19 @@ impl Workbench {
             hsi_filter: view.hsi_filter.clone(),
         };
         let (path, frame, camera) = (view.path.clone(), view.frame, view.camera);
+        let job_log = self.store_id().map(|store_id| JobLog {
+            store_id,
+            title: view.title.clone(),
+            outcomes: outcomes_of(view),
+            cloud_facts: view.cloud_facts,
+            sample_times: view.sample_times.clone(),
+            target_ids: view
+                .analysis
+                .target_ids()
+                .into_iter()
+                .map(str::to_owned)
+                .collect(),
+        });
         self.generation += 1;
         let generation = self.generation;
         let sender = self.sender.clone();
@@ -110,6 +207,20 @@ impl Workbench {
             .name("pushdrag-retune".to_owned())
             .spawn(move || {
                 let (analysis, cloud) = retune(analysis, redo, &tuning, camera.as_ref());
+                // The same targets: the view's log is made here too (other targets start the
+                // recording over, on the UI thread).
+                let same_targets = job_log
+                    .as_ref()
+                    .is_some_and(|log| analysis.target_ids() == log.target_ids);
+                // The camera's image is the cloud's colours: only a new recording needs it.
+                let cloud = if same_targets {
+                    cloud.without_image()
+                } else {
+                    cloud
+                };
+                let prelogged = job_log.filter(|_| same_targets).and_then(|log| {
+                    prelog(log, &analysis, &tuning, camera, parts_for(redo), &cloud)
+                });
                 let retuned = Retuned {
                     path,
                     frame,
@@ -117,6 +228,7 @@ impl Workbench {
                     tuning,
                     analysis,
                     cloud,
+                    prelogged,
                 };
                 let result = Ok(JobResult::Retuned(Box::new(retuned)));
                 sender.send(Finished { generation, result }).ok();
@@ -164,13 +276,28 @@ impl Workbench {
                     what: "refiltered, targets detected again",
                     elapsed: retuning.started.elapsed(),
                 });
+            } else if let Some(prelogged) = retuned.prelogged.filter(|prelogged| {
+                // Made from what the view shows now: hand it over as it is.
+                view.params == retuned.tuning.params
+                    && view.sample_times == prelogged.sample_times_before
+                    && outcomes_of(view) == prelogged.outcomes
+                    && self
+                        .rec
+                        .as_ref()
+                        .and_then(|r| r.store_info())
+                        .map(|i| i.store_id)
+                        == Some(prelogged.store_id.clone())
+            }) {
+                view.sample_times = prelogged.sample_times;
+                (self.feed)(&prelogged.messages);
+                self.last_update = Some(super::workbench::Update {
+                    what: retuned.redo.what(),
+                    elapsed: retuning.started.elapsed(),
+                });
             } else {
-                let parts = match retuned.redo {
-                    Redo::Plan => LogParts::PLAN,
-                    Redo::Occupancy | Redo::Geometry | Redo::Filter => LogParts::ALL,
-                };
                 // The camera's image is the cloud's colours: no change makes it new.
                 let cloud = retuned.cloud.without_image();
+                let parts = parts_for(retuned.redo);
                 self.relog(retuned.redo.what(), parts, Some(&cloud), retuning.started);
             }
         }

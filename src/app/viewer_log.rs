@@ -5,7 +5,9 @@ use super::workbench::{Update, View, ViewerCommand, Workbench};
 use crate::input::CameraPose;
 use crate::model::{BlockName, Layer, Params};
 use crate::perception::pipeline::FrameAnalysis;
-use crate::record::{self, CloudParts, RecordContext, RecordError, TargetRecord, outcome_markdown};
+use crate::record::{
+    self, PreparedLog, RecordContext, RecordError, TargetRecord, outcome_markdown,
+};
 use rerun::RecordingStream;
 use std::time::Instant;
 
@@ -31,7 +33,7 @@ impl View {
 impl Workbench {
     /// A fresh recording for the view: blueprint, the cloud (built by the job that made the
     /// analysis), and every target.
-    pub(super) fn log_new_recording(&mut self, cloud: &CloudParts) -> Result<(), RecordError> {
+    pub(super) fn log_new_recording(&mut self, cloud: &PreparedLog) -> Result<(), RecordError> {
         let Some(view) = &mut self.view else {
             return Ok(());
         };
@@ -70,7 +72,7 @@ impl Workbench {
     }
 
     /// [`Workbench::log_new_recording`], an error said in the panel.
-    pub(super) fn log_new_recording_or_say(&mut self, cloud: &CloudParts) {
+    pub(super) fn log_new_recording_or_say(&mut self, cloud: &PreparedLog) {
         if let Err(error) = self.log_new_recording(cloud) {
             self.error(format!("error: the viewer: {error}"));
         }
@@ -81,7 +83,7 @@ impl Workbench {
         &mut self,
         what: &'static str,
         parts: LogParts,
-        cloud: Option<&CloudParts>,
+        cloud: Option<&PreparedLog>,
         started: Instant,
     ) {
         let (Some(view), Some(rec)) = (&mut self.view, &self.rec) else {
@@ -143,30 +145,35 @@ pub(super) fn target_records(analysis: &FrameAnalysis) -> Vec<TargetRecord<'_>> 
         .collect()
 }
 
-/// The whole cloud's entities for `analysis` (and the camera's image): built by the job that
-/// made the analysis, off the UI thread.
+/// The whole cloud's entities for `analysis` (and the camera's image), with the targets'
+/// blocks: built by the job that made the analysis, off the UI thread.
 pub(super) fn whole_cloud(
     analysis: &FrameAnalysis,
     params: &Params,
     camera: Option<&CameraPose>,
-) -> CloudParts {
-    CloudParts::whole(
+) -> PreparedLog {
+    let targets = target_records(analysis);
+    PreparedLog::whole(
         &analysis.cloud_in_roi,
-        &target_records(analysis),
+        &targets,
         params,
         Some(&analysis.filter.kept),
         camera,
     )
+    .with_blocks(&targets, params)
 }
 
-/// The obstacle points of `analysis` (what moves when blocks move or change colour).
-pub(super) fn obstacle_cloud(analysis: &FrameAnalysis, params: &Params) -> CloudParts {
-    CloudParts::obstacles(
+/// The obstacle points of `analysis` and the targets' blocks (what changes when blocks move
+/// or change colour).
+pub(super) fn obstacle_cloud(analysis: &FrameAnalysis, params: &Params) -> PreparedLog {
+    let targets = target_records(analysis);
+    PreparedLog::obstacles(
         &analysis.cloud_in_roi,
-        &target_records(analysis),
+        &targets,
         params,
         Some(&analysis.filter.kept),
     )
+    .with_blocks(&targets, params)
 }
 
 pub(super) fn target_record<'a>(
@@ -235,7 +242,7 @@ pub(super) fn log_view(
     rec: &RecordingStream,
     view: &mut View,
     parts: LogParts,
-    cloud: Option<&CloudParts>,
+    cloud: Option<&PreparedLog>,
 ) -> Result<(), RecordError> {
     let mut sample_times = std::mem::take(&mut view.sample_times);
     let result = log_view_parts(rec, view, &mut sample_times, parts, cloud);
@@ -249,36 +256,81 @@ fn log_view_parts(
     view: &View,
     all_sample_times: &mut Vec<Vec<f64>>,
     parts: LogParts,
-    cloud: Option<&CloudParts>,
+    cloud: Option<&PreparedLog>,
 ) -> Result<(), RecordError> {
-    // A bag frame's own timeline comes with the robot-recordings work; a view logs one frame.
-    let frame = None;
     let outcomes = outcomes_of(view);
-    let context = view.record_context(&outcomes);
-    let targets = view.target_records();
-    let filter = Some((&view.hsi_filter, &view.analysis.filter));
+    let input = LogInput {
+        analysis: &view.analysis,
+        params: &view.params,
+        hsi_filter: &view.hsi_filter,
+        camera: view.camera,
+        title: &view.title,
+        outcomes: &outcomes,
+        cloud_facts: view.cloud_facts,
+    };
+    log_parts(rec, &input, all_sample_times, parts, cloud)
+}
+
+/// What logging a view's parts reads: the view's own, or a background job's copy.
+pub(super) struct LogInput<'a> {
+    pub(super) analysis: &'a FrameAnalysis,
+    pub(super) params: &'a Params,
+    pub(super) hsi_filter: &'a crate::perception::hsi::HsiFilter,
+    pub(super) camera: Option<CameraPose>,
+    pub(super) title: &'a str,
+    /// Outcome labels per target id, as markdown.
+    pub(super) outcomes: &'a [(String, String)],
+    pub(super) cloud_facts: crate::record::CloudFacts,
+}
+
+/// Logs the chosen parts of `input` (and `cloud`); the decisions always. Each target's
+/// pick-timeline sample times are updated by its plan's.
+pub(super) fn log_parts(
+    rec: &RecordingStream,
+    input: &LogInput<'_>,
+    all_sample_times: &mut Vec<Vec<f64>>,
+    parts: LogParts,
+    cloud: Option<&PreparedLog>,
+) -> Result<(), RecordError> {
+    // A view logs one frame, on the `pick` timeline only.
+    let frame = None;
+    let context = RecordContext {
+        title: input.title,
+        params: input.params,
+        outcomes: input.outcomes,
+    };
+    let targets = target_records(input.analysis);
+    let filter = Some((input.hsi_filter, &input.analysis.filter));
     if let Some(cloud) = cloud {
-        if let Some(camera) = view.camera {
+        if let Some(camera) = input.camera {
             record::log_camera(rec, frame, &camera)?;
         }
         cloud.log(rec, frame)?;
     }
-    if let Some(camera) = view
+    if let Some(camera) = input
         .camera
         .filter(|_| cloud.is_some() || parts.blocks || parts.plan)
     {
-        record::log_camera_view(rec, frame, &camera, &targets, &view.params)?;
+        record::log_camera_view(rec, frame, &camera, &targets, input.params)?;
     }
     all_sample_times.resize(targets.len(), Vec::new());
     for (target, sample_times) in targets.iter().zip(all_sample_times.iter_mut()) {
-        if parts.blocks {
-            record::log_blocks(rec, frame, target, &view.params)?;
+        // Built with the cloud by the job that made the analysis, or here.
+        if parts.blocks && !cloud.is_some_and(PreparedLog::has_blocks) {
+            record::log_blocks(rec, frame, target, input.params)?;
         }
         if parts.plan {
-            *sample_times = record::log_plan_over(rec, frame, target, &view.params, sample_times)?;
-            record::log_contacts(rec, frame, &view.analysis.cloud_in_roi, target)?;
+            *sample_times = record::log_plan_over(rec, frame, target, input.params, sample_times)?;
+            record::log_contacts(rec, frame, &input.analysis.cloud_in_roi, target)?;
         }
-        record::log_decision(rec, frame, &context, target, Some(view.cloud_facts), filter)?;
+        record::log_decision(
+            rec,
+            frame,
+            &context,
+            target,
+            Some(input.cloud_facts),
+            filter,
+        )?;
     }
     rec.reset_time();
     Ok(())

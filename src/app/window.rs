@@ -267,6 +267,13 @@ impl PushdragApp {
             return;
         }
         if has_data {
+            if plan.frames_with_data == 0 {
+                // For measuring: how long opening took until the viewer held the frame.
+                eprintln!(
+                    "pushdrag: the first frame reached the viewer {:.2} s after the window opened",
+                    plan.started.elapsed().as_secs_f64()
+                );
+            }
             plan.frames_with_data += 1;
         }
         if plan.frames_with_data >= FRAMES_BEFORE_SCREENSHOT && !plan.requested {

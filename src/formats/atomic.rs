@@ -167,5 +167,7 @@ mod tests {
         assert!(result.expect_err("fails").to_string().contains("disk full"));
         assert_eq!(std::fs::read_to_string(&path).expect("read"), "old");
         assert!(temporaries(&folder).is_empty());
+        // A folder holding a session.toml would show up in an app opened on the temp folder.
+        std::fs::remove_dir_all(&folder).ok();
     }
 }

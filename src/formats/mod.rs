@@ -191,7 +191,15 @@ pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
     use std::io::Read;
     let file = std::fs::File::open(path)
         .map_err(|error| FileError::new(path, format!("cannot open: {error}")))?;
-    let length = file.metadata().map(|m| m.len()).unwrap_or(0);
+    let metadata = file.metadata();
+    if metadata.as_ref().is_ok_and(std::fs::Metadata::is_dir) {
+        return Err(FileError::new(
+            path,
+            "is a folder, not a file (a ROS 2 bag folder holds metadata.yaml; a session \
+             folder opens with `plan SESSION` or `view`)",
+        ));
+    }
+    let length = metadata.map(|m| m.len()).unwrap_or(0);
     if length > limit {
         return Err(FileError::new(
             path,

@@ -209,7 +209,10 @@ mod tests {
         let cloud = deproject(&depth, &D435, None).expect("deprojects");
         let summary = summarize(&depth, &D435).expect("summarizes");
         assert_eq!(summary.finite, cloud.finite_count());
-        assert_eq!(summary.finite, 5, "no return, NaN and a negative depth are no point");
+        assert_eq!(
+            summary.finite, 5,
+            "no return, NaN and a negative depth are no point"
+        );
         assert_eq!(summary.bounds, cloud.bounds());
         let empty = DepthImage {
             depth_m: vec![0.0; 8],

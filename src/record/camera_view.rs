@@ -120,7 +120,7 @@ pub(super) fn camera_image(cloud: &Cloud, camera: &CameraPose) -> Option<rerun::
 }
 
 /// Logs the targets over the camera's image at `frame` (nothing without a pinhole); the image
-/// itself goes with the cloud ([`super::CloudParts`]).
+/// itself goes with the cloud ([`super::PreparedLog`]).
 pub fn log_camera_view(
     rec: &RecordingStream,
     frame: Option<FrameTime>,

@@ -28,9 +28,9 @@ mod blueprint;
 mod camera;
 mod camera_view;
 pub mod charts;
-mod cloud;
 mod document;
 mod gripper;
+mod prepared;
 pub mod series;
 
 pub use document::{CloudFacts, decision_markdown, outcome_markdown};
@@ -180,23 +180,39 @@ pub fn log_blocks(
     params: &Params,
 ) -> Result<(), RecordError> {
     set_frame_time(rec, frame);
+    for (path, batches) in block_entities(target, params) {
+        rec.log(path, &batches)?;
+    }
+    Ok(())
+}
+
+/// A target's fruit and its 36 blocks as entities built for logging (see [`log_blocks`]).
+pub(crate) fn block_entities(
+    target: &TargetRecord<'_>,
+    params: &Params,
+) -> Vec<(String, Vec<rerun::SerializedComponentBatch>)> {
+    use rerun::AsComponents;
     let fruit = target.roi.target;
     let half = |v: f64| (v / 2.0) as f32;
     let half_size = [half(fruit.size.x), half(fruit.size.y), half(fruit.size.z)];
     let base = format!("targets/{}", target.id);
-    rec.log(
-        format!("{base}/fruit"),
-        &rerun::Ellipsoids3D::from_centers_and_half_sizes([point(fruit.center)], [half_size])
-            .with_colors([rgba(FRUIT)])
-            .with_fill_mode(rerun::FillMode::Solid)
-            .with_labels([format!("target {}", target.id)]),
-    )?;
-    rec.log(
-        format!("{base}/fruit/box"),
-        &rerun::Boxes3D::from_centers_and_half_sizes([point(fruit.center)], [half_size])
-            .with_colors([colour([220, 30, 50])])
-            .with_radii([0.0003]),
-    )?;
+    let mut entities = vec![
+        (
+            format!("{base}/fruit"),
+            rerun::Ellipsoids3D::from_centers_and_half_sizes([point(fruit.center)], [half_size])
+                .with_colors([rgba(FRUIT)])
+                .with_fill_mode(rerun::FillMode::Solid)
+                .with_labels([format!("target {}", target.id)])
+                .as_serialized_batches(),
+        ),
+        (
+            format!("{base}/fruit/box"),
+            rerun::Boxes3D::from_centers_and_half_sizes([point(fruit.center)], [half_size])
+                .with_colors([colour([220, 30, 50])])
+                .with_radii([0.0003])
+                .as_serialized_batches(),
+        ),
+    ];
     for block in target.roi.blocks() {
         let count = target.counts.get(block.layer, block.name);
         let occupied = count >= params.min_points;
@@ -218,9 +234,12 @@ pub fn log_blocks(
                 .with_fill_mode(rerun::FillMode::MajorWireframe)
                 .with_radii([0.0002])
         };
-        rec.log(block_path(target.id, block.layer, block.name), &boxes)?;
+        entities.push((
+            block_path(target.id, block.layer, block.name),
+            boxes.as_serialized_batches(),
+        ));
     }
-    Ok(())
+    entities
 }
 
 /// Logs a target's plan: the three stage paths, the direction arrows, the gripper's poses on
@@ -469,7 +488,7 @@ pub fn log_frame(
     }
     if let Some(cloud) = frame.cloud {
         let kept = frame.filter.map(|(_, result)| result.kept.as_slice());
-        CloudParts::whole(cloud, frame.targets, context.params, kept, frame.camera)
+        PreparedLog::whole(cloud, frame.targets, context.params, kept, frame.camera)
             .log(rec, frame.frame)?;
     }
     if let (Some(camera), Some(_)) = (frame.camera, frame.cloud) {
@@ -496,5 +515,5 @@ pub use blueprint::{
 };
 pub use camera::log_camera;
 pub use camera_view::log_camera_view;
-pub use cloud::{CloudParts, log_cloud, log_obstacles};
+pub use prepared::PreparedLog;
 pub use series::log_executed_path;

@@ -1,7 +1,7 @@
-//! A frame's cloud entities (`cloud`, `cloud/filtered`, `cloud/obstacles`, and the robot
-//! camera's colour image) built ahead of logging. Building them is a pass over every point,
-//! the costly part of logging a frame, so the app builds them on a background thread and the
-//! thread that logs only hands them over.
+//! A frame's costly entities built ahead of logging: the cloud's (`cloud`, `cloud/filtered`,
+//! `cloud/obstacles`, a pass over every point), the robot camera's colour image, and the
+//! targets' blocks (108 small archetypes for 3 targets). The app builds them on a background
+//! thread, with the analysis they show, and the UI thread only hands them over.
 
 use super::{
     FrameTime, GREY, OBSTACLE, RecordError, TargetRecord, colour, is_kept, set_frame_time,
@@ -10,13 +10,15 @@ use crate::input::CameraPose;
 use crate::model::{Cloud, Params};
 use rerun::RecordingStream;
 
-/// A frame's cloud entities, built and ready to log (built on one thread, logged on another).
-pub struct CloudParts {
+/// A frame's entities, built and ready to log (built on one thread, logged on another).
+pub struct PreparedLog {
     points: Vec<(&'static str, rerun::Points3D)>,
     image: Option<rerun::Image>,
+    /// The targets' fruit and blocks, when built ([`PreparedLog::with_blocks`]).
+    blocks: Vec<(String, Vec<rerun::SerializedComponentBatch>)>,
 }
 
-impl CloudParts {
+impl PreparedLog {
     /// The whole cloud: the points the HSI filter kept (all, without `kept`) in their colours
     /// (grey without), those it dropped on `cloud/filtered`, the points in an occupied block,
     /// and the camera's colour image when the cloud is its organized image.
@@ -26,7 +28,7 @@ impl CloudParts {
         params: &Params,
         kept: Option<&[bool]>,
         camera: Option<&CameraPose>,
-    ) -> CloudParts {
+    ) -> PreparedLog {
         let is_kept = |index: usize| is_kept(kept, index);
         let finite = |p: &[f32; 3]| p.iter().all(|v| v.is_finite());
         let select = |keep: bool| -> (Vec<[f32; 3]>, Vec<rerun::Color>) {
@@ -59,9 +61,10 @@ impl CloudParts {
             ));
         }
         points.push(obstacle_points(cloud, targets, params, kept));
-        CloudParts {
+        PreparedLog {
             points,
             image: camera.and_then(|camera| super::camera_view::camera_image(cloud, camera)),
+            blocks: Vec::new(),
         }
     }
 
@@ -73,16 +76,31 @@ impl CloudParts {
         targets: &[TargetRecord<'_>],
         params: &Params,
         kept: Option<&[bool]>,
-    ) -> CloudParts {
-        CloudParts {
+    ) -> PreparedLog {
+        PreparedLog {
             points: vec![obstacle_points(cloud, targets, params, kept)],
             image: None,
+            blocks: Vec::new(),
         }
     }
 
+    /// The same, with every target's fruit and 36 blocks built too.
+    pub fn with_blocks(mut self, targets: &[TargetRecord<'_>], params: &Params) -> PreparedLog {
+        self.blocks = targets
+            .iter()
+            .flat_map(|target| super::block_entities(target, params))
+            .collect();
+        self
+    }
+
+    /// Whether it holds the targets' blocks (else they are logged apart).
+    pub fn has_blocks(&self) -> bool {
+        !self.blocks.is_empty()
+    }
+
     /// The same parts without the camera's image (for a recording that has it already).
-    pub fn without_image(self) -> CloudParts {
-        CloudParts {
+    pub fn without_image(self) -> PreparedLog {
+        PreparedLog {
             image: None,
             ..self
         }
@@ -97,32 +115,11 @@ impl CloudParts {
         if let Some(image) = &self.image {
             rec.log(super::camera_view::CAMERA_COLOUR_PATH, image)?;
         }
+        for (path, batches) in &self.blocks {
+            rec.log(path.as_str(), batches)?;
+        }
         Ok(())
     }
-}
-
-/// Logs the whole cloud ([`CloudParts::whole`], without a camera image).
-pub fn log_cloud(
-    rec: &RecordingStream,
-    frame: Option<FrameTime>,
-    cloud: &Cloud,
-    targets: &[TargetRecord<'_>],
-    params: &Params,
-    kept: Option<&[bool]>,
-) -> Result<(), RecordError> {
-    CloudParts::whole(cloud, targets, params, kept, None).log(rec, frame)
-}
-
-/// Logs `cloud/obstacles` ([`CloudParts::obstacles`]).
-pub fn log_obstacles(
-    rec: &RecordingStream,
-    frame: Option<FrameTime>,
-    cloud: &Cloud,
-    targets: &[TargetRecord<'_>],
-    params: &Params,
-    kept: Option<&[bool]>,
-) -> Result<(), RecordError> {
-    CloudParts::obstacles(cloud, targets, params, kept).log(rec, frame)
 }
 
 fn obstacle_points(
