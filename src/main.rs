@@ -41,6 +41,7 @@ fn view(args: cli::ViewArgs) -> Result<(), String> {
             .unwrap_or_else(pushdrag::app::default_sessions_folder),
         screenshot: args.screenshot,
         window_size: args.window_size,
+        plan_every: args.plan_every.map(|every| every as usize),
     })
     .map_err(|e| e.to_string())
 }

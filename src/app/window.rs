@@ -18,6 +18,8 @@ pub struct ViewOptions {
     pub screenshot: Option<PathBuf>,
     /// The window's inner size in points.
     pub window_size: [f32; 2],
+    /// Plan every Nth frame of a bag once it is open (the screenshot waits for it).
+    pub plan_every: Option<usize>,
 }
 
 /// A window that could not be opened, or a screenshot that could not be taken.
@@ -67,6 +69,8 @@ struct PushdragApp {
     panel: panel::PanelState,
     screenshot: Option<ScreenshotPlan>,
     labels_checked: Instant,
+    /// `--plan-every N`, until the whole-bag plan has been started.
+    plan_every: Option<usize>,
 }
 
 /// Opens the window and runs until it is closed (or the screenshot is saved).
@@ -118,6 +122,7 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
             });
             let mut workbench = Workbench::new(feed);
             workbench.open_path(&options.path);
+            let plan_every = options.plan_every;
             let screenshot = options.screenshot.map(|path| ScreenshotPlan {
                 path,
                 frames_with_data: 0,
@@ -131,6 +136,7 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
                 panel: panel::PanelState::default(),
                 screenshot,
                 labels_checked: Instant::now(),
+                plan_every,
             }))
         }),
     )
@@ -247,7 +253,14 @@ impl PushdragApp {
             return;
         }
         let store_id = self.workbench.store_id();
+        let bag_planned = self.plan_every.is_none()
+            && self
+                .workbench
+                .bag_plan
+                .as_ref()
+                .is_none_or(|plan| !plan.running);
         let has_data = self.workbench.loading.is_none()
+            && bag_planned
             && store_id.is_some()
             && self.viewer.recording_db().is_some_and(|db| {
                 Some(db.store_id()) == store_id.as_ref() && db.num_physical_chunks() > 0
@@ -353,6 +366,14 @@ impl eframe::App for PushdragApp {
                 self.workbench
                     .apply(Action::OpenDropped(path.to_path_buf()));
             }
+        }
+        // `--plan-every N`: the whole bag planned once its first frame is shown.
+        if let Some(every) = self.plan_every
+            && self.workbench.loading.is_none()
+            && self.workbench.view.is_some()
+        {
+            self.plan_every = None;
+            self.workbench.apply(Action::PlanBag { every });
         }
         self.screenshot_step(ui);
         egui::Panel::left("pushdrag-panel")

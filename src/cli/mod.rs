@@ -46,6 +46,10 @@ pub struct ViewArgs {
     /// The window's size in points.
     #[arg(long, value_name = "WxH", default_value = "1400x900", value_parser = parse_window_size)]
     pub window_size: [f32; 2],
+    /// Once a bag is open, plan every Nth of its frames in the background (as the panel's
+    /// Whole bag buttons do); a screenshot waits until they are planned.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub plan_every: Option<u32>,
 }
 
 #[cfg(feature = "viewer")]

@@ -152,6 +152,7 @@ mod tests {
             .mode();
         assert_eq!(mode & 0o777, 0o640);
         assert_eq!(std::fs::read_to_string(&path).expect("read"), "new");
+        std::fs::remove_dir_all(&folder).ok();
     }
 
     #[test]

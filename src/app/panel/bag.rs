@@ -28,10 +28,10 @@ pub(super) fn bag_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec
         .show(ui, |ui| {
             ui.horizontal(|ui| {
                 for every in EVERY_CHOICES {
-                    let label = if every == 1 {
-                        "plan every frame".to_owned()
-                    } else {
-                        format!("every {every}th")
+                    let label = match every {
+                        1 => "plan every frame".to_owned(),
+                        2 => "every 2nd".to_owned(),
+                        _ => format!("every {every}th"),
                     };
                     if ui.button(label).clicked() {
                         actions.push(Action::PlanBag { every });
