@@ -164,7 +164,7 @@ impl OpenBag {
     /// Decodes frame `number`: its cloud in its sensor frame, or moved by what `place` says
     /// (a depth image is deprojected straight into the target frame), with its detections.
     pub fn frame(&self, number: usize, place: Option<&Placer<'_>>) -> Result<Frame, FileError> {
-        self.decode_frame(number, place, true)
+        self.decode_frame(number, place)
             .map_err(|error| error.in_file(self.index.path()))
     }
 
@@ -215,19 +215,10 @@ impl OpenBag {
         })
     }
 
-    /// Frame `number` in its sensor frame without its colour image (a depth frame's points
-    /// then carry no colour): for counting and bounding points, where decoding the colour
-    /// image would be most of the work.
-    pub fn frame_without_colour(&self, number: usize) -> Result<Frame, FileError> {
-        self.decode_frame(number, None, false)
-            .map_err(|error| error.in_file(self.index.path()))
-    }
-
     fn decode_frame(
         &self,
         number: usize,
         place: Option<&Placer<'_>>,
-        with_colour: bool,
     ) -> Result<Frame, FormatError> {
         let frame = self.frames.get(number).ok_or_else(|| {
             FormatError::new(format!(
@@ -271,7 +262,7 @@ impl OpenBag {
                 }
             }
             Some(depth) => depth
-                .frame(self, frame, &data, placed, with_colour)
+                .frame(self, frame, &data, placed)
                 .map_err(|e| FormatError::new(format!("{topic}: message {message_number}: {e}")))?,
         };
         decoded.detections = self.detections_of(frame);
@@ -422,10 +413,9 @@ impl DepthSource {
         frame: &FrameRef,
         data: &[u8],
         placed: Option<Isometry3<f64>>,
-        with_colour: bool,
     ) -> Result<Frame, String> {
         let (depth, intrinsics, stamp) = self.depth_of(data)?;
-        let colour_data = match self.colour.as_ref().filter(|_| with_colour) {
+        let colour_data = match &self.colour {
             Some(colour) => {
                 let stamps: Vec<u64> = colour.messages.iter().map(|(stamp, _)| *stamp).collect();
                 match nearest(&stamps, stamp, MATCH_WINDOW_NS) {
