@@ -585,3 +585,53 @@ fn copy_folder(from: &Path, to: &Path) {
         }
     }
 }
+
+/// A bag's pick attempts count as picks of their own, planned on their own frame: `whatif`
+/// lists a labelled attempt with its outcome, and `report` says how many attempts it read.
+#[test]
+fn whatif_and_report_count_a_bags_pick_attempts() {
+    use pushdrag::formats::session::{OutcomeField, OutcomePatch, Session};
+    let folder = scratch("research-attempts");
+    let session_folder = folder.join("mcap-fig8a-drag");
+    std::fs::create_dir_all(&session_folder).expect("folder");
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/mcap-fig8a-drag");
+    for file in std::fs::read_dir(&shipped).expect("shipped") {
+        let file = file.expect("an entry").path();
+        std::fs::copy(
+            &file,
+            session_folder.join(file.file_name().expect("a name")),
+        )
+        .expect("copied");
+    }
+    let mut session = Session::load(&session_folder).expect("loads");
+    assert!(session.add_attempt(2, Some(1), "1").expect("marked"));
+    let mut patch = OutcomePatch::default();
+    patch.set(OutcomeField::Drag, "failure").expect("valid");
+    session
+        .apply_attempt_patch(2, "1", &patch)
+        .expect("labelled");
+    session.save().expect("saved");
+
+    // No block occupied: the drag of Fig. 8(a) goes, for the target and for its attempt.
+    let result = json(&pushdrag(&[
+        "whatif",
+        &folder.to_string_lossy(),
+        "--set",
+        "min_points=100000",
+        "--json",
+    ]));
+    let changes = result["changes"].as_array().expect("changes");
+    let attempt = changes
+        .iter()
+        .find(|c| c["target"] == "1 @ frame 2")
+        .unwrap_or_else(|| panic!("the attempt is listed: {changes:?}"));
+    assert_eq!(attempt["stages"]["drag"]["old"], "drag");
+    assert_eq!(attempt["stages"]["drag"]["new"], "none");
+    assert_eq!(attempt["outcome"]["drag"], "failure");
+    assert!(changes.iter().any(|c| c["target"] == "1"), "{changes:?}");
+
+    let report = json(&pushdrag(&["report", &folder.to_string_lossy(), "--json"]));
+    assert_eq!(report["bag_attempts"], 1);
+    assert_eq!(report["targets"], 2, "the session's target and its attempt");
+    assert_eq!(report["groups"][0]["stages"]["drag"]["attempts"], 1);
+}
