@@ -5,10 +5,10 @@
 //! frames an iteration; the goal is 150 frames in 5 s on one core (33 ms a frame).
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use pushdrag::formats::bag::FrameToWrite;
 use pushdrag::formats::bag::image_writer::{metadata_yaml, write_mcap};
 use pushdrag::formats::bag::realsense::{RecordingOptions, record_scene};
 use pushdrag::formats::bag::writer::BagWriter;
-use pushdrag::formats::bag::{Detection, FrameToWrite};
 use pushdrag::input::open_input;
 use pushdrag::model::Params;
 use pushdrag::perception::hsi::HsiFilter;
@@ -27,25 +27,7 @@ fn folder() -> PathBuf {
 /// A bag of `FRAMES` PointCloud2 renderings with the target's detection.
 fn cloud_bag(folder: &Path) -> PathBuf {
     let scene = scene(Scenario::Fig4aSinglePush);
-    let camera_from_roi = scene.roi_from_camera.inverse();
-    let detections: Vec<Detection> = scene
-        .targets
-        .iter()
-        .map(|(id, target)| {
-            let center = camera_from_roi * target.center;
-            let half =
-                camera_from_roi.rotation.to_rotation_matrix().matrix().abs() * (target.size / 2.0);
-            Detection {
-                id: id.clone(),
-                class_id: "ripe".to_owned(),
-                score: 1.0,
-                center: [center.x, center.y, center.z],
-                size: [2.0 * half.x, 2.0 * half.y, 2.0 * half.z],
-                orientation: pushdrag::formats::bag::detection3d::IDENTITY_ORIENTATION,
-                frame_id: "camera_depth_optical_frame".to_owned(),
-            }
-        })
-        .collect();
+    let detections = pushdrag::formats::bag::realsense::scene_detections(&scene);
     let path = folder.join("clouds.mcap");
     let file = std::fs::File::create(&path).expect("creates the bag");
     let mut writer = BagWriter::new(

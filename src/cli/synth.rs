@@ -302,28 +302,9 @@ fn write_cloud_bag(
     path: &std::path::Path,
 ) -> Result<(), CliError> {
     use pushdrag::formats::atomic::{commit, temporary_beside};
+    use pushdrag::formats::bag::FrameToWrite;
     use pushdrag::formats::bag::writer::BagWriter;
-    use pushdrag::formats::bag::{Detection, FrameToWrite};
-    let camera_from_roi = scene.roi_from_camera.inverse();
-    let rotation = camera_from_roi.rotation.to_rotation_matrix();
-    let detections: Vec<Detection> = scene
-        .targets
-        .iter()
-        .map(|(id, target)| {
-            let center = camera_from_roi * target.center;
-            // The axis-aligned box around the rotated target box.
-            let half = rotation.matrix().abs() * (target.size / 2.0);
-            Detection {
-                id: id.clone(),
-                class_id: "ripe".to_owned(),
-                score: 1.0,
-                center: [center.x, center.y, center.z],
-                size: [2.0 * half.x, 2.0 * half.y, 2.0 * half.z],
-                orientation: pushdrag::formats::bag::detection3d::IDENTITY_ORIENTATION,
-                frame_id: "camera_depth_optical_frame".to_owned(),
-            }
-        })
-        .collect();
+    let detections = pushdrag::formats::bag::realsense::scene_detections(scene);
     let temporary = temporary_beside(path);
     let written = (|| -> Result<(), FileError> {
         let file = std::fs::OpenOptions::new()

@@ -141,6 +141,31 @@ fn jpeg(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
     out
 }
 
+/// The scene's targets as a PointCloud2 bag's detections: in the depth camera's optical frame,
+/// each the camera-axis-aligned box around the turned target box (what `synth --frames`
+/// writes beside its clouds).
+pub fn scene_detections(scene: &Scene) -> Vec<Detection> {
+    let camera_from_roi = scene.roi_from_camera.inverse();
+    let rotation = camera_from_roi.rotation.to_rotation_matrix();
+    scene
+        .targets
+        .iter()
+        .map(|(id, target)| {
+            let center = camera_from_roi * target.center;
+            let half = rotation.matrix().abs() * (target.size / 2.0);
+            Detection {
+                id: id.clone(),
+                class_id: "ripe".to_owned(),
+                score: 1.0,
+                center: [center.x, center.y, center.z],
+                size: [2.0 * half.x, 2.0 * half.y, 2.0 * half.z],
+                orientation: super::detection3d::IDENTITY_ORIENTATION,
+                frame_id: "camera_depth_optical_frame".to_owned(),
+            }
+        })
+        .collect()
+}
+
 /// Records `scene` as `options` say.
 pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
     let topics = Topics::new(options);
