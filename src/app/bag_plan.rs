@@ -6,8 +6,7 @@
 //! the filter marks them stale (they need counting again).
 
 use super::workbench::{Tuning, Workbench};
-use crate::formats::session::Session;
-use crate::input::{FrameSource, target_source};
+use crate::input::{FrameSource, TargetRule};
 use crate::model::{BlockCounts, ParamGroup, ParamKey, Params};
 use crate::perception::pipeline::FrameAnalysis;
 use crate::planner::{self, Plan, Strategy};
@@ -114,11 +113,7 @@ impl Workbench {
             params: view.params.clone(),
             hsi_filter: view.hsi_filter.clone(),
         };
-        let session_targets = view
-            .session
-            .as_ref()
-            .filter(|session| !session.targets.is_empty())
-            .map(Session::target_source);
+        let rule = TargetRule::of(view.session.as_ref());
         let cloud_path = view.cloud_path.clone();
         let cancel = Arc::new(AtomicBool::new(false));
         let (sender, events) = channel();
@@ -138,9 +133,7 @@ impl Workbench {
                             return;
                         }
                     };
-                    let source = session_targets
-                        .clone()
-                        .unwrap_or_else(|| target_source(None, &shown));
+                    let source = rule.source(&shown);
                     let analysis = FrameAnalysis::new(
                         shown.cloud_in_roi.clone(),
                         &job_tuning.hsi_filter,

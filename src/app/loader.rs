@@ -169,11 +169,7 @@ impl Workbench {
         let frames = view.frames.clone();
         let cloud_path = view.cloud_path.clone();
         // The session's own targets go with every frame; else the frame's detections.
-        let session_targets = view
-            .session
-            .as_ref()
-            .filter(|session| !session.targets.is_empty())
-            .map(Session::target_source);
+        let rule = crate::input::TargetRule::of(view.session.as_ref());
         let tuning = Tuning {
             params: view.params.clone(),
             hsi_filter: view.hsi_filter.clone(),
@@ -186,8 +182,7 @@ impl Workbench {
             if let Ok(mut text) = progress.lock() {
                 *text = format!("analysing frame {frame}");
             }
-            let source =
-                session_targets.unwrap_or_else(|| crate::input::target_source(None, &shown));
+            let source = rule.source(&shown);
             let analysis = FrameAnalysis::new(
                 shown.cloud_in_roi.clone(),
                 &tuning.hsi_filter,

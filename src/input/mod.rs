@@ -183,15 +183,32 @@ impl Input {
 /// Where a frame's targets come from: `session`'s own, else the frame's detections, else the
 /// built-in detector.
 pub fn target_source(session: Option<&Session>, frame: &InputFrame) -> TargetSource {
-    if let Some(session) = session
-        && !session.targets.is_empty()
-    {
-        return session.target_source();
+    TargetRule::of(session).source(frame)
+}
+
+/// The rule of [`target_source`] without the session, for jobs that analyse frame after
+/// frame: the session's own targets when it has some, else each frame's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetRule {
+    session_targets: Option<TargetSource>,
+}
+
+impl TargetRule {
+    pub fn of(session: Option<&Session>) -> TargetRule {
+        TargetRule {
+            session_targets: session
+                .filter(|session| !session.targets.is_empty())
+                .map(Session::target_source),
+        }
     }
-    if frame.detections.is_empty() {
-        TargetSource::Detector
-    } else {
-        TargetSource::Given(frame.detections.clone())
+
+    /// Frame `frame`'s targets: the session's, else its detections, else the detector.
+    pub fn source(&self, frame: &InputFrame) -> TargetSource {
+        match &self.session_targets {
+            Some(given) => given.clone(),
+            None if frame.detections.is_empty() => TargetSource::Detector,
+            None => TargetSource::Given(frame.detections.clone()),
+        }
     }
 }
 
