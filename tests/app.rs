@@ -1071,3 +1071,86 @@ fn attempt_labels_survive_a_switch_a_restart_and_a_kill() {
         Some(StageOutcome::Failure)
     );
 }
+
+/// A session naming its `gripper_frame`: the app draws the arm's executed path beside the
+/// plan and gives each stage's largest deviation in the decision document, and a threshold
+/// change keeps them (the path is the bag's, not the plan's).
+#[test]
+fn a_sessions_gripper_frame_shows_the_arms_path_and_its_deviation() {
+    let folder = common::scratch("app-gripper-frame");
+    let session = folder.join("with-arm");
+    let synth = common::pushdrag(&[
+        "synth",
+        "--scenario",
+        "fig4a-single-push",
+        "--image-bag",
+        "mcap",
+        "--gripper",
+        "--frames",
+        "2",
+        "--out",
+        &session.to_string_lossy(),
+    ]);
+    assert!(
+        synth.status.success(),
+        "{}",
+        String::from_utf8_lossy(&synth.stderr)
+    );
+    let documents = Arc::new(Mutex::new(Vec::<(String, String)>::new()));
+    let sink = documents.clone();
+    let feed: pushdrag::app::workbench::Feed = Arc::new(move |messages: &[LogMsg]| {
+        let mut kept = sink.lock().expect("not poisoned");
+        for message in messages {
+            if let LogMsg::ArrowMsg(store_id, arrow_msg) = message
+                && store_id.is_recording()
+            {
+                let chunk = Chunk::from_arrow_msg(arrow_msg).expect("a chunk");
+                let path = chunk.entity_path().to_string();
+                let texts: Vec<String> = chunk
+                    .iter_component::<rerun::components::Text>(
+                        rerun::TextDocument::descriptor_text().component,
+                    )
+                    .flat_map(|batch| batch.to_vec())
+                    .map(|text| text.as_str().to_owned())
+                    .collect();
+                kept.push((path, texts.join("\n")));
+            }
+        }
+    });
+    let mut workbench = Workbench::new(feed);
+    workbench.open_dropped(&session);
+    loaded(&mut workbench);
+    let take_logged = |workbench: &Workbench| {
+        workbench.flush_viewer();
+        std::mem::take(&mut *documents.lock().expect("not poisoned"))
+    };
+    let logged = take_logged(&workbench);
+    assert!(
+        logged.iter().any(|(path, _)| path == "/arm/executed"),
+        "{:?}",
+        logged.iter().map(|(p, _)| p).collect::<Vec<_>>()
+    );
+    let decision = |logged: &[(String, String)]| -> String {
+        logged
+            .iter()
+            .rev()
+            .find(|(path, text)| path.ends_with("/decision") && !text.is_empty())
+            .map(|(_, text)| text.clone())
+            .expect("a decision document")
+    };
+    let document = decision(&logged);
+    assert!(
+        document.contains("## Executed path") && document.contains("gripper_link"),
+        "{document}"
+    );
+    let stage_2 = document
+        .lines()
+        .find(|line| line.starts_with("- stage 2 vertical:"))
+        .unwrap_or_else(|| panic!("stage 2 in {document}"));
+    assert!(stage_2.ends_with(" mm"), "{stage_2}");
+    workbench
+        .set_param(ParamKey::ThresholdH, ParamValue::Count(6))
+        .expect("a valid value");
+    let document = decision(&take_logged(&workbench));
+    assert!(document.contains("## Executed path"), "{document}");
+}

@@ -623,6 +623,57 @@ fn the_arms_executed_path_is_recorded_with_its_deviation_per_stage() {
         let deviation = deviation_of(stage);
         assert!(deviation < 0.5, "{stage} follows the plan: {deviation}");
     }
+    // The session synth wrote names the gripper frame: `record SESSION` logs the same path.
+    let session_toml = std::fs::read_to_string(session.join("session.toml")).expect("session.toml");
+    assert!(
+        session_toml.contains("gripper_frame = \"gripper_link\""),
+        "{session_toml}"
+    );
+    let from_session = folder.join("from-session.rrd");
+    let output = pushdrag(&[
+        "record",
+        &session.to_string_lossy(),
+        "-o",
+        &from_session.to_string_lossy(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let session_chunks = chunks_of(decode_file(&from_session));
+    let session_strips: Vec<Vec<rerun::components::LineStrip3D>> = values(
+        &session_chunks["arm/executed"],
+        rerun::LineStrips3D::descriptor_strips(),
+    );
+    assert_eq!(
+        session_strips, strips,
+        "the session's gripper_frame, the same path"
+    );
+    // A session's gripper frame that is not on /tf is refused naming session.toml's key.
+    std::fs::write(
+        session.join("session.toml"),
+        session_toml.replace(
+            "gripper_frame = \"gripper_link\"",
+            "gripper_frame = \"tool0\"",
+        ),
+    )
+    .expect("write");
+    let wrong = pushdrag(&[
+        "record",
+        &session.to_string_lossy(),
+        "-o",
+        &folder.join("wrong.rrd").to_string_lossy(),
+    ]);
+    assert_eq!(wrong.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&wrong.stderr);
+    assert!(
+        stderr.starts_with(&format!(
+            "error: {}: gripper_frame: the gripper frame tool0 does not move on /tf",
+            session.join("session.toml").display()
+        )) && stderr.lines().count() == 1,
+        "{stderr}"
+    );
     // A frame that is not on /tf is refused with the tree.
     let missing = pushdrag(&[
         "record",

@@ -51,6 +51,8 @@ pub(super) struct LoadedEntry {
     cloud: PreparedLog,
     tuning: Tuning,
     saved: Tuning,
+    /// The arm's executed path, or why the session's `gripper_frame` gave none.
+    executed: Option<Result<Arc<crate::input::ExecutedArm>, String>>,
 }
 
 /// Another frame of the view's input, analysed under the tuning it was given.
@@ -105,6 +107,8 @@ fn load_entry(
         None => entry.name.clone(),
     };
     let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
+    let executed = crate::input::ExecutedArm::of_session(&input)
+        .map(|arm| arm.map(Arc::new).map_err(|error| format!("error: {error}")));
     Ok(Box::new(LoadedEntry {
         entry: entry_index,
         session: input.session,
@@ -117,6 +121,7 @@ fn load_entry(
         cloud,
         tuning,
         saved,
+        executed,
     }))
 }
 
@@ -301,7 +306,14 @@ impl Workbench {
             selected_target,
             hovered: None,
             sample_times: Vec::new(),
+            executed: loaded
+                .executed
+                .as_ref()
+                .and_then(|arm| arm.as_ref().ok().cloned()),
         });
+        if let Some(Err(error)) = loaded.executed {
+            self.error(error);
+        }
         self.log_new_recording_or_say(&loaded.cloud);
     }
 

@@ -81,6 +81,7 @@ struct JobLog {
     cloud_facts: crate::record::CloudFacts,
     sample_times: Vec<Vec<f64>>,
     target_ids: Vec<String>,
+    executed: Option<std::sync::Arc<crate::input::ExecutedArm>>,
 }
 
 /// Logs the view's parts for `analysis` into a stream of `log.store_id` whose messages are
@@ -120,6 +121,7 @@ fn prelog(
         title: &log.title,
         outcomes: &log.outcomes,
         cloud_facts: log.cloud_facts,
+        executed: log.executed.as_deref(),
     };
     let mut sample_times = log.sample_times.clone();
     log_parts(&rec, &input, &mut sample_times, parts, Some(cloud)).ok()?;
@@ -199,6 +201,7 @@ impl Workbench {
                 .into_iter()
                 .map(str::to_owned)
                 .collect(),
+            executed: view.executed.clone(),
         });
         self.generation += 1;
         let generation = self.generation;

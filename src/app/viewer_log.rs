@@ -267,6 +267,7 @@ fn log_view_parts(
         title: &view.title,
         outcomes: &outcomes,
         cloud_facts: view.cloud_facts,
+        executed: view.executed.as_deref(),
     };
     log_parts(rec, &input, all_sample_times, parts, cloud)
 }
@@ -281,6 +282,8 @@ pub(super) struct LogInput<'a> {
     /// Outcome labels per target id, as markdown.
     pub(super) outcomes: &'a [(String, String)],
     pub(super) cloud_facts: crate::record::CloudFacts,
+    /// The arm's executed path: drawn with the cloud, its deviations in the documents.
+    pub(super) executed: Option<&'a crate::input::ExecutedArm>,
 }
 
 /// Logs the chosen parts of `input` (and `cloud`); the decisions always. Each target's
@@ -299,13 +302,24 @@ pub(super) fn log_parts(
         params: input.params,
         outcomes: input.outcomes,
     };
-    let targets = target_records(input.analysis);
+    let mut targets = target_records(input.analysis);
+    if let Some(arm) = input.executed {
+        let points = arm.points();
+        for target in &mut targets {
+            let deviations =
+                crate::perception::executed::largest_deviation(target.roi, target.plan, &points);
+            target.executed = Some((arm.gripper_frame.as_str(), deviations));
+        }
+    }
     let filter = Some((input.hsi_filter, &input.analysis.filter));
     if let Some(cloud) = cloud {
         if let Some(camera) = input.camera {
             record::log_camera(rec, frame, &camera)?;
         }
         cloud.log(rec, frame)?;
+        if let Some(arm) = input.executed {
+            record::log_executed_strip(rec, &arm.path)?;
+        }
     }
     if let Some(camera) = input
         .camera

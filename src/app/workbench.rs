@@ -93,6 +93,8 @@ pub struct View {
     pub(super) sample_times: Vec<Vec<f64>>,
     /// The frame's points and finite points, counted once (for the decision documents).
     pub(super) cloud_facts: crate::record::CloudFacts,
+    /// The arm's executed path, when the session names its `gripper_frame`.
+    pub(super) executed: Option<Arc<crate::input::ExecutedArm>>,
 }
 
 impl View {

@@ -8,7 +8,7 @@ use pushdrag::formats::session::{Session, SessionTarget};
 use pushdrag::input::CloudContents;
 use pushdrag::input::{CameraPose, OpenOptions, occupancy_targets, open_input_with, session_input};
 use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
-use pushdrag::perception::executed::{executed_path, largest_deviation};
+use pushdrag::perception::executed::largest_deviation;
 use pushdrag::perception::hsi::{FilterResult, HsiFilter};
 use pushdrag::perception::pipeline::{add_contacts, plan_targets};
 use pushdrag::record::{
@@ -43,8 +43,9 @@ pub struct RecordArgs {
     #[arg(long, value_name = "FRAME")]
     pub roi_frame: Option<String>,
     /// The gripper's TF frame in a bag: its path on /tf is recorded beside the plan
-    /// (`arm/executed`), with each target's largest deviation per stage in its document.
-    #[arg(long, value_name = "FRAME", requires = "cloud")]
+    /// (`arm/executed`), with each target's largest deviation per stage in its document
+    /// (default: a session's `gripper_frame`).
+    #[arg(long, value_name = "FRAME")]
     pub gripper_frame: Option<String>,
     #[command(flatten)]
     pub params: ParamArgs,
@@ -125,7 +126,7 @@ impl FrameFeed {
 }
 
 /// The gripper's TF frame and its path: `(stamp, position in the RoI frame)` samples.
-type ExecutedPath = (String, Vec<(u64, nalgebra::Point3<f64>)>);
+type ExecutedPath = (String, pushdrag::input::ExecutedPath);
 
 /// The arm's executed path in the RoI frame, with `--gripper-frame` on a bag.
 fn executed_path_of(
@@ -135,23 +136,32 @@ fn executed_path_of(
     let Some(gripper_frame) = &args.gripper_frame else {
         return Ok(None);
     };
-    let bag = match frames {
-        FrameFeed::Bag { input, .. } => match input.frames.as_ref() {
-            pushdrag::input::FrameSource::Bag(bag) => Some((input.cloud_path.clone(), bag)),
-            pushdrag::input::FrameSource::Loaded(_) => None,
-        },
-        FrameFeed::Listed(_) => None,
-    };
-    let Some((path, bag)) = bag else {
+    let FrameFeed::Bag { input, .. } = frames else {
         return Err(CliError::Text(
-            "--gripper-frame needs a bag given with --cloud".to_owned(),
+            "--gripper-frame needs a bag given with --cloud or a session's bag".to_owned(),
         ));
     };
-    let roi_from = |tf: &pushdrag::perception::tf::TfBuffer, frame: &str, stamp_ns: u64| {
-        bag.placement().roi_from(tf, frame, stamp_ns)
+    let executed = input
+        .executed_path(gripper_frame)
+        .map_err(|error| FileError::new(&input.cloud_path, format!("--gripper-frame: {error}")))?;
+    Ok(Some((gripper_frame.clone(), executed)))
+}
+
+/// A session's executed path: `--gripper-frame`, else the session's `gripper_frame`, on the
+/// session's bag.
+fn session_executed_path(
+    args: &RecordArgs,
+    session: &Session,
+    input: &pushdrag::input::Input,
+) -> Result<Option<ExecutedPath>, CliError> {
+    let (gripper_frame, blame) = match (&args.gripper_frame, &session.gripper_frame) {
+        (Some(frame), _) => (frame, (input.cloud_path.clone(), "--gripper-frame")),
+        (None, Some(frame)) => (frame, (session.file(), "gripper_frame")),
+        (None, None) => return Ok(None),
     };
-    let executed = executed_path(&bag.bag().tf, gripper_frame, &roi_from)
-        .map_err(|error| FileError::new(&path, format!("--gripper-frame: {error}")))?;
+    let executed = input
+        .executed_path(gripper_frame)
+        .map_err(|error| FileError::new(&blame.0, format!("{}: {error}", blame.1)))?;
     Ok(Some((gripper_frame.clone(), executed)))
 }
 
@@ -229,6 +239,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         }
     };
     let mut hsi_filter = HsiFilter::default();
+    let mut session_executed = None;
     let mut outcomes: Vec<(String, String)> = Vec::new();
     if let Some(session) = session.as_ref().filter(|s| s.cloud.is_none()) {
         // Kept without a cloud: the blocks as labelled, no points.
@@ -278,6 +289,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             camera,
         });
         hsi_filter = session.hsi_filter.clone();
+        session_executed = session_executed_path(args, session, &input)?;
     }
     let title = match &session {
         Some(session) => session.name.clone(),
@@ -289,7 +301,21 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default(),
     };
-    let executed = executed_path_of(args, &frames)?;
+    let executed = match session_executed {
+        Some(executed) => Some(executed),
+        None if session.is_none() => executed_path_of(args, &frames)?,
+        None => match (&session, &args.gripper_frame) {
+            // A session kept without a cloud has no bag to follow the gripper in.
+            (Some(session), Some(_)) if session.cloud.is_none() => {
+                return Err(FileError::new(
+                    &session.file(),
+                    "--gripper-frame: the session has no bag (its targets carry their blocks only)",
+                )
+                .into());
+            }
+            _ => None,
+        },
+    };
     let output = &args.output;
     let temporary = pushdrag::formats::atomic::temporary_beside(output);
     let failed = |error: String| FileError::new(output, error);

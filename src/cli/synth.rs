@@ -4,6 +4,7 @@ use super::CliError;
 use clap::Args;
 use pushdrag::formats::FileError;
 use pushdrag::formats::atomic::write_atomically;
+use pushdrag::formats::bag::realsense::GRIPPER_FRAME;
 use pushdrag::formats::pcd::{PcdEncoding, write_pcd};
 use pushdrag::perception::synth::{Scenario, render, scene};
 use std::fmt::Write;
@@ -168,7 +169,12 @@ pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
     if args.image_bag.is_some() {
         // Root keys before the first table.
         let at = toml.find("[tags]").unwrap_or(toml.len());
-        toml.insert_str(at, "roi_frame = \"base_link\"\n\n");
+        let gripper = if args.gripper {
+            format!("gripper_frame = \"{GRIPPER_FRAME}\"\n")
+        } else {
+            String::new()
+        };
+        toml.insert_str(at, &format!("roi_frame = \"base_link\"\n{gripper}\n"));
     }
     let _ = writeln!(
         toml,

@@ -178,6 +178,56 @@ impl Input {
     pub fn frame(&self, frame: usize) -> Result<Arc<InputFrame>, FileError> {
         self.frames.get(frame, &self.cloud_path)
     }
+
+    /// The arm's executed path: where `gripper_frame`'s origin was in the RoI frame at each
+    /// `/tf` sample, placed as the bag's frames are. The error says what is wrong (no bag,
+    /// a frame that does not move, a missing link), for the caller to name its source.
+    pub fn executed_path(&self, gripper_frame: &str) -> Result<ExecutedPath, String> {
+        let FrameSource::Bag(bag) = self.frames.as_ref() else {
+            return Err(format!(
+                "the gripper frame {gripper_frame} needs a bag with /tf, not a single cloud"
+            ));
+        };
+        let roi_from = |tf: &crate::perception::tf::TfBuffer, frame: &str, stamp_ns: u64| {
+            bag.placement().roi_from(tf, frame, stamp_ns)
+        };
+        crate::perception::executed::executed_path(&bag.bag().tf, gripper_frame, &roi_from)
+    }
+}
+
+/// `(stamp, position in the RoI frame)` samples of the gripper frame's origin.
+pub type ExecutedPath = Vec<(u64, nalgebra::Point3<f64>)>;
+
+/// The arm's executed path in a bag: the gripper's TF frame and where its origin went.
+#[derive(Clone, Debug)]
+pub struct ExecutedArm {
+    pub gripper_frame: String,
+    pub path: ExecutedPath,
+}
+
+impl ExecutedArm {
+    /// The session's `gripper_frame` followed through the input's `/tf`, when it names one;
+    /// the error names session.toml's key.
+    pub fn of_session(input: &Input) -> Option<Result<ExecutedArm, FileError>> {
+        let session = input.session.as_ref()?;
+        let gripper_frame = session.gripper_frame.clone()?;
+        Some(
+            input
+                .executed_path(&gripper_frame)
+                .map(|path| ExecutedArm {
+                    gripper_frame,
+                    path,
+                })
+                .map_err(|error| {
+                    FileError::new(&session.file(), format!("gripper_frame: {error}"))
+                }),
+        )
+    }
+
+    /// The path's positions, in time order.
+    pub fn points(&self) -> Vec<nalgebra::Point3<f64>> {
+        self.path.iter().map(|(_, point)| *point).collect()
+    }
 }
 
 /// Where a frame's targets come from: `session`'s own, else the frame's detections, else the

@@ -74,21 +74,13 @@ pub fn log_series(
     Ok(())
 }
 
-/// Logs the arm's executed path (`(stamp, position in the RoI frame)` samples).
+/// Logs the arm's executed path (`(stamp, position in the RoI frame)` samples): the whole
+/// path, and the gripper at each stamp on `ros_time`.
 pub fn log_executed_path(
     rec: &RecordingStream,
     path: &[(u64, nalgebra::Point3<f64>)],
 ) -> Result<(), RecordError> {
-    let positions: Vec<[f32; 3]> = path
-        .iter()
-        .map(|(_, p)| [p.x as f32, p.y as f32, p.z as f32])
-        .collect();
-    rec.log_static(
-        "arm/executed",
-        &rerun::LineStrips3D::new([positions.clone()])
-            .with_colors([rerun::Color::from_rgb(250, 200, 40)])
-            .with_radii([0.0006]),
-    )?;
+    let positions = log_executed_strip(rec, path)?;
     let stamps: Vec<i64> = path
         .iter()
         .map(|(stamp, _)| i64::try_from(*stamp).unwrap_or(i64::MAX))
@@ -104,4 +96,23 @@ pub fn log_executed_path(
             .columns_of_unit_batches()?,
     )?;
     Ok(())
+}
+
+/// Logs the arm's whole executed path as one line (`arm/executed`, static: the app, which
+/// shows one frame on the `pick` timeline, draws it so); returns its positions.
+pub fn log_executed_strip(
+    rec: &RecordingStream,
+    path: &[(u64, nalgebra::Point3<f64>)],
+) -> Result<Vec<[f32; 3]>, RecordError> {
+    let positions: Vec<[f32; 3]> = path
+        .iter()
+        .map(|(_, p)| [p.x as f32, p.y as f32, p.z as f32])
+        .collect();
+    rec.log_static(
+        "arm/executed",
+        &rerun::LineStrips3D::new([positions.clone()])
+            .with_colors([rerun::Color::from_rgb(250, 200, 40)])
+            .with_radii([0.0006]),
+    )?;
+    Ok(positions)
 }

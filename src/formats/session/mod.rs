@@ -4,6 +4,7 @@
 //! name = "fig8a-drag"
 //! description = "..."
 //! roi_frame = "base_link"     # a bag with TF: the frame the RoI is fixed to (REP 103)
+//! gripper_frame = "tool0"     # a bag with TF: the gripper's frame, whose path is shown
 //! [tags]                      # free keys: site, cultivar, setting, ...
 //! cultivar = "Malling Centenary"
 //! [cloud]
@@ -88,6 +89,9 @@ pub struct Session {
     pub roi_frame: Option<String>,
     /// The RoI frame's transform from `roi_frame`, instead of reading it as REP 103.
     pub roi_from_frame: Option<Isometry3<f64>>,
+    /// The gripper's TF frame in the session's bag: its path on `/tf` is the arm's executed
+    /// path, shown beside the plan.
+    pub gripper_frame: Option<String>,
     /// The defaults with the session's overrides applied.
     pub params: Params,
     pub hsi_filter: HsiFilter,
@@ -100,6 +104,22 @@ pub struct Session {
 
 fn error(path: &Path, message: impl Into<String>) -> FileError {
     FileError::new(path, message)
+}
+
+/// A TF frame's name under `key` (a leading `/` dropped), when given.
+fn tf_frame_of(
+    root: &toml_edit::Table,
+    key: &str,
+    path: &Path,
+) -> Result<Option<String>, FileError> {
+    match root.get(key) {
+        None => Ok(None),
+        Some(item) => item
+            .as_str()
+            .filter(|frame| !frame.trim().is_empty())
+            .map(|frame| Some(frame.trim_start_matches('/').to_owned()))
+            .ok_or_else(|| error(path, format!("`{key}` must be a TF frame's name"))),
+    }
 }
 
 fn string_of(item: Option<&toml_edit::Item>, key: &str, path: &Path) -> Result<String, FileError> {
@@ -210,15 +230,8 @@ impl Session {
         };
         let roi_from_camera = pose_of(root, "roi_from_camera", file)?;
         let roi_from_frame = pose_of(root, "roi_from_frame", file)?;
-        let roi_frame = match root.get("roi_frame") {
-            None => None,
-            Some(item) => Some(
-                item.as_str()
-                    .filter(|frame| !frame.trim().is_empty())
-                    .map(|frame| frame.trim_start_matches('/').to_owned())
-                    .ok_or_else(|| error(file, "`roi_frame` must be a TF frame's name"))?,
-            ),
-        };
+        let roi_frame = tf_frame_of(root, "roi_frame", file)?;
+        let gripper_frame = tf_frame_of(root, "gripper_frame", file)?;
         let mut params = Params::default();
         if let Some(item) = root.get("params") {
             let table = item
@@ -316,6 +329,7 @@ impl Session {
             roi_from_camera,
             roi_frame,
             roi_from_frame,
+            gripper_frame,
             params,
             hsi_filter,
             targets,
