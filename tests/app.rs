@@ -1154,3 +1154,80 @@ fn a_sessions_gripper_frame_shows_the_arms_path_and_its_deviation() {
     let document = decision(&take_logged(&workbench));
     assert!(document.contains("## Executed path"), "{document}");
 }
+
+/// The bug report of a bag planned frame by frame carries the series over time, on
+/// `ros_time` at the frames' header stamps, as `record` logs them.
+#[test]
+fn a_bug_report_of_a_planned_bag_holds_its_series_on_ros_time() {
+    let bag = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/robot-fig4a-single-push/bag");
+    let (mut workbench, _logged) = workbench();
+    workbench.reports_folder = common::scratch("app-report-series");
+    workbench.open_dropped(&bag);
+    loaded(&mut workbench);
+    workbench.apply(Action::PlanBag { every: 1 });
+    bag_plan_finished(&mut workbench);
+    let stamps: Vec<i64> = workbench
+        .bag_plan
+        .as_ref()
+        .expect("a whole-bag plan")
+        .frames
+        .iter()
+        .map(|f| i64::try_from(f.stamp_ns.expect("a stamp")).expect("fits"))
+        .collect();
+    assert_eq!(stamps.len(), 3);
+    let report = workbench.write_report().expect("a report");
+    let bytes = std::fs::read(&report).expect("written");
+    let messages: Vec<LogMsg> =
+        rerun::external::re_log_encoding::DecoderApp::decode_eager(&bytes[..])
+            .expect("an rrd stream")
+            .collect::<Result<_, _>>()
+            .expect("decodes");
+    let mut series_stamps: Vec<i64> = Vec::new();
+    let mut report_text = String::new();
+    for message in &messages {
+        if let LogMsg::ArrowMsg(store_id, arrow_msg) = message
+            && store_id.is_recording()
+        {
+            let chunk = Chunk::from_arrow_msg(arrow_msg).expect("a chunk");
+            let path = chunk.entity_path().to_string();
+            if path == "/series/1/horizontal"
+                && let Some(column) = chunk
+                    .timelines()
+                    .get(&rerun::TimelineName::from("ros_time"))
+            {
+                series_stamps.extend(column.times_raw().iter().copied());
+            }
+            if path == "/report" {
+                let component = rerun::TextDocument::descriptor_text().component;
+                for texts in chunk.iter_component::<rerun::components::Text>(component) {
+                    for text in texts.iter() {
+                        report_text.push_str(text.as_str());
+                    }
+                }
+            }
+        }
+    }
+    series_stamps.sort_unstable();
+    assert_eq!(series_stamps, stamps, "one point a frame at its stamp");
+    assert!(report_text.contains("3 of 3 frames"), "{report_text}");
+    // A geometry change leaves the counts behind: the next report has no series.
+    workbench.apply(Action::SetParam(
+        ParamKey::BlockMargin,
+        ParamValue::Positive(0.012),
+    ));
+    loaded(&mut workbench);
+    let report = workbench.write_report().expect("a report");
+    let bytes = std::fs::read(&report).expect("written");
+    let messages: Vec<LogMsg> =
+        rerun::external::re_log_encoding::DecoderApp::decode_eager(&bytes[..])
+            .expect("an rrd stream")
+            .collect::<Result<_, _>>()
+            .expect("decodes");
+    let has_series = messages.iter().any(|message| {
+        matches!(message, LogMsg::ArrowMsg(store_id, arrow_msg)
+            if store_id.is_recording()
+                && Chunk::from_arrow_msg(arrow_msg)
+                    .is_ok_and(|chunk| chunk.entity_path().to_string().starts_with("/series")))
+    });
+    assert!(!has_series, "stale series are not reported");
+}

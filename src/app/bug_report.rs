@@ -1,7 +1,8 @@
 //! The bug report: an `.rrd` of everything the view shows, with a document of where it came
 //! from, the versions, the parameters and filter, and every target's decision and outcome.
 
-use super::viewer_log::outcomes_of;
+use super::bag_plan::BagPlan;
+use super::viewer_log::{add_executed, outcomes_of};
 use super::workbench::{View, Workbench};
 use crate::formats::FileError;
 use crate::formats::atomic::write_atomically;
@@ -21,7 +22,12 @@ impl Workbench {
         let path = self
             .reports_folder
             .join(format!("{}-{stamp}.rrd", record::safe_name(&view.title)));
-        match write_report_file(&path, view, &at) {
+        // The whole-bag plan, when it is this view's and counted under its tuning.
+        let bag_plan = self
+            .bag_plan
+            .as_ref()
+            .filter(|plan| plan.path == view.path && !plan.stale && !plan.frames.is_empty());
+        match write_report_file(&path, view, bag_plan, &at) {
             Ok(()) => {
                 self.info(format!("wrote the bug report {}", path.display()));
                 self.last_report = Some(path.clone());
@@ -35,7 +41,12 @@ impl Workbench {
     }
 }
 
-fn write_report_file(path: &Path, view: &View, at: &str) -> Result<(), FileError> {
+fn write_report_file(
+    path: &Path,
+    view: &View,
+    bag_plan: Option<&BagPlan>,
+    at: &str,
+) -> Result<(), FileError> {
     let failed = |message: String| FileError::new(path, message);
     if let Some(folder) = path.parent()
         && !folder.as_os_str().is_empty()
@@ -49,15 +60,17 @@ fn write_report_file(path: &Path, view: &View, at: &str) -> Result<(), FileError
         .map_err(|e| failed(e.to_string()))?;
     let outcomes = outcomes_of(view);
     let context = view.record_context(&outcomes);
-    let targets = view.target_records();
+    let mut targets = view.target_records();
+    add_executed(&mut targets, view.executed.as_deref());
     let logged = (|| -> Result<(), RecordError> {
         let first = targets.first().map(|t| (t.id, t.roi.target.center));
         let camera = view.camera.and_then(|c| c.intrinsics).is_some();
-        let layout = camera.then_some(record::BagLayout {
-            camera,
-            series: false,
-        });
+        let series = bag_plan.is_some();
+        let layout = (camera || series).then_some(record::BagLayout { camera, series });
         record::send_layout(&rec, first, layout, true)?;
+        if let Some(arm) = &view.executed {
+            record::log_executed_path(&rec, &arm.path)?;
+        }
         record::log_frame(
             &rec,
             &context,
@@ -69,9 +82,12 @@ fn write_report_file(path: &Path, view: &View, at: &str) -> Result<(), FileError
                 filter: Some((&view.hsi_filter, &view.analysis.filter)),
             },
         )?;
+        if let Some(plan) = bag_plan {
+            log_bag_plan_series(&rec, plan, &view.params)?;
+        }
         rec.log_static(
             "report",
-            &rerun::TextDocument::from_markdown(report_markdown(view, at)),
+            &rerun::TextDocument::from_markdown(report_markdown(view, bag_plan, at)),
         )?;
         rec.flush_blocking()?;
         Ok(())
@@ -84,9 +100,37 @@ fn write_report_file(path: &Path, view: &View, at: &str) -> Result<(), FileError
     write_atomically(path, &bytes)
 }
 
+/// Each planned frame's series (strategies, `n_h`, occupied blocks per layer) on the `frame`
+/// and `ros_time` timelines, as `record` logs a bag's.
+fn log_bag_plan_series(
+    rec: &rerun::RecordingStream,
+    plan: &BagPlan,
+    params: &crate::model::Params,
+) -> Result<(), RecordError> {
+    for frame in &plan.frames {
+        let time = record::FrameTime {
+            index: i64::try_from(frame.frame).unwrap_or(i64::MAX),
+            stamp_ns: frame.stamp_ns,
+        };
+        for target in &frame.targets {
+            let target = record::TargetRecord {
+                id: &target.id,
+                roi: &target.roi,
+                counts: &target.counts,
+                plan: &target.plan,
+                contacts: None,
+                executed: None,
+            };
+            record::log_series(rec, time, &target, params)?;
+        }
+    }
+    rec.reset_time();
+    Ok(())
+}
+
 /// The bug report's own document: where it came from, the app version, the parameters as
 /// TOML, the filter, and every target's decision and outcome.
-fn report_markdown(view: &View, at: &str) -> String {
+fn report_markdown(view: &View, bag_plan: Option<&BagPlan>, at: &str) -> String {
     let mut text = format!(
         "# Bug report: {}\n\nWritten {at} by pushdrag {} (rerun {}).\n\n",
         view.title,
@@ -99,6 +143,16 @@ fn report_markdown(view: &View, at: &str) -> String {
             session.file().display(),
             view.frame,
             view.frames.len()
+        ));
+    }
+    if let Some(plan) = bag_plan {
+        text.push_str(&format!(
+            "The bag planned frame by frame (every {}: {} of {} frames{}): the series over \
+             time are `series/{{id}}/...` on `ros_time`.\n\n",
+            plan.every,
+            plan.frames.len(),
+            plan.total,
+            if plan.running { ", still running" } else { "" }
         ));
     }
     text.push_str("## Parameters\n\n```toml\n");

@@ -136,6 +136,21 @@ impl Workbench {
     }
 }
 
+/// Gives each target the arm's largest deviation from its plan per stage, when the view
+/// follows the arm.
+pub(super) fn add_executed<'a>(
+    targets: &mut [TargetRecord<'a>],
+    executed: Option<&'a crate::input::ExecutedArm>,
+) {
+    let Some(arm) = executed else { return };
+    let points = arm.points();
+    for target in targets {
+        let deviations =
+            crate::perception::executed::largest_deviation(target.roi, target.plan, &points);
+        target.executed = Some((arm.gripper_frame.as_str(), deviations));
+    }
+}
+
 /// The analysis's targets as the recording takes them.
 pub(super) fn target_records(analysis: &FrameAnalysis) -> Vec<TargetRecord<'_>> {
     analysis
@@ -303,14 +318,7 @@ pub(super) fn log_parts(
         outcomes: input.outcomes,
     };
     let mut targets = target_records(input.analysis);
-    if let Some(arm) = input.executed {
-        let points = arm.points();
-        for target in &mut targets {
-            let deviations =
-                crate::perception::executed::largest_deviation(target.roi, target.plan, &points);
-            target.executed = Some((arm.gripper_frame.as_str(), deviations));
-        }
-    }
+    add_executed(&mut targets, input.executed);
     let filter = Some((input.hsi_filter, &input.analysis.filter));
     if let Some(cloud) = cloud {
         if let Some(camera) = input.camera {

@@ -516,4 +516,4 @@ pub use blueprint::{
 pub use camera::log_camera;
 pub use camera_view::log_camera_view;
 pub use prepared::PreparedLog;
-pub use series::{log_executed_path, log_executed_strip};
+pub use series::{log_executed_path, log_executed_strip, log_series};
