@@ -511,6 +511,30 @@ fn a_robot_bag_recording_has_the_camera_pose_and_pinhole() {
     );
     assert_eq!(images.len(), 2, "an image a frame");
     assert_eq!((images[0][0].width, images[0][0].height), (8, 6));
+    // And the depth image, in millimetres along the optical axis as the bag has it (every
+    // 7th pixel without a return).
+    let depth_formats: Vec<Vec<rerun::components::ImageFormat>> = values(
+        &chunks["camera/image/depth"],
+        rerun::DepthImage::descriptor_format(),
+    );
+    assert_eq!(depth_formats.len(), 2, "a depth image a frame");
+    assert_eq!(
+        (depth_formats[0][0].width, depth_formats[0][0].height),
+        (8, 6)
+    );
+    let depth_buffers: Vec<Vec<rerun::components::ImageBuffer>> = values(
+        &chunks["camera/image/depth"],
+        rerun::DepthImage::descriptor_buffer(),
+    );
+    let depth_mm: Vec<u16> = depth_buffers[0][0]
+        .0
+        .chunks_exact(2)
+        .map(|pair| u16::from_le_bytes([pair[0], pair[1]]))
+        .collect();
+    let written: Vec<u16> = (0..48u16)
+        .map(|i| if i % 7 == 0 { 0 } else { 300 + i })
+        .collect();
+    assert_eq!(depth_mm, written);
     let strips: Vec<Vec<rerun::components::LineStrip2D>> = values(
         &chunks["camera/image/targets/1/blocks"],
         rerun::LineStrips2D::descriptor_strips(),

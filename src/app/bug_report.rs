@@ -66,7 +66,11 @@ fn write_report_file(
         let first = targets.first().map(|t| (t.id, t.roi.target.center));
         let camera = view.camera.and_then(|c| c.intrinsics).is_some();
         let series = bag_plan.is_some();
-        let layout = (camera || series).then_some(record::BagLayout { camera, series });
+        let layout = (camera || series).then_some(record::BagLayout {
+            camera,
+            depth: camera,
+            series,
+        });
         record::send_layout(&rec, first, layout, true)?;
         if let Some(arm) = &view.executed {
             record::log_executed_path(&rec, &arm.path)?;

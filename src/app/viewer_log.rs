@@ -57,8 +57,10 @@ impl Workbench {
             .map(|(id, t)| (id.as_str(), t.roi.target.center));
         // A robot's camera gets its view beside the 3D one, the blocks drawn over its image.
         let camera = view.camera.and_then(|c| c.intrinsics).is_some();
+        // The app shows the colour image only (its depth is the cloud in the 3D view).
         let layout = camera.then_some(record::BagLayout {
             camera,
+            depth: false,
             series: false,
         });
         record::send_layout(&rec, first, layout, false)?;

@@ -13,7 +13,7 @@ use pushdrag::perception::hsi::{FilterResult, HsiFilter};
 use pushdrag::perception::pipeline::{add_contacts, plan_targets};
 use pushdrag::record::{
     BagLayout, FrameRecord, FrameTime, RecordContext, TargetRecord, log_executed_path, log_frame,
-    outcome_markdown, send_bag_blueprint, send_blueprint,
+    outcome_markdown, send_bag_blueprint, send_blueprint, send_layout,
 };
 use std::path::PathBuf;
 
@@ -356,11 +356,30 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                     first,
                     BagLayout {
                         camera,
+                        depth: camera,
                         series: true,
                     },
                 )
             }
-            _ => send_blueprint(&rec, first),
+            // One frame: the camera's views beside the 3D one when the robot's camera has a
+            // pinhole (a session of a robot's bag).
+            _ => {
+                let camera = match &frames {
+                    FrameFeed::Listed(list) => list.first().and_then(|f| f.camera),
+                    FrameFeed::Bag { input, .. } => input.frame(0)?.camera,
+                }
+                .is_some_and(|camera| camera.intrinsics.is_some());
+                if camera {
+                    let layout = BagLayout {
+                        camera,
+                        depth: camera,
+                        series: false,
+                    };
+                    send_layout(&rec, first, Some(layout), true)
+                } else {
+                    send_blueprint(&rec, first)
+                }
+            }
         }
         .map_err(recording_failed)?;
         for index in 0..frames.len() {

@@ -20,6 +20,8 @@ pub fn send_blueprint(
 pub struct BagLayout {
     /// The camera was placed: its image view goes beside the 3D view.
     pub camera: bool,
+    /// The depth image is logged too: its view goes under the camera's.
+    pub depth: bool,
     /// Every frame was planned: the first target's series go below, on `ros_time`.
     pub series: bool,
 }
@@ -59,18 +61,30 @@ pub fn send_layout(
     };
     // The points the HSI filter dropped are left out of the view (add them back in the
     // viewer's blueprint panel).
+    // The depth image has a view of its own (in 3D it would be drawn again as points, over
+    // the colour image it would hide it).
     let mut contents: Vec<ContainerLike> = vec![
         Spatial3DView::new("3D")
             .with_origin("/")
-            .with_contents(["+ /**", "- /cloud/filtered"])
+            .with_contents(["+ /**", "- /cloud/filtered", "- /camera/image/depth"])
             .into(),
     ];
-    if bag.is_some_and(|bag| bag.camera) {
-        contents.push(
-            Spatial2DView::new("camera")
-                .with_origin("/camera/image")
-                .into(),
-        );
+    if let Some(bag) = bag.filter(|bag| bag.camera) {
+        let colour = Spatial2DView::new("camera")
+            .with_origin("/camera/image")
+            .with_contents(["+ $origin/**", "- $origin/depth"]);
+        contents.push(if bag.depth {
+            Vertical::new(vec![
+                colour.into(),
+                Spatial2DView::new("depth")
+                    .with_origin("/camera/image")
+                    .with_contents(["+ $origin/depth"])
+                    .into(),
+            ])
+            .into()
+        } else {
+            colour.into()
+        });
     }
     if let Some((id, _)) = first_target {
         contents.push(

@@ -119,6 +119,59 @@ pub(super) fn camera_image(cloud: &Cloud, camera: &CameraPose) -> Option<rerun::
     ))
 }
 
+/// Where the camera's depth image is logged, under its pinhole (shown in a view of its own:
+/// the 3D view and the colour view leave it out).
+pub(super) const CAMERA_DEPTH_PATH: &str = "camera/image/depth";
+
+/// The camera's depth image in millimetres (0: no return), rebuilt from `cloud_in_roi` when
+/// it is the organized cloud of the pinhole's size: each point's distance along the camera's
+/// optical axis.
+pub(super) fn camera_depth(cloud_in_roi: &Cloud, camera: &CameraPose) -> Option<rerun::DepthImage> {
+    let pinhole = camera.intrinsics.as_ref()?;
+    if cloud_in_roi.organized? != (pinhole.width, pinhole.height) {
+        return None;
+    }
+    // z in the camera's optical frame: the camera's z axis, in the RoI frame, dotted with the
+    // point's offset from the camera.
+    let axis = camera.roi_from_camera.rotation * nalgebra::Vector3::z();
+    let origin = camera.roi_from_camera.translation.vector;
+    let millimetres: Vec<u8> = cloud_in_roi
+        .positions
+        .iter()
+        .flat_map(|p| {
+            let offset =
+                nalgebra::Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])) - origin;
+            let depth_mm = (offset.dot(&axis) * 1000.0).round();
+            // NaN (no return) and anything out of a 16-bit range is no depth.
+            let depth_mm = if depth_mm > 0.0 && depth_mm <= f64::from(u16::MAX) {
+                depth_mm as u16
+            } else {
+                0
+            };
+            depth_mm.to_le_bytes()
+        })
+        .collect();
+    Some(
+        rerun::DepthImage::from_gray16(millimetres, [pinhole.width, pinhole.height])
+            .with_meter(1000.0)
+            .with_colormap(rerun::components::Colormap::Turbo),
+    )
+}
+
+/// Logs the camera's depth image at `frame`, when the cloud is its organized image.
+pub(super) fn log_camera_depth(
+    rec: &RecordingStream,
+    frame: Option<FrameTime>,
+    cloud_in_roi: &Cloud,
+    camera: &CameraPose,
+) -> Result<(), RecordError> {
+    if let Some(depth) = camera_depth(cloud_in_roi, camera) {
+        set_frame_time(rec, frame);
+        rec.log(CAMERA_DEPTH_PATH, &depth)?;
+    }
+    Ok(())
+}
+
 /// Logs the targets over the camera's image at `frame` (nothing without a pinhole); the image
 /// itself goes with the cloud ([`super::PreparedLog`]).
 pub fn log_camera_view(

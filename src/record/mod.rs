@@ -491,8 +491,9 @@ pub fn log_frame(
         PreparedLog::whole(cloud, frame.targets, context.params, kept, frame.camera)
             .log(rec, frame.frame)?;
     }
-    if let (Some(camera), Some(_)) = (frame.camera, frame.cloud) {
+    if let (Some(camera), Some(cloud)) = (frame.camera, frame.cloud) {
         log_camera_view(rec, frame.frame, camera, frame.targets, context.params)?;
+        camera_view::log_camera_depth(rec, frame.frame, cloud, camera)?;
     }
     let facts = frame.cloud.map(CloudFacts::of);
     for target in frame.targets {
