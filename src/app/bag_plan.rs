@@ -63,6 +63,9 @@ pub struct BagPlan {
     /// The geometry or the filter changed after the frames were counted.
     pub stale: bool,
     pub error: Option<String>,
+    /// When it started, and how long it took once done (not when cancelled or failed).
+    pub started: std::time::Instant,
+    pub took: Option<std::time::Duration>,
     /// What the frames were counted under.
     counted_with: Tuning,
     cancel: Arc<AtomicBool>,
@@ -173,6 +176,8 @@ impl Workbench {
             running: true,
             stale: false,
             error: None,
+            started: std::time::Instant::now(),
+            took: None,
             counted_with: tuning,
             cancel,
             events,
@@ -220,7 +225,10 @@ impl Workbench {
                     plan.error = Some(error);
                     plan.running = false;
                 }
-                Event::Done => plan.running = false,
+                Event::Done => {
+                    plan.running = false;
+                    plan.took = Some(plan.started.elapsed());
+                }
             }
         }
         changed

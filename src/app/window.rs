@@ -281,11 +281,22 @@ impl PushdragApp {
         }
         if has_data {
             if plan.frames_with_data == 0 {
-                // For measuring: how long opening took until the viewer held the frame.
+                // For measuring: how long opening took until the viewer held the frame (with
+                // `--plan-every`, once the whole-bag plan is done too).
                 eprintln!(
                     "pushdrag: the first frame reached the viewer {:.2} s after the window opened",
                     plan.started.elapsed().as_secs_f64()
                 );
+                if let Some(bag_plan) = &self.workbench.bag_plan {
+                    eprintln!(
+                        "pushdrag: the whole-bag plan of {} frames took {}",
+                        bag_plan.frames.len(),
+                        bag_plan.took.map_or_else(
+                            || "(stopped)".to_owned(),
+                            |took| format!("{:.2} s", took.as_secs_f64())
+                        )
+                    );
+                }
             }
             plan.frames_with_data += 1;
         }

@@ -52,6 +52,9 @@ pub(super) fn bag_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec
                 if plan.running && ui.button("cancel").clicked() {
                     actions.push(Action::CancelBagPlan);
                 }
+                if let Some(took) = plan.took {
+                    ui.weak(format!("in {:.1} s", took.as_secs_f64()));
+                }
             });
             if plan.stale {
                 ui.colored_label(
