@@ -15,22 +15,58 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-/// A workbench whose viewer feed records the entity paths of every chunk it is handed.
-fn workbench() -> (Workbench, Arc<Mutex<Vec<String>>>) {
+/// A viewer feed that keeps what `keep` makes of every recording chunk it is handed.
+fn feed_keeping<T: Send + 'static>(
+    keep: impl Fn(&Chunk) -> T + Send + Sync + 'static,
+) -> (pushdrag::app::workbench::Feed, Arc<Mutex<Vec<T>>>) {
     let logged = Arc::new(Mutex::new(Vec::new()));
     let sink = logged.clone();
     let feed: pushdrag::app::workbench::Feed = Arc::new(move |messages: &[LogMsg]| {
-        let mut paths = sink.lock().expect("not poisoned");
+        let mut kept = sink.lock().expect("not poisoned");
         for message in messages {
             if let LogMsg::ArrowMsg(store_id, arrow_msg) = message
                 && store_id.is_recording()
             {
-                let chunk = Chunk::from_arrow_msg(arrow_msg).expect("a chunk");
-                paths.push(chunk.entity_path().to_string());
+                kept.push(keep(&Chunk::from_arrow_msg(arrow_msg).expect("a chunk")));
             }
         }
     });
+    (feed, logged)
+}
+
+/// A workbench whose viewer feed records the entity paths of every chunk it is handed.
+fn workbench() -> (Workbench, Arc<Mutex<Vec<String>>>) {
+    let (feed, logged) = feed_keeping(|chunk| chunk.entity_path().to_string());
     (Workbench::new(feed), logged)
+}
+
+/// The text components of `chunk` (a decision document's markdown), joined.
+fn texts_of(chunk: &Chunk) -> String {
+    let component = rerun::TextDocument::descriptor_text().component;
+    let mut text = String::new();
+    for texts in chunk.iter_component::<rerun::components::Text>(component) {
+        for part in texts.iter() {
+            text.push_str(part.as_str());
+        }
+    }
+    text
+}
+
+/// The recording chunks of an `.rrd` the app wrote.
+fn chunks_in(rrd: &Path) -> Vec<Chunk> {
+    let bytes = std::fs::read(rrd).expect("written");
+    rerun::external::re_log_encoding::DecoderApp::decode_eager(&bytes[..])
+        .expect("an rrd stream")
+        .collect::<Result<Vec<LogMsg>, _>>()
+        .expect("decodes")
+        .iter()
+        .filter_map(|message| match message {
+            LogMsg::ArrowMsg(store_id, arrow_msg) if store_id.is_recording() => {
+                Some(Chunk::from_arrow_msg(arrow_msg).expect("a chunk"))
+            }
+            _ => None,
+        })
+        .collect()
 }
 
 /// The entity paths handed to the feed since the last call (the workbench hands its log to
@@ -393,30 +429,13 @@ fn playback_and_hover_and_report() {
         // For `.ci/run`, which has the official rerun CLI verify it.
         std::fs::copy(&report, keep).expect("kept");
     }
-    let bytes = std::fs::read(&report).expect("written");
-    let messages: Vec<LogMsg> =
-        rerun::external::re_log_encoding::DecoderApp::decode_eager(&bytes[..])
-            .expect("an rrd stream")
-            .collect::<Result<_, _>>()
-            .expect("decodes");
-    let mut paths = Vec::new();
-    let mut report_text = String::new();
-    for message in &messages {
-        if let LogMsg::ArrowMsg(store_id, arrow_msg) = message
-            && store_id.is_recording()
-        {
-            let chunk = Chunk::from_arrow_msg(arrow_msg).expect("a chunk");
-            paths.push(chunk.entity_path().to_string());
-            if chunk.entity_path().to_string() == "/report" {
-                let component = rerun::TextDocument::descriptor_text().component;
-                for texts in chunk.iter_component::<rerun::components::Text>(component) {
-                    for text in texts.iter() {
-                        report_text.push_str(text.as_str());
-                    }
-                }
-            }
-        }
-    }
+    let chunks = chunks_in(&report);
+    let paths: Vec<String> = chunks.iter().map(|c| c.entity_path().to_string()).collect();
+    let report_text: String = chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == "/report")
+        .map(texts_of)
+        .collect();
     for expected in [
         "/cloud",
         "/targets/1/plan/stage3",
@@ -1079,44 +1098,9 @@ fn attempt_labels_survive_a_switch_a_restart_and_a_kill() {
 fn a_sessions_gripper_frame_shows_the_arms_path_and_its_deviation() {
     let folder = common::scratch("app-gripper-frame");
     let session = folder.join("with-arm");
-    let synth = common::pushdrag(&[
-        "synth",
-        "--scenario",
-        "fig4a-single-push",
-        "--image-bag",
-        "mcap",
-        "--gripper",
-        "--frames",
-        "2",
-        "--out",
-        &session.to_string_lossy(),
-    ]);
-    assert!(
-        synth.status.success(),
-        "{}",
-        String::from_utf8_lossy(&synth.stderr)
-    );
-    let documents = Arc::new(Mutex::new(Vec::<(String, String)>::new()));
-    let sink = documents.clone();
-    let feed: pushdrag::app::workbench::Feed = Arc::new(move |messages: &[LogMsg]| {
-        let mut kept = sink.lock().expect("not poisoned");
-        for message in messages {
-            if let LogMsg::ArrowMsg(store_id, arrow_msg) = message
-                && store_id.is_recording()
-            {
-                let chunk = Chunk::from_arrow_msg(arrow_msg).expect("a chunk");
-                let path = chunk.entity_path().to_string();
-                let texts: Vec<String> = chunk
-                    .iter_component::<rerun::components::Text>(
-                        rerun::TextDocument::descriptor_text().component,
-                    )
-                    .flat_map(|batch| batch.to_vec())
-                    .map(|text| text.as_str().to_owned())
-                    .collect();
-                kept.push((path, texts.join("\n")));
-            }
-        }
-    });
+    common::synth_session_with_arm(&session);
+    let (feed, documents) =
+        feed_keeping(|chunk| (chunk.entity_path().to_string(), texts_of(chunk)));
     let mut workbench = Workbench::new(feed);
     workbench.open_dropped(&session);
     loaded(&mut workbench);
@@ -1176,37 +1160,23 @@ fn a_bug_report_of_a_planned_bag_holds_its_series_on_ros_time() {
         .collect();
     assert_eq!(stamps.len(), 3);
     let report = workbench.write_report().expect("a report");
-    let bytes = std::fs::read(&report).expect("written");
-    let messages: Vec<LogMsg> =
-        rerun::external::re_log_encoding::DecoderApp::decode_eager(&bytes[..])
-            .expect("an rrd stream")
-            .collect::<Result<_, _>>()
-            .expect("decodes");
-    let mut series_stamps: Vec<i64> = Vec::new();
-    let mut report_text = String::new();
-    for message in &messages {
-        if let LogMsg::ArrowMsg(store_id, arrow_msg) = message
-            && store_id.is_recording()
-        {
-            let chunk = Chunk::from_arrow_msg(arrow_msg).expect("a chunk");
-            let path = chunk.entity_path().to_string();
-            if path == "/series/1/horizontal"
-                && let Some(column) = chunk
-                    .timelines()
-                    .get(&rerun::TimelineName::from("ros_time"))
-            {
-                series_stamps.extend(column.times_raw().iter().copied());
-            }
-            if path == "/report" {
-                let component = rerun::TextDocument::descriptor_text().component;
-                for texts in chunk.iter_component::<rerun::components::Text>(component) {
-                    for text in texts.iter() {
-                        report_text.push_str(text.as_str());
-                    }
-                }
-            }
-        }
-    }
+    let chunks = chunks_in(&report);
+    let mut series_stamps: Vec<i64> = chunks
+        .iter()
+        .filter(|chunk| chunk.entity_path().to_string() == "/series/1/horizontal")
+        .filter_map(|chunk| {
+            chunk
+                .timelines()
+                .get(&rerun::TimelineName::from("ros_time"))
+                .map(|column| column.times_raw().to_vec())
+        })
+        .flatten()
+        .collect();
+    let report_text: String = chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == "/report")
+        .map(texts_of)
+        .collect();
     series_stamps.sort_unstable();
     assert_eq!(series_stamps, stamps, "one point a frame at its stamp");
     assert!(report_text.contains("3 of 3 frames"), "{report_text}");
@@ -1217,17 +1187,8 @@ fn a_bug_report_of_a_planned_bag_holds_its_series_on_ros_time() {
     ));
     loaded(&mut workbench);
     let report = workbench.write_report().expect("a report");
-    let bytes = std::fs::read(&report).expect("written");
-    let messages: Vec<LogMsg> =
-        rerun::external::re_log_encoding::DecoderApp::decode_eager(&bytes[..])
-            .expect("an rrd stream")
-            .collect::<Result<_, _>>()
-            .expect("decodes");
-    let has_series = messages.iter().any(|message| {
-        matches!(message, LogMsg::ArrowMsg(store_id, arrow_msg)
-            if store_id.is_recording()
-                && Chunk::from_arrow_msg(arrow_msg)
-                    .is_ok_and(|chunk| chunk.entity_path().to_string().starts_with("/series")))
-    });
+    let has_series = chunks_in(&report)
+        .iter()
+        .any(|chunk| chunk.entity_path().to_string().starts_with("/series"));
     assert!(!has_series, "stale series are not reported");
 }

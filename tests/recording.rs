@@ -558,23 +558,7 @@ fn a_robot_bag_recording_has_the_camera_pose_and_pinhole() {
 fn the_arms_executed_path_is_recorded_with_its_deviation_per_stage() {
     let folder = scratch("recording-executed-path");
     let session = folder.join("session");
-    let synth = pushdrag(&[
-        "synth",
-        "--scenario",
-        "fig4a-single-push",
-        "--image-bag",
-        "mcap",
-        "--gripper",
-        "--frames",
-        "2",
-        "--out",
-        &session.to_string_lossy(),
-    ]);
-    assert!(
-        synth.status.success(),
-        "{}",
-        String::from_utf8_lossy(&synth.stderr)
-    );
+    common::synth_session_with_arm(&session);
     let truth: Value =
         serde_json::from_str(&std::fs::read_to_string(session.join("truth.json")).expect("truth"))
             .expect("JSON");

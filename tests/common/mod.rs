@@ -44,3 +44,26 @@ pub fn shipped_sessions() -> Vec<PathBuf> {
     sessions.sort();
     sessions
 }
+
+/// Writes a 2-frame image bag session (`synth --scenario fig4a-single-push --image-bag mcap
+/// --gripper`) at `session`: the camera's images, and the arm's path on /tf as
+/// `gripper_link`, named as the session's `gripper_frame`.
+pub fn synth_session_with_arm(session: &Path) {
+    let synth = pushdrag(&[
+        "synth",
+        "--scenario",
+        "fig4a-single-push",
+        "--image-bag",
+        "mcap",
+        "--gripper",
+        "--frames",
+        "2",
+        "--out",
+        &session.to_string_lossy(),
+    ]);
+    assert!(
+        synth.status.success(),
+        "{}",
+        String::from_utf8_lossy(&synth.stderr)
+    );
+}
