@@ -22,6 +22,7 @@ pub mod serialization;
 mod sqlite;
 pub mod tf_message;
 pub mod writer;
+mod xyz_bounds;
 
 pub use detection3d::{Detection, decode_detection3d_array, encode_detection3d_array};
 pub use point_cloud2::{

@@ -3,6 +3,7 @@
 //! ROS 2 bag carries.
 
 use super::serialization::{CdrWriter, Message, MessageError};
+use super::xyz_bounds::XyzBounds;
 use crate::formats::scalar::Scalar;
 use crate::model::{Cloud, pack_rgb, unpack_rgb};
 
@@ -202,6 +203,19 @@ impl<'a> Layout<'a> {
         }
     }
 
+    /// Where `x` starts when `x y z` are three consecutive little-endian floats (the layout
+    /// of every camera driver and of PCL), for [`super::xyz_bounds`].
+    fn xyz_at(&self) -> Option<usize> {
+        let (x, y, z) = (
+            &self.fields[self.x],
+            &self.fields[self.y],
+            &self.fields[self.z],
+        );
+        let floats = [x, y, z].iter().all(|f| f.scalar == Scalar::F32);
+        (!self.is_bigendian && floats && y.offset == x.offset + 4 && z.offset == x.offset + 8)
+            .then_some(x.offset)
+    }
+
     fn field_names(&self) -> Vec<String> {
         self.fields.iter().map(|f| f.name.clone()).collect()
     }
@@ -256,30 +270,34 @@ pub struct CloudSummary {
 /// decoding them into a cloud (what `info` needs of every frame).
 pub fn summarize_point_cloud2(data: &[u8], cdr: bool) -> Result<CloudSummary, MessageError> {
     let layout = Layout::parse(data, cdr)?;
-    let mut finite = 0;
-    let (mut low, mut high) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    layout.visit(false, |position, _| {
-        if position.iter().all(|v| v.is_finite()) {
-            finite += 1;
-            // Plain comparisons (the values are finite): `f32::min` also orders NaNs.
-            for axis in 0..3 {
-                let value = position[axis];
-                if value < low[axis] {
-                    low[axis] = value;
-                }
-                if value > high[axis] {
-                    high[axis] = value;
-                }
+    let counted = match layout.xyz_at() {
+        Some(x_at) => {
+            let mut counted = XyzBounds::default();
+            let row_bytes = layout.width as usize * layout.point_step;
+            for row in 0..layout.height as usize {
+                let start = row * layout.row_step;
+                counted.add_row(
+                    &layout.data[start..start + row_bytes],
+                    layout.point_step,
+                    x_at,
+                );
             }
+            counted
         }
-    });
+        // Any other layout, point by point.
+        None => {
+            let mut counted = XyzBounds::default();
+            layout.visit(false, |position, _| counted.add(position));
+            counted
+        }
+    };
     Ok(CloudSummary {
         width: layout.width,
         height: layout.height,
         fields: layout.field_names(),
         points: layout.points(),
-        finite,
-        bounds: (finite > 0).then_some((low, high)),
+        finite: counted.finite,
+        bounds: counted.bounds(),
         colour: layout.colour.is_some(),
         frame_id: layout.frame_id,
         stamp_ns: layout.stamp,
