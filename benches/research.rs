@@ -5,7 +5,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use pushdrag::model::{ParamKey, Params};
 use pushdrag::research::season::{find_sessions, read_season};
-use pushdrag::research::{success_table, sweep, sweep_values};
+use pushdrag::research::{GroupBy, success_table, sweep, sweep_values};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -76,7 +76,7 @@ fn research(c: &mut Criterion) {
             .targets
     };
     group.bench_function("report --by cultivar", |b| {
-        b.iter(|| success_table(&read(), Some("cultivar")));
+        b.iter(|| success_table(&read(), &[GroupBy::Tag("cultivar".to_owned())]));
     });
     group.bench_function("sweep t_h=0..8", |b| {
         b.iter(|| {

@@ -35,15 +35,18 @@ struct Pick {
     cultivar: &'static str,
     occupied: [Vec<&'static str>; 4],
     labels: [&'static str; 3],
+    /// The failure-cause tag (none when empty) and the session's `setting` tag.
+    cause: &'static str,
+    setting: &'static str,
 }
 
 fn write_session(folder: &Path, index: usize, pick: &Pick) {
     let dir = folder.join(format!("s{index:05}"));
     std::fs::create_dir_all(&dir).expect("folder");
     let mut text = format!(
-        "name = \"s{index:05}\"\n[tags]\ncultivar = \"{}\"\n\n[[targets]]\nid = \"1\"\n\
-         center = [0.0, 0.0, 0.0]\nsize = [0.03, 0.03, 0.04]\n\n[targets.occupied]\n",
-        pick.cultivar
+        "name = \"s{index:05}\"\n[tags]\ncultivar = \"{}\"\nsetting = \"{}\"\n\n[[targets]]\n\
+         id = \"1\"\ncenter = [0.0, 0.0, 0.0]\nsize = [0.03, 0.03, 0.04]\n\n[targets.occupied]\n",
+        pick.cultivar, pick.setting
     );
     for (layer, blocks) in pick.occupied.iter().enumerate() {
         let names: Vec<String> = blocks.iter().map(|b| format!("\"{b}\"")).collect();
@@ -54,6 +57,9 @@ fn write_session(folder: &Path, index: usize, pick: &Pick) {
         "\n[targets.outcome]\nhorizontal = \"{}\"\nvertical = \"{}\"\ndrag = \"{}\"",
         pick.labels[0], pick.labels[1], pick.labels[2]
     );
+    if !pick.cause.is_empty() {
+        let _ = writeln!(text, "cause_tag = \"{}\"", pick.cause);
+    }
     std::fs::write(dir.join("session.toml"), text).expect("written");
 }
 
@@ -62,10 +68,18 @@ const STAGE_LAYERS: [&[usize]; 3] = [&[4], &[2, 3], &[1]];
 
 /// The table computed here from the generated picks: per cultivar, per stage (and whole)
 /// attempts and successes.
-fn expected_table(picks: &[Pick]) -> BTreeMap<&'static str, [(u64, u64); 4]> {
-    let mut table: BTreeMap<&'static str, [(u64, u64); 4]> = BTreeMap::new();
+fn expected_table(picks: &[Pick]) -> BTreeMap<String, [(u64, u64); 4]> {
+    expected_table_by(picks, |pick| pick.cultivar.to_owned())
+}
+
+/// The same, per group `group` names.
+fn expected_table_by(
+    picks: &[Pick],
+    group: impl Fn(&Pick) -> String,
+) -> BTreeMap<String, [(u64, u64); 4]> {
+    let mut table: BTreeMap<String, [(u64, u64); 4]> = BTreeMap::new();
     for pick in picks {
-        let row = table.entry(pick.cultivar).or_default();
+        let row = table.entry(group(pick)).or_default();
         let obstacles: Vec<bool> = STAGE_LAYERS
             .iter()
             .map(|layers| layers.iter().any(|&l| !pick.occupied[l - 1].is_empty()))
@@ -118,6 +132,8 @@ fn report_counts_rates_and_wilson_bounds_as_computed_independently() {
                 blocks
             }),
             labels: std::array::from_fn(|_| LABELS[random.below(3) as usize]),
+            cause: ["", "stem", "leaf-captured"][random.below(3) as usize],
+            setting: ["separation", "no-separation"][random.below(2) as usize],
         })
         .collect();
     for (index, pick) in picks.iter().enumerate() {
@@ -159,6 +175,73 @@ fn report_counts_rates_and_wilson_bounds_as_computed_independently() {
             assert!((ci[1].as_f64().expect("high") - (centre + half)).abs() < 1e-6);
         }
     }
+
+    // By the failure-cause tag (`(none)` without one), and by two keys at once: the groups
+    // and counts as counted here.
+    for (keys, expected) in [
+        (
+            "cause",
+            expected_table_by(&picks, |pick| {
+                if pick.cause.is_empty() {
+                    "(none)"
+                } else {
+                    pick.cause
+                }
+                .to_owned()
+            }),
+        ),
+        (
+            "cultivar,setting",
+            expected_table_by(&picks, |pick| {
+                format!("{} / {}", pick.cultivar, pick.setting)
+            }),
+        ),
+    ] {
+        let report = json(&pushdrag(&[
+            "report",
+            &folder.to_string_lossy(),
+            "--by",
+            keys,
+            "--json",
+        ]));
+        let counted: BTreeMap<String, [(u64, u64); 4]> = report["groups"]
+            .as_array()
+            .expect("groups")
+            .iter()
+            .map(|group| {
+                let cells = ["horizontal", "vertical", "drag", "whole"].map(|name| {
+                    let cell = &group["stages"][name];
+                    (
+                        cell["attempts"].as_u64().expect("attempts"),
+                        cell["successes"].as_u64().expect("successes"),
+                    )
+                });
+                (group["tag"].as_str().expect("tag").to_owned(), cells)
+            })
+            .collect();
+        assert_eq!(counted, expected, "--by {keys}");
+        assert_eq!(
+            report["by"],
+            serde_json::json!(keys.split(',').collect::<Vec<_>>())
+        );
+    }
+    assert!(
+        expected_table_by(&picks, |pick| pick.cause.to_owned())["stem"][3].0 > 10,
+        "enough labelled stem failures to count"
+    );
+    let text = pushdrag(&[
+        "report",
+        &folder.to_string_lossy(),
+        "--by",
+        "cultivar",
+        "--by",
+        "setting",
+    ]);
+    assert!(
+        String::from_utf8_lossy(&text.stdout).contains("cultivar, setting = Murano / separation"),
+        "{}",
+        String::from_utf8_lossy(&text.stdout)
+    );
 
     // The text and CSV tables say the same.
     let csv = pushdrag(&[
@@ -212,6 +295,8 @@ fn nine_of_ten_has_the_known_wilson_interval() {
                 "unknown",
                 "unknown",
             ],
+            cause: "",
+            setting: "x",
         };
         write_session(&folder, index, &pick);
     }

@@ -225,19 +225,69 @@ pub struct GroupRow {
     pub without_obstacles: u64,
 }
 
-/// The success table: per group (the value of tag `by`, or one group `all`), per stage the
+/// What `report --by` groups labelled targets by: a session tag's value, or the failure-cause
+/// tag of the target's outcome (`cause`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum GroupBy {
+    Tag(String),
+    Cause,
+}
+
+impl GroupBy {
+    /// `cause` is the outcome's cause tag; any other name a session tag.
+    pub fn parse(name: &str) -> GroupBy {
+        match name {
+            "cause" => GroupBy::Cause,
+            _ => GroupBy::Tag(name.to_owned()),
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        match self {
+            GroupBy::Tag(name) => name,
+            GroupBy::Cause => "cause",
+        }
+    }
+
+    /// The target's value: its session's tag (`(none)` without it), or its outcome's cause
+    /// tag (`(none)` when empty).
+    pub fn value_of<'t>(&self, target: &'t StudyTarget) -> &'t str {
+        match self {
+            GroupBy::Tag(name) => target.tag(name),
+            GroupBy::Cause => target
+                .outcome
+                .as_ref()
+                .map(|outcome| outcome.cause_tag.as_str())
+                .filter(|cause| !cause.is_empty())
+                .unwrap_or("(none)"),
+        }
+    }
+}
+
+/// A group's name: the values of `by` joined by ` / ` (`all` without keys).
+pub fn group_name(target: &StudyTarget, by: &[GroupBy]) -> String {
+    if by.is_empty() {
+        return "all".to_owned();
+    }
+    by.iter()
+        .map(|key| key.value_of(target))
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
+/// The success table: per group (the values of the `by` keys, or one group `all`), per stage the
 /// labelled attempts with obstacles in that stage's layers and their successes (a stage
 /// labelled unknown is left out of that stage); the whole pick counts attempts with an
 /// obstacle somewhere, a success when every stage with obstacles succeeded, a failure when
 /// one failed (unknown otherwise, left out). Attempts without any obstacle are left out, as
 /// in the paper.
-pub fn success_table(targets: &[StudyTarget], by: Option<&str>) -> Vec<GroupRow> {
+pub fn success_table(targets: &[StudyTarget], by: &[GroupBy]) -> Vec<GroupRow> {
     let mut rows: Vec<GroupRow> = Vec::new();
     for target in targets {
         let Some(outcome) = &target.outcome else {
             continue;
         };
-        let tag = by.map_or("all", |key| target.tag(key)).to_owned();
+        let tag = group_name(target, by);
         let index = match rows.iter().position(|r| r.tag == tag) {
             Some(index) => index,
             None => {

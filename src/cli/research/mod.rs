@@ -14,7 +14,7 @@ use pushdrag::model::{ParamKey, Params};
 use pushdrag::planner::{Stage, Strategy};
 use pushdrag::research::season::{find_sessions, read_season};
 use pushdrag::research::{
-    self, Change, Column, GroupRow, StudyTarget, SweepRow, Tally, stage_outcome,
+    self, Change, Column, GroupBy, GroupRow, StudyTarget, SweepRow, Tally, stage_outcome,
 };
 use std::fmt::Write;
 use std::io::IsTerminal;
@@ -46,9 +46,11 @@ pub struct ChartFiles {
 pub struct ReportArgs {
     #[command(flatten)]
     pub folders: SessionFolders,
-    /// Group by the value of this tag (e.g. cultivar, setting).
-    #[arg(long, value_name = "TAG")]
-    pub by: Option<String>,
+    /// Group by these session tags' values (e.g. cultivar, setting), `cause` being the
+    /// outcome's failure-cause tag; several keys, comma-separated or repeated, group by
+    /// their combinations.
+    #[arg(long, value_name = "KEY[,KEY]", value_delimiter = ',')]
+    pub by: Vec<String>,
     /// Print JSON (docs/method.md section 11).
     #[arg(long, conflicts_with = "csv")]
     pub json: bool,
@@ -198,7 +200,8 @@ fn tally_json(tally: &Tally) -> serde_json::Value {
 /// `pushdrag report`.
 pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
     let (targets, partial) = load_targets(&args.folders.dirs, "report")?;
-    let rows = research::success_table(&targets, args.by.as_deref());
+    let by: Vec<GroupBy> = args.by.iter().map(|key| GroupBy::parse(key)).collect();
+    let rows = research::success_table(&targets, &by);
     #[cfg(feature = "record")]
     if let Some(path) = &args.charts.rrd {
         pushdrag::record::charts::write_report_chart(path, &rows)?;
@@ -227,6 +230,10 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
             "targets": targets.len(),
             "bag_attempts": attempts,
         });
+        if !by.is_empty() {
+            // A group's `tag` is its keys' values joined by ` / `, in this order.
+            document["by"] = serde_json::json!(by.iter().map(GroupBy::name).collect::<Vec<_>>());
+        }
         if let Some((read, total)) = partial {
             document["partial"] = serde_json::json!({ "sessions_read": read, "sessions": total });
         }
@@ -258,7 +265,12 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
         }
         return Ok(text);
     }
-    Ok(report_text(&rows, args.by.as_deref(), &targets, partial))
+    Ok(report_text(&rows, &by, &targets, partial))
+}
+
+/// The `--by` keys as written (`cultivar, setting`).
+fn key_names(by: &[GroupBy]) -> String {
+    by.iter().map(GroupBy::name).collect::<Vec<_>>().join(", ")
 }
 
 fn csv_field(text: &str) -> String {
@@ -271,7 +283,7 @@ fn csv_field(text: &str) -> String {
 
 fn report_text(
     rows: &[GroupRow],
-    by: Option<&str>,
+    by: &[GroupBy],
     targets: &[StudyTarget],
     partial: Partial,
 ) -> String {
@@ -294,7 +306,11 @@ fn report_text(
          with obstacles in the stage's layers; 95% Wilson intervals",
         rows.len(),
         if rows.len() == 1 { "" } else { "s" },
-        by.map_or(String::new(), |b| format!(" by {b}"))
+        if by.is_empty() {
+            String::new()
+        } else {
+            format!(" by {}", key_names(by))
+        }
     );
     if rows.is_empty()
         || labelled == 0
@@ -308,7 +324,11 @@ fn report_text(
         let _ = writeln!(
             text,
             "\n{}{} ({} labelled without any obstacle, left out)",
-            by.map_or(String::new(), |b| format!("{b} = ")),
+            if by.is_empty() {
+                String::new()
+            } else {
+                format!("{} = ", key_names(by))
+            },
             row.tag,
             row.without_obstacles
         );
@@ -512,8 +532,8 @@ mod tests {
         let (targets, partial) = (season.targets, Some((season.read, season.total)));
         assert!(targets.is_empty());
         assert_eq!(partial, Some((0, folders.len())));
-        let rows = research::success_table(&targets, None);
-        let text = report_text(&rows, None, &[], partial);
+        let rows = research::success_table(&targets, &[]);
+        let text = report_text(&rows, &[], &[], partial);
         let expected = format!(
             "PARTIAL: interrupted (Ctrl-C) after 0 of {} sessions",
             folders.len()
