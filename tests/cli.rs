@@ -195,6 +195,29 @@ fn params_prints_toml_that_reads_back() {
     assert_eq!(String::from_utf8(again.stdout).expect("utf-8"), text);
 }
 
+/// The ROS 2 parameter file names the node and is indented under `ros__parameters` (the
+/// independent YAML parse is in `tests/ros2_decoder.rs`); a node name YAML or ROS would
+/// misread is refused.
+#[test]
+fn params_for_a_ros2_node() {
+    let output = pushdrag(&["params", "--format", "ros2", "--node", "/harvester/planner"]);
+    assert!(output.status.success());
+    let text = String::from_utf8(output.stdout).expect("utf-8");
+    assert!(
+        text.contains("\n/harvester/planner:\n  ros__parameters:\n")
+            && text.contains("\n    t_h: 4 "),
+        "{text}"
+    );
+    let bad = pushdrag(&["params", "--format", "ros2", "--node", "a: b"]);
+    assert_eq!(bad.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        stderr.starts_with("error: --node: `a: b` is not a ROS 2 node name")
+            && stderr.lines().count() == 1,
+        "{stderr}"
+    );
+}
+
 #[test]
 fn readable_summary_names_stages_and_reasons() {
     let output = pushdrag(&["plan", "--occupancy", &asset("fig8a-drag.json")]);

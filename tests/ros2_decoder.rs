@@ -191,3 +191,70 @@ fn rosbags_reads_our_image_bags() {
         }
     }
 }
+
+/// `params --format ros2`, read by the YAML parser `rosbags` brings (ruamel.yaml): one node,
+/// `ros__parameters` holding every key of `params` with its value, counts as integers and
+/// lengths as floats (what `rclcpp` types them as).
+#[test]
+#[ignore = "needs PUSHDRAG_PYTHON with rosbags (ruamel.yaml); run with --ignored"]
+fn the_ros2_parameter_file_parses_with_every_key() {
+    let python = std::env::var_os("PUSHDRAG_PYTHON").expect("set PUSHDRAG_PYTHON");
+    let output = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+        .args([
+            "params", "--format", "ros2", "--set", "t_h=6", "--set", "a_h=0.03",
+        ])
+        .output()
+        .expect("runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let folder = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("ros2-params");
+    std::fs::create_dir_all(&folder).expect("folder");
+    let file = folder.join("pushdrag.yaml");
+    std::fs::write(&file, &output.stdout).expect("written");
+    let script = r#"
+import sys, json
+from ruamel.yaml import YAML
+document = YAML(typ="safe").load(open(sys.argv[1]))
+assert list(document) == ["pushdrag"], list(document)
+parameters = document["pushdrag"]["ros__parameters"]
+print(json.dumps({key: [value, type(value).__name__] for key, value in parameters.items()}))
+"#;
+    let parsed = Command::new(&python)
+        .args(["-c", script, &file.to_string_lossy()])
+        .output()
+        .expect("python runs");
+    assert!(
+        parsed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&parsed.stderr)
+    );
+    let parsed: serde_json::Value = serde_json::from_slice(&parsed.stdout).expect("JSON");
+    let mut params = pushdrag::model::Params::default();
+    params.t_h = 6;
+    params.a_h = 0.03;
+    let keys: Vec<&str> = pushdrag::model::PARAM_SPECS
+        .iter()
+        .map(|spec| spec.name())
+        .collect();
+    assert_eq!(
+        parsed.as_object().expect("an object").len(),
+        keys.len(),
+        "{parsed}"
+    );
+    for spec in pushdrag::model::PARAM_SPECS {
+        let entry = &parsed[spec.name()];
+        match params.value(spec.key) {
+            pushdrag::model::ParamValue::Count(count) => {
+                assert_eq!(entry[0], serde_json::json!(count), "{}", spec.name());
+                assert_eq!(entry[1], "int", "{}", spec.name());
+            }
+            pushdrag::model::ParamValue::Positive(length) => {
+                assert_eq!(entry[0].as_f64(), Some(length), "{}", spec.name());
+                assert_eq!(entry[1], "float", "{}", spec.name());
+            }
+        }
+    }
+}

@@ -80,8 +80,9 @@ pub enum Command {
     /// Write a Rerun recording (.rrd) of the analysis: cloud, 36 blocks, plan, gripper, decision.
     #[cfg(feature = "record")]
     Record(record::RecordArgs),
-    /// Print the effective parameters as TOML (defaults, then --params, then --set).
-    Params(ParamArgs),
+    /// Print the effective parameters as TOML (defaults, then --params, then --set), or as a
+    /// ROS 2 parameter file for the robot's planner node.
+    Params(ParamsArgs),
     /// Generate a synthetic session: a strawberry scene seen by a virtual D435.
     Synth(synth::SynthArgs),
     /// Success rates per stage and whole pick over labelled sessions (the paper's Fig. 9).
@@ -92,6 +93,27 @@ pub enum Command {
     Sweep(research::SweepArgs),
     /// Label outcomes: one target's fields, or a CSV of many, saved safely beside other writers.
     Label(label::LabelArgs),
+}
+
+/// `pushdrag params`: the effective parameters, in which format.
+#[derive(Debug, Args)]
+pub struct ParamsArgs {
+    #[command(flatten)]
+    pub params: ParamArgs,
+    /// `toml` (a session's `[params]`, or `--params FILE`) or `ros2` (a ROS 2 parameter
+    /// file: `NODE: ros__parameters: {...}`).
+    #[arg(long, value_enum, default_value_t = ParamsFormat::Toml)]
+    pub format: ParamsFormat,
+    /// The node the ROS 2 file is for.
+    #[arg(long, value_name = "NAME", default_value = "pushdrag")]
+    pub node: String,
+}
+
+/// How `pushdrag params` prints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ParamsFormat {
+    Toml,
+    Ros2,
 }
 
 /// Where the parameters come from.
@@ -174,7 +196,31 @@ pub fn run(command: Command) -> Result<(), CliError> {
         #[cfg(feature = "viewer")]
         Command::View(_) => String::new(),
         Command::Plan(args) => plan_command(&args)?,
-        Command::Params(args) => effective_params(&args)?.to_toml_string(),
+        Command::Params(args) => {
+            let params = effective_params(&args.params)?;
+            match args.format {
+                ParamsFormat::Toml => params.to_toml_string(),
+                ParamsFormat::Ros2 => {
+                    // A ROS 2 node name (with its namespace), or `/**` for every node.
+                    let valid = args.node == "/**"
+                        || args
+                            .node
+                            .starts_with(|c: char| c.is_ascii_alphabetic() || c == '_' || c == '/')
+                            && args
+                                .node
+                                .chars()
+                                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/');
+                    if !valid {
+                        return Err(CliError::Text(format!(
+                            "--node: `{}` is not a ROS 2 node name (letters, digits, `_` and `/`, \
+                             or `/**` for every node)",
+                            args.node
+                        )));
+                    }
+                    params.to_ros2_yaml(&args.node)
+                }
+            }
+        }
         Command::Info(args) => info::info(&args.file, args.topic.as_deref(), args.json)?,
         Command::Synth(args) => synth::synth_command(&args)?,
         Command::Report(args) => research::report_command(&args)?,

@@ -383,6 +383,31 @@ impl Params {
 
     /// Every parameter as TOML, grouped, each with its meaning and unit as a comment.
     /// [`Params::from_toml_str`] reads it back.
+    /// The parameters as a ROS 2 parameter file for node `node` (`NODE: ros__parameters:
+    /// {...}`, every key, grouped and commented as in [`Params::to_toml_string`]): counts as
+    /// integers, lengths as doubles with a decimal point, as `rclcpp` types them.
+    pub fn to_ros2_yaml(&self, node: &str) -> String {
+        let mut text = format!(
+            "# pushdrag {} parameters (ros2 run ... --ros-args --params-file FILE)\n{node}:\n  \
+             ros__parameters:\n",
+            env!("CARGO_PKG_VERSION")
+        );
+        let mut current_group = None;
+        for spec in PARAM_SPECS {
+            if current_group != Some(spec.group) {
+                text.push_str(&format!("    # {}\n", spec.group.title()));
+                current_group = Some(spec.group);
+            }
+            let unit = match spec.kind {
+                ParamKind::Count { .. } => String::new(),
+                ParamKind::Positive { unit, .. } => format!(" [{unit}]"),
+            };
+            let assignment = format!("{}: {}", spec.name(), self.value(spec.key));
+            text.push_str(&format!("    {assignment:<22} # {}{unit}\n", spec.meaning));
+        }
+        text
+    }
+
     pub fn to_toml_string(&self) -> String {
         let mut text = String::new();
         let mut current_group = None;
