@@ -232,9 +232,11 @@ print(json.dumps({key: [value, type(value).__name__] for key, value in parameter
         String::from_utf8_lossy(&parsed.stderr)
     );
     let parsed: serde_json::Value = serde_json::from_slice(&parsed.stdout).expect("JSON");
-    let mut params = pushdrag::model::Params::default();
-    params.t_h = 6;
-    params.a_h = 0.03;
+    let params = pushdrag::model::Params {
+        t_h: 6,
+        a_h: 0.03,
+        ..Default::default()
+    };
     let keys: Vec<&str> = pushdrag::model::PARAM_SPECS
         .iter()
         .map(|spec| spec.name())
