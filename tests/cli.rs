@@ -218,6 +218,53 @@ fn params_for_a_ros2_node() {
     );
 }
 
+/// `--frame-out base_link`: a bag's waypoints in the robot's frame, read as REP 103 (RoI x is
+/// base_link's -y, RoI y its x, z the same); a frame that is not on TF is refused.
+#[test]
+fn a_bags_plan_in_the_robots_frame() {
+    let bag = format!(
+        "{}/sessions/robot-fig4a-single-push/bag",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let output = pushdrag(&[
+        "plan",
+        "--cloud",
+        &bag,
+        "--frame-out",
+        "base_link",
+        "--json",
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let plan: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    let target = &plan["targets"][0];
+    assert_eq!(target["frame_out"]["frame"], "base_link");
+    let in_roi = target["waypoints"].as_array().expect("waypoints");
+    let in_base = target["frame_out"]["waypoints"]
+        .as_array()
+        .expect("waypoints");
+    assert_eq!(in_roi.len(), in_base.len());
+    for (roi, base) in in_roi.iter().zip(in_base) {
+        let at = |value: &serde_json::Value, axis: usize| {
+            value["position"][axis].as_f64().expect("a coordinate")
+        };
+        assert!((at(roi, 0) + at(base, 1)).abs() < 1e-9, "{roi} {base}");
+        assert!((at(roi, 1) - at(base, 0)).abs() < 1e-9, "{roi} {base}");
+        assert!((at(roi, 2) - at(base, 2)).abs() < 1e-9, "{roi} {base}");
+        assert_eq!(roi["stage"], base["stage"]);
+    }
+    let missing = pushdrag(&["plan", "--cloud", &bag, "--frame-out", "tool0", "--json"]);
+    assert_eq!(missing.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&missing.stderr);
+    assert!(
+        stderr.starts_with(&format!("error: {bag}: --frame-out: ")) && stderr.lines().count() == 1,
+        "{stderr}"
+    );
+}
+
 #[test]
 fn readable_summary_names_stages_and_reasons() {
     let output = pushdrag(&["plan", "--occupancy", &asset("fig8a-drag.json")]);

@@ -260,3 +260,86 @@ print(json.dumps({key: [value, type(value).__name__] for key, value in parameter
         }
     }
 }
+
+/// `plan --cloud BAG --frame-out base_link --path-mcap OUT.mcap`: each target's path as a
+/// `nav_msgs/Path` in base_link, decoded by `mcap-ros2-support`, its poses the JSON's
+/// `frame_out` waypoints, stamped from the frame's stamp on.
+#[test]
+#[ignore = "needs PUSHDRAG_PYTHON with the mcap and mcap-ros2-support packages; run with --ignored"]
+fn the_planned_path_decodes_as_a_nav_msgs_path() {
+    let python = std::env::var_os("PUSHDRAG_PYTHON").expect("set PUSHDRAG_PYTHON");
+    let folder = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("ros2-path");
+    std::fs::create_dir_all(&folder).expect("folder");
+    let mcap = folder.join("path.mcap");
+    let bag = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("sessions/robot-fig4a-single-push/bag");
+    let output = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+        .args(["plan", "--cloud", &bag.to_string_lossy(), "--frame", "1"])
+        .args([
+            "--frame-out",
+            "base_link",
+            "--path-mcap",
+            &mcap.to_string_lossy(),
+            "--json",
+        ])
+        .output()
+        .expect("runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let plan: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    let script = r#"
+import sys, json
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+paths = []
+with open(sys.argv[1], "rb") as f:
+    reader = make_reader(f, decoder_factories=[DecoderFactory()])
+    assert reader.get_header().profile == "ros2"
+    for schema, channel, message, decoded in reader.iter_decoded_messages():
+        assert schema.name == "nav_msgs/msg/Path", schema.name
+        paths.append({
+            "topic": channel.topic,
+            "frame": decoded.header.frame_id,
+            "stamp": decoded.header.stamp.sec * 10**9 + decoded.header.stamp.nanosec,
+            "poses": [[p.pose.position.x, p.pose.position.y, p.pose.position.z,
+                       p.header.stamp.sec * 10**9 + p.header.stamp.nanosec, p.pose.orientation.w]
+                      for p in decoded.poses],
+        })
+print(json.dumps(paths))
+"#;
+    let decoded = Command::new(&python)
+        .args(["-c", script, &mcap.to_string_lossy()])
+        .output()
+        .expect("python runs");
+    assert!(
+        decoded.status.success(),
+        "{}",
+        String::from_utf8_lossy(&decoded.stderr)
+    );
+    let paths: serde_json::Value = serde_json::from_slice(&decoded.stdout).expect("JSON");
+    let targets = plan["targets"].as_array().expect("targets");
+    assert_eq!(paths.as_array().expect("paths").len(), targets.len());
+    let stamp = plan["stamp_ns"].as_u64().expect("a stamp");
+    for (path, target) in paths.as_array().expect("paths").iter().zip(targets) {
+        let id = target["id"].as_str().expect("an id");
+        assert_eq!(path["topic"], format!("/pushdrag/target_{id}/path"));
+        assert_eq!(path["frame"], "base_link");
+        assert_eq!(path["stamp"].as_u64(), Some(stamp));
+        let waypoints = target["frame_out"]["waypoints"]
+            .as_array()
+            .expect("waypoints");
+        let poses = path["poses"].as_array().expect("poses");
+        assert_eq!(poses.len(), waypoints.len());
+        for (pose, waypoint) in poses.iter().zip(waypoints) {
+            for axis in 0..3 {
+                assert_eq!(pose[axis].as_f64(), waypoint["position"][axis].as_f64());
+            }
+            let t = waypoint["t"].as_f64().expect("t");
+            assert_eq!(pose[3].as_u64(), Some(stamp + (t * 1e9).round() as u64));
+            assert_eq!(pose[4].as_f64(), Some(1.0), "identity orientation");
+        }
+    }
+}

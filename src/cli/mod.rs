@@ -153,6 +153,14 @@ pub struct PlanArgs {
     /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (x forward, y left, z up).
     #[arg(long, value_name = "FRAME", default_value = None)]
     pub roi_frame: Option<String>,
+    /// A bag's plan also in this TF frame (e.g. base_link): each target's waypoints moved
+    /// into it at the frame's stamp (`frame_out` in the JSON).
+    #[arg(long, value_name = "FRAME", requires = "cloud")]
+    pub frame_out: Option<String>,
+    /// With --frame-out, also write each target's path as a `nav_msgs/Path` in a ROS 2 MCAP
+    /// (topic `/pushdrag/target_{id}/path`).
+    #[arg(long, value_name = "OUT.mcap", requires = "frame_out")]
+    pub path_mcap: Option<PathBuf>,
     #[command(flatten)]
     pub params: ParamArgs,
     /// Print the plan as JSON instead of a readable summary.
@@ -275,6 +283,11 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
         && pushdrag::formats::bag::container::bag_parts(cloud_path)?.is_some()
     {
         return plan_bag::plan_bag(args, cloud_path, &params);
+    }
+    if args.frame_out.is_some() {
+        return Err(CliError::Text(
+            "--frame-out needs a robot's bag with TF given with --cloud".to_owned(),
+        ));
     }
     if args.cloud.is_some() && args.targets.is_empty() {
         return Err(CliError::Target {

@@ -4,9 +4,10 @@
 
 use super::{CliError, PlanArgs, parse_target, report};
 use pushdrag::formats::FileError;
+use pushdrag::formats::bag::path_writer::{PathToWrite, write_paths};
 use pushdrag::input::{OpenOptions, open_input_with};
 use pushdrag::model::{Params, TargetBox};
-use pushdrag::perception::pipeline::{add_contacts, plan_targets};
+use pushdrag::perception::pipeline::{PlannedTarget, add_contacts, plan_targets};
 use std::path::Path;
 
 /// Plans frame `--frame` of the bag at `bag_path`.
@@ -51,11 +52,34 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
     let boxes: Vec<TargetBox> = targets.iter().map(|(_, t)| *t).collect();
     let mut planned = plan_targets(&boxes, Some(&cloud.positions), None, params);
     add_contacts(&mut planned, &cloud.positions, None, params);
+    let frame_out = match &args.frame_out {
+        Some(name) => {
+            let stamp_ns = frame.stamp_ns.unwrap_or(0);
+            let roi_from_out = input
+                .roi_from_tf_frame(name, stamp_ns)
+                .map_err(|error| FileError::new(bag_path, format!("--frame-out: {error}")))?;
+            Some(FrameOut {
+                name: pushdrag::formats::bag::frames::tf_frame(name).to_owned(),
+                stamp_ns,
+                out_from_roi: roi_from_out.inverse(),
+            })
+        }
+        None => None,
+    };
+    if let (Some(out), Some(mcap_path)) = (&frame_out, &args.path_mcap) {
+        write_path_mcap(mcap_path, out, &targets, &planned)?;
+    }
     if args.json {
         let reports: Vec<serde_json::Value> = targets
             .iter()
             .zip(&planned)
-            .map(|((id, _), planned)| report(planned, params).to_json_value_with_id(id))
+            .map(|((id, _), planned)| {
+                let mut value = report(planned, params).to_json_value_with_id(id);
+                if let Some(out) = &frame_out {
+                    value["frame_out"] = out.json(planned);
+                }
+                value
+            })
             .collect();
         let mut document = serde_json::json!({
             "frame": args.frame,
@@ -94,4 +118,93 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
         ));
     }
     Ok(text)
+}
+
+/// A bag's plan moved into a TF frame of the robot at the frame's stamp.
+struct FrameOut {
+    name: String,
+    stamp_ns: u64,
+    out_from_roi: nalgebra::Isometry3<f64>,
+}
+
+impl FrameOut {
+    /// Each waypoint's time (from the pick's start), stage and position in the frame.
+    fn waypoints(&self, planned: &PlannedTarget) -> Vec<(f64, &'static str, [f64; 3])> {
+        planned
+            .plan
+            .waypoints
+            .iter()
+            .map(|waypoint| {
+                let position = self.out_from_roi * waypoint.position;
+                (
+                    waypoint.t,
+                    waypoint.stage.as_str(),
+                    [position.x, position.y, position.z],
+                )
+            })
+            .collect()
+    }
+
+    fn json(&self, planned: &PlannedTarget) -> serde_json::Value {
+        let waypoints: Vec<serde_json::Value> = self
+            .waypoints(planned)
+            .into_iter()
+            .map(|(t, stage, position)| {
+                serde_json::json!({ "t": t, "stage": stage, "position": position })
+            })
+            .collect();
+        serde_json::json!({ "frame": self.name, "waypoints": waypoints })
+    }
+}
+
+/// Writes each target's path as a `nav_msgs/Path` on `/pushdrag/target_{id}/path`, its poses
+/// stamped at the frame's stamp plus their waypoint times.
+fn write_path_mcap(
+    path: &Path,
+    out: &FrameOut,
+    targets: &[(String, TargetBox)],
+    planned: &[PlannedTarget],
+) -> Result<(), CliError> {
+    let topics: Vec<String> = targets
+        .iter()
+        .map(|(id, _)| format!("/pushdrag/target_{}/path", topic_safe(id)))
+        .collect();
+    let poses: Vec<Vec<(u64, [f64; 3])>> = planned
+        .iter()
+        .map(|planned| {
+            out.waypoints(planned)
+                .into_iter()
+                .map(|(t, _, position)| {
+                    let offset_ns = (t.max(0.0) * 1e9).round() as u64;
+                    (out.stamp_ns.saturating_add(offset_ns), position)
+                })
+                .collect()
+        })
+        .collect();
+    let paths: Vec<PathToWrite<'_>> = topics
+        .iter()
+        .zip(&poses)
+        .map(|(topic, poses)| PathToWrite {
+            topic,
+            frame_id: &out.name,
+            stamp_ns: out.stamp_ns,
+            poses,
+        })
+        .collect();
+    let bytes = write_paths(&paths).map_err(|error| error.in_file(path))?;
+    pushdrag::formats::atomic::write_atomically(path, &bytes)?;
+    Ok(())
+}
+
+/// A target id as a ROS topic name part: letters, digits and `_` kept, the rest `_`.
+fn topic_safe(id: &str) -> String {
+    id.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
 }

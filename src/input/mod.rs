@@ -179,6 +179,23 @@ impl Input {
         self.frames.get(frame, &self.cloud_path)
     }
 
+    /// `roi_from_frame` for TF frame `frame` at `stamp_ns`, as the bag's frames are placed
+    /// (for a plan's waypoints in the robot's frame). The error says why there is none.
+    pub fn roi_from_tf_frame(&self, frame: &str, stamp_ns: u64) -> Result<Isometry3<f64>, String> {
+        let FrameSource::Bag(bag) = self.frames.as_ref() else {
+            return Err(format!(
+                "TF frame {frame} needs a bag with TF, not a single cloud"
+            ));
+        };
+        match bag.placement() {
+            bag::Placement::Tf { .. } => bag.placement().roi_from(&bag.bag().tf, frame, stamp_ns),
+            bag::Placement::Fixed(_) => Err(format!(
+                "TF frame {frame}: the cloud is placed by the session's roi_from_camera, not TF"
+            )),
+            bag::Placement::AsIs => Err(format!("TF frame {frame}: the bag has no TF")),
+        }
+    }
+
     /// The arm's executed path: where `gripper_frame`'s origin was in the RoI frame at each
     /// `/tf` sample, placed as the bag's frames are. The error says what is wrong (no bag,
     /// a frame that does not move, a missing link), for the caller to name its source.

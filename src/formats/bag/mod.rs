@@ -14,6 +14,7 @@ pub mod frames;
 pub mod image;
 pub mod image_writer;
 pub mod index;
+pub mod path_writer;
 pub mod point_cloud2;
 pub mod realsense;
 mod records;
