@@ -192,17 +192,10 @@ fn rosbags_reads_our_image_bags() {
     }
 }
 
-/// `params --format ros2`, read by the YAML parser `rosbags` brings (ruamel.yaml): one node,
-/// `ros__parameters` holding every key of `params` with its value, counts as integers and
-/// lengths as floats (what `rclcpp` types them as).
-#[test]
-#[ignore = "needs PUSHDRAG_PYTHON with rosbags (ruamel.yaml); run with --ignored"]
-fn the_ros2_parameter_file_parses_with_every_key() {
-    let python = std::env::var_os("PUSHDRAG_PYTHON").expect("set PUSHDRAG_PYTHON");
+/// Runs the pushdrag binary with `args`; its stdout, once it succeeded.
+fn pushdrag_stdout(args: &[&str]) -> Vec<u8> {
     let output = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
-        .args([
-            "params", "--format", "ros2", "--set", "t_h=6", "--set", "a_h=0.03",
-        ])
+        .args(args)
         .output()
         .expect("runs");
     assert!(
@@ -210,10 +203,37 @@ fn the_ros2_parameter_file_parses_with_every_key() {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
+    output.stdout
+}
+
+/// Runs `script` with `PUSHDRAG_PYTHON` on `file`; the JSON it prints.
+fn python_json(script: &str, file: &std::path::Path) -> serde_json::Value {
+    let python = std::env::var_os("PUSHDRAG_PYTHON").expect("set PUSHDRAG_PYTHON");
+    let output = Command::new(&python)
+        .args(["-c", script, &file.to_string_lossy()])
+        .output()
+        .expect("python runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("JSON")
+}
+
+/// `params --format ros2`, read by the YAML parser `rosbags` brings (ruamel.yaml): one node,
+/// `ros__parameters` holding every key of `params` with its value, counts as integers and
+/// lengths as floats (what `rclcpp` types them as).
+#[test]
+#[ignore = "needs PUSHDRAG_PYTHON with rosbags (ruamel.yaml); run with --ignored"]
+fn the_ros2_parameter_file_parses_with_every_key() {
+    let yaml = pushdrag_stdout(&[
+        "params", "--format", "ros2", "--set", "t_h=6", "--set", "a_h=0.03",
+    ]);
     let folder = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("ros2-params");
     std::fs::create_dir_all(&folder).expect("folder");
     let file = folder.join("pushdrag.yaml");
-    std::fs::write(&file, &output.stdout).expect("written");
+    std::fs::write(&file, &yaml).expect("written");
     let script = r#"
 import sys, json
 from ruamel.yaml import YAML
@@ -222,16 +242,7 @@ assert list(document) == ["pushdrag"], list(document)
 parameters = document["pushdrag"]["ros__parameters"]
 print(json.dumps({key: [value, type(value).__name__] for key, value in parameters.items()}))
 "#;
-    let parsed = Command::new(&python)
-        .args(["-c", script, &file.to_string_lossy()])
-        .output()
-        .expect("python runs");
-    assert!(
-        parsed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&parsed.stderr)
-    );
-    let parsed: serde_json::Value = serde_json::from_slice(&parsed.stdout).expect("JSON");
+    let parsed = python_json(script, &file);
     let params = pushdrag::model::Params {
         t_h: 6,
         a_h: 0.03,
@@ -267,29 +278,24 @@ print(json.dumps({key: [value, type(value).__name__] for key, value in parameter
 #[test]
 #[ignore = "needs PUSHDRAG_PYTHON with the mcap and mcap-ros2-support packages; run with --ignored"]
 fn the_planned_path_decodes_as_a_nav_msgs_path() {
-    let python = std::env::var_os("PUSHDRAG_PYTHON").expect("set PUSHDRAG_PYTHON");
     let folder = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("ros2-path");
     std::fs::create_dir_all(&folder).expect("folder");
     let mcap = folder.join("path.mcap");
     let bag = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("sessions/robot-fig4a-single-push/bag");
-    let output = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
-        .args(["plan", "--cloud", &bag.to_string_lossy(), "--frame", "1"])
-        .args([
-            "--frame-out",
-            "base_link",
-            "--path-mcap",
-            &mcap.to_string_lossy(),
-            "--json",
-        ])
-        .output()
-        .expect("runs");
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let plan: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    let stdout = pushdrag_stdout(&[
+        "plan",
+        "--cloud",
+        &bag.to_string_lossy(),
+        "--frame",
+        "1",
+        "--frame-out",
+        "base_link",
+        "--path-mcap",
+        &mcap.to_string_lossy(),
+        "--json",
+    ]);
+    let plan: serde_json::Value = serde_json::from_slice(&stdout).expect("JSON");
     let script = r#"
 import sys, json
 from mcap.reader import make_reader
@@ -310,16 +316,7 @@ with open(sys.argv[1], "rb") as f:
         })
 print(json.dumps(paths))
 "#;
-    let decoded = Command::new(&python)
-        .args(["-c", script, &mcap.to_string_lossy()])
-        .output()
-        .expect("python runs");
-    assert!(
-        decoded.status.success(),
-        "{}",
-        String::from_utf8_lossy(&decoded.stderr)
-    );
-    let paths: serde_json::Value = serde_json::from_slice(&decoded.stdout).expect("JSON");
+    let paths = python_json(script, &mcap);
     let targets = plan["targets"].as_array().expect("targets");
     assert_eq!(paths.as_array().expect("paths").len(), targets.len());
     let stamp = plan["stamp_ns"].as_u64().expect("a stamp");

@@ -5,6 +5,7 @@
 //! robot towards the table ("rear"), `z` up.
 
 mod cloud;
+pub mod lanes;
 mod params;
 
 pub use cloud::{Cloud, pack_rgb, unpack_rgb};

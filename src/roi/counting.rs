@@ -21,6 +21,7 @@
 
 use super::Roi;
 use crate::model::BlockCounts;
+use crate::model::lanes::{higher, lower};
 
 /// Points per stretch: bounded once, and (when a RoI is near) turned into quads in L1.
 /// (Measured on the benchmark's scene: 64 and 96 count ten targets equally fast, 96 one
@@ -283,18 +284,6 @@ impl RoiKernel {
         counters.add(self.slots(inside_first, &points[0]));
         counters.add(self.slots(inside_second, &points[1]));
     }
-}
-
-/// `value` when it is below `low`, else `low`: one `minps` lane, which keeps `low` for NaN.
-#[inline(always)]
-fn lower(value: f32, low: f32) -> f32 {
-    if value < low { value } else { low }
-}
-
-/// `value` when it is above `high`, else `high`: one `maxps` lane, which keeps `high` for NaN.
-#[inline(always)]
-fn higher(value: f32, high: f32) -> f32 {
-    if value > high { value } else { high }
 }
 
 /// Lane-wise [`lower`].

@@ -29,6 +29,16 @@ const QUATERNION: (&str, &str) = (
     "geometry_msgs/Quaternion",
     "float64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",
 );
+const POINT: (&str, &str) = ("geometry_msgs/Point", "float64 x\nfloat64 y\nfloat64 z\n");
+const POSE: (&str, &str) = (
+    "geometry_msgs/Pose",
+    "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
+);
+const POSE_STAMPED: (&str, &str) = (
+    "geometry_msgs/PoseStamped",
+    "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+);
+const PATH: &str = "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses\n";
 const TRANSFORM: (&str, &str) = (
     "geometry_msgs/Transform",
     "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
@@ -74,6 +84,17 @@ pub fn ros2_definition(schema: &str) -> Option<String> {
                 ROS2_TIME,
                 TRANSFORM,
                 VECTOR3,
+                QUATERNION,
+            ],
+        ),
+        "nav_msgs/msg/Path" => with_dependencies(
+            PATH,
+            &[
+                ROS2_HEADER,
+                ROS2_TIME,
+                POSE_STAMPED,
+                POSE,
+                POINT,
                 QUATERNION,
             ],
         ),

@@ -2,38 +2,11 @@
 //! CDR), one topic per target, for the robot's own tools (RViz2, Foxglove, a planner node).
 
 use super::serialization::CdrWriter;
-use super::writer::HEADER_DEFINITION;
 use crate::formats::FormatError;
 use std::collections::BTreeMap;
 
 /// The ROS 2 type name of a path.
 pub const PATH_ROS2: &str = "nav_msgs/msg/Path";
-
-const PATH_DEFINITION: &str = "std_msgs/Header header
-geometry_msgs/PoseStamped[] poses
-";
-
-const POSE_DEFINITIONS: &str =
-    "================================================================================
-MSG: geometry_msgs/PoseStamped
-std_msgs/Header header
-geometry_msgs/Pose pose
-================================================================================
-MSG: geometry_msgs/Pose
-geometry_msgs/Point position
-geometry_msgs/Quaternion orientation
-================================================================================
-MSG: geometry_msgs/Point
-float64 x
-float64 y
-float64 z
-================================================================================
-MSG: geometry_msgs/Quaternion
-float64 x 0
-float64 y 0
-float64 z 0
-float64 w 1
-";
 
 /// One path to write: its topic, frame, the header stamp, and each pose's stamp and position
 /// (the orientation is left as identity: the plan gives positions only).
@@ -71,7 +44,7 @@ pub fn write_paths(paths: &[PathToWrite<'_>]) -> Result<Vec<u8>, FormatError> {
     let mut writer = options
         .create(std::io::Cursor::new(Vec::new()))
         .map_err(failed)?;
-    let definition = format!("{PATH_DEFINITION}{HEADER_DEFINITION}{POSE_DEFINITIONS}");
+    let definition = super::definitions::ros2_definition(PATH_ROS2).unwrap_or_default();
     let schema = writer
         .add_schema(PATH_ROS2, "ros2msg", definition.as_bytes())
         .map_err(failed)?;

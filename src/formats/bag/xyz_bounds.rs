@@ -8,6 +8,8 @@
 //! with the running value second passes over (`minps`/`maxps`). Other sizes, and the points
 //! after the last four, go point by point.
 
+use crate::model::lanes::{higher, lower};
+
 /// The count of finite points and their running bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct XyzBounds {
@@ -81,18 +83,6 @@ impl XyzBounds {
 
 /// Four lanes of one axis.
 type Quad = [f32; 4];
-
-/// `value` when it is below `low`, else `low`: one `minps` lane, which keeps `low` for NaN.
-#[inline(always)]
-fn lower(value: f32, low: f32) -> f32 {
-    if value < low { value } else { low }
-}
-
-/// `value` when it is above `high`, else `high`: one `maxps` lane, which keeps `high` for NaN.
-#[inline(always)]
-fn higher(value: f32, high: f32) -> f32 {
-    if value > high { value } else { high }
-}
 
 /// The running count and bounds of four lanes (point `i` of each four in lane `i`).
 struct Lanes {
