@@ -459,6 +459,26 @@ fn playback_and_hover_and_report() {
         report_text.contains("**drag**"),
         "the decisions: {report_text}"
     );
+    assert!(
+        report_text.contains("As saved (none tuned away"),
+        "{report_text}"
+    );
+    // A parameter tuned away from the session's value is marked, with the saved one.
+    workbench
+        .set_param(ParamKey::ThresholdH, ParamValue::Count(6))
+        .expect("t_h 6 is valid");
+    let tuned = workbench.write_report().expect("a report");
+    assert_ne!(tuned, report, "a second report does not replace the first");
+    assert!(report.exists());
+    let tuned_text: String = chunks_in(&tuned)
+        .iter()
+        .filter(|c| c.entity_path().to_string() == "/report")
+        .map(texts_of)
+        .collect();
+    assert!(
+        tuned_text.contains("- **`t_h`**: 6 (saved 4)"),
+        "{tuned_text}"
+    );
 }
 
 #[test]

@@ -19,9 +19,20 @@ impl Workbench {
         };
         let at = crate::store::now_rfc3339();
         let stamp: String = at.chars().filter(|c| *c != '-' && *c != ':').collect();
-        let path = self
-            .reports_folder
-            .join(format!("{}-{stamp}.rrd", record::safe_name(&view.title)));
+        // A second report within the same second gets `-2`, `-3`, ...: none replaces another.
+        let name = record::safe_name(&view.title);
+        let path = (1..)
+            .map(|number| {
+                let suffix = if number == 1 {
+                    String::new()
+                } else {
+                    format!("-{number}")
+                };
+                self.reports_folder
+                    .join(format!("{name}-{stamp}{suffix}.rrd"))
+            })
+            .find(|path| !path.exists())
+            .unwrap_or_default();
         // The whole-bag plan, when it is this view's and counted under its tuning.
         let bag_plan = self
             .bag_plan
@@ -159,7 +170,27 @@ fn report_markdown(view: &View, bag_plan: Option<&BagPlan>, at: &str) -> String 
             if plan.running { ", still running" } else { "" }
         ));
     }
-    text.push_str("## Parameters\n\n```toml\n");
+    text.push_str("## Parameters\n\n");
+    // What was tuned away from the saved values (the session's, else the defaults) first.
+    let changed = view.params.changed_from(&view.saved_params);
+    if changed.is_empty() {
+        text.push_str("As saved (none tuned away from the saved values).\n\n");
+    } else {
+        text.push_str("Tuned away from the saved values:\n\n");
+        for key in &changed {
+            text.push_str(&format!(
+                "- **`{}`**: {} (saved {})\n",
+                key.spec().name(),
+                view.params.value(*key),
+                view.saved_params.value(*key)
+            ));
+        }
+        text.push('\n');
+    }
+    if view.hsi_filter != view.saved_filter {
+        text.push_str("The HSI filter differs from the saved one.\n\n");
+    }
+    text.push_str("```toml\n");
     text.push_str(&view.params.to_toml_string());
     text.push_str("```\n\n## HSI filter\n\n```toml\n");
     text.push_str(&toml::to_string(&view.hsi_filter).unwrap_or_default());
