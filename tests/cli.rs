@@ -265,6 +265,77 @@ fn a_bags_plan_in_the_robots_frame() {
     );
 }
 
+/// `plan --robustness N --seed S` on a shipped session: a seeded run repeats exactly; each
+/// stage's shares add up to one, the nominal plan's strategy has the largest; each block's
+/// points to flip follow from its count. (The split and the 100 % cases are unit tests of
+/// `perception::robustness`.) An occupancy file (no points to count) is refused.
+#[test]
+fn plan_robustness_of_a_shipped_session() {
+    let session = format!("{}/sessions/fig4a-single-push", env!("CARGO_MANIFEST_DIR"));
+    let run = |seed: &str| {
+        let output = pushdrag(&[
+            "plan",
+            &session,
+            "--json",
+            "--robustness",
+            "100",
+            "--seed",
+            seed,
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&output.stdout).expect("JSON")
+    };
+    let first = run("5");
+    assert_eq!(first, run("5"), "a seed repeats exactly");
+    assert_ne!(first, run("6"), "another seed, other samples");
+    for target in first["targets"].as_array().expect("targets") {
+        let robustness = &target["robustness"];
+        assert_eq!(robustness["samples"], 100);
+        for (stage, shares) in robustness["stages"].as_object().expect("stages") {
+            let shares = shares.as_object().expect("shares");
+            let total: f64 = shares.values().filter_map(serde_json::Value::as_f64).sum();
+            assert!((total - 1.0).abs() < 1e-12, "{stage}");
+            let nominal = target["stages"][stage]["strategy"]
+                .as_str()
+                .expect("a strategy");
+            let top = shares
+                .values()
+                .filter_map(serde_json::Value::as_f64)
+                .fold(0.0, f64::max);
+            assert_eq!(shares[nominal].as_f64(), Some(top), "{stage}: {shares:?}");
+        }
+        for layer in target["layers"].as_array().expect("layers") {
+            let number = layer["layer"].as_u64().expect("a layer");
+            for block in layer["blocks"].as_array().expect("blocks") {
+                let count = block["count"].as_u64().expect("a count");
+                let flip = if count >= 10 { count - 9 } else { 10 - count };
+                let name = block["name"].as_str().expect("a name");
+                assert_eq!(
+                    robustness["points_to_flip"][format!("layer{number}")][name],
+                    flip,
+                    "layer {number} {name}"
+                );
+            }
+        }
+    }
+    let occupancy = pushdrag(&[
+        "plan",
+        "--occupancy",
+        &asset("fig8a-drag.json"),
+        "--json",
+        "--robustness",
+        "10",
+    ]);
+    assert_eq!(occupancy.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&occupancy.stderr).starts_with("error: --robustness needs a cloud")
+    );
+}
+
 #[test]
 fn readable_summary_names_stages_and_reasons() {
     let output = pushdrag(&["plan", "--occupancy", &asset("fig8a-drag.json")]);

@@ -9,6 +9,7 @@ mod plan_output;
 #[cfg(feature = "record")]
 mod record;
 pub mod research;
+mod robustness;
 mod synth;
 
 use clap::{Args, Parser, Subcommand};
@@ -153,6 +154,14 @@ pub struct PlanArgs {
     /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (x forward, y left, z up).
     #[arg(long, value_name = "FRAME", default_value = None)]
     pub roi_frame: Option<String>,
+    /// Also decide each target over N perturbed copies of its box (a detector's and a
+    /// D435's errors, seeded): the share of each strategy per stage and how many points each
+    /// block is from flipping (`robustness` in the JSON).
+    #[arg(long, value_name = "N", requires = "json")]
+    pub robustness: Option<usize>,
+    /// The seed of --robustness's samples.
+    #[arg(long, value_name = "S", default_value_t = 1, requires = "robustness")]
+    pub seed: u64,
     /// A bag's plan also in this TF frame (e.g. base_link): each target's waypoints moved
     /// into it at the frame's stamp (`frame_out` in the JSON).
     #[arg(long, value_name = "FRAME", requires = "cloud")]
@@ -295,6 +304,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
             message: "--cloud needs at least one --target CX,CY,CZ,SX,SY,SZ".to_owned(),
         });
     }
+    let mut points_in_roi: Vec<[f32; 3]> = Vec::new();
     let planned = match (&args.cloud, &args.occupancy) {
         (Some(cloud_path), _) => {
             let targets = args
@@ -305,9 +315,15 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
             let cloud = pushdrag::input::read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
             let mut planned = plan_targets(&targets, Some(&cloud.positions), None, &params);
             add_contacts(&mut planned, &cloud.positions, None, &params);
+            points_in_roi = cloud.positions;
             planned
         }
         (None, Some(occupancy)) => {
+            if args.robustness.is_some() {
+                return Err(CliError::Text(
+                    "--robustness needs a cloud: an occupancy file has its blocks only".to_owned(),
+                ));
+            }
             let input = read_occupancy(occupancy)?;
             let counts = BlockCounts::from_occupied(&input.occupied, params.min_points);
             plan_targets(&[input.target], None, Some(vec![counts]), &params)
@@ -315,7 +331,19 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
         // clap requires one of the two.
         (None, None) => Vec::new(),
     };
+    let robust = |entry: &PlannedTarget| {
+        args.robustness.map(|samples| {
+            robustness::robustness_json(&points_in_roi, entry, &params, samples, args.seed)
+        })
+    };
     if let [only] = &planned[..] {
+        if let Some(found) = robust(only).filter(|_| args.json) {
+            let mut value = report(only, &params).to_json_value_with_id("1");
+            value["robustness"] = found;
+            let mut text = serde_json::to_string_pretty(&value).unwrap_or_default();
+            text.push('\n');
+            return Ok(text);
+        }
         let only = report(only, &params);
         return Ok(if args.json {
             only.to_json()
@@ -328,7 +356,12 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
             .iter()
             .enumerate()
             .map(|(index, entry)| {
-                report(entry, &params).to_json_value_with_id(&(index + 1).to_string())
+                let mut value =
+                    report(entry, &params).to_json_value_with_id(&(index + 1).to_string());
+                if let Some(found) = robust(entry) {
+                    value["robustness"] = found;
+                }
+                value
             })
             .collect();
         let mut text = serde_json::to_string_pretty(&serde_json::json!({ "targets": targets }))
@@ -356,7 +389,22 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
     let session = pushdrag::formats::session::Session::load(session_path)?;
     let session_file = session.file();
     let params = session_params(&session, &args.params)?;
-    let analysis = plan_session_targets(&session, &params)?;
+    // With --robustness, the analysis itself: its kept points are what the samples count.
+    let (analysis, kept_points) = match args.robustness {
+        Some(_) if session.cloud.is_none() => {
+            return Err(FileError::new(
+                &session_file,
+                "--robustness needs a cloud: the session's targets carry their blocks only",
+            )
+            .into());
+        }
+        Some(_) => {
+            let analysis = pushdrag::input::analyse_session(&session, &params)?;
+            let kept = analysis.kept_positions().to_vec();
+            (analysis.targets, kept)
+        }
+        None => (plan_session_targets(&session, &params)?, Vec::new()),
+    };
     let kept: Vec<&(String, PlannedTarget)> = analysis
         .iter()
         .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
@@ -371,7 +419,19 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
     if args.json {
         let targets: Vec<serde_json::Value> = kept
             .iter()
-            .map(|(id, planned)| report(planned, &params).to_json_value_with_id(id))
+            .map(|(id, planned)| {
+                let mut value = report(planned, &params).to_json_value_with_id(id);
+                if let Some(samples) = args.robustness {
+                    value["robustness"] = robustness::robustness_json(
+                        &kept_points,
+                        planned,
+                        &params,
+                        samples,
+                        args.seed,
+                    );
+                }
+                value
+            })
             .collect();
         let mut text = serde_json::to_string_pretty(
             &serde_json::json!({ "session": session.name, "targets": targets }),

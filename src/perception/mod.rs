@@ -12,5 +12,6 @@ pub mod executed;
 pub mod extrinsics;
 pub mod hsi;
 pub mod pipeline;
+pub mod robustness;
 pub mod synth;
 pub mod tf;

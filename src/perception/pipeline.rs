@@ -93,6 +93,11 @@ pub struct FrameAnalysis {
 }
 
 impl FrameAnalysis {
+    /// The positions the filter kept: what the blocks count.
+    pub fn kept_positions(&self) -> &[[f32; 3]] {
+        &self.kept_positions
+    }
+
     /// Filters, finds the targets (given, or detected), counts and plans.
     pub fn new(
         cloud_in_roi: Arc<Cloud>,
