@@ -322,6 +322,8 @@ fn plan_robustness_of_a_shipped_session() {
             }
         }
     }
+    let too_many = pushdrag(&["plan", &session, "--json", "--robustness", "1000000"]);
+    assert_eq!(too_many.status.code(), Some(2), "samples are bounded");
     let occupancy = pushdrag(&[
         "plan",
         "--occupancy",

@@ -157,7 +157,12 @@ pub struct PlanArgs {
     /// Also decide each target over N perturbed copies of its box (a detector's and a
     /// D435's errors, seeded): the share of each strategy per stage and how many points each
     /// block is from flipping (`robustness` in the JSON).
-    #[arg(long, value_name = "N", requires = "json")]
+    #[arg(
+        long,
+        value_name = "N",
+        requires = "json",
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000)
+    )]
     pub robustness: Option<usize>,
     /// The seed of --robustness's samples.
     #[arg(long, value_name = "S", default_value_t = 1, requires = "robustness")]
