@@ -336,15 +336,11 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
         // clap requires one of the two.
         (None, None) => Vec::new(),
     };
-    let robust = |entry: &PlannedTarget| {
-        args.robustness.map(|samples| {
-            robustness::robustness_json(&points_in_roi, entry, &params, samples, args.seed)
-        })
-    };
     if let [only] = &planned[..] {
-        if let Some(found) = robust(only).filter(|_| args.json) {
+        // `--robustness` needs `--json`.
+        if args.robustness.is_some() {
             let mut value = report(only, &params).to_json_value_with_id("1");
-            value["robustness"] = found;
+            robustness::add_to(&mut value, args, &points_in_roi, only, &params);
             let mut text = serde_json::to_string_pretty(&value).unwrap_or_default();
             text.push('\n');
             return Ok(text);
@@ -363,9 +359,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
             .map(|(index, entry)| {
                 let mut value =
                     report(entry, &params).to_json_value_with_id(&(index + 1).to_string());
-                if let Some(found) = robust(entry) {
-                    value["robustness"] = found;
-                }
+                robustness::add_to(&mut value, args, &points_in_roi, entry, &params);
                 value
             })
             .collect();
@@ -426,15 +420,7 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
             .iter()
             .map(|(id, planned)| {
                 let mut value = report(planned, &params).to_json_value_with_id(id);
-                if let Some(samples) = args.robustness {
-                    value["robustness"] = robustness::robustness_json(
-                        &kept_points,
-                        planned,
-                        &params,
-                        samples,
-                        args.seed,
-                    );
-                }
+                robustness::add_to(&mut value, args, &kept_points, planned, &params);
                 value
             })
             .collect();

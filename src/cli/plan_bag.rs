@@ -78,15 +78,7 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
                 if let Some(out) = &frame_out {
                     value["frame_out"] = out.json(planned);
                 }
-                if let Some(samples) = args.robustness {
-                    value["robustness"] = super::robustness::robustness_json(
-                        &cloud.positions,
-                        planned,
-                        params,
-                        samples,
-                        args.seed,
-                    );
-                }
+                super::robustness::add_to(&mut value, args, &cloud.positions, planned, params);
                 value
             })
             .collect();

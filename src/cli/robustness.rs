@@ -6,9 +6,22 @@ use pushdrag::perception::pipeline::PlannedTarget;
 use pushdrag::perception::robustness::{ErrorModel, robustness};
 use pushdrag::planner::Stage;
 
+/// Adds `robustness` to a target's JSON `value` when `plan --robustness N` asks for it.
+pub fn add_to(
+    value: &mut serde_json::Value,
+    args: &super::PlanArgs,
+    points_in_roi: &[[f32; 3]],
+    planned: &PlannedTarget,
+    params: &Params,
+) {
+    if let Some(samples) = args.robustness {
+        value["robustness"] = robustness_json(points_in_roi, planned, params, samples, args.seed);
+    }
+}
+
 /// The `robustness` object of one target, counted on `points_in_roi` (what its blocks
 /// count: the points the filter kept).
-pub fn robustness_json(
+fn robustness_json(
     points_in_roi: &[[f32; 3]],
     planned: &PlannedTarget,
     params: &Params,
