@@ -263,6 +263,7 @@ fn report_counts_rates_and_wilson_bounds_as_computed_independently() {
 
     // The charts: a PNG and a recording the rerun decoder reads.
     let png = folder.join("report.png");
+    let svg = folder.join("report.svg");
     let rrd = folder.join("report.rrd");
     let out = pushdrag(&[
         "report",
@@ -271,6 +272,8 @@ fn report_counts_rates_and_wilson_bounds_as_computed_independently() {
         "cultivar",
         "--png",
         &png.to_string_lossy(),
+        "--svg",
+        &svg.to_string_lossy(),
         "--rrd",
         &rrd.to_string_lossy(),
     ]);
@@ -280,7 +283,30 @@ fn report_counts_rates_and_wilson_bounds_as_computed_independently() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(&std::fs::read(&png).expect("a PNG")[1..4], b"PNG");
+    // The SVG's text is text: every group's tag and every stage's name are in it.
+    let svg = std::fs::read_to_string(&svg).expect("an SVG");
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    let texts = svg_texts(&svg);
+    for name in expected
+        .keys()
+        .map(String::as_str)
+        .chain(["horizontal", "whole"])
+    {
+        assert!(texts.iter().any(|t| t == name), "{name} in {texts:?}");
+    }
     assert!(std::fs::metadata(&rrd).expect("a recording").len() > 1000);
+}
+
+/// The text of every `<text>` element of an SVG, trimmed.
+fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|element| {
+            let (_, rest) = element.split_once('>')?;
+            let (text, _) = rest.split_once("</text>")?;
+            Some(text.trim().to_owned())
+        })
+        .collect()
 }
 
 #[test]
@@ -450,6 +476,7 @@ fn a_t_h_sweep_goes_from_all_single_to_all_zigzag() {
         assert_eq!(count(value, "none"), targets - with_obstacles);
     }
     let png = scratch("research-sweep").join("sweep.png");
+    let svg = png.with_extension("svg");
     let out = pushdrag(&[
         "sweep",
         &sessions.to_string_lossy(),
@@ -457,9 +484,15 @@ fn a_t_h_sweep_goes_from_all_single_to_all_zigzag() {
         "t_h=0..8",
         "--png",
         &png.to_string_lossy(),
+        "--svg",
+        &svg.to_string_lossy(),
     ]);
     assert!(out.status.success());
     assert_eq!(&std::fs::read(&png).expect("a PNG")[1..4], b"PNG");
+    let texts = svg_texts(&std::fs::read_to_string(&svg).expect("an SVG"));
+    for text in ["stage 1: zigzag", "stage 3: drag", "t_h", "8"] {
+        assert!(texts.iter().any(|t| t == text), "{text} in {texts:?}");
+    }
 }
 
 #[test]

@@ -69,6 +69,25 @@ fn write_report_file(
         .recording_name(format!("bug report {} {at}", view.title))
         .memory()
         .map_err(|e| failed(e.to_string()))?;
+    // The session file as saved (a bare one for a file opened alone), the frame as read and
+    // the tuning: what reopening needs.
+    let session_text = match &view.session {
+        Some(session) => crate::input::source::SessionText::of(session),
+        None => crate::input::source::SessionText::of_file(&view.title, &view.cloud_path),
+    };
+    let frame = crate::input::source::capture_frame(
+        &view.frames,
+        &view.cloud_path,
+        view.session.as_ref(),
+        view.frame,
+    )?;
+    let source = crate::input::source::session_source(
+        &session_text,
+        frame,
+        &view.params,
+        &view.hsi_filter,
+        &rerun::build_info().version.to_string(),
+    );
     let outcomes = outcomes_of(view);
     let context = view.record_context(&outcomes);
     let mut targets = view.target_records();
@@ -86,6 +105,7 @@ fn write_report_file(
         if let Some(arm) = &view.executed {
             record::log_executed_path(&rec, &arm.path)?;
         }
+        record::log_source(&rec, &source)?;
         record::log_frame(
             &rec,
             &context,

@@ -94,7 +94,13 @@ fn load_entry(
             hsi_filter: HsiFilter::default(),
         },
     };
-    let tuning = unsaved.unwrap_or_else(|| saved.clone());
+    // A reopened recording starts as it was recorded (a bug report's tuned values), the
+    // session's saved values beside them.
+    let recorded = input.recorded.as_ref().map(|recorded| Tuning {
+        params: recorded.params.clone(),
+        hsi_filter: recorded.hsi_filter.clone(),
+    });
+    let tuning = unsaved.or(recorded).unwrap_or_else(|| saved.clone());
     say(format!("decoding frame {frame}"));
     let shown = input.frame(frame)?;
     say(match input.target_source(&shown) {

@@ -104,10 +104,16 @@ pub fn entries_of(path: &Path) -> Result<Vec<Entry>, FileError> {
         return Ok(entries);
     }
     if path.is_file() || is_bag_folder(path) {
+        // A recording reopens as its session (its labels kept in a folder beside it).
+        let recording = crate::input::recording::is_recording(path);
         return Ok(vec![Entry {
             path: path.to_path_buf(),
             name: folder_name(path),
-            kind: EntryKind::Cloud,
+            kind: if recording {
+                EntryKind::Session
+            } else {
+                EntryKind::Cloud
+            },
             badges: Vec::new(),
             problem: None,
         }]);

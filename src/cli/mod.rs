@@ -37,8 +37,9 @@ pub struct Cli {
 #[cfg(feature = "viewer")]
 #[derive(Debug, Clone, Args)]
 pub struct ViewArgs {
-    /// A session folder, a folder of sessions, or a cloud file (PCD, PLY, MCAP); default: the
-    /// bundled `sessions/` folder.
+    /// A session folder, a folder of sessions, a cloud file or bag (PCD, PLY, MCAP, ...), or a
+    /// recording of a session (`record SESSION`, a bug report: reopened as that session, its
+    /// labels kept in `NAME.session/` beside it); default: the bundled `sessions/` folder.
     #[arg(value_name = "PATH")]
     pub path: Option<PathBuf>,
     /// Save a screenshot of the whole window once the data is shown, then exit.
@@ -131,8 +132,10 @@ pub struct ParamArgs {
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["session", "occupancy", "cloud"])))]
 pub struct PlanArgs {
-    /// A session folder (or its session.toml): its cloud, extrinsics, filter and targets.
-    #[arg(value_name = "SESSION")]
+    /// A session folder (or its session.toml): its cloud, extrinsics, filter and targets; or
+    /// a recording of one (`record SESSION`, a bug report): planned as that session at its
+    /// saved parameters, on the frame it carries.
+    #[arg(value_name = "SESSION | OUT.rrd")]
     pub session: Option<PathBuf>,
     /// An occupancy JSON file: the target box and the occupied blocks per layer.
     #[arg(long, value_name = "FILE.json")]
@@ -385,9 +388,27 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
 /// Plans a session: its cloud (frame and topic for a bag), in the RoI frame through its
 /// extrinsics, filtered by its HSI filter, then its targets (or those named by --target).
 fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError> {
-    let session = pushdrag::formats::session::Session::load(session_path)?;
-    let session_file = session.file();
+    // A recording reopens as the session it was made from, its one frame already placed.
+    let recorded = if pushdrag::input::recording::is_recording(session_path) {
+        Some(pushdrag::input::recording::open_recorded_session(
+            session_path,
+        )?)
+    } else {
+        None
+    };
+    let session = match recorded.as_ref().and_then(|input| input.session.clone()) {
+        Some(session) => session,
+        None => pushdrag::formats::session::Session::load(session_path)?,
+    };
+    let session_file = match &recorded {
+        Some(_) => session_path.to_owned(),
+        None => session.file(),
+    };
     let params = session_params(&session, &args.params)?;
+    let analyse = |params: &Params| match &recorded {
+        Some(input) => input.analyse(input.default_frame, &session.hsi_filter, params),
+        None => pushdrag::input::analyse_session(&session, params),
+    };
     // With --robustness, the analysis itself: its kept points are what the samples count.
     let (analysis, kept_points) = match args.robustness {
         Some(_) if session.cloud.is_none() => {
@@ -398,11 +419,12 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
             .into());
         }
         Some(_) => {
-            let analysis = pushdrag::input::analyse_session(&session, &params)?;
+            let analysis = analyse(&params)?;
             let kept = analysis.kept_positions().to_vec();
             (analysis.targets, kept)
         }
-        None => (plan_session_targets(&session, &params)?, Vec::new()),
+        None if session.cloud.is_some() => (analyse(&params)?.targets, Vec::new()),
+        None => (occupancy_targets(&session, &params), Vec::new()),
     };
     let kept: Vec<&(String, PlannedTarget)> = analysis
         .iter()
@@ -441,7 +463,7 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
     Ok(text)
 }
 
-use pushdrag::input::plan_session_targets;
+use pushdrag::input::occupancy_targets;
 
 /// A session's parameters with the command line's: a `--params` file replaces them, `--set`
 /// applies on top of either.

@@ -20,7 +20,9 @@ use std::path::PathBuf;
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["session", "occupancy", "cloud"])))]
 pub struct RecordArgs {
-    /// A session folder (or its session.toml): its cloud, filter, targets and outcomes.
+    /// A session folder (or its session.toml): its cloud, filter, targets and outcomes. The
+    /// recording also carries the session file and the frame as read, with its transform, so
+    /// that `view OUT.rrd` and `plan OUT.rrd` reopen it.
     #[arg(value_name = "SESSION")]
     pub session: Option<PathBuf>,
     /// An occupancy JSON file (no cloud: blocks are occupied or not).
@@ -241,6 +243,8 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     let mut hsi_filter = HsiFilter::default();
     let mut session_executed = None;
     let mut outcomes: Vec<(String, String)> = Vec::new();
+    // What the recording needs to be reopened (a session with a cloud).
+    let mut source = None;
     if let Some(session) = session.as_ref().filter(|s| s.cloud.is_none()) {
         // Kept without a cloud: the blocks as labelled, no points.
         let planned = occupancy_targets(session, &params);
@@ -290,6 +294,13 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         });
         hsi_filter = session.hsi_filter.clone();
         session_executed = session_executed_path(args, session, &input)?;
+        source = pushdrag::input::source::recorded_source(
+            &input,
+            input.default_frame,
+            &params,
+            &hsi_filter,
+            &rerun::build_info().version.to_string(),
+        )?;
     }
     let title = match &session {
         Some(session) => session.name.clone(),
@@ -346,6 +357,9 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         let recording_failed = |error: pushdrag::record::RecordError| failed(error.to_string());
         if let Some((_, path)) = &executed {
             log_executed_path(&rec, path).map_err(recording_failed)?;
+        }
+        if let Some(source) = &source {
+            pushdrag::record::log_source(&rec, source).map_err(recording_failed)?;
         }
         let first = first_target.as_ref().map(|(id, c)| (id.as_str(), *c));
         match &frames {

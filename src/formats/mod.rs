@@ -8,6 +8,7 @@ pub mod lzf;
 pub mod occupancy;
 pub mod pcd;
 pub mod ply;
+pub mod recorded;
 pub mod scalar;
 pub mod session;
 

@@ -6,6 +6,8 @@
 //! counts and plans a frame.
 
 pub mod bag;
+pub mod recording;
+pub mod source;
 
 use crate::formats::bag::OpenBag;
 use crate::formats::bag::container::bag_parts;
@@ -130,6 +132,8 @@ pub struct Input {
     pub default_frame: usize,
     /// What a reader of the plan should know about how the input was placed.
     pub notes: Vec<String>,
+    /// What a reopened recording carried (the parameters and filter it was made with).
+    pub recorded: Option<Arc<crate::formats::recorded::RecordedSource>>,
 }
 
 impl Input {
@@ -309,6 +313,8 @@ pub fn open_input_with(path: &Path, options: &OpenOptions) -> Result<Input, File
             .is_some_and(|n| n == crate::formats::session::SESSION_FILE);
     if is_session {
         session_input_with(Session::load(path)?, options)
+    } else if recording::is_recording(path) {
+        recording::open_recording(path, options)
     } else {
         open_cloud(path, options, None)
     }
@@ -422,6 +428,9 @@ fn open_cloud(
         )?;
         notes.push(bag.placement().note());
         FrameSource::Bag(Box::new(bag))
+    } else if recording::is_recording(path) {
+        // Placed as the recording's input placed it (a session of it has no extrinsics).
+        recording::recorded_frames(path)?
     } else {
         let file = read_cloud_bytes(path, &read_bytes(path, CLOUD_FILE_LIMIT)?)?;
         let roi_from_camera = session.and_then(|s| s.roi_from_camera);
@@ -449,5 +458,6 @@ fn open_cloud(
         frames: Arc::new(frames),
         default_frame: 0,
         notes,
+        recorded: None,
     })
 }

@@ -12,6 +12,7 @@ pub mod executed;
 pub mod extrinsics;
 pub mod hsi;
 pub mod pipeline;
+pub mod raw_frame;
 pub mod robustness;
 pub mod synth;
 pub mod tf;

@@ -32,6 +32,7 @@ mod document;
 mod gripper;
 mod prepared;
 pub mod series;
+mod source;
 
 pub use document::{CloudFacts, decision_markdown, outcome_markdown};
 
@@ -68,6 +69,8 @@ pub enum RecordError {
     Serialization(#[from] rerun::SerializationError),
     #[error("rerun: {0}")]
     Flush(#[from] rerun::sink::SinkFlushError),
+    #[error("the session's source: {0}")]
+    Source(String),
 }
 
 /// One planned target of a frame.
@@ -518,3 +521,4 @@ pub use camera::log_camera;
 pub use camera_view::log_camera_view;
 pub use prepared::PreparedLog;
 pub use series::{log_executed_path, log_executed_strip, log_series};
+pub use source::log_source;

@@ -1,10 +1,10 @@
 //! Research tools over sets of sessions: success tables like the paper's Fig. 9 (per stage
 //! and for the whole pick, with Wilson 95 % intervals, grouped by a tag), what-if replays of
 //! a parameter change, and parameter sweeps. The tables are data here; the commands print
-//! them as text, JSON or CSV; [`png`] draws them as PNG charts and `record::charts` as
+//! them as text, JSON or CSV; [`charts`] draws them as PNG or SVG charts and `record::charts` as
 //! Rerun recordings.
 
-pub mod png;
+pub mod charts;
 pub mod season;
 
 use crate::formats::session::{Outcome, Session, StageOutcome};

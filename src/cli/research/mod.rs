@@ -40,6 +40,20 @@ pub struct ChartFiles {
     /// Also draw the result as a PNG chart (bars for report, lines for sweep).
     #[arg(long, value_name = "OUT.png")]
     pub png: Option<PathBuf>,
+    /// Draw the chart as an SVG file too (vector, text as text: for a paper).
+    #[arg(long, value_name = "OUT.svg")]
+    pub svg: Option<PathBuf>,
+}
+
+impl ChartFiles {
+    /// The PNG and SVG files asked for, each with its format.
+    fn files(&self) -> Vec<(&PathBuf, pushdrag::research::charts::ChartFormat)> {
+        use pushdrag::research::charts::ChartFormat;
+        [(&self.png, ChartFormat::Png), (&self.svg, ChartFormat::Svg)]
+            .into_iter()
+            .filter_map(|(path, format)| path.as_ref().map(|path| (path, format)))
+            .collect()
+    }
 }
 
 #[derive(Debug, Args)]
@@ -206,8 +220,8 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
     if let Some(path) = &args.charts.rrd {
         pushdrag::record::charts::write_report_chart(path, &rows)?;
     }
-    if let Some(path) = &args.charts.png {
-        pushdrag::research::png::write_report_png(path, &rows)?;
+    for (path, format) in args.charts.files() {
+        pushdrag::research::charts::write_report_chart(path, format, &rows)?;
     }
     if args.json {
         let groups: Vec<serde_json::Value> = rows

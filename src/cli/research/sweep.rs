@@ -32,8 +32,8 @@ pub fn sweep_command(args: &SweepArgs) -> Result<String, CliError> {
     if let Some(path) = &args.charts.rrd {
         pushdrag::record::charts::write_sweep_chart(path, key.name(), &rows)?;
     }
-    if let Some(path) = &args.charts.png {
-        pushdrag::research::png::write_sweep_png(path, key.name(), &rows)?;
+    for (path, format) in args.charts.files() {
+        pushdrag::research::charts::write_sweep_chart(path, format, key.name(), &rows)?;
     }
     if args.csv {
         let mut text = format!("{key},stage,strategy,targets\n");

@@ -41,6 +41,7 @@
 
 mod attempts;
 mod outcome;
+mod reopen;
 
 pub use attempts::{Attempt, Pick};
 pub use outcome::{FieldChange, Outcome, OutcomeField, OutcomePatch, StageOutcome};

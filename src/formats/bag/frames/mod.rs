@@ -15,8 +15,9 @@ use super::point_cloud2::{CloudSummary, summarize_point_cloud2};
 use super::records::ChannelInfo;
 use super::{Bag, Detection, Frame, ImageTopic, TopicInfo, decode_point_cloud2};
 use crate::formats::{FileError, FormatError};
-use crate::perception::deproject::{DepthImage, Intrinsics, deproject_into};
+use crate::perception::deproject::{DepthImage, Intrinsics};
 use crate::perception::extrinsics::transform_cloud_in_place;
+use crate::perception::raw_frame::RawFrame;
 use crate::perception::tf::TfBuffer;
 use nalgebra::Isometry3;
 use std::path::Path;
@@ -166,6 +167,31 @@ impl OpenBag {
     pub fn frame(&self, number: usize, place: Option<&Placer<'_>>) -> Result<Frame, FileError> {
         self.decode_frame(number, place)
             .map_err(|error| error.in_file(self.index.path()))
+    }
+
+    /// Frame `number` as the bag holds it, before any placing: a PointCloud2's cloud in its
+    /// sensor frame, or a depth image with its camera_info and colour image.
+    pub fn raw_frame(&self, number: usize) -> Result<RawFrame, FileError> {
+        let fail = |error: FormatError| error.in_file(self.index.path());
+        let frame = self.frames.get(number).ok_or_else(|| {
+            fail(FormatError::new(format!(
+                "topic {}: no frame {number} (the bag has {})",
+                self.cloud_topic,
+                self.frames.len()
+            )))
+        })?;
+        match &self.depth {
+            None => Ok(RawFrame::Cloud(self.frame(number, None)?.cloud)),
+            Some(depth) => {
+                let data = self.index.read(&frame.message)?;
+                depth.raw_frame(self, frame, &data).map_err(|e| {
+                    fail(FormatError::new(format!(
+                        "{}: message {}: {e}",
+                        self.cloud_topic, frame.message_number
+                    )))
+                })
+            }
+        }
     }
 
     /// What frame `number` holds (its points counted and bounded, its stamp and detections),
@@ -405,15 +431,9 @@ impl DepthSource {
         })
     }
 
-    /// Deprojects one depth message (`data`) with the camera_info nearest its stamp,
-    /// coloured by the colour image of its stamp, into the frame `placed` moves it to.
-    fn frame(
-        &self,
-        bag: &OpenBag,
-        frame: &FrameRef,
-        data: &[u8],
-        placed: Option<Isometry3<f64>>,
-    ) -> Result<Frame, String> {
+    /// One depth message (`data`) as read: its image, the camera_info nearest its stamp and
+    /// the colour image of its stamp.
+    fn raw_frame(&self, bag: &OpenBag, frame: &FrameRef, data: &[u8]) -> Result<RawFrame, String> {
         let (depth, intrinsics, stamp) = self.depth_of(data)?;
         let colour_data = match &self.colour {
             Some(colour) => {
@@ -438,18 +458,42 @@ impl DepthSource {
             ),
             _ => None,
         };
+        Ok(RawFrame::Depth {
+            depth,
+            intrinsics,
+            colour: colour_image,
+            frame_id: frame.frame_id.clone(),
+            stamp_ns: stamp,
+        })
+    }
+
+    /// Deprojects one depth message (`data`) with the camera_info nearest its stamp,
+    /// coloured by the colour image of its stamp, into the frame `placed` moves it to.
+    fn frame(
+        &self,
+        bag: &OpenBag,
+        frame: &FrameRef,
+        data: &[u8],
+        placed: Option<Isometry3<f64>>,
+    ) -> Result<Frame, String> {
+        let raw = self.raw_frame(bag, frame, data)?;
+        let (width, height, intrinsics) = match &raw {
+            RawFrame::Depth {
+                depth, intrinsics, ..
+            } => (depth.width, depth.height, *intrinsics),
+            RawFrame::Cloud(_) => return Err("not a depth image".to_owned()),
+        };
         let target_from_sensor = placed.unwrap_or_else(Isometry3::identity);
-        let mut cloud = deproject_into(&depth, &intrinsics, colour_image, &target_from_sensor)
+        let cloud = raw
+            .place(Some(&target_from_sensor))
             .map_err(|e| e.to_string())?;
-        cloud.frame_id = frame.frame_id.clone();
-        cloud.timestamp_ns = Some(stamp);
         let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
         if cloud.colours.is_some() {
             fields.push("rgb".to_owned());
         }
         Ok(Frame {
-            width: depth.width,
-            height: depth.height,
+            width,
+            height,
             cloud,
             fields,
             log_time_ns: frame.log_time_ns,
