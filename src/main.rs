@@ -35,6 +35,7 @@ fn main() -> ExitCode {
 
 #[cfg(feature = "viewer")]
 fn view(args: cli::ViewArgs) -> Result<(), String> {
+    let start = cli::view_start_actions(&args)?;
     pushdrag::app::run(pushdrag::app::ViewOptions {
         path: args
             .path
@@ -42,6 +43,7 @@ fn view(args: cli::ViewArgs) -> Result<(), String> {
         screenshot: args.screenshot,
         window_size: args.window_size,
         plan_every: args.plan_every.map(|every| every as usize),
+        start,
     })
     .map_err(|e| e.to_string())
 }

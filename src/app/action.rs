@@ -59,6 +59,12 @@ pub enum Action {
     SeekStage(Stage),
     WriteReport,
     DismissMessage(usize),
+    /// Compare with a baseline (the saved parameters, or a pinned set), or stop (`None`).
+    SetAb(Option<super::ab::Baseline>),
+    /// Pin the current parameters as the A/B baseline.
+    PinBaseline,
+    /// Swap which of the two plans is drawn solid (the `B` key).
+    SwapAbShown,
 }
 
 impl Workbench {
@@ -122,6 +128,9 @@ impl Workbench {
                 self.write_report();
             }
             Action::DismissMessage(index) => self.dismiss_message(index),
+            Action::SetAb(baseline) => self.set_ab(baseline),
+            Action::PinBaseline => self.pin_baseline(),
+            Action::SwapAbShown => self.swap_ab_shown(),
         }
     }
 }

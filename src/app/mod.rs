@@ -5,6 +5,7 @@
 //! at once. The state ([`workbench`]) and its [`action`]s need no window (built with the
 //! `record` feature); the window ([`run`]) and the panel's widgets need the `viewer` feature.
 
+pub mod ab;
 pub mod action;
 pub mod bag_plan;
 mod bug_report;

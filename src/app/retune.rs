@@ -297,6 +297,10 @@ impl Workbench {
                     what: retuned.redo.what(),
                     elapsed: retuning.started.elapsed(),
                 });
+                // The kept points changed: the baseline's plans are made again.
+                if self.ab.is_some() {
+                    self.log_ab_or_say();
+                }
             } else {
                 // The camera's image is the cloud's colours: no change makes it new.
                 let cloud = retuned.cloud.without_image();

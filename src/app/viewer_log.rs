@@ -78,6 +78,9 @@ impl Workbench {
         if let Err(error) = self.log_new_recording(cloud) {
             self.error(format!("error: the viewer: {error}"));
         }
+        if self.ab.is_some() {
+            self.log_ab_or_say();
+        }
     }
 
     /// Logs `parts` of the view again, with `cloud` when the change rebuilt cloud entities.
@@ -94,6 +97,9 @@ impl Workbench {
         let result = log_view(rec, view, parts, cloud).and_then(|()| Ok(rec.flush_async()?));
         if let Err(error) = result {
             self.error(format!("error: the viewer: {error}"));
+        }
+        if self.ab.is_some() {
+            self.log_ab_or_say();
         }
         self.last_update = Some(Update {
             what,

@@ -20,6 +20,8 @@ pub struct ViewOptions {
     pub window_size: [f32; 2],
     /// Plan every Nth frame of a bag once it is open (the screenshot waits for it).
     pub plan_every: Option<usize>,
+    /// Applied once the first entry is shown (`view --set K=V --ab`).
+    pub start: Vec<super::action::Action>,
 }
 
 /// A window that could not be opened, or a screenshot that could not be taken.
@@ -71,6 +73,8 @@ struct PushdragApp {
     labels_checked: Instant,
     /// `--plan-every N`, until the whole-bag plan has been started.
     plan_every: Option<usize>,
+    /// `--set` and `--ab`, until the first entry is shown.
+    start: Vec<super::action::Action>,
 }
 
 /// Opens the window and runs until it is closed (or the screenshot is saved).
@@ -123,6 +127,7 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
             let mut workbench = Workbench::new(feed);
             workbench.open_path(&options.path);
             let plan_every = options.plan_every;
+            let start = options.start;
             let screenshot = options.screenshot.map(|path| ScreenshotPlan {
                 path,
                 frames_with_data: 0,
@@ -137,6 +142,7 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
                 screenshot,
                 labels_checked: Instant::now(),
                 plan_every,
+                start,
             }))
         }),
     )
@@ -261,6 +267,8 @@ impl PushdragApp {
                 .is_none_or(|plan| !plan.running);
         let has_data = self.workbench.loading.is_none()
             && bag_planned
+            && self.start.is_empty()
+            && !self.workbench.is_retuning()
             && store_id.is_some()
             && self.viewer.recording_db().is_some_and(|db| {
                 Some(db.store_id()) == store_id.as_ref() && db.num_physical_chunks() > 0
@@ -377,6 +385,14 @@ impl eframe::App for PushdragApp {
                 self.workbench
                     .apply(Action::OpenDropped(path.to_path_buf()));
             }
+        }
+        // `--set` and `--ab`: applied once the first entry is shown.
+        if !self.start.is_empty()
+            && self.workbench.loading.is_none()
+            && self.workbench.view.is_some()
+        {
+            let start = std::mem::take(&mut self.start);
+            self.workbench.apply_all(start);
         }
         // `--plan-every N`: the whole bag planned once its first frame is shown.
         if let Some(every) = self.plan_every

@@ -164,6 +164,9 @@ pub struct Workbench {
     pub bag_plan: Option<super::bag_plan::BagPlan>,
     /// A change being redone in the background (recount, refilter).
     pub(super) retuning: Option<super::retune::Retuning>,
+    /// The A/B comparison, when on (kept across entries and frames).
+    pub ab: Option<super::ab::AbMode>,
+    pub(super) ab_cache: Option<super::ab::AbPlans>,
 }
 
 impl Workbench {
@@ -194,6 +197,8 @@ impl Workbench {
             receiver,
             bag_plan: None,
             retuning: None,
+            ab: None,
+            ab_cache: None,
         }
     }
 

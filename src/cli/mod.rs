@@ -52,6 +52,39 @@ pub struct ViewArgs {
     /// Whole bag buttons do); a screenshot waits until they are planned.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub plan_every: Option<u32>,
+    /// Once the first entry is shown, tune KEY to VALUE (unsaved, as a slider would; the keys
+    /// of `pushdrag params`; repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
+    /// Start with A/B on: the saved parameters' plan drawn beside the current one.
+    #[arg(long)]
+    pub ab: bool,
+}
+
+/// The app's first actions from `view --set K=V... [--ab]`; a bad assignment is an error.
+#[cfg(feature = "viewer")]
+pub fn view_start_actions(args: &ViewArgs) -> Result<Vec<pushdrag::app::Action>, String> {
+    let mut actions = Vec::new();
+    for assignment in &args.overrides {
+        let (name, text) = assignment
+            .split_once('=')
+            .ok_or_else(|| format!("--set {assignment}: needs KEY=VALUE"))?;
+        let key: pushdrag::model::ParamKey = name
+            .trim()
+            .parse()
+            .map_err(|e| format!("--set {assignment}: {e}"))?;
+        let value = key
+            .spec()
+            .value_from_text(text)
+            .map_err(|e| format!("--set {assignment}: {e}"))?;
+        actions.push(pushdrag::app::Action::SetParam(key, value));
+    }
+    if args.ab {
+        actions.push(pushdrag::app::Action::SetAb(Some(
+            pushdrag::app::ab::Baseline::Saved,
+        )));
+    }
+    Ok(actions)
 }
 
 #[cfg(feature = "viewer")]

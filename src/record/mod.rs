@@ -29,6 +29,7 @@ mod camera;
 mod camera_view;
 pub mod charts;
 mod document;
+mod ghost;
 mod gripper;
 mod prepared;
 pub mod series;
@@ -519,6 +520,7 @@ pub use blueprint::{
 };
 pub use camera::log_camera;
 pub use camera_view::log_camera_view;
+pub use ghost::{clear_ghost_plan, log_ghost_plan};
 pub use prepared::PreparedLog;
 pub use series::{log_executed_path, log_executed_strip, log_series};
 pub use source::log_source;

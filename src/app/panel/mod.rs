@@ -2,6 +2,7 @@
 //! playback, outcome labels, parameters and the bug report. Every action goes through the
 //! [`Workbench`].
 
+mod ab;
 mod bag;
 mod decision;
 mod labels;
@@ -83,6 +84,7 @@ pub fn panel_ui(ui: &mut egui::Ui, workbench: &Workbench, state: &mut PanelState
             sessions::targets_ui(ui, workbench, &mut actions);
             bag::bag_ui(ui, workbench, &mut actions);
             decision::decision_ui(ui, workbench, &mut actions);
+            ab::ab_ui(ui, workbench, &mut actions);
             labels::playback_ui(ui, workbench, &mut actions);
             labels::outcome_ui(ui, workbench, &mut actions);
             parameters::parameters_ui(ui, workbench, &mut actions);
@@ -95,12 +97,16 @@ fn keyboard(ui: &egui::Ui, actions: &mut Vec<Action>) {
     if ui.ctx().egui_wants_keyboard_input() {
         return;
     }
-    let (next, previous) = ui.input(|i| {
+    let (next, previous, swap) = ui.input(|i| {
         (
             i.key_pressed(egui::Key::PageDown),
             i.key_pressed(egui::Key::PageUp),
+            i.key_pressed(egui::Key::B),
         )
     });
+    if swap {
+        actions.push(Action::SwapAbShown);
+    }
     if next {
         actions.push(Action::Next);
     }
