@@ -32,6 +32,7 @@ fn record(c: &mut Criterion) {
             plan: &plans[i],
             contacts: None,
             executed: None,
+            robustness: None,
         })
         .collect();
     let context = RecordContext {

@@ -247,6 +247,7 @@ fn document_for(cloud: &Cloud, counts_override: Option<BlockCounts>) -> String {
         plan: &plan,
         contacts: None,
         executed: None,
+        robustness: None,
     }];
     log_frame(
         &rec,
@@ -700,4 +701,62 @@ fn the_arms_executed_path_is_recorded_with_its_deviation_per_stage() {
         )) && stderr.lines().count() == 1,
         "{stderr}"
     );
+}
+
+/// A session's recording says how robust each decision is, as `plan --robustness` counts it
+/// (same samples and seed): each stage's strategies with their shares, the nearest blocks.
+#[test]
+fn a_sessions_recording_holds_each_decisions_robustness() {
+    let session = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/fig8a-drag");
+    let rrd = scratch("recording-robustness").join("fig8a.rrd");
+    let session_text = session.to_string_lossy();
+    let rrd_text = rrd.to_string_lossy();
+    let output = pushdrag(&[
+        "record",
+        &session_text,
+        "--robustness",
+        "100",
+        "--seed",
+        "3",
+        "-o",
+        &rrd_text,
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let chunks = chunks_of(decode_file(&rrd));
+    let documents: Vec<Vec<rerun::components::Text>> = values(
+        &chunks["targets/1/decision"],
+        rerun::TextDocument::descriptor_text(),
+    );
+    let document = documents[0][0].as_str();
+    assert!(
+        document.contains("## Robustness\n\nOver 100 samples (seed 3)"),
+        "{document}"
+    );
+    let planned = pushdrag(&[
+        "plan",
+        &session_text,
+        "--json",
+        "--robustness",
+        "100",
+        "--seed",
+        "3",
+    ]);
+    let value: Value = serde_json::from_slice(&planned.stdout).expect("JSON");
+    let stages = &value["targets"][0]["robustness"]["stages"];
+    for (number, stage) in ["horizontal", "vertical", "drag"].iter().enumerate() {
+        let shares: Vec<String> = stages[stage]
+            .as_object()
+            .expect("shares")
+            .iter()
+            .filter(|(_, share)| share.as_f64().unwrap_or(0.0) > 0.0)
+            .map(|(name, share)| format!("{name} {:.0} %", share.as_f64().unwrap_or(0.0) * 100.0))
+            .collect();
+        let line = format!("- stage {} {stage}: {}", number + 1, shares.join(", "));
+        assert!(document.contains(&line), "{line} in {document}");
+    }
+    assert!(document.contains("Nearest to flipping"), "{document}");
 }

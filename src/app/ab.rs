@@ -253,6 +253,7 @@ impl Workbench {
                     plan: &baseline.plan,
                     contacts: None,
                     executed: None,
+                    robustness: None,
                 },
                 None => super::viewer_log::target_record(id, planned),
             };

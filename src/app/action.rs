@@ -65,6 +65,10 @@ pub enum Action {
     PinBaseline,
     /// Swap which of the two plans is drawn solid (the `B` key).
     SwapAbShown,
+    /// Read every session of the list for the live season what-if.
+    LoadSeason,
+    /// Work out how robust the shown target's decision is (in the background).
+    CheckRobustness,
 }
 
 impl Workbench {
@@ -91,6 +95,12 @@ impl Workbench {
     }
 
     fn apply_one(&mut self, action: Action) {
+        self.apply_action(action);
+        // The season's table follows the tuning (asked for only when it changed).
+        self.ask_season_table();
+    }
+
+    fn apply_action(&mut self, action: Action) {
         match action {
             Action::OpenPath(path) => self.open_path(&path),
             Action::OpenDropped(path) => self.open_dropped(&path),
@@ -131,6 +141,8 @@ impl Workbench {
             Action::SetAb(baseline) => self.set_ab(baseline),
             Action::PinBaseline => self.pin_baseline(),
             Action::SwapAbShown => self.swap_ab_shown(),
+            Action::LoadSeason => self.load_season(),
+            Action::CheckRobustness => self.check_robustness(),
         }
     }
 }

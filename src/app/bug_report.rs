@@ -38,7 +38,8 @@ impl Workbench {
             .bag_plan
             .as_ref()
             .filter(|plan| plan.path == view.path && !plan.stale && !plan.frames.is_empty());
-        match write_report_file(&path, view, bag_plan, &at) {
+        let shown_robustness = self.shown_robustness().cloned();
+        match write_report_file(&path, view, bag_plan, shown_robustness.as_deref(), &at) {
             Ok(()) => {
                 self.info(format!("wrote the bug report {}", path.display()));
                 self.last_report = Some(path.clone());
@@ -56,6 +57,7 @@ fn write_report_file(
     path: &Path,
     view: &View,
     bag_plan: Option<&BagPlan>,
+    shown_robustness: Option<&crate::perception::robustness::Robustness>,
     at: &str,
 ) -> Result<(), FileError> {
     let failed = |message: String| FileError::new(path, message);
@@ -91,6 +93,12 @@ fn write_report_file(
     let outcomes = outcomes_of(view);
     let context = view.record_context(&outcomes);
     let mut targets = view.target_records();
+    // The shown target's robustness, when the panel worked it out for it as it is now.
+    if let (Some(found), Some((id, _))) = (shown_robustness, view.target()) {
+        for target in targets.iter_mut().filter(|t| t.id == id.as_str()) {
+            target.robustness = Some(found);
+        }
+    }
     add_executed(&mut targets, view.executed.as_deref());
     let logged = (|| -> Result<(), RecordError> {
         let first = targets.first().map(|t| (t.id, t.roi.target.center));
@@ -155,6 +163,7 @@ fn log_bag_plan_series(
                 plan: &target.plan,
                 contacts: None,
                 executed: None,
+                robustness: None,
             };
             record::log_series(rec, time, &target, params)?;
         }

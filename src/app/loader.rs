@@ -219,6 +219,8 @@ impl Workbench {
             changed |= self.install(finished);
         }
         changed |= self.poll_bag_plan();
+        changed |= self.poll_season();
+        changed |= self.poll_robustness();
         changed | self.flush_outcome_if_due(Instant::now())
     }
 

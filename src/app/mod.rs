@@ -14,6 +14,8 @@ mod loader;
 #[cfg(feature = "viewer")]
 mod panel;
 mod retune;
+pub mod robustness_check;
+pub mod season_whatif;
 mod sessions;
 mod tuning;
 mod viewer_log;

@@ -101,6 +101,7 @@ impl Workbench {
         if self.ab.is_some() {
             self.log_ab_or_say();
         }
+        self.ask_season_table();
         self.last_update = Some(Update {
             what,
             elapsed: started.elapsed(),
@@ -210,6 +211,7 @@ pub(super) fn target_record<'a>(
         plan: &target.plan,
         contacts: target.contacts.as_ref(),
         executed: None,
+        robustness: None,
     }
 }
 

@@ -367,7 +367,10 @@ impl eframe::App for PushdragApp {
             self.workbench.apply(Action::ReloadLabels);
         }
         ctx.request_repaint_after(LABELS_CHECK);
-        if self.workbench.loading.is_some() {
+        if self.workbench.loading.is_some()
+            || self.workbench.season_busy()
+            || self.workbench.robustness_running()
+        {
             // Keep the progress indicator moving and pick up the result promptly.
             ctx.request_repaint_after(Duration::from_millis(50));
         }

@@ -167,6 +167,10 @@ pub struct Workbench {
     /// The A/B comparison, when on (kept across entries and frames).
     pub ab: Option<super::ab::AbMode>,
     pub(super) ab_cache: Option<super::ab::AbPlans>,
+    /// The season under the slider: the list's sessions read once, a table per tuning.
+    pub season: super::season_whatif::SeasonWhatIf,
+    /// The panel's robustness check of the shown target.
+    pub(super) robustness: super::robustness_check::RobustnessCheck,
 }
 
 impl Workbench {
@@ -199,6 +203,8 @@ impl Workbench {
             retuning: None,
             ab: None,
             ab_cache: None,
+            season: Default::default(),
+            robustness: Default::default(),
         }
     }
 

@@ -11,6 +11,7 @@ use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
 use pushdrag::perception::executed::largest_deviation;
 use pushdrag::perception::hsi::{FilterResult, HsiFilter};
 use pushdrag::perception::pipeline::{add_contacts, plan_targets};
+use pushdrag::perception::robustness::{ErrorModel, Robustness, robustness};
 use pushdrag::record::{
     BagLayout, FrameRecord, FrameTime, RecordContext, TargetRecord, log_executed_path, log_frame,
     outcome_markdown, send_bag_blueprint, send_blueprint, send_layout,
@@ -49,6 +50,14 @@ pub struct RecordArgs {
     /// (default: a session's `gripper_frame`).
     #[arg(long, value_name = "FRAME")]
     pub gripper_frame: Option<String>,
+    /// For a session: the perturbed samples each target's decision document's robustness is
+    /// worked out over (the model of `plan --robustness`; 0 leaves it out).
+    #[arg(long, value_name = "N", default_value_t = 200,
+          value_parser = clap::value_parser!(u32).range(0..=100_000))]
+    pub robustness: u32,
+    /// The robustness samples' seed.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub seed: u64,
     #[command(flatten)]
     pub params: ParamArgs,
     /// The recording to write.
@@ -409,11 +418,39 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                 let kept = frame.filter.as_ref().map(|f| f.kept.as_slice());
                 add_contacts(&mut planned, &cloud.positions, kept, &params);
             }
+            // A session's frame: each decision over perturbed boxes, on the points it counts.
+            let robustness: Vec<Option<Robustness>> = match (&frame.cloud, &frame.filter) {
+                (Some(cloud), Some(filter)) if args.robustness > 0 && !multi_frame => {
+                    let kept_points: Vec<[f32; 3]> = cloud
+                        .positions
+                        .iter()
+                        .zip(&filter.kept)
+                        .filter(|(_, kept)| **kept)
+                        .map(|(point, _)| *point)
+                        .collect();
+                    planned
+                        .iter()
+                        .map(|planned| {
+                            Some(robustness(
+                                &kept_points,
+                                &planned.roi.target,
+                                &planned.counts,
+                                &params,
+                                &ErrorModel::default(),
+                                args.robustness as usize,
+                                args.seed,
+                            ))
+                        })
+                        .collect()
+                }
+                _ => vec![None; planned.len()],
+            };
             let targets: Vec<TargetRecord<'_>> = frame
                 .targets
                 .iter()
                 .zip(&planned)
-                .map(|((id, _), planned)| TargetRecord {
+                .zip(&robustness)
+                .map(|(((id, _), planned), robustness)| TargetRecord {
                     id,
                     roi: &planned.roi,
                     counts: &planned.counts,
@@ -426,6 +463,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                             largest_deviation(&planned.roi, &planned.plan, &points),
                         )
                     }),
+                    robustness: robustness.as_ref(),
                 })
                 .collect();
             log_frame(

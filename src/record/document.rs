@@ -116,6 +116,9 @@ The arm's path ({gripper_frame} on /tf) inside the RoI, against \
         }
         let _ = writeln!(text);
     }
+    if let Some(robustness) = target.robustness {
+        text.push_str(&robustness_markdown(robustness));
+    }
     if let Some((_, outcome)) = context.outcomes.iter().find(|(id, _)| id == target.id) {
         let _ = writeln!(text, "## Outcome\n\n{outcome}\n");
     }
@@ -264,5 +267,63 @@ pub fn outcome_markdown(outcome: &Outcome) -> String {
     if !outcome.by.is_empty() || !outcome.at.is_empty() {
         text.push_str(&format!("- labelled by {} at {}\n", outcome.by, outcome.at));
     }
+    text
+}
+
+/// How robust the decisions are: each stage's strategies over the perturbed samples, and the
+/// blocks nearest to flipping their occupancy.
+pub fn robustness_markdown(robustness: &crate::perception::robustness::Robustness) -> String {
+    let mut text = String::new();
+    let model = robustness.model;
+    let _ = writeln!(
+        text,
+        "## Robustness\n\nOver {} samples (seed {}) of the box and the depth as a detector and \
+         a D435 err (centre {} mm, size {} %, depth {} mm, one standard deviation):\n",
+        robustness.samples,
+        robustness.seed,
+        mm(model.centre_sigma_m),
+        model.size_sigma * 100.0,
+        mm(model.depth_sigma_m)
+    );
+    for (stage, shares) in Stage::ALL.iter().zip(&robustness.stages) {
+        let parts: Vec<String> = shares
+            .iter()
+            .filter(|(_, share)| *share > 0.0)
+            .map(|(strategy, share)| format!("{} {:.0} %", strategy.as_str(), share * 100.0))
+            .collect();
+        let _ = writeln!(
+            text,
+            "- stage {} {}: {}",
+            stage.number(),
+            stage.as_str(),
+            parts.join(", ")
+        );
+    }
+    let mut nearest: Vec<(u32, Layer, BlockName)> = Layer::ALL
+        .iter()
+        .flat_map(|&layer| {
+            BlockName::ALL
+                .iter()
+                .enumerate()
+                .map(move |(index, &block)| {
+                    (
+                        robustness.points_to_flip[layer.number() as usize - 1][index],
+                        layer,
+                        block,
+                    )
+                })
+        })
+        .collect();
+    nearest.sort_by_key(|(points, layer, _)| (*points, layer.number()));
+    let closest: Vec<String> = nearest
+        .iter()
+        .take(3)
+        .map(|(points, layer, block)| format!("{block} of layer {} ({points})", layer.number()))
+        .collect();
+    let _ = writeln!(
+        text,
+        "\nNearest to flipping (points to add or take away): {}.\n",
+        closest.join(", ")
+    );
     text
 }

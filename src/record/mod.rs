@@ -85,6 +85,8 @@ pub struct TargetRecord<'a> {
     /// The arm's executed path against the plan: its frame and the largest deviation per
     /// stage (metres), when a bag has the gripper frame on `/tf`.
     pub executed: Option<(&'a str, [Option<f64>; 3])>,
+    /// The decisions over perturbed boxes, when worked out (a session's recording).
+    pub robustness: Option<&'a crate::perception::robustness::Robustness>,
 }
 
 /// What a recording is about, for its documents.

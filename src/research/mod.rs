@@ -6,6 +6,7 @@
 
 pub mod charts;
 pub mod season;
+pub mod whatif_table;
 
 use crate::formats::session::{Outcome, Session, StageOutcome};
 use crate::model::{BlockCounts, BlockName, ParamKey, Params, TargetBox};

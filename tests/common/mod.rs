@@ -2,6 +2,7 @@
 #![allow(dead_code)] // each test file uses its own subset
 
 pub mod counting;
+pub mod season;
 pub mod tiny_bag;
 pub mod truth;
 

@@ -55,6 +55,7 @@ pub(super) fn decision_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mu
                     .small(),
                 );
             }
+            robustness_ui(ui, workbench, actions);
             ui.add_space(4.0);
             ui.label(
                 RichText::new(format!(
@@ -157,4 +158,78 @@ fn grid_ui(
         ));
     }
     hovered
+}
+
+/// How robust the decision is: a button, then each stage's strategies over the perturbed
+/// samples (the one that wins all of them in grey, a split in orange) and the nearest flips.
+fn robustness_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {
+    use crate::app::robustness_check::PANEL_SAMPLES;
+    let Some(found) = workbench.shown_robustness() else {
+        ui.horizontal(|ui| {
+            if workbench.robustness_running() {
+                ui.spinner();
+                ui.label(RichText::new("perturbing the box…").small());
+            } else if ui
+                .small_button(format!("how robust? ({PANEL_SAMPLES} samples)"))
+                .on_hover_text(
+                    "re-plan with the box and the depth perturbed as a detector and a D435 err \
+                     (docs/method.md section 16)",
+                )
+                .clicked()
+            {
+                actions.push(Action::CheckRobustness);
+            }
+        });
+        return;
+    };
+    for (stage, shares) in Stage::ALL.iter().zip(&found.stages) {
+        let split = shares.iter().filter(|(_, share)| *share > 0.0).count() > 1;
+        let parts: Vec<String> = shares
+            .iter()
+            .filter(|(_, share)| *share > 0.0)
+            .map(|(strategy, share)| format!("{} {:.0} %", strategy.as_str(), share * 100.0))
+            .collect();
+        ui.label(
+            RichText::new(format!(
+                "robustness {}: {}",
+                stage.number(),
+                parts.join(" · ")
+            ))
+            .small()
+            .color(if split {
+                CHANGED
+            } else {
+                Color32::from_gray(150)
+            }),
+        );
+    }
+    let mut nearest: Vec<(u32, Layer, BlockName)> = Layer::ALL
+        .iter()
+        .flat_map(|&layer| {
+            BlockName::ALL
+                .iter()
+                .enumerate()
+                .map(move |(index, &block)| {
+                    (
+                        found.points_to_flip[usize::from(layer.number()) - 1][index],
+                        layer,
+                        block,
+                    )
+                })
+        })
+        .collect();
+    nearest.sort_by_key(|(points, layer, _)| (*points, layer.number()));
+    let closest: Vec<String> = nearest
+        .iter()
+        .take(3)
+        .map(|(points, layer, block)| format!("{block} L{} ({points})", layer.number()))
+        .collect();
+    ui.label(
+        RichText::new(format!(
+            "nearest to flipping, points to add or take away: {}",
+            closest.join(", ")
+        ))
+        .small()
+        .weak(),
+    );
 }

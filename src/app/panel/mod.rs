@@ -7,6 +7,7 @@ mod bag;
 mod decision;
 mod labels;
 mod parameters;
+mod season;
 mod sessions;
 
 use super::action::Action;
@@ -88,6 +89,7 @@ pub fn panel_ui(ui: &mut egui::Ui, workbench: &Workbench, state: &mut PanelState
             labels::playback_ui(ui, workbench, &mut actions);
             labels::outcome_ui(ui, workbench, &mut actions);
             parameters::parameters_ui(ui, workbench, &mut actions);
+            season::season_ui(ui, workbench, &mut actions);
             labels::report_ui(ui, workbench, &mut actions);
         });
     actions
