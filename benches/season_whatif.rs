@@ -20,13 +20,7 @@ fn season_workbench() -> Workbench {
         &Path::new(env!("CARGO_TARGET_TMPDIR")).join("season-10000-app"),
         10_000,
     );
-    let shown = folder.join("a-fig4a-single-push");
-    std::fs::create_dir_all(&shown).expect("folder");
-    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/fig4a-single-push");
-    for file in std::fs::read_dir(&shipped).expect("shipped") {
-        let file = file.expect("an entry").path();
-        std::fs::copy(&file, shown.join(file.file_name().expect("a name"))).expect("copied");
-    }
+    generated::add_shown_session(&folder);
     let feed: pushdrag::app::workbench::Feed = Arc::new(|_: &[rerun::log::LogMsg]| {});
     let mut workbench = Workbench::new(feed);
     workbench.open_path(&folder);

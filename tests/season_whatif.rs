@@ -43,15 +43,7 @@ fn a_t_h_drag_over_10000_sessions_gives_the_last_values_table() {
         &Path::new(env!("CARGO_TARGET_TMPDIR")).join("season-10000-app"),
         10_000,
     );
-    // First in the list, a session with a cloud to show and tune (an occupancy-only session
-    // has no cloud for the app to open).
-    let shown = folder.join("a-fig4a-single-push");
-    std::fs::create_dir_all(&shown).expect("folder");
-    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/fig4a-single-push");
-    for file in std::fs::read_dir(&shipped).expect("shipped") {
-        let file = file.expect("an entry").path();
-        std::fs::copy(&file, shown.join(file.file_name().expect("a name"))).expect("copied");
-    }
+    common::season::add_shown_session(&folder);
     let mut workbench = workbench();
     workbench.open_path(&folder);
     assert_eq!(workbench.entries.len(), 10_001);

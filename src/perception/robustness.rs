@@ -56,6 +56,26 @@ pub struct Robustness {
     pub points_to_flip: [[u32; 9]; 4],
 }
 
+impl Robustness {
+    /// The `count` blocks nearest to flipping at the nominal box, nearest first (ties by
+    /// layer, then block order): `(points to add or take away, layer, block)`.
+    pub fn nearest_flips(&self, count: usize) -> Vec<(u32, Layer, BlockName)> {
+        let mut blocks: Vec<(u32, Layer, BlockName)> = Layer::ALL
+            .iter()
+            .zip(&self.points_to_flip)
+            .flat_map(|(&layer, points)| {
+                BlockName::ALL
+                    .iter()
+                    .zip(points)
+                    .map(move |(&block, &points)| (points, layer, block))
+            })
+            .collect();
+        blocks.sort_by_key(|(points, layer, _)| (*points, layer.number()));
+        blocks.truncate(count);
+        blocks
+    }
+}
+
 /// A seeded generator (SplitMix64) with normal samples (Box-Muller).
 struct Seeded(u64);
 

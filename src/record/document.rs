@@ -299,25 +299,9 @@ pub fn robustness_markdown(robustness: &crate::perception::robustness::Robustnes
             parts.join(", ")
         );
     }
-    let mut nearest: Vec<(u32, Layer, BlockName)> = Layer::ALL
-        .iter()
-        .flat_map(|&layer| {
-            BlockName::ALL
-                .iter()
-                .enumerate()
-                .map(move |(index, &block)| {
-                    (
-                        robustness.points_to_flip[layer.number() as usize - 1][index],
-                        layer,
-                        block,
-                    )
-                })
-        })
-        .collect();
-    nearest.sort_by_key(|(points, layer, _)| (*points, layer.number()));
+    let nearest = robustness.nearest_flips(3);
     let closest: Vec<String> = nearest
         .iter()
-        .take(3)
         .map(|(points, layer, block)| format!("{block} of layer {} ({points})", layer.number()))
         .collect();
     let _ = writeln!(

@@ -1,5 +1,6 @@
 //! A generated season of occupancy-only labelled sessions (a season's summary: target boxes,
 //! occupied blocks, labels, tags), as the research benchmark and the live what-if read it.
+#![allow(dead_code)] // each benchmark and test uses its own subset
 
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -53,4 +54,17 @@ pub fn write_season(folder: &Path, sessions: usize) -> PathBuf {
         std::fs::write(dir.join("session.toml"), text).expect("written");
     }
     folder.to_owned()
+}
+
+/// Copies the shipped `fig4a-single-push` into `folder` as `a-fig4a-single-push`: first in the
+/// list, a session with a cloud for the app to show and tune (an occupancy-only session has no
+/// cloud to open).
+pub fn add_shown_session(folder: &Path) {
+    let shown = folder.join("a-fig4a-single-push");
+    std::fs::create_dir_all(&shown).expect("folder");
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/fig4a-single-push");
+    for file in std::fs::read_dir(&shipped).expect("shipped") {
+        let file = file.expect("an entry").path();
+        std::fs::copy(&file, shown.join(file.file_name().expect("a name"))).expect("copied");
+    }
 }

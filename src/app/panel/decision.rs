@@ -203,25 +203,9 @@ fn robustness_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Act
             }),
         );
     }
-    let mut nearest: Vec<(u32, Layer, BlockName)> = Layer::ALL
-        .iter()
-        .flat_map(|&layer| {
-            BlockName::ALL
-                .iter()
-                .enumerate()
-                .map(move |(index, &block)| {
-                    (
-                        found.points_to_flip[usize::from(layer.number()) - 1][index],
-                        layer,
-                        block,
-                    )
-                })
-        })
-        .collect();
-    nearest.sort_by_key(|(points, layer, _)| (*points, layer.number()));
+    let nearest = found.nearest_flips(3);
     let closest: Vec<String> = nearest
         .iter()
-        .take(3)
         .map(|(points, layer, block)| format!("{block} L{} ({points})", layer.number()))
         .collect();
     ui.label(

@@ -169,17 +169,22 @@ impl OpenBag {
             .map_err(|error| error.in_file(self.index.path()))
     }
 
+    /// Frame `number`'s reference, or the error that names the topic and the bag's length.
+    fn frame_ref(&self, number: usize) -> Result<&FrameRef, FormatError> {
+        self.frames.get(number).ok_or_else(|| {
+            FormatError::new(format!(
+                "topic {}: no frame {number} (the bag has {})",
+                self.cloud_topic,
+                self.frames.len()
+            ))
+        })
+    }
+
     /// Frame `number` as the bag holds it, before any placing: a PointCloud2's cloud in its
     /// sensor frame, or a depth image with its camera_info and colour image.
     pub fn raw_frame(&self, number: usize) -> Result<RawFrame, FileError> {
         let fail = |error: FormatError| error.in_file(self.index.path());
-        let frame = self.frames.get(number).ok_or_else(|| {
-            fail(FormatError::new(format!(
-                "topic {}: no frame {number} (the bag has {})",
-                self.cloud_topic,
-                self.frames.len()
-            )))
-        })?;
+        let frame = self.frame_ref(number).map_err(fail)?;
         match &self.depth {
             None => Ok(RawFrame::Cloud(self.frame(number, None)?.cloud)),
             Some(depth) => {
@@ -204,13 +209,7 @@ impl OpenBag {
         buffer: &mut Vec<u8>,
     ) -> Result<FrameSummary, FileError> {
         let fail = |error: FormatError| error.in_file(self.index.path());
-        let frame = self.frames.get(number).ok_or_else(|| {
-            fail(FormatError::new(format!(
-                "topic {}: no frame {number} (the bag has {})",
-                self.cloud_topic,
-                self.frames.len()
-            )))
-        })?;
+        let frame = self.frame_ref(number).map_err(fail)?;
         let detections = self.detections_of(frame).len();
         let cloud = match &self.depth {
             None => {
@@ -246,13 +245,7 @@ impl OpenBag {
         number: usize,
         place: Option<&Placer<'_>>,
     ) -> Result<Frame, FormatError> {
-        let frame = self.frames.get(number).ok_or_else(|| {
-            FormatError::new(format!(
-                "topic {}: no frame {number} (the bag has {})",
-                self.cloud_topic,
-                self.frames.len()
-            ))
-        })?;
+        let frame = self.frame_ref(number)?;
         // Errors name the message, as the bag numbers it on its topic.
         let message_number = frame.message_number;
         let topic = &self.cloud_topic;

@@ -1,4 +1,5 @@
-//! How robust the shown decision is, asked for in the app's panel (no window).
+//! How robust a decision is, where it is shown: a session's recording's decision documents
+//! and the app's panel (no window), each as `plan --robustness` and the library count it.
 #![cfg(feature = "record")]
 
 mod common;
@@ -76,4 +77,57 @@ fn the_panels_check_is_the_librarys_and_goes_stale_with_a_change() {
     );
     workbench.apply(Action::SetParam(ParamKey::ThresholdH, ParamValue::Count(6)));
     assert!(workbench.shown_robustness().is_none(), "made for t_h 4");
+}
+
+/// A session's recording says how robust each decision is, as `plan --robustness` counts it
+/// (same samples and seed): each stage's strategies with their shares, the nearest blocks.
+#[test]
+fn a_sessions_recording_holds_each_decisions_robustness() {
+    let session = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions/fig8a-drag");
+    let rrd = common::scratch("recording-robustness").join("fig8a.rrd");
+    let session_text = session.to_string_lossy();
+    let rrd_text = rrd.to_string_lossy();
+    let output = common::pushdrag(&[
+        "record",
+        &session_text,
+        "--robustness",
+        "100",
+        "--seed",
+        "3",
+        "-o",
+        &rrd_text,
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let document = decision_document(&rrd, "/targets/1/decision");
+    assert!(
+        document.contains("## Robustness\n\nOver 100 samples (seed 3)"),
+        "{document}"
+    );
+    let planned = common::pushdrag(&[
+        "plan",
+        &session_text,
+        "--json",
+        "--robustness",
+        "100",
+        "--seed",
+        "3",
+    ]);
+    let value: serde_json::Value = serde_json::from_slice(&planned.stdout).expect("JSON");
+    let stages = &value["targets"][0]["robustness"]["stages"];
+    for (number, stage) in ["horizontal", "vertical", "drag"].iter().enumerate() {
+        let shares: Vec<String> = stages[stage]
+            .as_object()
+            .expect("shares")
+            .iter()
+            .filter(|(_, share)| share.as_f64().unwrap_or(0.0) > 0.0)
+            .map(|(name, share)| format!("{name} {:.0} %", share.as_f64().unwrap_or(0.0) * 100.0))
+            .collect();
+        let line = format!("- stage {} {stage}: {}", number + 1, shares.join(", "));
+        assert!(document.contains(&line), "{line} in {document}");
+    }
+    assert!(document.contains("Nearest to flipping"), "{document}");
 }
