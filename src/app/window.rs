@@ -269,6 +269,7 @@ impl PushdragApp {
             && bag_planned
             && self.start.is_empty()
             && !self.workbench.is_retuning()
+            && !self.workbench.season_busy()
             && store_id.is_some()
             && self.viewer.recording_db().is_some_and(|db| {
                 Some(db.store_id()) == store_id.as_ref() && db.num_physical_chunks() > 0

@@ -59,6 +59,10 @@ pub struct ViewArgs {
     /// Start with A/B on: the saved parameters' plan drawn beside the current one.
     #[arg(long)]
     pub ab: bool,
+    /// Read every session of the list at start, for the season under the slider (a
+    /// screenshot waits for its table).
+    #[arg(long)]
+    pub season: bool,
 }
 
 /// The app's first actions from `view --set K=V... [--ab]`; a bad assignment is an error.
@@ -78,6 +82,9 @@ pub fn view_start_actions(args: &ViewArgs) -> Result<Vec<pushdrag::app::Action>,
             .value_from_text(text)
             .map_err(|e| format!("--set {assignment}: {e}"))?;
         actions.push(pushdrag::app::Action::SetParam(key, value));
+    }
+    if args.season {
+        actions.push(pushdrag::app::Action::LoadSeason);
     }
     if args.ab {
         actions.push(pushdrag::app::Action::SetAb(Some(

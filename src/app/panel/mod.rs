@@ -86,10 +86,10 @@ pub fn panel_ui(ui: &mut egui::Ui, workbench: &Workbench, state: &mut PanelState
             bag::bag_ui(ui, workbench, &mut actions);
             decision::decision_ui(ui, workbench, &mut actions);
             ab::ab_ui(ui, workbench, &mut actions);
+            season::season_ui(ui, workbench, &mut actions);
             labels::playback_ui(ui, workbench, &mut actions);
             labels::outcome_ui(ui, workbench, &mut actions);
             parameters::parameters_ui(ui, workbench, &mut actions);
-            season::season_ui(ui, workbench, &mut actions);
             labels::report_ui(ui, workbench, &mut actions);
         });
     actions

@@ -25,7 +25,8 @@ fn rate_text(tally: &Tally) -> String {
 pub(super) fn season_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {
     let state = &workbench.season;
     egui::CollapsingHeader::new(RichText::new("Season — what the tuning changes").strong())
-        .default_open(false)
+        .id_salt("season-what-if")
+        .default_open(true)
         .show(ui, |ui| {
             if let Some((started, read, total)) = &state.loading {
                 ui.horizontal(|ui| {
