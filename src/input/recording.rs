@@ -283,8 +283,15 @@ fn keep_labels_folder(recording: &Path, folder: &Path, reopened: &Input) -> Resu
     std::fs::create_dir_all(folder)
         .map_err(|e| FileError::new(folder, format!("cannot make the folder: {e}")))?;
     let temporary = crate::formats::atomic::temporary_beside(&file);
-    std::fs::write(&temporary, session.to_toml_string())
-        .map_err(|e| FileError::new(&file, format!("cannot write: {e}")))?;
+    let written = std::fs::File::create(&temporary).and_then(|mut out| {
+        use std::io::Write;
+        out.write_all(session.to_toml_string().as_bytes())?;
+        out.sync_all()
+    });
+    if let Err(error) = written {
+        std::fs::remove_file(&temporary).ok();
+        return Err(FileError::new(&file, format!("cannot write: {error}")));
+    }
     // A link, not a rename: it fails rather than replace a file another opening made.
     let linked = std::fs::hard_link(&temporary, &file);
     std::fs::remove_file(&temporary).ok();
