@@ -16,13 +16,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 fn stdout_of(args: &[&str]) -> String {
-    let output = pushdrag(args);
-    assert!(
-        output.status.success(),
-        "pushdrag {args:?}: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    String::from_utf8(output.stdout).expect("UTF-8")
+    String::from_utf8(common::pushdrag_stdout(args)).expect("UTF-8")
 }
 
 fn path_text(path: &Path) -> &str {

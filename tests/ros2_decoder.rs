@@ -3,6 +3,9 @@
 //! `PUSHDRAG_PYTHON`. `.ci/run` installs both in a virtual environment; by hand:
 //! `PUSHDRAG_PYTHON=V/bin/python cargo test --test ros2_decoder -- --ignored`.
 
+mod common;
+
+use common::pushdrag_stdout;
 use pushdrag::formats::bag::{Detection, FrameToWrite, write_bag};
 use pushdrag::model::Cloud;
 use std::process::Command;
@@ -190,20 +193,6 @@ fn rosbags_reads_our_image_bags() {
             }
         }
     }
-}
-
-/// Runs the pushdrag binary with `args`; its stdout, once it succeeded.
-fn pushdrag_stdout(args: &[&str]) -> Vec<u8> {
-    let output = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
-        .args(args)
-        .output()
-        .expect("runs");
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    output.stdout
 }
 
 /// Runs `script` with `PUSHDRAG_PYTHON` on `file`; the JSON it prints.

@@ -314,7 +314,7 @@ pub fn open_input_with(path: &Path, options: &OpenOptions) -> Result<Input, File
     if is_session {
         session_input_with(Session::load(path)?, options)
     } else if recording::is_recording(path) {
-        recording::open_recording(path, options)
+        recording::open_recording(path)
     } else {
         open_cloud(path, options, None)
     }

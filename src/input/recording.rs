@@ -10,7 +10,7 @@
 //! for `NAME.rrd`, whose `[cloud]` is the recording: it is made the first time the recording
 //! is opened for labelling, never over one already there.
 
-use super::{FrameSource, Input, OpenOptions};
+use super::{FrameSource, Input};
 use crate::formats::recorded::RecordedSource;
 use crate::formats::session::{SESSION_FILE, Session};
 use crate::formats::{CLOUD_FILE_LIMIT, FileError, read_bytes};
@@ -232,36 +232,34 @@ pub fn open_recorded_session(path: &Path) -> Result<Input, FileError> {
 }
 
 /// Opens a recording to re-tune and label: its labels folder (made now, when there is none)
-/// as a session. When the folder cannot be made (a read-only place), the recording opens as
-/// it is and says labels cannot be kept.
-pub fn open_recording(path: &Path, options: &OpenOptions) -> Result<Input, FileError> {
+/// as the session, on the frame the recording carries (read once). When the folder cannot be
+/// made (a read-only place), the recording opens as it is and says labels cannot be kept.
+pub fn open_recording(path: &Path) -> Result<Input, FileError> {
     let mut reopened = open_recorded_session(path)?;
     let folder = labels_folder(path);
     match keep_labels_folder(path, &folder, &reopened) {
-        Ok(()) => {
-            let session = Session::load(&folder)?;
-            let recorded = reopened.recorded.take();
-            let mut input = super::session_input_with(session, options)?;
-            input.recorded = recorded;
-            input.notes.push(format!(
+        Ok(session) => {
+            reopened.session = Some(session);
+            reopened.notes.push(format!(
                 "labels are kept in {}",
                 folder.join(SESSION_FILE).display()
             ));
-            Ok(input)
         }
-        Err(error) => {
-            reopened.notes.push(format!(
-                "labels cannot be kept beside the recording: {}",
-                error.message
-            ));
-            Ok(reopened)
-        }
+        Err(error) => reopened.notes.push(format!(
+            "labels cannot be kept beside the recording: {}",
+            error.message
+        )),
     }
+    Ok(reopened)
 }
 
-/// Makes `folder/session.toml` from the reopened session, unless it is there already
-/// (written by an earlier opening, maybe labelled since): never replaced.
-fn keep_labels_folder(recording: &Path, folder: &Path, reopened: &Input) -> Result<(), FileError> {
+/// The labels folder's session: `folder/session.toml` as it is (written by an earlier
+/// opening, maybe labelled since: never replaced), else made now from the reopened session.
+fn keep_labels_folder(
+    recording: &Path,
+    folder: &Path,
+    reopened: &Input,
+) -> Result<Session, FileError> {
     let file = folder.join(SESSION_FILE);
     if file.is_file() {
         let kept = Session::load(&file)?;
@@ -275,7 +273,7 @@ fn keep_labels_folder(recording: &Path, folder: &Path, reopened: &Input) -> Resu
                 format!("is not the labels of {}", recording.display()),
             ));
         }
-        return Ok(());
+        return Ok(kept);
     }
     let Some(session) = &reopened.session else {
         return Err(FileError::new(recording, "no session"));
@@ -296,8 +294,8 @@ fn keep_labels_folder(recording: &Path, folder: &Path, reopened: &Input) -> Resu
     let linked = std::fs::hard_link(&temporary, &file);
     std::fs::remove_file(&temporary).ok();
     match linked {
-        Ok(()) => Ok(()),
-        Err(error) if error.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
+        Ok(()) => Session::load(&file),
+        Err(error) if error.kind() == std::io::ErrorKind::AlreadyExists => Session::load(&file),
         Err(error) => Err(FileError::new(&file, format!("cannot write: {error}"))),
     }
 }

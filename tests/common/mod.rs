@@ -17,6 +17,18 @@ pub fn pushdrag(args: &[&str]) -> Output {
         .expect("the pushdrag binary runs")
 }
 
+/// Runs the real `pushdrag` binary; its stdout, once it succeeded (else its stderr is the
+/// failure).
+pub fn pushdrag_stdout(args: &[&str]) -> Vec<u8> {
+    let output = pushdrag(args);
+    assert!(
+        output.status.success(),
+        "pushdrag {args:?}: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output.stdout
+}
+
 /// The path of an occupancy file of `assets/occupancy`.
 pub fn asset(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
