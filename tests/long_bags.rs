@@ -169,3 +169,108 @@ fn a_damaged_frame_fails_only_when_it_is_asked_for() {
         "{stderr}"
     );
 }
+
+/// A D435-sized frame (640 x 480, 4.9 MB: many reads of `info`'s piece reader) whose every
+/// seventh point has no return, and one point per frame far out.
+fn large_frame(index: u32) -> Cloud {
+    let (width, height) = (640u32, 480u32);
+    let positions = (0..width * height)
+        .map(|pixel| {
+            if pixel % 7 == 3 {
+                [f32::NAN; 3]
+            } else if pixel == 1000 + index {
+                [-2.5 - index as f32, 1.0, 9.0]
+            } else {
+                let u = (pixel % width) as f32 - width as f32 / 2.0;
+                let v = (pixel / width) as f32 - height as f32 / 2.0;
+                [u * 0.001, v * 0.001, 0.4 + 0.01 * index as f32]
+            }
+        })
+        .collect();
+    Cloud {
+        positions,
+        colours: Some(vec![[10, 200, 30]; (width * height) as usize]),
+        organized: Some((width, height)),
+        frame_id: "camera_depth_optical_frame".to_owned(),
+        timestamp_ns: Some(FIRST_STAMP_NS + u64::from(index) * 33_333_333),
+    }
+}
+
+#[test]
+fn info_counts_frames_read_in_place_as_frames_decompressed_whole() {
+    let folder = scratch("long-bag-info-in-place");
+    let mut infos = Vec::new();
+    for compressed in [false, true] {
+        let path = folder.join(format!("large-{compressed}.mcap"));
+        let file = std::fs::File::create(&path).expect("creates the bag");
+        let mut writer = BagWriter::new(
+            std::io::BufWriter::new(file),
+            "/camera/depth/color/points",
+            None,
+            compressed,
+        )
+        .expect("starts the bag");
+        for index in 0..3 {
+            writer
+                .write(&FrameToWrite {
+                    cloud: &large_frame(index),
+                    detections: &[],
+                })
+                .expect("writes a frame");
+        }
+        use std::io::Write;
+        writer.finish().expect("finishes").flush().expect("flushes");
+        let output = pushdrag(&["info", "--json", &path.to_string_lossy()]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let info: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON");
+        infos.push(info);
+    }
+    let points = 640 * 480;
+    let finite = (0..points).filter(|pixel| pixel % 7 != 3).count();
+    for info in &infos {
+        let frames = info["frames"].as_array().expect("frames");
+        assert_eq!(frames.len(), 3);
+        for frame in frames {
+            assert_eq!(frame["points"], points);
+            assert_eq!(frame["finite"].as_u64(), Some(finite as u64), "{frame}");
+        }
+        // The far point of the last frame is the low x; every frame's is the high z.
+        assert_eq!(info["bounds"]["min"][0].as_f64(), Some(-4.5));
+        assert_eq!(info["bounds"]["max"][2].as_f64(), Some(9.0));
+        assert_eq!(info["finite"].as_u64(), Some(3 * finite as u64));
+    }
+    // Read in place (uncompressed chunks) or decompressed whole: the same frames and bounds.
+    for key in [
+        "frames", "bounds", "points", "finite", "fields", "width", "height",
+    ] {
+        assert_eq!(infos[0][key], infos[1][key], "{key}");
+    }
+}
+
+#[test]
+fn info_names_the_first_damaged_frame_whichever_worker_found_it() {
+    let path = bag_in("long-bag-info-first-damage", 12, false);
+    let mut bytes = std::fs::read(&path).expect("reads");
+    let lengths = data_lengths_at(&bytes);
+    assert_eq!(lengths.len(), 12, "one PointCloud2 a frame");
+    // Frames 3 and 8 claim far more data than their messages hold: shared out between two
+    // workers, one meets frame 3 and the other frame 8.
+    for damaged in [3, 8] {
+        bytes[lengths[damaged]..lengths[damaged] + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+    }
+    std::fs::write(&path, &bytes).expect("writes");
+    let bag = path.to_string_lossy().into_owned();
+    let output = pushdrag(&["info", "--json", &bag]);
+    assert_eq!(output.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.starts_with(&format!(
+            "error: {bag}: topic /camera/depth/color/points: message 3: "
+        )) && stderr.lines().count() == 1,
+        "{stderr}"
+    );
+}

@@ -6,6 +6,7 @@ use pushdrag::model::Cloud;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 #[derive(Serialize)]
 struct Bounds {
@@ -147,25 +148,36 @@ fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
         .find(|t| t.topic == bag.cloud_topic)
         .map_or_else(String::new, |t| t.encoding.clone());
     // Each frame counted in turn (its points not kept), the frames shared out between the
-    // cores.
+    // cores: each worker takes the next frame not yet taken, so that a worker the machine
+    // slows down takes fewer.
     let count = bag.frames().len();
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .clamp(1, 4)
         .min(count.max(1));
-    let described: Vec<Result<Vec<(usize, FrameFacts)>, FileError>> = std::thread::scope(|scope| {
-        let bag = &bag;
+    let next_frame = AtomicUsize::new(0);
+    type Described = Result<Vec<(usize, FrameFacts)>, (usize, FileError)>;
+    let described: Vec<Described> = std::thread::scope(|scope| {
+        let (bag, next_frame) = (&bag, &next_frame);
         let handles: Vec<_> = (0..workers)
-            .map(|worker| {
+            .map(|_| {
                 scope.spawn(move || {
                     let mut buffer = Vec::new();
-                    (worker..count)
-                        .step_by(workers)
-                        .map(|number| {
-                            let summary = bag.frame_summary(number, &mut buffer)?;
-                            Ok((number, FrameFacts::of(&summary)))
-                        })
-                        .collect::<Result<Vec<_>, FileError>>()
+                    let mut facts = Vec::new();
+                    loop {
+                        let number = next_frame.fetch_add(1, Ordering::Relaxed);
+                        if number >= count {
+                            return Ok(facts);
+                        }
+                        match bag.frame_summary(number, &mut buffer) {
+                            Ok(summary) => facts.push((number, FrameFacts::of(&summary))),
+                            Err(error) => {
+                                // The others stop at their next frame.
+                                next_frame.store(count, Ordering::Relaxed);
+                                return Err((number, error));
+                            }
+                        }
+                    }
                 })
             })
             .collect();
@@ -173,17 +185,33 @@ fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
             .into_iter()
             .map(|handle| {
                 handle.join().unwrap_or_else(|_| {
-                    Err(FileError::new(
-                        bag.path(),
-                        "a frame reader stopped unexpectedly",
+                    Err((
+                        0,
+                        FileError::new(bag.path(), "a frame reader stopped unexpectedly"),
                     ))
                 })
             })
             .collect()
     });
+    // The first bad frame is named, whichever worker found it: every frame before it was
+    // taken before it, and counted whole.
     let mut facts: Vec<(usize, FrameFacts)> = Vec::with_capacity(count);
+    let mut first_error: Option<(usize, FileError)> = None;
     for worker in described {
-        facts.extend(worker?);
+        match worker {
+            Ok(found) => facts.extend(found),
+            Err((number, error)) => {
+                if first_error
+                    .as_ref()
+                    .is_none_or(|(first, _)| number < *first)
+                {
+                    first_error = Some((number, error));
+                }
+            }
+        }
+    }
+    if let Some((_, error)) = first_error {
+        return Err(error);
     }
     facts.sort_by_key(|(number, _)| *number);
     let mut all_min = [f32::INFINITY; 3];

@@ -14,6 +14,15 @@ pub struct DepthImage {
     pub depth_m: Vec<f32>,
 }
 
+/// Millimetres from a 16-bit depth image (`16UC1`): 0 is no return, NaN.
+pub fn millimetres_to_metres(raw: u16) -> f32 {
+    if raw == 0 {
+        f32::NAN
+    } else {
+        f32::from(raw) / 1000.0
+    }
+}
+
 /// An 8-bit RGB image, row-major.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ColourImage {
@@ -59,141 +68,15 @@ pub fn deproject(
     deproject_into(depth, intrinsics, colour, &Isometry3::identity())
 }
 
-/// What a depth image deprojects to, in the camera's optical frame, counted and bounded
-/// without building the cloud: the points with a depth, and their `(min, max)`. The bounds
-/// are those of the points [`deproject`] computes.
-///
-/// A point's `x` is `column * z` and its `y` is `row * z`, each a rounded product that
-/// never decreases in `z` for a factor `>= 0` and never increases for a factor `< 0`. So the
-/// bounds follow from each column's and each row's nearest and farthest depth, which are
-/// gathered lane by lane without a branch per pixel (`info` counts every frame of a bag).
-pub fn summarize(
-    depth: &DepthImage,
-    intrinsics: &Intrinsics,
-) -> Result<DepthSummary, DeprojectError> {
-    check(depth, intrinsics)?;
-    let Intrinsics { fx, fy, cx, cy, .. } = *intrinsics;
-    let width = depth.width as usize;
-    let mut by_column_near = vec![f32::INFINITY; width];
-    let mut by_column_far = vec![f32::NEG_INFINITY; width];
-    let mut finite = 0usize;
-    let (mut low, mut high) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    for (v, row) in depth.depth_m.chunks_exact(width.max(1)).enumerate() {
-        let row_depths = depth_range(row, &mut by_column_near, &mut by_column_far);
-        finite += row_depths.count;
-        if row_depths.count > 0 {
-            let by_row = ((v as f64 - cy) / fy) as f32;
-            let (y_low, y_high) = scaled_range(by_row, row_depths.near, row_depths.far);
-            low[1] = low[1].min(y_low);
-            high[1] = high[1].max(y_high);
-            low[2] = low[2].min(row_depths.near);
-            high[2] = high[2].max(row_depths.far);
-        }
-    }
-    for (u, (&near, &far)) in by_column_near.iter().zip(&by_column_far).enumerate() {
-        if near <= far {
-            let by_column = ((u as f64 - cx) / fx) as f32;
-            let (x_low, x_high) = scaled_range(by_column, near, far);
-            low[0] = low[0].min(x_low);
-            high[0] = high[0].max(x_high);
-        }
-    }
-    Ok(DepthSummary {
-        finite,
-        bounds: (finite > 0).then_some((low, high)),
-    })
-}
-
-/// The depths of one row with a return (`> 0` and finite).
-struct DepthRange {
-    count: usize,
-    near: f32,
-    far: f32,
-}
-
-/// One row's [`DepthRange`], and each column's nearest and farthest depth so far updated.
-fn depth_range(row: &[f32], column_near: &mut [f32], column_far: &mut [f32]) -> DepthRange {
-    const LANES: usize = 8;
-    let mut count = [0u32; LANES];
-    let mut near = [f32::INFINITY; LANES];
-    let mut far = [f32::NEG_INFINITY; LANES];
-    let mut depths = row.chunks_exact(LANES);
-    let mut nears = column_near.chunks_exact_mut(LANES);
-    let mut fars = column_far.chunks_exact_mut(LANES);
-    // A pixel without a return stands in as +inf for the nearest and -inf for the farthest.
-    // The lanes are written out, without a helper taking `&mut`, so that they vectorize.
-    for ((z, column_near), column_far) in (&mut depths).zip(&mut nears).zip(&mut fars) {
-        for lane in 0..LANES {
-            let z = z[lane];
-            let returned = (z > 0.0) & (z < f32::INFINITY);
-            count[lane] += u32::from(returned);
-            let as_near = if returned { z } else { f32::INFINITY };
-            let as_far = if returned { z } else { f32::NEG_INFINITY };
-            near[lane] = if as_near < near[lane] {
-                as_near
-            } else {
-                near[lane]
-            };
-            far[lane] = if as_far > far[lane] {
-                as_far
-            } else {
-                far[lane]
-            };
-            column_near[lane] = if as_near < column_near[lane] {
-                as_near
-            } else {
-                column_near[lane]
-            };
-            column_far[lane] = if as_far > column_far[lane] {
-                as_far
-            } else {
-                column_far[lane]
-            };
-        }
-    }
-    let done = row.len() - depths.remainder().len();
-    for (offset, &z) in depths.remainder().iter().enumerate() {
-        if z > 0.0 && z < f32::INFINITY {
-            count[0] += 1;
-            near[0] = near[0].min(z);
-            far[0] = far[0].max(z);
-            let column = done + offset;
-            column_near[column] = column_near[column].min(z);
-            column_far[column] = column_far[column].max(z);
-        }
-    }
-    DepthRange {
-        count: count.iter().map(|&c| c as usize).sum(),
-        near: near.iter().copied().fold(f32::INFINITY, f32::min),
-        far: far.iter().copied().fold(f32::NEG_INFINITY, f32::max),
-    }
-}
-
-/// `(min, max)` of `factor * z` for `z` in `[near, far]`.
-fn scaled_range(factor: f32, near: f32, far: f32) -> (f32, f32) {
-    let (at_near, at_far) = (factor * near, factor * far);
-    if factor >= 0.0 {
-        (at_near, at_far)
-    } else {
-        (at_far, at_near)
-    }
-}
-
-/// What [`summarize`] counts of a depth image.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DepthSummary {
-    /// Pixels with a depth (a finite point).
-    pub finite: usize,
-    /// `(min, max)` of their points.
-    pub bounds: Option<([f32; 3], [f32; 3])>,
-}
-
 /// The image and the camera_info agree on the size, and the focal lengths are usable.
-fn check(depth: &DepthImage, intrinsics: &Intrinsics) -> Result<(), DeprojectError> {
-    if (depth.width, depth.height) != (intrinsics.width, intrinsics.height) {
+pub(super) fn check(
+    (width, height): (u32, u32),
+    intrinsics: &Intrinsics,
+) -> Result<(), DeprojectError> {
+    if (width, height) != (intrinsics.width, intrinsics.height) {
         return Err(DeprojectError::SizeMismatch {
-            image_width: depth.width,
-            image_height: depth.height,
+            image_width: width,
+            image_height: height,
             info_width: intrinsics.width,
             info_height: intrinsics.height,
         });
@@ -218,7 +101,7 @@ pub fn deproject_into(
     colour: Option<ColourImage>,
     target_from_camera: &Isometry3<f64>,
 ) -> Result<Cloud, DeprojectError> {
-    check(depth, intrinsics)?;
+    check((depth.width, depth.height), intrinsics)?;
     let Intrinsics { fx, fy, cx, cy, .. } = *intrinsics;
     let rotation = target_from_camera.rotation.to_rotation_matrix();
     let r = rotation.matrix();
@@ -283,55 +166,6 @@ mod tests {
         width: 4,
         height: 2,
     };
-
-    #[test]
-    fn a_summary_counts_and_bounds_the_points_deproject_makes() {
-        let depth = DepthImage {
-            width: 4,
-            height: 2,
-            depth_m: vec![0.5, 0.0, f32::NAN, 1.0, 0.25, 0.3, -1.0, 0.75],
-        };
-        let cloud = deproject(&depth, &D435, None).expect("deprojects");
-        let summary = summarize(&depth, &D435).expect("summarizes");
-        assert_eq!(summary.finite, cloud.finite_count());
-        assert_eq!(
-            summary.finite, 5,
-            "no return, NaN and a negative depth are no point"
-        );
-        assert_eq!(summary.bounds, cloud.bounds());
-        let empty = DepthImage {
-            depth_m: vec![0.0; 8],
-            ..depth.clone()
-        };
-        assert_eq!(summarize(&empty, &D435).expect("summarizes").bounds, None);
-        let wrong_size = Intrinsics { width: 5, ..D435 };
-        assert!(summarize(&depth, &wrong_size).is_err());
-    }
-
-    proptest::proptest! {
-        /// Wide enough for whole lanes and a remainder, columns and rows on both sides of
-        /// the principal point: the summary is what the cloud deproject makes holds.
-        #[test]
-        fn a_summary_of_any_image_is_the_bounds_of_its_cloud(
-            depth_m in proptest::collection::vec(
-                proptest::prop_oneof![
-                    6 => 0.05f32..4.0,
-                    1 => proptest::strategy::Just(0.0f32),
-                    1 => proptest::strategy::Just(f32::NAN),
-                    1 => proptest::strategy::Just(f32::INFINITY),
-                    1 => -1.0f32..0.0,
-                ],
-                21 * 3,
-            )
-        ) {
-            let intrinsics = Intrinsics { width: 21, height: 3, cx: 10.4, cy: 1.2, ..D435 };
-            let depth = DepthImage { width: 21, height: 3, depth_m };
-            let cloud = deproject(&depth, &intrinsics, None).expect("deprojects");
-            let summary = summarize(&depth, &intrinsics).expect("summarizes");
-            proptest::prop_assert_eq!(summary.finite, cloud.finite_count());
-            proptest::prop_assert_eq!(summary.bounds, cloud.bounds());
-        }
-    }
 
     #[test]
     fn pixels_go_through_the_pinhole_and_no_return_is_nan() {

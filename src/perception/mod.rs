@@ -7,6 +7,7 @@
 
 pub mod contacts;
 pub mod deproject;
+pub mod depth_summary;
 pub mod detect;
 pub mod executed;
 pub mod extrinsics;

@@ -6,7 +6,7 @@
 //! [`MAX_PIXELS`] is refused before it is decoded.
 
 use super::serialization::{Message, MessageError};
-use crate::perception::deproject::{ColourImage, DepthImage};
+use crate::perception::deproject::{ColourImage, DepthImage, millimetres_to_metres};
 use image::GenericImageView as _;
 
 /// The most pixels a compressed image may claim (2048 x 1536, 3.1 megapixels): larger is
@@ -14,6 +14,44 @@ use image::GenericImageView as _;
 /// deprojected (12), stays within 64 MiB, the fixed part of every reader's allocation bound;
 /// colour cameras record at most 1920 x 1080 on a D435.
 pub const MAX_PIXELS: u64 = 2048 * 1536;
+
+/// A depth image as decoded, in the unit it holds: millimetres (`16UC1`, 0 for no return)
+/// or metres (`32FC1`, NaN for no return).
+#[derive(Clone, Debug, PartialEq)]
+pub enum DepthPixels {
+    Millimetres {
+        width: u32,
+        height: u32,
+        depth_mm: Vec<u16>,
+    },
+    Metres(DepthImage),
+}
+
+impl DepthPixels {
+    /// The depths in metres, as deprojection takes them.
+    pub fn into_metres(self) -> DepthImage {
+        match self {
+            DepthPixels::Millimetres {
+                width,
+                height,
+                depth_mm,
+            } => DepthImage {
+                width,
+                height,
+                depth_m: depth_mm.into_iter().map(millimetres_to_metres).collect(),
+            },
+            DepthPixels::Metres(depth) => depth,
+        }
+    }
+
+    /// Width and height.
+    pub fn size(&self) -> (u32, u32) {
+        match self {
+            DepthPixels::Millimetres { width, height, .. } => (*width, *height),
+            DepthPixels::Metres(depth) => (depth.width, depth.height),
+        }
+    }
+}
 
 /// A `sensor_msgs/Image`, its pixel bytes borrowed from the message.
 #[derive(Clone, Debug)]
@@ -111,9 +149,14 @@ impl ImageMessage<'_> {
 
     /// The image as depth in metres.
     pub fn depth(&self) -> Result<DepthImage, MessageError> {
+        self.depth_pixels().map(DepthPixels::into_metres)
+    }
+
+    /// The image as depth, in the unit it holds.
+    pub fn depth_pixels(&self) -> Result<DepthPixels, MessageError> {
         match self {
-            ImageMessage::Raw(image) => image.depth(),
-            ImageMessage::Compressed(image) => image.depth(),
+            ImageMessage::Raw(image) => image.depth_pixels(),
+            ImageMessage::Compressed(image) => image.depth_pixels(),
         }
     }
 
@@ -179,27 +222,35 @@ impl RawImage<'_> {
         Ok(out)
     }
 
+    /// The image as depth in metres.
     pub fn depth(&self) -> Result<DepthImage, MessageError> {
+        self.depth_pixels().map(DepthPixels::into_metres)
+    }
+
+    pub fn depth_pixels(&self) -> Result<DepthPixels, MessageError> {
         let metres = |value: f32| if value > 0.0 { value } else { f32::NAN };
-        let depth_m = match (self.encoding.as_str(), self.big_endian) {
-            ("16UC1" | "mono16", false) => {
-                self.pixels(|b: [u8; 2]| millimetres_to_metres(u16::from_le_bytes(b)))?
-            }
-            ("16UC1" | "mono16", true) => {
-                self.pixels(|b: [u8; 2]| millimetres_to_metres(u16::from_be_bytes(b)))?
-            }
-            ("32FC1", false) => self.pixels(|b: [u8; 4]| metres(f32::from_le_bytes(b)))?,
-            ("32FC1", true) => self.pixels(|b: [u8; 4]| metres(f32::from_be_bytes(b)))?,
+        let millimetres = |depth_mm: Vec<u16>| DepthPixels::Millimetres {
+            width: self.width,
+            height: self.height,
+            depth_mm,
+        };
+        let in_metres = |depth_m: Vec<f32>| {
+            DepthPixels::Metres(DepthImage {
+                width: self.width,
+                height: self.height,
+                depth_m,
+            })
+        };
+        Ok(match (self.encoding.as_str(), self.big_endian) {
+            ("16UC1" | "mono16", false) => millimetres(self.pixels(u16::from_le_bytes)?),
+            ("16UC1" | "mono16", true) => millimetres(self.pixels(u16::from_be_bytes)?),
+            ("32FC1", false) => in_metres(self.pixels(|b: [u8; 4]| metres(f32::from_le_bytes(b)))?),
+            ("32FC1", true) => in_metres(self.pixels(|b: [u8; 4]| metres(f32::from_be_bytes(b)))?),
             (other, _) => {
                 return Err(invalid(format!(
                     "encoding {other} is not a depth encoding (16UC1 or 32FC1)"
                 )));
             }
-        };
-        Ok(DepthImage {
-            width: self.width,
-            height: self.height,
-            depth_m,
         })
     }
 
@@ -224,14 +275,6 @@ impl RawImage<'_> {
     }
 }
 
-fn millimetres_to_metres(raw: u16) -> f32 {
-    if raw == 0 {
-        f32::NAN
-    } else {
-        f32::from(raw) / 1000.0
-    }
-}
-
 /// The header `image_transport`'s compressedDepth puts before its PNG.
 const COMPRESSED_DEPTH_HEADER: usize = 12;
 
@@ -240,7 +283,12 @@ impl CompressedImage<'_> {
         self.format.contains("compressedDepth")
     }
 
+    /// The image as depth in metres.
     pub fn depth(&self) -> Result<DepthImage, MessageError> {
+        self.depth_pixels().map(DepthPixels::into_metres)
+    }
+
+    pub fn depth_pixels(&self) -> Result<DepthPixels, MessageError> {
         let declared = self.format.split(';').next().unwrap_or("").trim();
         if self.format.contains("rvl") {
             return Err(invalid(format!(
@@ -271,35 +319,34 @@ impl CompressedImage<'_> {
                 self.format
             )));
         };
-        let depth_m: Vec<f32> = match (declared, quantization) {
-            ("32FC1", Some((quant_a, quant_b))) => pixels
-                .as_raw()
-                .iter()
-                .map(|&inverse| {
-                    let metres = quant_a / (f32::from(inverse) - quant_b);
-                    if inverse == 0 || !(metres > 0.0 && metres.is_finite()) {
-                        f32::NAN
-                    } else {
-                        metres
-                    }
-                })
-                .collect(),
+        Ok(match (declared, quantization) {
+            ("32FC1", Some((quant_a, quant_b))) => DepthPixels::Metres(DepthImage {
+                width,
+                height,
+                depth_m: pixels
+                    .as_raw()
+                    .iter()
+                    .map(|&inverse| {
+                        let metres = quant_a / (f32::from(inverse) - quant_b);
+                        if inverse == 0 || !(metres > 0.0 && metres.is_finite()) {
+                            f32::NAN
+                        } else {
+                            metres
+                        }
+                    })
+                    .collect(),
+            }),
             ("32FC1", None) => {
                 return Err(invalid(format!(
                     "format `{}`: 32FC1 depth needs compressedDepth's quantization",
                     self.format
                 )));
             }
-            _ => pixels
-                .as_raw()
-                .iter()
-                .map(|&raw| millimetres_to_metres(raw))
-                .collect(),
-        };
-        Ok(DepthImage {
-            width,
-            height,
-            depth_m,
+            _ => DepthPixels::Millimetres {
+                width,
+                height,
+                depth_mm: pixels.into_raw(),
+            },
         })
     }
 

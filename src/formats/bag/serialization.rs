@@ -83,6 +83,11 @@ impl<'a> Message<'a> {
         }
     }
 
+    /// How many of the message's bytes have been read.
+    pub(super) fn position(&self) -> usize {
+        self.position
+    }
+
     pub(super) fn take(&mut self, size: usize, what: &str) -> Result<&'a [u8], MessageError> {
         if self.aligned {
             let misalignment = (self.position - self.origin) % size.clamp(1, 8);

@@ -81,6 +81,13 @@ impl XyzBounds {
     }
 }
 
+/// +0 for a finite `value`, NaN for NaN or an infinity: one `subps` lane.
+#[allow(clippy::eq_op)] // not 0 for every float: that is the point
+#[inline(always)]
+fn zero_if_finite(value: f32) -> f32 {
+    value - value
+}
+
 /// Four lanes of one axis.
 type Quad = [f32; 4];
 
@@ -113,22 +120,22 @@ impl Lanes {
         for four in fours {
             let axes: [Quad; 3] = [x_at, x_at + 4, x_at + 8]
                 .map(|at| std::array::from_fn(|lane| float(&four[lane], at)));
-            let keep: [bool; 4] = std::array::from_fn(|lane| {
-                (axes[0][lane].abs() < f32::INFINITY)
-                    & (axes[1][lane].abs() < f32::INFINITY)
-                    & (axes[2][lane].abs() < f32::INFINITY)
+            // +0 for a point whose three coordinates are finite, NaN for any other.
+            let spoiled: Quad = std::array::from_fn(|lane| {
+                zero_if_finite(axes[0][lane])
+                    + zero_if_finite(axes[1][lane])
+                    + zero_if_finite(axes[2][lane])
             });
             for lane in 0..4 {
-                finite[lane] += u32::from(keep[lane]);
+                // An ordered comparison: false for NaN.
+                #[allow(clippy::eq_op)] // not true of every float: that is the point
+                let counted = spoiled[lane] == spoiled[lane];
+                finite[lane] += u32::from(counted);
             }
             for axis in 0..3 {
-                let value: Quad = std::array::from_fn(|lane| {
-                    if keep[lane] {
-                        axes[axis][lane]
-                    } else {
-                        f32::NAN
-                    }
-                });
+                // `v - +0` is `v` to the bit (-0 included); `v - NaN` is NaN, which the
+                // min and max pass over.
+                let value: Quad = std::array::from_fn(|lane| axes[axis][lane] - spoiled[lane]);
                 low[axis] = std::array::from_fn(|lane| lower(value[lane], low[axis][lane]));
                 high[axis] = std::array::from_fn(|lane| higher(value[lane], high[axis][lane]));
             }
@@ -161,6 +168,10 @@ mod tests {
     fn coordinate() -> impl Strategy<Value = f32> {
         prop_oneof![
             8 => -5.0f32..5.0,
+            1 => Just(-0.0),
+            1 => Just(f32::MAX),
+            1 => Just(f32::MIN),
+            1 => Just(f32::MIN_POSITIVE / 4.0),
             1 => Just(f32::NAN),
             1 => Just(f32::INFINITY),
             1 => Just(f32::NEG_INFINITY),

@@ -9,13 +9,14 @@ mod opening;
 
 use super::camera_info::CameraInfo;
 use super::container::{Container, bag_parts};
-use super::image::{ImageMessage, decode_compressed_image, decode_image};
+use super::image::{DepthPixels, ImageMessage, decode_compressed_image, decode_image};
 use super::index::{BagIndex, MessageRef};
-use super::point_cloud2::{CloudSummary, summarize_point_cloud2};
+use super::point_cloud2::{CloudSummary, summarize_point_cloud2, summarize_point_cloud2_read};
 use super::records::ChannelInfo;
 use super::{Bag, Detection, Frame, ImageTopic, TopicInfo, decode_point_cloud2};
 use crate::formats::{FileError, FormatError};
 use crate::perception::deproject::{DepthImage, Intrinsics};
+use crate::perception::depth_summary::{summarize, summarize_millimetres};
 use crate::perception::extrinsics::transform_cloud_in_place;
 use crate::perception::raw_frame::RawFrame;
 use crate::perception::tf::TfBuffer;
@@ -213,13 +214,29 @@ impl OpenBag {
         let detections = self.detections_of(frame).len();
         let cloud = match &self.depth {
             None => {
-                self.index.read_into(&frame.message, buffer)?;
-                summarize_point_cloud2(buffer, self.frame_cdr).map_err(|e| {
-                    fail(FormatError::new(format!(
-                        "topic {}: message {}: {e}",
-                        self.cloud_topic, frame.message_number
-                    )))
-                })?
+                // A message in place in the file is counted piece by piece as it is read;
+                // any other (or one that reader declines) is read whole first.
+                let in_pieces = match self.index.file_span(&frame.message) {
+                    Some(span) => {
+                        let length = span.length()?;
+                        summarize_point_cloud2_read(length, self.frame_cdr, buffer, |at, bytes| {
+                            span.read_at(at, bytes)
+                        })?
+                    }
+                    None => None,
+                };
+                match in_pieces {
+                    Some(summary) => summary,
+                    None => {
+                        self.index.read_into(&frame.message, buffer)?;
+                        summarize_point_cloud2(buffer, self.frame_cdr).map_err(|e| {
+                            fail(FormatError::new(format!(
+                                "topic {}: message {}: {e}",
+                                self.cloud_topic, frame.message_number
+                            )))
+                        })?
+                    }
+                }
             }
             Some(depth) => {
                 self.index.read_into(&frame.message, buffer)?;
@@ -388,6 +405,12 @@ impl DepthSource {
     /// A depth message's image, the pinhole of the camera_info nearest its stamp, and the
     /// stamp.
     fn depth_of(&self, data: &[u8]) -> Result<(DepthImage, Intrinsics, u64), String> {
+        let (depth, intrinsics, stamp) = self.depth_pixels_of(data)?;
+        Ok((depth.into_metres(), intrinsics, stamp))
+    }
+
+    /// [`Self::depth_of`] in the unit the image holds.
+    fn depth_pixels_of(&self, data: &[u8]) -> Result<(DepthPixels, Intrinsics, u64), String> {
         let image = image_message(self.kind, self.cdr, data)?;
         let stamp = image.stamp_ns();
         let info_stamps: Vec<u64> = self.infos.iter().map(|info| info.stamp_ns).collect();
@@ -397,25 +420,34 @@ impl DepthSource {
         let intrinsics = self.infos[info_number]
             .intrinsics()
             .map_err(|e| format!("{}: message {info_number}: {e}", self.info_topic))?;
-        let depth = image.depth().map_err(|e| e.to_string())?;
+        let depth = image.depth_pixels().map_err(|e| e.to_string())?;
         Ok((depth, intrinsics, stamp))
     }
 
     /// A depth message's points counted and bounded in its optical frame (the colour image
-    /// is not read: `colour` says whether the bag has one).
+    /// is not read: `colour` says whether the bag has one). Millimetres are counted as they
+    /// are, never turned into metres pixel by pixel.
     fn summary(&self, frame: &FrameRef, data: &[u8], colour: bool) -> Result<CloudSummary, String> {
-        let (depth, intrinsics, stamp) = self.depth_of(data)?;
-        let counted = crate::perception::deproject::summarize(&depth, &intrinsics)
-            .map_err(|e| e.to_string())?;
+        let (depth, intrinsics, stamp) = self.depth_pixels_of(data)?;
+        let counted = match &depth {
+            DepthPixels::Millimetres {
+                width,
+                height,
+                depth_mm,
+            } => summarize_millimetres((*width, *height), depth_mm, &intrinsics),
+            DepthPixels::Metres(depth) => summarize(depth, &intrinsics),
+        }
+        .map_err(|e| e.to_string())?;
+        let (width, height) = depth.size();
         let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
         if colour {
             fields.push("rgb".to_owned());
         }
         Ok(CloudSummary {
-            width: depth.width,
-            height: depth.height,
+            width,
+            height,
             fields,
-            points: depth.depth_m.len(),
+            points: width as usize * height as usize,
             finite: counted.finite,
             bounds: counted.bounds,
             colour,

@@ -59,6 +59,52 @@ impl MessageRef {
     }
 }
 
+/// A message that lies whole in one of a bag's files: `length` bytes at `offset` of a file
+/// of `size` bytes.
+pub struct FileSpan<'b> {
+    file: &'b File,
+    size: u64,
+    offset: u64,
+    length: u64,
+    path: &'b Path,
+}
+
+impl FileSpan<'_> {
+    /// The message's length, checked against the file's: the walk checked it when it found
+    /// the message, and it is checked again, as the file may have shrunk since.
+    pub fn length(&self) -> Result<usize, FileError> {
+        let fits = self
+            .offset
+            .checked_add(self.length)
+            .is_some_and(|end| end <= self.size);
+        usize::try_from(self.length)
+            .ok()
+            .filter(|_| fits)
+            .ok_or_else(|| {
+                FormatError::new(format!("byte {}: a message runs past the end", self.offset))
+                    .in_file(self.path)
+            })
+    }
+
+    /// Fills `bytes` from the message's byte `at` (which, with `bytes`, lies within the
+    /// message).
+    pub fn read_at(&self, at: usize, bytes: &mut [u8]) -> Result<(), FileError> {
+        let offset = self.offset.saturating_add(at as u64);
+        let inside = (at as u64)
+            .checked_add(bytes.len() as u64)
+            .is_some_and(|end| end <= self.length);
+        if !inside {
+            return Err(
+                FormatError::new(format!("byte {offset}: a read runs past its message"))
+                    .in_file(self.path),
+            );
+        }
+        self.file.read_exact_at(bytes, offset).map_err(|error| {
+            FormatError::new(format!("byte {offset}: cannot read: {error}")).in_file(self.path)
+        })
+    }
+}
+
 /// A compressed chunk: where its compressed bytes are and what they decompress to.
 #[derive(Clone, Debug)]
 pub(super) struct ChunkRef {
@@ -408,32 +454,38 @@ impl BagIndex {
     /// from the file reuses the buffer's memory, so a reader of frame after frame does not
     /// fault in fresh pages for each.
     pub fn read_into(&self, message: &MessageRef, buffer: &mut Vec<u8>) -> Result<(), FileError> {
-        if let Location::Span {
+        if let Some(span) = self.file_span(message) {
+            let length = span.length()?;
+            // Filled whole by the read: only a longer buffer needs zeroing first.
+            buffer.resize(length, 0);
+            return span.read_at(0, buffer);
+        }
+        *buffer = self.read(message)?;
+        Ok(())
+    }
+
+    /// The place of a message that lies whole, uncompressed, in one of the bag's files, to be
+    /// read piece by piece; `None` for a message of a compressed chunk or a sqlite3 row.
+    pub fn file_span(&self, message: &MessageRef) -> Option<FileSpan<'_>> {
+        let Location::Span {
             part,
             chunk: None,
             offset,
             length,
         } = message.location
-            && let Some(Opened::File { file, length: size }) = self.files.get(usize::from(part))
-        {
-            // The span was checked against the file's length when the walk found it; checked
-            // again, as the file may have shrunk since.
-            let fits = offset.checked_add(length).is_some_and(|end| end <= *size);
-            let length = usize::try_from(length)
-                .ok()
-                .filter(|_| fits)
-                .ok_or_else(|| {
-                    FormatError::new(format!("byte {offset}: a message runs past the end"))
-                        .in_file(&self.path)
-                })?;
-            // Filled whole by the read: only a longer buffer needs zeroing first.
-            buffer.resize(length, 0);
-            return file.read_exact_at(buffer, offset).map_err(|error| {
-                FormatError::new(format!("byte {offset}: cannot read: {error}")).in_file(&self.path)
-            });
+        else {
+            return None;
+        };
+        match self.files.get(usize::from(part)) {
+            Some(Opened::File { file, length: size }) => Some(FileSpan {
+                file,
+                size: *size,
+                offset,
+                length,
+                path: &self.path,
+            }),
+            _ => None,
         }
-        *buffer = self.read(message)?;
-        Ok(())
     }
 
     fn read_location(&self, location: Location) -> Result<Vec<u8>, FormatError> {

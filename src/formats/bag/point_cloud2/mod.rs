@@ -2,8 +2,11 @@
 //! optional packed rgb/rgba) and encoding (CDR little endian), with the message definition a
 //! ROS 2 bag carries.
 
+mod summary;
+
+pub use summary::{CloudSummary, summarize_point_cloud2, summarize_point_cloud2_read};
+
 use super::serialization::{CdrWriter, Message, MessageError};
-use super::xyz_bounds::XyzBounds;
 use crate::formats::scalar::Scalar;
 use crate::model::{Cloud, pack_rgb, unpack_rgb};
 
@@ -28,8 +31,9 @@ fn scalar_of_datatype(datatype: u8) -> Option<Scalar> {
     })
 }
 
-/// A PointCloud2 message's header and layout, checked against the bytes it holds.
-struct Layout<'a> {
+/// A PointCloud2 message's header and layout: everything before its `data`, checked
+/// against the length of the data it declares.
+struct Head {
     stamp: u64,
     frame_id: String,
     width: u32,
@@ -43,17 +47,34 @@ struct Layout<'a> {
     is_bigendian: bool,
     point_step: usize,
     row_step: usize,
+}
+
+/// Where a message's `data` lies in its bytes.
+#[derive(Clone, Copy, Debug)]
+struct DataSpan {
+    start: usize,
+    length: usize,
+}
+
+/// A PointCloud2 message's layout and the data it holds.
+struct Layout<'a> {
+    head: Head,
     data: &'a [u8],
 }
 
-impl<'a> Layout<'a> {
-    /// Reads the message's header and fields (CDR when `cdr`, else ROS 1) and checks that
-    /// every point lies within the data.
-    fn parse(message_bytes: &'a [u8], cdr: bool) -> Result<Layout<'a>, MessageError> {
+impl Head {
+    /// Reads the header and fields (CDR when `cdr`, else ROS 1) from `first`, the first bytes
+    /// (or all) of a message of `message_length` bytes; checks that every point lies within
+    /// the declared data and that the data and `is_dense` fit in the message.
+    fn parse(
+        first: &[u8],
+        message_length: usize,
+        cdr: bool,
+    ) -> Result<(Head, DataSpan), MessageError> {
         let mut message = if cdr {
-            Message::cdr(message_bytes)?
+            Message::cdr(first)?
         } else {
-            Message::ros1(message_bytes)
+            Message::ros1(first)
         };
         let (stamp, frame_id) = message.header()?;
         let height = message.u32("height")?;
@@ -78,10 +99,25 @@ impl<'a> Layout<'a> {
         let is_bigendian = message.u8("is_bigendian")? != 0;
         let point_step = message.u32("point_step")? as usize;
         let row_step = message.u32("row_step")? as usize;
-        let data_length = message.sequence(1, "data")?;
-        let data = message.bytes(data_length, "data")?;
-        // is_dense only promises that no point is NaN; the points are read either way.
-        message.u8("is_dense")?;
+        let data_length = message.u32("data")? as usize;
+        let start = message.position();
+        let left = message_length.saturating_sub(start);
+        if data_length > left {
+            return Err(MessageError::TooManyElements {
+                what: "data".to_owned(),
+                length: data_length,
+                left,
+            });
+        }
+        // is_dense only promises that no point is NaN; the points are read either way, but
+        // the byte must be there.
+        if data_length == left {
+            return Err(MessageError::Truncated("is_dense".to_owned()));
+        }
+        let data = DataSpan {
+            start,
+            length: data_length,
+        };
 
         let position = |name: &str| fields.iter().position(|f| f.name == name);
         let (Some(x), Some(y), Some(z)) = (position("x"), position("y"), position("z")) else {
@@ -107,26 +143,7 @@ impl<'a> Layout<'a> {
                 )));
             }
         }
-        let (width_usize, height_usize) = (width as usize, height as usize);
-        if width_usize.saturating_mul(point_step) > row_step {
-            return Err(MessageError::Invalid(format!(
-                "row_step {row_step} is smaller than width {width} x point_step {point_step}"
-            )));
-        }
-        let needed = if height_usize == 0 || width_usize == 0 {
-            0
-        } else {
-            (height_usize - 1)
-                .saturating_mul(row_step)
-                .saturating_add(width_usize * point_step)
-        };
-        if needed > data.len() {
-            return Err(MessageError::Invalid(format!(
-                "data holds {} bytes but {height} rows of row_step {row_step} need {needed}",
-                data.len()
-            )));
-        }
-        Ok(Layout {
+        let head = Head {
             stamp,
             frame_id,
             width,
@@ -139,72 +156,44 @@ impl<'a> Layout<'a> {
             is_bigendian,
             point_step,
             row_step,
-            data,
-        })
+        };
+        if head.row_bytes() > row_step {
+            return Err(MessageError::Invalid(format!(
+                "row_step {row_step} is smaller than width {width} x point_step {point_step}"
+            )));
+        }
+        let needed = head.needed();
+        if needed > data_length {
+            return Err(MessageError::Invalid(format!(
+                "data holds {data_length} bytes but {height} rows of row_step {row_step} need \
+                 {needed}"
+            )));
+        }
+        Ok((head, data))
+    }
+
+    /// The bytes of one row's points (not its padding up to `row_step`).
+    fn row_bytes(&self) -> usize {
+        (self.width as usize).saturating_mul(self.point_step)
+    }
+
+    /// The bytes of data the rows take: every row_step but the last row's padding.
+    fn needed(&self) -> usize {
+        if self.height == 0 || self.width == 0 {
+            0
+        } else {
+            (self.height as usize - 1)
+                .saturating_mul(self.row_step)
+                .saturating_add(self.row_bytes())
+        }
     }
 
     fn points(&self) -> usize {
         self.width as usize * self.height as usize
     }
 
-    /// Hands every point's position (and packed colour, when `with_colour` and the message
-    /// has one) to `visit`, in row order.
-    fn visit(&self, with_colour: bool, mut visit: impl FnMut([f32; 3], Option<u32>)) {
-        let (width, height) = (self.width as usize, self.height as usize);
-        let (x, y, z) = (
-            &self.fields[self.x],
-            &self.fields[self.y],
-            &self.fields[self.z],
-        );
-        let colour = self
-            .colour
-            .filter(|_| with_colour)
-            .map(|at| &self.fields[at]);
-        // The common layout (little-endian float x, y, z and a 4-byte colour) is read with
-        // fixed offsets: a reader of each field's type per value is several times slower.
-        let common_layout = !self.is_bigendian && [x, y, z].iter().all(|f| f.scalar == Scalar::F32);
-        if common_layout {
-            let u32_at = |point: &[u8], offset: usize| {
-                let mut raw = [0u8; 4];
-                raw.copy_from_slice(&point[offset..offset + 4]);
-                u32::from_le_bytes(raw)
-            };
-            let f32_at = |point: &[u8], offset: usize| f32::from_bits(u32_at(point, offset));
-            let (x_at, y_at, z_at) = (x.offset, y.offset, z.offset);
-            let colour_at = colour.map(|f| f.offset);
-            for row in 0..height {
-                let start = row * self.row_step;
-                let row_data = &self.data[start..start + width * self.point_step];
-                for point in row_data.chunks_exact(self.point_step) {
-                    visit(
-                        [
-                            f32_at(point, x_at),
-                            f32_at(point, y_at),
-                            f32_at(point, z_at),
-                        ],
-                        colour_at.map(|at| u32_at(point, at)),
-                    );
-                }
-            }
-        } else {
-            let big = self.is_bigendian;
-            for row in 0..height {
-                let row_data = &self.data[row * self.row_step..];
-                for column in 0..width {
-                    let point = &row_data[column * self.point_step..];
-                    let value =
-                        |field: &PointField| field.scalar.read_f32(&point[field.offset..], big);
-                    visit(
-                        [value(x), value(y), value(z)],
-                        colour.map(|field| field.scalar.read_bits(&point[field.offset..], big)),
-                    );
-                }
-            }
-        }
-    }
-
     /// Where `x` starts when `x y z` are three consecutive little-endian floats (the layout
-    /// of every camera driver and of PCL), for [`super::xyz_bounds`].
+    /// of every camera driver and of PCL), for [`super::super::xyz_bounds`].
     fn xyz_at(&self) -> Option<usize> {
         let (x, y, z) = (
             &self.fields[self.x],
@@ -221,86 +210,101 @@ impl<'a> Layout<'a> {
     }
 }
 
+impl<'a> Layout<'a> {
+    /// Reads a whole message (CDR when `cdr`, else ROS 1) and checks that every point lies
+    /// within its data.
+    fn parse(message_bytes: &'a [u8], cdr: bool) -> Result<Layout<'a>, MessageError> {
+        let (head, span) = Head::parse(message_bytes, message_bytes.len(), cdr)?;
+        let data = &message_bytes[span.start..span.start + span.length];
+        Ok(Layout { head, data })
+    }
+
+    /// Hands every point's position (and packed colour, when `with_colour` and the message
+    /// has one) to `visit`, in row order.
+    fn visit(&self, with_colour: bool, mut visit: impl FnMut([f32; 3], Option<u32>)) {
+        let (width, height) = (self.head.width as usize, self.head.height as usize);
+        let (x, y, z) = (
+            &self.head.fields[self.head.x],
+            &self.head.fields[self.head.y],
+            &self.head.fields[self.head.z],
+        );
+        let colour = self
+            .head
+            .colour
+            .filter(|_| with_colour)
+            .map(|at| &self.head.fields[at]);
+        // The common layout (little-endian float x, y, z and a 4-byte colour) is read with
+        // fixed offsets: a reader of each field's type per value is several times slower.
+        let common_layout =
+            !self.head.is_bigendian && [x, y, z].iter().all(|f| f.scalar == Scalar::F32);
+        if common_layout {
+            let u32_at = |point: &[u8], offset: usize| {
+                let mut raw = [0u8; 4];
+                raw.copy_from_slice(&point[offset..offset + 4]);
+                u32::from_le_bytes(raw)
+            };
+            let f32_at = |point: &[u8], offset: usize| f32::from_bits(u32_at(point, offset));
+            let (x_at, y_at, z_at) = (x.offset, y.offset, z.offset);
+            let colour_at = colour.map(|f| f.offset);
+            for row in 0..height {
+                let start = row * self.head.row_step;
+                let row_data = &self.data[start..start + width * self.head.point_step];
+                for point in row_data.chunks_exact(self.head.point_step) {
+                    visit(
+                        [
+                            f32_at(point, x_at),
+                            f32_at(point, y_at),
+                            f32_at(point, z_at),
+                        ],
+                        colour_at.map(|at| u32_at(point, at)),
+                    );
+                }
+            }
+        } else {
+            let big = self.head.is_bigendian;
+            for row in 0..height {
+                let row_data = &self.data[row * self.head.row_step..];
+                for column in 0..width {
+                    let point = &row_data[column * self.head.point_step..];
+                    let value =
+                        |field: &PointField| field.scalar.read_f32(&point[field.offset..], big);
+                    visit(
+                        [value(x), value(y), value(z)],
+                        colour.map(|field| field.scalar.read_bits(&point[field.offset..], big)),
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// Decodes a PointCloud2 message (CDR when `cdr`, else ROS 1).
 pub fn decode_point_cloud2(data: &[u8], cdr: bool) -> Result<DecodedCloud, MessageError> {
     let layout = Layout::parse(data, cdr)?;
-    let points = layout.points();
+    let head = &layout.head;
+    let points = head.points();
     let mut positions = Vec::with_capacity(points);
-    let mut colours = layout.colour.map(|_| Vec::with_capacity(points));
+    let mut colours = head.colour.map(|_| Vec::with_capacity(points));
     layout.visit(true, |position, colour| {
         positions.push(position);
         if let (Some(colours), Some(packed)) = (colours.as_mut(), colour) {
             colours.push(unpack_rgb(packed));
         }
     });
-    let (width, height) = (layout.width, layout.height);
-    let fields = layout.field_names();
+    let (width, height) = (head.width, head.height);
+    let fields = head.field_names();
     let cloud = Cloud {
         positions,
         colours,
         organized: (height > 1).then_some((width, height)),
-        frame_id: layout.frame_id,
-        timestamp_ns: Some(layout.stamp),
+        frame_id: head.frame_id.clone(),
+        timestamp_ns: Some(head.stamp),
     };
     Ok(DecodedCloud {
         cloud,
         width,
         height,
         fields,
-    })
-}
-
-/// What a PointCloud2 message holds, counted without keeping its points.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CloudSummary {
-    pub width: u32,
-    pub height: u32,
-    pub fields: Vec<String>,
-    pub points: usize,
-    /// Points whose x, y and z are all finite.
-    pub finite: usize,
-    /// `(min, max)` over the finite points.
-    pub bounds: Option<([f32; 3], [f32; 3])>,
-    pub colour: bool,
-    pub frame_id: String,
-    pub stamp_ns: u64,
-}
-
-/// Counts and bounds a PointCloud2 message's points in one pass over its bytes, without
-/// decoding them into a cloud (what `info` needs of every frame).
-pub fn summarize_point_cloud2(data: &[u8], cdr: bool) -> Result<CloudSummary, MessageError> {
-    let layout = Layout::parse(data, cdr)?;
-    let counted = match layout.xyz_at() {
-        Some(x_at) => {
-            let mut counted = XyzBounds::default();
-            let row_bytes = layout.width as usize * layout.point_step;
-            for row in 0..layout.height as usize {
-                let start = row * layout.row_step;
-                counted.add_row(
-                    &layout.data[start..start + row_bytes],
-                    layout.point_step,
-                    x_at,
-                );
-            }
-            counted
-        }
-        // Any other layout, point by point.
-        None => {
-            let mut counted = XyzBounds::default();
-            layout.visit(false, |position, _| counted.add(position));
-            counted
-        }
-    };
-    Ok(CloudSummary {
-        width: layout.width,
-        height: layout.height,
-        fields: layout.field_names(),
-        points: layout.points(),
-        finite: counted.finite,
-        bounds: counted.bounds(),
-        colour: layout.colour.is_some(),
-        frame_id: layout.frame_id,
-        stamp_ns: layout.stamp,
     })
 }
 
