@@ -70,7 +70,7 @@ mod viewer_channel {
 fn workbench() -> (Workbench, viewer_channel::Receiver) {
     let (feed, receiver) = viewer_channel::feed();
     let mut workbench = Workbench::new(feed);
-    let folder = std::env::temp_dir().join(format!("pushdrag-bench-app-{}", std::process::id()));
+    let folder = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench-app");
     std::fs::create_dir_all(&folder).expect("a scratch folder");
     let cloud = d435_sized_coloured_cloud();
     std::fs::write(

@@ -48,7 +48,7 @@ fn record(c: &mut Criterion) {
         filter: None,
     };
 
-    let path = std::env::temp_dir().join("pushdrag-bench-record.rrd");
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench-record.rrd");
     {
         let rec = rerun::RecordingStreamBuilder::new("pushdrag")
             .save(&path)

@@ -18,8 +18,7 @@ use std::path::{Path, PathBuf};
 const FRAMES: u32 = 10;
 
 fn folder() -> PathBuf {
-    let folder =
-        std::env::temp_dir().join(format!("pushdrag-bench-whole-bag-{}", std::process::id()));
+    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench-whole-bag");
     std::fs::create_dir_all(&folder).expect("a scratch folder");
     folder
 }

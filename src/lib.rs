@@ -20,3 +20,5 @@ pub mod record;
 pub mod research;
 pub mod roi;
 pub mod store;
+#[cfg(test)]
+mod test_scratch;

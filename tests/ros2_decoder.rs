@@ -119,7 +119,7 @@ print(json.dumps(out))
 #[ignore = "needs PUSHDRAG_PYTHON with rosbags and numpy; run with --ignored"]
 fn rosbags_reads_our_image_bags() {
     let python = std::env::var_os("PUSHDRAG_PYTHON").expect("set PUSHDRAG_PYTHON");
-    let folder = std::env::temp_dir().join(format!("pushdrag-rosbags-{}", std::process::id()));
+    let folder = common::scratch("rosbags");
     for (container, compressed, bag) in [
         ("mcap", true, "bag/bag_0.mcap"),
         ("sqlite3", false, "bag"),

@@ -81,13 +81,10 @@ fn sync_folder_of(path: &Path) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_scratch::Scratch;
 
-    fn scratch(name: &str) -> PathBuf {
-        let folder =
-            std::env::temp_dir().join(format!("pushdrag-atomic-{name}-{}", std::process::id()));
-        std::fs::remove_dir_all(&folder).ok();
-        std::fs::create_dir_all(&folder).expect("scratch folder");
-        folder
+    fn scratch(name: &str) -> Scratch {
+        Scratch::new(&format!("atomic-{name}"))
     }
 
     fn temporaries(folder: &Path) -> Vec<PathBuf> {

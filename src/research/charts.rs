@@ -320,6 +320,7 @@ fn draw_sweep<DB: DrawingBackend>(
 mod tests {
     use super::*;
     use crate::research::Tally;
+    use crate::test_scratch::Scratch;
 
     fn rows() -> Vec<GroupRow> {
         let tally = |attempts, successes| Tally {
@@ -333,15 +334,16 @@ mod tests {
         }]
     }
 
-    fn scratch(name: &str) -> std::path::PathBuf {
-        let folder = std::env::temp_dir().join(format!("pushdrag-chart-{}", std::process::id()));
-        std::fs::create_dir_all(&folder).expect("folder");
-        folder.join(name)
+    /// A scratch folder for one chart, and the chart's path in it.
+    fn scratch(name: &str) -> (Scratch, std::path::PathBuf) {
+        let folder = Scratch::new(&format!("chart-{name}"));
+        let path = folder.join(name);
+        (folder, path)
     }
 
     #[test]
     fn a_report_chart_has_a_bar_per_stage_in_its_colour_and_real_text() {
-        let path = scratch("report.png");
+        let (_folder, path) = scratch("report.png");
         write_report_chart(&path, ChartFormat::Png, &rows()).expect("written");
         let image = image::open(&path).expect("a PNG").to_rgb8();
         let count = |colour: RGBColor| {
@@ -370,7 +372,7 @@ mod tests {
 
     #[test]
     fn an_svg_chart_holds_its_bars_text_and_legend() {
-        let path = scratch("report.svg");
+        let (_folder, path) = scratch("report.svg");
         write_report_chart(&path, ChartFormat::Svg, &rows()).expect("written");
         let svg = std::fs::read_to_string(&path).expect("written");
         assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(80)]);

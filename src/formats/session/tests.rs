@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::formats::atomic::write_atomically_with;
+use crate::test_scratch::Scratch;
 
 const SESSION: &str = r#"# A hand-written session.
 name = "demo"
@@ -35,11 +36,8 @@ horizontal = "success" # labelled by hand
 whole = "failure"
 "#;
 
-fn folder(name: &str) -> PathBuf {
-    let folder =
-        std::env::temp_dir().join(format!("pushdrag-session-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&folder);
-    std::fs::create_dir_all(&folder).expect("folder");
+fn folder(name: &str) -> Scratch {
+    let folder = Scratch::new(&format!("session-{name}"));
     std::fs::write(folder.join("cloud.pcd"), b"placeholder").expect("cloud");
     folder
 }
