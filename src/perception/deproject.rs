@@ -155,10 +155,11 @@ pub fn deproject_into(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    const D435: Intrinsics = Intrinsics {
+    /// A D435's colour pinhole, on a 4 x 2 image.
+    pub(in crate::perception) const D435: Intrinsics = Intrinsics {
         fx: 608.9,
         fy: 608.6,
         cx: 424.3,

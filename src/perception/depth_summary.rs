@@ -238,15 +238,7 @@ fn scaled_range(factor: f32, near: f32, far: f32) -> (f32, f32) {
 mod tests {
     use super::*;
     use crate::perception::deproject::deproject;
-
-    const D435: Intrinsics = Intrinsics {
-        fx: 608.9,
-        fy: 608.6,
-        cx: 424.3,
-        cy: 243.1,
-        width: 4,
-        height: 2,
-    };
+    use crate::perception::deproject::tests::D435;
 
     #[test]
     fn a_summary_counts_and_bounds_the_points_deproject_makes() {
