@@ -37,7 +37,6 @@ impl Drop for Scratch {
     }
 }
 
-#[cfg(test)]
 mod tests {
     use super::*;
 

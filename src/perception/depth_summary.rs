@@ -9,6 +9,7 @@
 //! without a branch per pixel, and only those few are turned into metres.
 
 use super::deproject::{DeprojectError, DepthImage, Intrinsics, check, millimetres_to_metres};
+use crate::model::lanes::{higher, lower};
 
 /// What [`summarize`] counts of a depth image.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,7 +71,8 @@ impl Sample for f32 {
         let mut depths = row.chunks_exact(LANES);
         let mut nears = column_near.chunks_exact_mut(LANES);
         let mut fars = column_far.chunks_exact_mut(LANES);
-        // The lanes are written out, without a helper taking `&mut`, so that they vectorize.
+        // The lanes are written out, with value-taking helpers (`minps`/`maxps` lanes), so that
+        // they vectorize.
         for ((z, column_near), column_far) in (&mut depths).zip(&mut nears).zip(&mut fars) {
             for lane in 0..LANES {
                 let z = z[lane];
@@ -78,26 +80,10 @@ impl Sample for f32 {
                 count[lane] += u32::from(returned);
                 let as_near = if returned { z } else { f32::INFINITY };
                 let as_far = if returned { z } else { f32::NEG_INFINITY };
-                near[lane] = if as_near < near[lane] {
-                    as_near
-                } else {
-                    near[lane]
-                };
-                far[lane] = if as_far > far[lane] {
-                    as_far
-                } else {
-                    far[lane]
-                };
-                column_near[lane] = if as_near < column_near[lane] {
-                    as_near
-                } else {
-                    column_near[lane]
-                };
-                column_far[lane] = if as_far > column_far[lane] {
-                    as_far
-                } else {
-                    column_far[lane]
-                };
+                near[lane] = lower(as_near, near[lane]);
+                far[lane] = higher(as_far, far[lane]);
+                column_near[lane] = lower(as_near, column_near[lane]);
+                column_far[lane] = higher(as_far, column_far[lane]);
             }
         }
         let done = row.len() - depths.remainder().len();

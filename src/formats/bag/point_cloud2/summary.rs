@@ -23,6 +23,19 @@ pub struct CloudSummary {
 }
 
 impl Head {
+    /// Counts `rows` rows of `row_step` bytes from the start of `data` (the last one's
+    /// padding may be missing), `x y z` at `x_at` of each point.
+    fn add_rows(&self, counted: &mut XyzBounds, data: &[u8], rows: usize, x_at: usize) {
+        for row in 0..rows {
+            let start = row * self.row_step;
+            counted.add_row(
+                &data[start..start + self.row_bytes()],
+                self.point_step,
+                x_at,
+            );
+        }
+    }
+
     fn summary(self, counted: XyzBounds) -> CloudSummary {
         CloudSummary {
             width: self.width,
@@ -44,16 +57,7 @@ pub fn summarize_point_cloud2(data: &[u8], cdr: bool) -> Result<CloudSummary, Me
     let head = &layout.head;
     let mut counted = XyzBounds::default();
     match head.xyz_at() {
-        Some(x_at) => {
-            for row in 0..head.height as usize {
-                let start = row * head.row_step;
-                counted.add_row(
-                    &layout.data[start..start + head.row_bytes()],
-                    head.point_step,
-                    x_at,
-                );
-            }
-        }
+        Some(x_at) => head.add_rows(&mut counted, layout.data, head.height as usize, x_at),
         // Any other layout, point by point.
         None => layout.visit(false, |position, _| counted.add(position)),
     }
@@ -106,16 +110,7 @@ fn summarize_in_pieces<E>(
         read(piece.at, buffer)?;
         match piece.rows {
             None => counted.add_row(buffer, head.point_step, x_at),
-            Some(rows) => {
-                for row in 0..rows {
-                    let start = row * head.row_step;
-                    counted.add_row(
-                        &buffer[start..start + head.row_bytes()],
-                        head.point_step,
-                        x_at,
-                    );
-                }
-            }
+            Some(rows) => head.add_rows(&mut counted, buffer, rows, x_at),
         }
     }
     Ok(Some(head.summary(counted)))
