@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests that run the real binary.
 #![allow(dead_code)] // each test file uses its own subset
 
+pub mod bounded;
 pub mod counting;
 pub mod season;
 pub mod tiny_bag;
