@@ -7,6 +7,7 @@ use pushdrag::formats::atomic::write_atomically;
 use pushdrag::formats::bag::realsense::GRIPPER_FRAME;
 use pushdrag::formats::pcd::{PcdEncoding, write_pcd};
 use pushdrag::perception::synth::{Scenario, render, scene};
+use pushdrag::store::owned_folder::OwnedFolder;
 use std::fmt::Write;
 use std::path::PathBuf;
 
@@ -47,6 +48,23 @@ pub struct SynthArgs {
     /// With --image-bag: move the camera by DX,DY,DZ metres in the RoI frame.
     #[arg(long, requires = "image_bag", value_name = "DX,DY,DZ", value_parser = parse_shift, allow_hyphen_values = true)]
     pub camera_shift: Option<[f64; 3]>,
+    /// Replace the files an earlier `synth` wrote in `--out`, even where they were changed
+    /// since (labelled); files it did not write are kept, and one in the way is refused.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// What `synth` writes in `--out` for these arguments, relative to it.
+fn files_to_write(args: &SynthArgs) -> Vec<&'static str> {
+    let mut names = match (args.image_bag.as_deref(), args.frames) {
+        (Some("ros1"), _) => vec!["truth.json", "bag.bag"],
+        (Some("sqlite3"), _) => vec!["truth.json", "bag/bag_0.db3", "bag/metadata.yaml"],
+        (Some(_), _) => vec!["truth.json", "bag/bag_0.mcap", "bag/metadata.yaml"],
+        (None, None) => vec!["cloud.pcd"],
+        (None, Some(_)) => vec!["cloud.mcap"],
+    };
+    names.extend(["labels.bin", "session.toml"]);
+    names
 }
 
 fn parse_shift(text: &str) -> Result<[f64; 3], String> {
@@ -81,13 +99,27 @@ fn parse_scenario(name: &str) -> Result<Scenario, String> {
     })
 }
 
-/// Writes `cloud.pcd`, `labels.bin` and `session.toml` of the scenario into `--out`.
+/// Writes `cloud.pcd` (or a bag), `labels.bin` and `session.toml` of the scenario into
+/// `--out`, a folder that holds nothing but what an earlier `synth` wrote there (unchanged,
+/// or changed with `--force`), and notes what it wrote for the next run.
 pub fn synth_command(args: &SynthArgs) -> Result<String, CliError> {
+    let to_write = files_to_write(args);
+    let mut claimed = OwnedFolder::claim(&args.out, "pushdrag synth", &to_write, args.force)?;
+    let written = write_session(args);
+    // What was written, even by a run that failed midway, stays this command's own.
+    for name in to_write {
+        if claimed.path(name).is_file() {
+            claimed.wrote(name)?;
+        }
+    }
+    claimed.finish()?;
+    written
+}
+
+fn write_session(args: &SynthArgs) -> Result<String, CliError> {
     let scene = scene(args.scenario);
     let scenario = args.scenario.as_str();
     let rendered = render(&scene, args.seed);
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| FileError::new(&args.out, format!("cannot create the folder: {e}")))?;
     let cloud_name = match (&args.image_bag, args.frames) {
         (Some(container), frames) => write_image_bag(args, &scene, container, frames.unwrap_or(2))?,
         (None, None) => {
@@ -273,11 +305,8 @@ fn write_image_bag(
         write_atomically(&path, &bytes)?;
         return Ok("bag.bag");
     }
+    // An earlier run's bag was cleared when the folder was claimed.
     let folder = args.out.join("bag");
-    if folder.exists() {
-        std::fs::remove_dir_all(&folder)
-            .map_err(|e| FileError::new(&folder, format!("cannot replace the old bag: {e}")))?;
-    }
     std::fs::create_dir_all(&folder)
         .map_err(|e| FileError::new(&folder, format!("cannot create the folder: {e}")))?;
     let (file_name, storage) = if container == "sqlite3" {

@@ -6,6 +6,7 @@
 //! of it at once, so a stale lock never blocks.
 
 pub mod labels;
+pub mod owned_folder;
 
 use crate::formats::FileError;
 use crate::formats::session::{SESSION_FILE, Session};
@@ -16,13 +17,23 @@ use std::time::{Duration, Instant};
 /// How long a writer waits for another to finish before giving up.
 const LOCK_PATIENCE: Duration = Duration::from_secs(20);
 
-/// The session file of a session folder (or the file itself).
-pub fn session_file_of(folder_or_file: &Path) -> PathBuf {
+/// The session file of a session folder, or the path itself when it names a
+/// `session.toml`. Anything else is refused: a writer that read `other.toml` would save the
+/// folder's `session.toml`, replacing a file it never read.
+pub fn session_file_of(folder_or_file: &Path) -> Result<PathBuf, FileError> {
     if folder_or_file.is_dir() {
-        folder_or_file.join(SESSION_FILE)
-    } else {
-        folder_or_file.to_owned()
+        return Ok(folder_or_file.join(SESSION_FILE));
     }
+    if folder_or_file.file_name() == Some(std::ffi::OsStr::new(SESSION_FILE)) {
+        return Ok(folder_or_file.to_owned());
+    }
+    Err(FileError::new(
+        folder_or_file,
+        format!(
+            "is not a session: give the session folder or its {SESSION_FILE}; nothing was \
+             written"
+        ),
+    ))
 }
 
 /// The lock file beside a session file.
@@ -97,7 +108,7 @@ pub fn edit_session<T>(
     folder_or_file: &Path,
     edit: impl FnOnce(&mut Session) -> Result<T, FileError>,
 ) -> Result<(Session, T), FileError> {
-    let session_file = session_file_of(folder_or_file);
+    let session_file = session_file_of(folder_or_file)?;
     check_writable(&session_file)?;
     let _lock = SessionLock::acquire(&session_file)?;
     let mut session = Session::load(&session_file)?;
