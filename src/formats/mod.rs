@@ -38,9 +38,24 @@ impl FileError {
     }
 }
 
+/// Refuses what is neither a regular file nor missing (a FIFO, a device, a socket) before it
+/// is opened: opening a FIFO waits for a writer that may never come, and a device such as
+/// `/dev/zero` never ends. A folder is left to the caller (some take folders). Links are
+/// followed, so a bag part linked to a device is refused too.
+pub fn refuse_special_file(path: &Path) -> Result<(), FileError> {
+    match std::fs::metadata(path) {
+        Ok(metadata) if !metadata.is_file() && !metadata.is_dir() => Err(FileError::new(
+            path,
+            "is not a regular file (a FIFO, a device or a socket): nothing was read",
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// Reads a whole text file of at most `limit` bytes, refusing larger ones before reading.
 pub fn read_text(path: &Path, limit: u64) -> Result<String, FileError> {
     use std::io::Read;
+    refuse_special_file(path)?;
     let file = std::fs::File::open(path)
         .map_err(|error| FileError::new(path, format!("cannot open: {error}")))?;
     let mut text = String::new();
@@ -190,6 +205,7 @@ pub const CLOUD_FILE_LIMIT: u64 = 4 * 1024 * 1024 * 1024;
 /// Reads a whole binary file of at most `limit` bytes.
 pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
     use std::io::Read;
+    refuse_special_file(path)?;
     let file = std::fs::File::open(path)
         .map_err(|error| FileError::new(path, format!("cannot open: {error}")))?;
     let metadata = file.metadata();

@@ -3,7 +3,7 @@
 //! a lone `.db3`, or a ROS 1 `.bag`. [`super::index`] walks them all the same way.
 
 use super::{ros1, sqlite};
-use crate::formats::{FileError, read_text};
+use crate::formats::{FileError, read_text, refuse_special_file};
 use std::path::{Path, PathBuf};
 
 /// A bag file's container.
@@ -50,10 +50,14 @@ pub struct BagPart {
     pub container: Container,
 }
 
-/// The first bytes of a file (for its magic), empty when it cannot be read.
+/// The first bytes of a file (for its magic), empty when it cannot be read or is no regular
+/// file (a FIFO would block the open).
 fn first_bytes(path: &Path) -> Vec<u8> {
     use std::io::Read;
     let mut bytes = Vec::with_capacity(16);
+    if !std::fs::metadata(path).is_ok_and(|metadata| metadata.is_file()) {
+        return bytes;
+    }
     if let Ok(file) = std::fs::File::open(path) {
         let _ = file.take(16).read_to_end(&mut bytes);
     }
@@ -89,7 +93,8 @@ pub fn bag_parts(path: &Path) -> Result<Option<Vec<BagPart>>, FileError> {
                 "lists no bag files (relative_file_paths) and the folder holds no .mcap or .db3",
             ));
         }
-        let mut parts = Vec::with_capacity(names.len());
+        let mut parts: Vec<BagPart> = Vec::with_capacity(names.len().min(1024));
+        let mut seen = std::collections::BTreeSet::new();
         for name in names {
             let relative = Path::new(&name);
             if relative.is_absolute()
@@ -103,6 +108,7 @@ pub fn bag_parts(path: &Path) -> Result<Option<Vec<BagPart>>, FileError> {
                 ));
             }
             let part = path.join(relative);
+            refuse_special_file(&part)?;
             let container = Container::detect(&part, &first_bytes(&part))
                 .filter(|c| *c != Container::Ros1)
                 .ok_or_else(|| {
@@ -111,6 +117,13 @@ pub fn bag_parts(path: &Path) -> Result<Option<Vec<BagPart>>, FileError> {
                         "listed in metadata.yaml but not an MCAP or sqlite3 file",
                     )
                 })?;
+            // The same file twice would be walked (and its frames counted) twice.
+            if !seen.insert(part.clone()) {
+                return Err(FileError::new(
+                    &metadata,
+                    format!("lists `{name}` more than once"),
+                ));
+            }
             parts.push(BagPart {
                 path: part,
                 container,
@@ -118,6 +131,7 @@ pub fn bag_parts(path: &Path) -> Result<Option<Vec<BagPart>>, FileError> {
         }
         return Ok(Some(parts));
     }
+    refuse_special_file(path)?;
     let container = Container::detect(path, &first_bytes(path));
     Ok(container.map(|container| {
         vec![BagPart {

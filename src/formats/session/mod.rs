@@ -474,6 +474,7 @@ fn parse_cloud(
         return Err(error(file, "`cloud.path` is missing"));
     }
     let cloud_path = folder.join(cloud_path);
+    super::refuse_special_file(&cloud_path)?;
     if !cloud_path.is_file() && !cloud_path.join("metadata.yaml").is_file() {
         return Err(error(
             file,
