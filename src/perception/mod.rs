@@ -5,6 +5,7 @@
 //! needs; [`contacts`] finds what the gripper touches. The block counting itself is
 //! [`crate::roi`].
 
+pub mod camera_model;
 pub mod contacts;
 pub mod deproject;
 pub mod depth_summary;

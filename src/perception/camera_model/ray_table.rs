@@ -1,0 +1,86 @@
+//! A camera's ray table: every pixel's ray worked out once per camera_info and checked by
+//! projecting it back.
+
+use super::{CameraModel, CameraModelError, INVERSION_TOLERANCE_PX};
+
+/// Every pixel's ray of one camera, worked out once and reused for every frame: row-major,
+/// `(x, y)` per pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RayTable {
+    pub width: u32,
+    pub height: u32,
+    pub rays: Vec<[f32; 2]>,
+}
+
+impl RayTable {
+    /// The rays of every pixel of `model`'s image, each checked: projected back it must land
+    /// within [`INVERSION_TOLERANCE_PX`] of its pixel, else the model is refused, naming the
+    /// worst pixel.
+    pub fn new(model: &CameraModel) -> Result<RayTable, CameraModelError> {
+        let (width, height) = (model.width, model.height);
+        let mut rays = Vec::with_capacity(width as usize * height as usize);
+        let mut worst: Option<(u32, u32, f64)> = None;
+        for v in 0..height {
+            for u in 0..width {
+                let pixel = [f64::from(u), f64::from(v)];
+                if model.beyond_view(pixel) {
+                    // A fisheye's corners past its image circle: no ray, no point.
+                    rays.push([f32::NAN, f32::NAN]);
+                    continue;
+                }
+                let error_px = match model.ray(pixel) {
+                    // A ray on a folded branch of the model (where the distortion turns
+                    // back) reprojects well but is not what the lens saw.
+                    Some(ray) if !model.unfolded_at(ray) => {
+                        rays.push([f32::NAN, f32::NAN]);
+                        f64::INFINITY
+                    }
+                    Some(ray) => {
+                        rays.push([ray[0] as f32, ray[1] as f32]);
+                        match model.project([ray[0], ray[1], 1.0]) {
+                            Some(back) => (back[0] - pixel[0]).hypot(back[1] - pixel[1]),
+                            None => f64::INFINITY,
+                        }
+                    }
+                    None => {
+                        rays.push([f32::NAN, f32::NAN]);
+                        f64::INFINITY
+                    }
+                };
+                let error_px = if error_px.is_nan() {
+                    f64::INFINITY
+                } else {
+                    error_px
+                };
+                if worst.is_none_or(|(_, _, e)| error_px > e) {
+                    worst = Some((u, v, error_px));
+                }
+            }
+        }
+        if let Some((u, v, error_px)) = worst
+            && error_px > INVERSION_TOLERANCE_PX
+        {
+            return Err(CameraModelError::NotInvertible {
+                name: model.distortion.name().to_owned(),
+                u,
+                v,
+                error_px,
+            });
+        }
+        Ok(RayTable {
+            width,
+            height,
+            rays,
+        })
+    }
+
+    /// The ray of pixel `(u, v)`.
+    pub fn ray(&self, u: u32, v: u32) -> Option<[f32; 2]> {
+        if u >= self.width || v >= self.height {
+            return None;
+        }
+        self.rays
+            .get(v as usize * self.width as usize + u as usize)
+            .copied()
+    }
+}
