@@ -603,3 +603,17 @@ fn a_table_whose_pages_loop_is_stopped_by_the_message_limit_or_the_budget() {
         run.stderr
     );
 }
+
+#[test]
+fn a_wal_of_garbage_beside_a_bag_leaves_its_frames_as_they_are() {
+    let folder = common::scratch("hostile-sqlite-wal-garbage");
+    let bag = db3_with(&folder, "bag_0.db3", "");
+    let garbage: Vec<u8> = (0..64 * 1024u32).map(|i| (i * 131 % 251) as u8).collect();
+    std::fs::write(folder.join("bag_0.db3-wal"), garbage).expect("a -wal of garbage");
+    let before = files_of(&folder);
+    assert_eq!(frames_of(&info(&bag, &[])), 2);
+    assert!(
+        files_of(&folder) == before,
+        "reading the bag changed its folder"
+    );
+}

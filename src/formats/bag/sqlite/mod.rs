@@ -81,7 +81,20 @@ impl Reader {
         check_magic(path)?;
         let budget = Budget::from_environment()?;
         let wal = wal_path(path);
-        let with_wal = std::fs::metadata(&wal).is_ok_and(|wal| wal.is_file() && wal.len() > 0);
+        let wal_length = std::fs::metadata(&wal)
+            .ok()
+            .filter(std::fs::Metadata::is_file)
+            .map_or(0, |wal| wal.len());
+        if wal_length > crate::formats::CLOUD_FILE_LIMIT {
+            return Err(FormatError::new(format!(
+                "its write-ahead log {} is {wal_length} bytes, more than the {} a bag file may \
+                 have: checkpoint it on a writable copy (sqlite3 COPY.db3 'PRAGMA \
+                 wal_checkpoint')",
+                wal.display(),
+                crate::formats::CLOUD_FILE_LIMIT
+            )));
+        }
+        let with_wal = wal_length > 0;
         // Without a WAL the file is all there is: immutable, no locks, nothing written. With
         // one, no locks either (`unix-none`), and the WAL index in memory.
         let query = if with_wal {
