@@ -366,3 +366,19 @@ fn a_wal_of_garbage_beside_a_bag_leaves_its_frames_as_they_are() {
         "reading the bag changed its folder"
     );
 }
+
+#[test]
+fn a_wal_that_cannot_be_read_is_refused_by_its_name_with_what_to_do() {
+    let folder = common::scratch("hostile-sqlite-wal-unreadable");
+    let bag = bag_of_a_recorder_that_died(&folder, false);
+    let db3 = bag.join("bag_0.db3");
+    let wal = bag.join("bag_0.db3-wal");
+    // A -wal that is a symbolic link: SQLite opens it without following links.
+    std::fs::rename(&wal, folder.join("aside-wal")).expect("moves the -wal aside");
+    std::os::unix::fs::symlink(folder.join("aside-wal"), &wal).expect("links it");
+    info(&bag, &[]).assert_refused(&["bag_0.db3-wal", "wal_checkpoint"]);
+    // A -wal that is a folder.
+    std::fs::remove_file(&wal).expect("unlinks");
+    std::fs::create_dir(&wal).expect("a folder");
+    info(&db3, &[]).assert_refused(&["bag_0.db3-wal", "is not a file"]);
+}

@@ -81,10 +81,16 @@ impl Reader {
         check_magic(path)?;
         let budget = Budget::from_environment()?;
         let wal = wal_path(path);
-        let wal_length = std::fs::metadata(&wal)
-            .ok()
-            .filter(std::fs::Metadata::is_file)
-            .map_or(0, |wal| wal.len());
+        let wal_length = match std::fs::metadata(&wal) {
+            Ok(found) if found.is_file() => found.len(),
+            Ok(_) => {
+                return Err(FormatError::new(format!(
+                    "its write-ahead log {} is not a file",
+                    wal.display()
+                )));
+            }
+            Err(_) => 0,
+        };
         if wal_length > crate::formats::CLOUD_FILE_LIMIT {
             return Err(FormatError::new(format!(
                 "its write-ahead log {} is {wal_length} bytes, more than the {} a bag file may \
