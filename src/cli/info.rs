@@ -1,5 +1,6 @@
 //! `pushdrag info`: what a point cloud file holds (docs/method.md section 11).
 
+use pushdrag::formats::bag::Channels;
 use pushdrag::formats::bag::OpenBag;
 use pushdrag::formats::{FileError, Format};
 use pushdrag::model::Cloud;
@@ -86,8 +87,8 @@ fn bounds_of(cloud: &Cloud) -> Option<Bounds> {
     cloud.bounds().map(|(min, max)| Bounds { min, max })
 }
 
-fn describe(path: &Path, topic: Option<&str>) -> Result<CloudInfo, FileError> {
-    let file = match pushdrag::input::read_cloud_file(path, topic)? {
+fn describe(path: &Path, chosen: &Channels) -> Result<CloudInfo, FileError> {
+    let file = match pushdrag::input::read_cloud_file_with(path, chosen)? {
         pushdrag::input::CloudContents::Bag(bag) => return describe_bag(*bag),
         pushdrag::input::CloudContents::Cloud(file) => file,
     };
@@ -286,8 +287,8 @@ fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
 }
 
 /// The `info` output for `path`: JSON, or a readable summary.
-pub fn info(path: &Path, topic: Option<&str>, json: bool) -> Result<String, FileError> {
-    let info = describe(path, topic)?;
+pub fn info(path: &Path, chosen: &Channels, json: bool) -> Result<String, FileError> {
+    let info = describe(path, chosen)?;
     if json {
         let mut text = serde_json::to_string_pretty(&info)
             .map_err(|error| FileError::new(path, error.to_string()))?;

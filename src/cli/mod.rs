@@ -197,6 +197,11 @@ pub struct PlanArgs {
     /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (x forward, y left, z up).
     #[arg(long, value_name = "FRAME", default_value = None)]
     pub roi_frame: Option<String>,
+    /// The camera_info topic a bag's depth images are deprojected with (default: the one of
+    /// their own namespace and frame; nothing else is used unless named here). The plan's
+    /// notes say it was forced.
+    #[arg(long, value_name = "TOPIC", requires = "cloud")]
+    pub camera_info: Option<String>,
     /// Also decide each target over N perturbed copies of its box (a detector's and a
     /// D435's errors, seeded): the share of each strategy per stage and how many points each
     /// block is from flipping (`robustness` in the JSON).
@@ -232,6 +237,10 @@ pub struct InfoArgs {
     /// The PointCloud2 topic of an MCAP bag (default: its only one).
     #[arg(long)]
     pub topic: Option<String>,
+    /// The camera_info topic a bag's depth images are deprojected with (default: the one of
+    /// their own namespace and frame; nothing else is used unless named here).
+    #[arg(long, value_name = "TOPIC")]
+    pub camera_info: Option<String>,
     /// Print JSON (docs/method.md section 11) instead of a readable summary.
     #[arg(long)]
     pub json: bool,
@@ -286,7 +295,13 @@ pub fn run(command: Command) -> Result<(), CliError> {
                 }
             }
         }
-        Command::Info(args) => info::info(&args.file, args.topic.as_deref(), args.json)?,
+        Command::Info(args) => {
+            let chosen = pushdrag::formats::bag::Channels {
+                topic: args.topic.as_deref(),
+                camera_info: args.camera_info.as_deref(),
+            };
+            info::info(&args.file, &chosen, args.json)?
+        }
         Command::Synth(args) => synth::synth_command(&args)?,
         Command::Report(args) => research::report_command(&args)?,
         Command::Whatif(args) => research::whatif_command(&args)?,
@@ -361,6 +376,7 @@ fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
                 .map(|text| parse_target(text))
                 .collect::<Result<Vec<_>, _>>()?;
             let cloud = pushdrag::input::read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
+            pushdrag::input::check_finite_points(cloud_path, "", &cloud)?;
             let mut planned = plan_targets(&targets, Some(&cloud.positions), None, &params);
             add_contacts(&mut planned, &cloud.positions, None, &params);
             points_in_roi = cloud.positions;
@@ -460,10 +476,15 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
         }
         Some(_) => {
             let analysis = analyse(&params)?;
+            pushdrag::input::check_filter_kept(&session_file, &analysis)?;
             let kept = analysis.kept_positions().to_vec();
             (analysis.targets, kept)
         }
-        None if session.cloud.is_some() => (analyse(&params)?.targets, Vec::new()),
+        None if session.cloud.is_some() => {
+            let analysis = analyse(&params)?;
+            pushdrag::input::check_filter_kept(&session_file, &analysis)?;
+            (analysis.targets, Vec::new())
+        }
         None => (occupancy_targets(&session, &params), Vec::new()),
     };
     let kept: Vec<&(String, PlannedTarget)> = analysis

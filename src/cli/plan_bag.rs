@@ -15,6 +15,7 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
     let options = OpenOptions {
         topic: args.topic.clone(),
         roi_frame: args.roi_frame.clone(),
+        camera_info: args.camera_info.clone(),
     };
     let input = open_input_with(bag_path, &options)?;
     if args.frame >= input.frames.len() {

@@ -45,6 +45,10 @@ pub struct RecordArgs {
     /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (default base_link).
     #[arg(long, value_name = "FRAME")]
     pub roi_frame: Option<String>,
+    /// The camera_info topic a bag's depth images are deprojected with (default: the one of
+    /// their own namespace and frame; nothing else is used unless named here).
+    #[arg(long, value_name = "TOPIC", requires = "cloud")]
+    pub camera_info: Option<String>,
     /// The gripper's TF frame in a bag: its path on /tf is recorded beside the plan
     /// (`arm/executed`), with each target's largest deviation per stage in its document
     /// (default: a session's `gripper_frame`).
@@ -203,6 +207,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<FrameFeed, CliErro
         let options = OpenOptions {
             topic: args.topic.clone(),
             roi_frame: args.roi_frame.clone(),
+            camera_info: args.camera_info.clone(),
         };
         return Ok(FrameFeed::Bag {
             input: Box::new(open_input_with(path, &options)?),
@@ -217,6 +222,7 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<FrameFeed, CliErro
         CloudContents::Bag(bag) => bag.frame(0, None)?.cloud,
         CloudContents::Cloud(file) => file.cloud,
     };
+    pushdrag::input::check_finite_points(path, "", &cloud)?;
     if targets.is_empty() {
         return Err(FileError::new(
             path,
@@ -275,6 +281,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     } else if let Some(session) = &session {
         let input = session_input(session.clone())?;
         let analysis = input.analyse(input.default_frame, &session.hsi_filter, &params)?;
+        pushdrag::input::check_filter_kept(&session.file(), &analysis)?;
         let camera = input.frame(input.default_frame)?.camera;
         if let Some(missing) = args
             .targets

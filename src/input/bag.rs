@@ -8,7 +8,7 @@
 use super::{CameraPose, InputFrame};
 use crate::formats::FileError;
 use crate::formats::bag::frames::tf_frame;
-use crate::formats::bag::{Detection, Frame, OpenBag};
+use crate::formats::bag::{Channels, Detection, Frame, OpenBag};
 use crate::formats::session::Session;
 use crate::model::TargetBox;
 use crate::perception::extrinsics::{box_in_roi, roi_from_rep103_frame, transform_cloud_in_place};
@@ -110,18 +110,22 @@ pub struct BagFrames {
 }
 
 impl BagFrames {
-    /// Opens the bag at `path` (reading its index, transforms, camera_info and detections)
-    /// and works out how `session` and `roi_frame` place its frames; `progress` hears the
+    /// Opens the bag at `path` (reading its index, transforms, camera_info and detections;
+    /// the channels `options` name) and works out how `session` and `options.roi_frame`
+    /// place its frames; `progress` hears the
     /// fraction of the bag walked.
     pub fn open(
         path: &Path,
-        topic: Option<&str>,
+        options: &super::OpenOptions,
         session: Option<&Session>,
-        roi_frame: Option<&str>,
         progress: &mut dyn FnMut(f32),
     ) -> Result<BagFrames, FileError> {
-        let bag = OpenBag::open(path, topic, progress)?;
-        let placement = Placement::of(&bag.tf, session, roi_frame);
+        let chosen = Channels {
+            topic: options.topic.as_deref(),
+            camera_info: options.camera_info.as_deref(),
+        };
+        let bag = OpenBag::open_with(path, &chosen, progress)?;
+        let placement = Placement::of(&bag.tf, session, options.roi_frame.as_deref());
         Ok(BagFrames {
             bag,
             placement,
@@ -215,6 +219,7 @@ fn place_frame(
         .into_iter()
         .flatten()
         .collect();
+    super::check_finite_points(path, &format!("frame {index}"), &cloud)?;
     Ok(InputFrame {
         cloud_in_roi: Arc::new(cloud),
         detections,

@@ -9,8 +9,8 @@ pub mod bag;
 pub mod recording;
 pub mod source;
 
-use crate::formats::bag::OpenBag;
 use crate::formats::bag::container::bag_parts;
+use crate::formats::bag::{Channels, OpenBag};
 use crate::formats::session::Session;
 use crate::formats::{CLOUD_FILE_LIMIT, CloudFile, FileError, read_bytes, read_cloud_bytes};
 use crate::model::{BlockCounts, Cloud, Params, TargetBox};
@@ -33,10 +33,21 @@ pub enum CloudContents {
 /// Reads a PCD or PLY file, or opens a bag (`topic`: a bag's PointCloud2 or depth image
 /// topic, default its only one).
 pub fn read_cloud_file(path: &Path, topic: Option<&str>) -> Result<CloudContents, FileError> {
-    if bag_parts(path)?.is_some() {
-        return Ok(CloudContents::Bag(Box::new(OpenBag::open(
-            path,
+    read_cloud_file_with(
+        path,
+        &Channels {
             topic,
+            camera_info: None,
+        },
+    )
+}
+
+/// [`read_cloud_file`] with a bag's channels chosen.
+pub fn read_cloud_file_with(path: &Path, chosen: &Channels) -> Result<CloudContents, FileError> {
+    if bag_parts(path)?.is_some() {
+        return Ok(CloudContents::Bag(Box::new(OpenBag::open_with(
+            path,
+            chosen,
             &mut |_| {},
         )?)));
     }
@@ -118,6 +129,9 @@ pub struct OpenOptions {
     pub topic: Option<String>,
     /// The TF frame the RoI frame is fixed to (default: the session's, else `base_link`).
     pub roi_frame: Option<String>,
+    /// The camera_info topic a bag's depth images are deprojected with (default: the one of
+    /// their own namespace and frame); the notes say it was forced.
+    pub camera_info: Option<String>,
 }
 
 /// An opened input.
@@ -293,6 +307,58 @@ pub fn check_targets(file: &Path, cloud: &Cloud, source: &TargetSource) -> Resul
     Ok(())
 }
 
+/// Refuses a cloud with no finite point in the RoI frame (`what`: which frame, for the
+/// error): an empty cloud, or every point NaN or infinite. A plan of it would say "no
+/// obstacle" of a frame that saw nothing. Some NaN points (no depth return) are normal, and so
+/// is a target's RoI that holds none.
+pub fn check_finite_points(file: &Path, what: &str, cloud: &Cloud) -> Result<(), FileError> {
+    if cloud
+        .positions
+        .iter()
+        .any(|p| p.iter().all(|v| v.is_finite()))
+    {
+        return Ok(());
+    }
+    let why = match cloud.positions.len() {
+        0 => "the cloud is empty".to_owned(),
+        all => format!("all {all} points are NaN or infinite"),
+    };
+    let what = if what.is_empty() {
+        String::new()
+    } else {
+        format!("{what}: ")
+    };
+    Err(FileError::new(
+        file,
+        format!("{what}no finite point in the RoI frame ({why}): nothing to plan on"),
+    ))
+}
+
+/// Refuses an analysis whose HSI filter (saved in `file`) kept no finite point of its cloud:
+/// every block would count nothing, and the plan say "no obstacle" of a frame that saw some.
+pub fn check_filter_kept(file: &Path, analysis: &FrameAnalysis) -> Result<(), FileError> {
+    let finite = |p: &&[f32; 3]| p.iter().all(|v| v.is_finite());
+    if analysis.kept_positions().iter().any(|p| finite(&p)) {
+        return Ok(());
+    }
+    let before = analysis
+        .cloud_in_roi
+        .positions
+        .iter()
+        .filter(finite)
+        .count();
+    if before == 0 {
+        return check_finite_points(file, "", &analysis.cloud_in_roi);
+    }
+    Err(FileError::new(
+        file,
+        format!(
+            "the HSI filter keeps no point of the cloud's {before} finite points: nothing to plan \
+             on (widen its ranges)"
+        ),
+    ))
+}
+
 fn file_name(path: &Path) -> String {
     path.file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -336,6 +402,7 @@ fn session_input_with(session: Session, options: &OpenOptions) -> Result<Input, 
     let options = OpenOptions {
         topic: options.topic.clone().or(cloud.topic.clone()),
         roi_frame: options.roi_frame.clone(),
+        camera_info: options.camera_info.clone(),
     };
     let mut input = open_cloud(&cloud.path, &options, Some(&session))?;
     input.default_frame = cloud.frame.min(input.frames.len().saturating_sub(1));
@@ -419,14 +486,9 @@ fn open_cloud(
 ) -> Result<Input, FileError> {
     let mut notes = Vec::new();
     let frames = if bag_parts(path)?.is_some() {
-        let bag = BagFrames::open(
-            path,
-            options.topic.as_deref(),
-            session,
-            options.roi_frame.as_deref(),
-            &mut |_| {},
-        )?;
+        let bag = BagFrames::open(path, options, session, &mut |_| {})?;
         notes.push(bag.placement().note());
+        notes.extend(bag.bag().notes.iter().cloned());
         FrameSource::Bag(Box::new(bag))
     } else if recording::is_recording(path) {
         // Placed as the recording's input placed it (a session of it has no extrinsics).
@@ -434,13 +496,15 @@ fn open_cloud(
     } else {
         let file = read_cloud_bytes(path, &read_bytes(path, CLOUD_FILE_LIMIT)?)?;
         let roi_from_camera = session.and_then(|s| s.roi_from_camera);
+        let cloud_in_roi = match &roi_from_camera {
+            Some(roi_from_camera) => {
+                crate::perception::extrinsics::transform_cloud(roi_from_camera, &file.cloud)
+            }
+            None => file.cloud,
+        };
+        check_finite_points(path, "", &cloud_in_roi)?;
         FrameSource::Loaded(vec![Arc::new(InputFrame {
-            cloud_in_roi: Arc::new(match &roi_from_camera {
-                Some(roi_from_camera) => {
-                    crate::perception::extrinsics::transform_cloud(roi_from_camera, &file.cloud)
-                }
-                None => file.cloud,
-            }),
+            cloud_in_roi: Arc::new(cloud_in_roi),
             detections: Vec::new(),
             stamp_ns: None,
             camera: roi_from_camera.map(|roi_from_camera| CameraPose {

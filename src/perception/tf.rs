@@ -17,8 +17,9 @@ struct Link {
 #[derive(Clone, Debug, PartialEq)]
 enum LinkKind {
     Static(Isometry3<f64>),
-    /// `(stamp_ns, parent_from_child)` sorted by stamp, stamps distinct.
-    Dynamic(Vec<(u64, Isometry3<f64>)>),
+    /// `parent_from_child` by stamp: a sample is added in `O(log n)` whatever the order the
+    /// bag holds them in.
+    Dynamic(BTreeMap<u64, Isometry3<f64>>),
 }
 
 /// Why a lookup failed.
@@ -42,6 +43,17 @@ pub enum TfError {
         stamp_ns: u64,
         first_ns: u64,
         last_ns: u64,
+    },
+    #[error(
+        "no transform from {source_frame} to {target_frame}: {parent} -> {child} is not finite \
+         ({topic} holds a NaN or infinite number)"
+    )]
+    NotFinite {
+        source_frame: String,
+        target_frame: String,
+        parent: String,
+        child: String,
+        topic: &'static str,
     },
 }
 
@@ -81,14 +93,13 @@ impl TfBuffer {
     ) {
         let link = self.links.entry(child.to_owned()).or_insert_with(|| Link {
             parent: parent.to_owned(),
-            kind: LinkKind::Dynamic(Vec::new()),
+            kind: LinkKind::Dynamic(BTreeMap::new()),
         });
         if let LinkKind::Dynamic(samples) = &mut link.kind {
-            link.parent = parent.to_owned();
-            match samples.binary_search_by_key(&stamp_ns, |(stamp, _)| *stamp) {
-                Ok(index) => samples[index].1 = parent_from_child,
-                Err(index) => samples.insert(index, (stamp_ns, parent_from_child)),
+            if link.parent != parent {
+                link.parent = parent.to_owned();
             }
+            samples.insert(stamp_ns, parent_from_child);
         }
     }
 
@@ -100,7 +111,7 @@ impl TfBuffer {
             .iter()
             .filter_map(|child| self.links.get(child))
             .filter_map(|link| match &link.kind {
-                LinkKind::Dynamic(samples) => Some(samples.iter().map(|(stamp, _)| *stamp)),
+                LinkKind::Dynamic(samples) => Some(samples.keys().copied()),
                 LinkKind::Static(_) => None,
             })
             .flatten()
@@ -133,8 +144,16 @@ impl TfBuffer {
         let Some(link) = self.links.get(child) else {
             return Ok(Isometry3::identity());
         };
+        let not_finite = |topic: &'static str| TfError::NotFinite {
+            source_frame: source_frame.to_owned(),
+            target_frame: target_frame.to_owned(),
+            parent: link.parent.clone(),
+            child: child.to_owned(),
+            topic,
+        };
         match &link.kind {
-            LinkKind::Static(transform) => Ok(*transform),
+            LinkKind::Static(transform) if is_finite(transform) => Ok(*transform),
+            LinkKind::Static(_) => Err(not_finite("/tf_static")),
             LinkKind::Dynamic(samples) => {
                 let outside = || TfError::OutsideSamples {
                     source_frame: source_frame.to_owned(),
@@ -142,13 +161,12 @@ impl TfBuffer {
                     parent: link.parent.clone(),
                     child: child.to_owned(),
                     stamp_ns,
-                    first_ns: samples.first().map_or(0, |s| s.0),
-                    last_ns: samples.last().map_or(0, |s| s.0),
+                    first_ns: samples.keys().next().copied().unwrap_or(0),
+                    last_ns: samples.keys().next_back().copied().unwrap_or(0),
                 };
-                let after = samples.partition_point(|(stamp, _)| *stamp < stamp_ns);
                 match (
-                    after.checked_sub(1).and_then(|i| samples.get(i)),
-                    samples.get(after),
+                    samples.range(..stamp_ns).next_back(),
+                    samples.range(stamp_ns..).next(),
                 ) {
                     (_, Some((stamp, transform))) if *stamp == stamp_ns => Ok(*transform),
                     (Some((before_ns, before)), Some((after_ns, after))) => {
@@ -157,6 +175,13 @@ impl TfBuffer {
                     }
                     _ => Err(outside()),
                 }
+                .and_then(|transform| {
+                    if is_finite(&transform) {
+                        Ok(transform)
+                    } else {
+                        Err(not_finite("/tf"))
+                    }
+                })
             }
         }
     }
@@ -264,6 +289,16 @@ impl TfBuffer {
     }
 }
 
+/// Whether every number of a transform is finite.
+fn is_finite(transform: &Isometry3<f64>) -> bool {
+    transform
+        .translation
+        .vector
+        .iter()
+        .chain(transform.rotation.coords.iter())
+        .all(|v| v.is_finite())
+}
+
 /// Linear translation and slerp rotation between two samples, `share` of the way to `after`.
 fn interpolate(before: &Isometry3<f64>, after: &Isometry3<f64>, share: f64) -> Isometry3<f64> {
     let translation = before
@@ -348,6 +383,70 @@ mod tests {
             error.to_string(),
             "no transform from camera_color_optical_frame to base_link: the TF tree has \
              camera_link -> camera_color_optical_frame only"
+        );
+    }
+
+    #[test]
+    fn samples_in_any_order_give_the_same_buffer_the_last_written_winning() {
+        let stamps: Vec<u64> = (0..50).map(|i| 1_000 + 10 * i).collect();
+        let mut ascending = TfBuffer::default();
+        for &stamp in &stamps {
+            ascending.add_sample("base_link", "arm", stamp, shift(stamp as f64, 0.0, 0.0));
+        }
+        let mut descending = TfBuffer::default();
+        for &stamp in stamps.iter().rev() {
+            descending.add_sample("base_link", "arm", stamp, shift(stamp as f64, 0.0, 0.0));
+        }
+        // Interleaved, with every stamp written twice: first wrong, then right.
+        let mut interleaved = TfBuffer::default();
+        let (evens, odds): (Vec<u64>, Vec<u64>) = stamps.iter().partition(|s| *s % 20 == 0);
+        for &stamp in evens
+            .iter()
+            .rev()
+            .chain(&odds)
+            .chain(&evens)
+            .chain(odds.iter().rev())
+        {
+            interleaved.add_sample("base_link", "arm", stamp, shift(-1.0, 0.0, 0.0));
+        }
+        for &stamp in odds.iter().chain(evens.iter().rev()) {
+            interleaved.add_sample("base_link", "arm", stamp, shift(stamp as f64, 0.0, 0.0));
+        }
+        assert_eq!(ascending, descending);
+        assert_eq!(ascending, interleaved);
+        assert_eq!(interleaved.sample_stamps("arm"), stamps);
+        let between = interleaved
+            .lookup("base_link", "arm", 1_015)
+            .expect("inside");
+        assert!((between.translation.vector.x - 1_015.0).abs() < 1e-9);
+        let error = interleaved
+            .lookup("base_link", "arm", 999)
+            .expect_err("before the first");
+        assert!(
+            error.to_string().contains("from 1000 to 1490 ns only"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn a_non_finite_link_is_an_error_that_names_it() {
+        let mut tf = TfBuffer::default();
+        tf.add_static("base_link", "camera_link", shift(f64::NAN, 0.0, 0.0));
+        tf.add_sample("odom", "base_link", 100, shift(0.0, 0.0, 0.0));
+        tf.add_sample("odom", "base_link", 200, shift(0.0, f64::INFINITY, 0.0));
+        let error = tf.lookup("base_link", "camera_link", 0).expect_err("NaN");
+        assert!(
+            error
+                .to_string()
+                .contains("base_link -> camera_link is not finite (/tf_static"),
+            "{error}"
+        );
+        let error = tf.lookup("odom", "base_link", 150).expect_err("infinite");
+        assert!(
+            error
+                .to_string()
+                .contains("odom -> base_link is not finite (/tf "),
+            "{error}"
         );
     }
 

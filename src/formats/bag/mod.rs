@@ -32,7 +32,9 @@ pub use point_cloud2::{
 pub use serialization::MessageError;
 pub use writer::{FrameToWrite, write_bag};
 
-pub use frames::{FrameRef, FrameSummary, OpenBag, read_bag, read_bag_at, read_bag_placed};
+pub use frames::{
+    Channels, FrameRef, FrameSummary, OpenBag, read_bag, read_bag_at, read_bag_placed,
+};
 pub use records::ChannelInfo;
 
 use crate::model::Cloud;

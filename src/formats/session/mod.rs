@@ -146,6 +146,12 @@ fn numbers_of<const N: usize>(
         .map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
         .collect::<Option<_>>()
         .ok_or_else(|| error(path, format!("`{key}` must hold numbers only")))?;
+    if let Some(bad) = values.iter().find(|v| !v.is_finite()) {
+        return Err(error(
+            path,
+            format!("`{key}` holds {bad}: every number must be finite"),
+        ));
+    }
     values
         .try_into()
         .map_err(|v: Vec<f64>| error(path, format!("`{key}` has {} numbers, not {N}", v.len())))

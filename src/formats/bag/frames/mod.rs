@@ -1,7 +1,7 @@
 //! A bag's frames, from any container: each PointCloud2 message of the chosen topic, or each
-//! depth image (raw or compressed) deprojected with the camera_info of its stamp and coloured
-//! by the colour image of its stamp (nearest within 20 ms); the detections of the same stamp;
-//! `/tf_static` and `/tf` in a TF buffer. Opening reads the bag's index, the transforms,
+//! depth image (raw or compressed) deprojected with the camera_info of its stamp (of its own
+//! namespace and frame, unless one is forced) and coloured by the colour image of its stamp
+//! (nearest within 20 ms); the detections of the same stamp; `/tf_static` and `/tf` in a TF buffer. Opening reads the bag's index, the transforms,
 //! camera_info and detections, and each frame's header; a frame's points are decoded when
 //! the frame is asked for.
 
@@ -121,6 +121,19 @@ pub struct OpenBag {
     depth: Option<DepthSource>,
     /// Each Detection3DArray message: header stamp, receive time, detections.
     detections: Vec<(u64, u64, Vec<Detection>)>,
+    /// What a reader of a plan should know about how the bag was read (a forced camera_info).
+    pub notes: Vec<String>,
+}
+
+/// The channels a bag's frames are read from, where the bag's own choice is not wanted.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Channels<'a> {
+    /// The PointCloud2 or depth image topic (default: the only PointCloud2 topic, else the
+    /// depth image topic).
+    pub topic: Option<&'a str>,
+    /// The camera_info topic a depth image is deprojected with (default: the one of its own
+    /// namespace and frame, and nothing else).
+    pub camera_info: Option<&'a str>,
 }
 
 impl OpenBag {
@@ -133,10 +146,26 @@ impl OpenBag {
         topic: Option<&str>,
         progress: &mut dyn FnMut(f32),
     ) -> Result<OpenBag, FileError> {
+        OpenBag::open_with(
+            path,
+            &Channels {
+                topic,
+                camera_info: None,
+            },
+            progress,
+        )
+    }
+
+    /// [`OpenBag::open`] with the channels `chosen` names.
+    pub fn open_with(
+        path: &Path,
+        chosen: &Channels,
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<OpenBag, FileError> {
         let parts = bag_parts(path)?
             .ok_or_else(|| FileError::new(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
         let index = BagIndex::open(path, &parts, progress)?;
-        OpenBag::from_index(index, topic).map_err(|error| error.in_file(path))
+        OpenBag::from_index(index, chosen).map_err(|error| error.in_file(path))
     }
 
     /// Opens a bag held in memory (an MCAP or ROS 1 file's bytes).
@@ -145,7 +174,13 @@ impl OpenBag {
             .filter(|c| *c != Container::Sqlite)
             .ok_or_else(|| FormatError::new("not an MCAP file: no MCAP magic at the start"))?;
         let index = BagIndex::from_bytes(Path::new(""), container, bytes.to_vec())?;
-        OpenBag::from_index(index, topic)
+        OpenBag::from_index(
+            index,
+            &Channels {
+                topic,
+                camera_info: None,
+            },
+        )
     }
 
     /// The bag's path.

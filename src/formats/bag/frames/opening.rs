@@ -5,7 +5,7 @@
 //! and each image topic's first message.
 
 use super::{
-    ColourSource, DepthSource, FrameRef, HEADER_PREFIX, Kind, OpenBag, camera_namespace,
+    Channels, ColourSource, DepthSource, FrameRef, HEADER_PREFIX, Kind, OpenBag, camera_namespace,
     image_message, is_cdr, is_depth_topic, is_readable, kind_of, tf_frame,
 };
 use crate::formats::FormatError;
@@ -42,7 +42,8 @@ struct Read {
 }
 
 impl OpenBag {
-    pub(super) fn from_index(index: BagIndex, topic: Option<&str>) -> Result<OpenBag, FormatError> {
+    pub(super) fn from_index(index: BagIndex, chosen: &Channels) -> Result<OpenBag, FormatError> {
+        let topic = chosen.topic;
         let channels = index.channels.clone();
         let topics: Vec<TopicInfo> = channels
             .iter()
@@ -67,7 +68,12 @@ impl OpenBag {
             )));
         }
         let companions = if from_depth {
-            Some(DepthCompanions::of(&index, &channels, frame_key)?)
+            Some(DepthCompanions::of(
+                &index,
+                &channels,
+                frame_key,
+                chosen.camera_info,
+            )?)
         } else {
             None
         };
@@ -219,9 +225,16 @@ impl OpenBag {
             .collect();
         read.infos.sort_by_key(|(number, _)| *number);
         read.detections.sort_by_key(|(number, _, _)| *number);
+        let mut notes = Vec::new();
         let depth = match companions {
             Some(companions) => {
                 frames.sort_by_key(|frame| frame.stamp_ns);
+                let infos: Vec<&CameraInfo> = read.infos.iter().map(|(_, info)| info).collect();
+                if let Some(note) =
+                    companions.check_frames(&channels, frame_key, &frames, &infos)?
+                {
+                    notes.push(note);
+                }
                 Some(companions.source(
                     &index,
                     &channels,
@@ -257,6 +270,7 @@ impl OpenBag {
             frame_cdr: is_cdr(&frame_channel_info),
             depth,
             detections,
+            notes,
             index,
         })
     }
@@ -361,17 +375,31 @@ fn image_topic(channel: &ChannelInfo, data: &[u8]) -> ImageTopic {
 /// The camera_info and colour channels that go with a depth channel.
 struct DepthCompanions {
     info: u32,
+    /// How the camera_info was chosen.
+    info_choice: InfoChoice,
     colour: Option<u32>,
 }
 
+/// Why a camera_info goes with a depth channel.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum InfoChoice {
+    /// The camera_info of the depth image's own namespace.
+    Own,
+    /// `--camera-info` named it.
+    Forced,
+    /// Another camera's, found only to name it in the error (never deprojected with).
+    Other,
+}
+
 impl DepthCompanions {
-    /// For depth channel `depth`: the camera_info of its namespace (else the only one, else
-    /// a depth one), and the colour image (not a depth topic, `color` in its name first, raw
-    /// before compressed).
+    /// For depth channel `depth`: the camera_info `forced` names, else the one of its
+    /// namespace (another camera's is found only to be named in the refusal), and the colour
+    /// image (not a depth topic, `color` in its name first, raw before compressed).
     fn of(
         index: &BagIndex,
         channels: &BTreeMap<u32, ChannelInfo>,
         depth: u32,
+        forced: Option<&str>,
     ) -> Result<DepthCompanions, FormatError> {
         let depth_topic = channels.get(&depth).map_or("", |c| c.topic.as_str());
         let namespace = camera_namespace(depth_topic);
@@ -381,21 +409,57 @@ impl DepthCompanions {
             .filter(|(_, c)| kind_of(&c.schema) == Kind::CameraInfo)
             .map(|(&key, c)| (key, c))
             .collect();
-        let info = infos
-            .iter()
-            .find(|(_, c)| c.topic == expected_info)
-            .or_else(|| match &infos[..] {
-                [only] => Some(only),
-                _ => infos.iter().find(|(_, c)| is_depth_topic(&c.topic)),
-            })
-            .map(|(key, _)| *key)
-            .filter(|key| !index.messages_of(*key).is_empty())
-            .ok_or_else(|| {
-                FormatError::new(format!(
-                    "{depth_topic}: no camera_info to deproject it with (looked for \
-                     {expected_info})"
-                ))
-            })?;
+        let has_messages = |key: u32| !index.messages_of(key).is_empty();
+        let (info, info_choice) = match forced {
+            Some(wanted) => {
+                let (key, _) = infos
+                    .iter()
+                    .find(|(_, c)| c.topic == wanted)
+                    .ok_or_else(|| {
+                        let names: Vec<&str> =
+                            infos.iter().map(|(_, c)| c.topic.as_str()).collect();
+                        FormatError::new(format!(
+                            "--camera-info {wanted}: no such sensor_msgs/CameraInfo topic; the \
+                             bag has {}",
+                            if names.is_empty() {
+                                "none".to_owned()
+                            } else {
+                                names.join(", ")
+                            }
+                        ))
+                    })?;
+                if !has_messages(*key) {
+                    return Err(FormatError::new(format!(
+                        "--camera-info {wanted}: the topic has no message"
+                    )));
+                }
+                (*key, InfoChoice::Forced)
+            }
+            None => infos
+                .iter()
+                .find(|(_, c)| c.topic == expected_info)
+                .map(|(key, _)| (*key, InfoChoice::Own))
+                .or_else(|| {
+                    // Another camera's, only to say which one the bag has.
+                    let others: Vec<&(u32, &ChannelInfo)> =
+                        infos.iter().filter(|(key, _)| has_messages(*key)).collect();
+                    match &others[..] {
+                        [only] => Some(*only),
+                        _ => others
+                            .iter()
+                            .copied()
+                            .find(|(_, c)| is_depth_topic(&c.topic)),
+                    }
+                    .map(|(key, _)| (*key, InfoChoice::Other))
+                })
+                .filter(|(key, _)| has_messages(*key))
+                .ok_or_else(|| {
+                    FormatError::new(format!(
+                        "{depth_topic}: no camera_info to deproject it with (looked for \
+                         {expected_info})"
+                    ))
+                })?,
+        };
         let mut colours: Vec<(u32, &ChannelInfo)> = channels
             .iter()
             .filter(|(key, c)| {
@@ -413,8 +477,61 @@ impl DepthCompanions {
         });
         Ok(DepthCompanions {
             info,
+            info_choice,
             colour: colours.first().map(|(key, _)| *key),
         })
+    }
+
+    /// Refuses a camera_info that is not the depth image's own: of another namespace, or of
+    /// another frame than the depth images' (`frames`, decoded `infos`). A forced one is
+    /// kept, and the note returned says so.
+    fn check_frames(
+        &self,
+        channels: &BTreeMap<u32, ChannelInfo>,
+        depth: u32,
+        frames: &[FrameRef],
+        infos: &[&CameraInfo],
+    ) -> Result<Option<String>, FormatError> {
+        let topic_of = |key: u32| channels.get(&key).map_or("", |c| c.topic.as_str());
+        let (depth_topic, info_topic) = (topic_of(depth), topic_of(self.info));
+        let frames_text = |ids: Vec<&str>| {
+            let mut ids = ids;
+            ids.sort_unstable();
+            ids.dedup();
+            match &ids[..] {
+                [] => "none".to_owned(),
+                [one] if one.is_empty() => "none (empty frame_id)".to_owned(),
+                _ => ids.join(", "),
+            }
+        };
+        let depth_frames: Vec<&str> = frames.iter().map(|f| f.frame_id.as_str()).collect();
+        let info_frames: Vec<&str> = infos.iter().map(|i| tf_frame(&i.frame_id)).collect();
+        let (depth_text, info_text) = (
+            frames_text(depth_frames.clone()),
+            frames_text(info_frames.clone()),
+        );
+        let same_frame = {
+            let mut all = depth_frames;
+            all.extend(info_frames);
+            all.windows(2).all(|pair| pair[0] == pair[1])
+        };
+        let what = format!(
+            "depth {depth_topic} (frame {depth_text}) with camera_info {info_topic} (frame {info_text})"
+        );
+        match self.info_choice {
+            InfoChoice::Forced => Ok(Some(format!("camera_info forced by --camera-info: {what}"))),
+            InfoChoice::Own if same_frame => Ok(None),
+            InfoChoice::Own => Err(FormatError::new(format!(
+                "{what}: the frames differ, and a camera_info belongs to the image of its own \
+                 frame; give --camera-info {info_topic} to use it anyway"
+            ))),
+            InfoChoice::Other => Err(FormatError::new(format!(
+                "{what}: {depth_topic} has no camera_info of its own ({}/camera_info), and \
+                 another camera's is never used silently; give --camera-info {info_topic} to \
+                 use it anyway",
+                camera_namespace(depth_topic)
+            ))),
+        }
     }
 
     /// The depth source, given the decoded camera_info messages and the colour images'
