@@ -443,3 +443,71 @@ fn a_million_tf_samples_in_descending_order_open_in_bounded_time() {
         plan.stdout
     );
 }
+
+/// `record` refuses what `plan` refuses: a cloud with no finite point, a bag frame with none,
+/// a session whose filter keeps none, a depth stream with another camera's camera_info; and
+/// says on its output line which camera_info `--camera-info` forced.
+#[cfg(feature = "record")]
+#[test]
+fn record_refuses_frames_with_nothing_to_plan_on() {
+    let folder = common::scratch("hostile-frames-record");
+    let out = text(&folder.join("out.rrd"));
+    let all_nan = folder.join("all_nan.ply");
+    write_ply(&all_nan, &[["nan", "nan", "nan", "0", "0", "0"]; 10]);
+    let target = "0.0,0.0,0.0,0.03,0.03,0.04";
+    run_bounded(
+        &[
+            "record",
+            "--cloud",
+            &text(&all_nan),
+            "--target",
+            target,
+            "-o",
+            &out,
+        ],
+        &[],
+    )
+    .assert_refused(&[&text(&all_nan), "no finite point"]);
+    let blind = write_bag("hostile-frames-record-blind", &blind_messages());
+    run_bounded(&["record", "--cloud", &text(&blind), "-o", &out], &[]).assert_refused(&[
+        &text(&blind),
+        "frame 0",
+        "no finite point",
+    ]);
+    let filtered_out = session_with(
+        "hostile-frames-record-filtered",
+        &leaf_points(),
+        "[[hsi_filter.rule]]\nname = \"everything\"\naction = \"drop\"\n",
+    );
+    run_bounded(&["record", &text(&filtered_out), "-o", &out], &[])
+        .assert_refused(&["session.toml", "HSI filter keeps no point"]);
+    assert!(!folder.join("out.rrd").exists(), "nothing written");
+
+    let no_own_info = write_bag(
+        "hostile-frames-record-no-own-info",
+        &with_depth_info(&|_| None),
+    );
+    run_bounded(&["record", "--cloud", &text(&no_own_info), "-o", &out], &[]).assert_refused(&[
+        DEPTH_TOPIC,
+        COLOUR_INFO,
+        "--camera-info",
+    ]);
+    let forced = run_bounded(
+        &[
+            "record",
+            "--cloud",
+            &text(&no_own_info),
+            "--camera-info",
+            COLOUR_INFO,
+            "-o",
+            &out,
+        ],
+        &[],
+    );
+    forced.assert_success();
+    assert!(
+        forced.stdout.contains("forced") && forced.stdout.contains(COLOUR_INFO),
+        "{}",
+        forced.stdout
+    );
+}

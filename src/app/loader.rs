@@ -322,7 +322,22 @@ impl Workbench {
         if let Some(Err(error)) = loaded.executed {
             self.error(error);
         }
+        self.say_if_nothing_kept();
         self.log_new_recording_or_say(&loaded.cloud);
+    }
+
+    /// A red note when the shown frame's HSI filter keeps no finite point: every block counts
+    /// nothing, so its "no obstacle" plan is not to be trusted (the view stays, for the filter
+    /// to be widened).
+    pub(super) fn say_if_nothing_kept(&mut self) {
+        let Some(view) = &self.view else { return };
+        let file = view
+            .session
+            .as_ref()
+            .map_or_else(|| view.cloud_path.clone(), Session::file);
+        if let Err(error) = crate::input::check_filter_kept(&file, &view.analysis) {
+            self.error(format!("error: {error}"));
+        }
     }
 
     /// Puts another frame's analysis into the view it was made for; a parameter or the
@@ -344,6 +359,7 @@ impl Workbench {
         view.cloud_facts = CloudFacts::of(&view.analysis.cloud_in_roi);
         self.last_update = None;
         self.playback.from = 0.0;
+        self.say_if_nothing_kept();
         self.log_new_recording_or_say(&analysed.cloud);
         if tuned_meanwhile {
             self.start_retune(super::retune::Redo::Filter, Instant::now());

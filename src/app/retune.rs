@@ -265,7 +265,11 @@ impl Workbench {
                 .into_iter()
                 .map(str::to_owned)
                 .collect();
+            let kept_before =
+                crate::input::check_filter_kept(&view.cloud_path, &view.analysis).is_ok();
             view.analysis = retuned.analysis;
+            let kept_now =
+                crate::input::check_filter_kept(&view.cloud_path, &view.analysis).is_ok();
             // A path parameter moved meanwhile: re-planned here (quick), the rest follows.
             if view.params != retuned.tuning.params {
                 view.analysis.replan(&view.params);
@@ -306,6 +310,10 @@ impl Workbench {
                 let cloud = retuned.cloud.without_image();
                 let parts = parts_for(retuned.redo);
                 self.relog(retuned.redo.what(), parts, Some(&cloud), retuning.started);
+            }
+            // Said once, as the filter comes to keep nothing.
+            if kept_before && !kept_now {
+                self.say_if_nothing_kept();
             }
         }
         if let Some((redo, since)) = retuning.again {

@@ -503,8 +503,21 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     }
     pushdrag::formats::atomic::commit(&temporary, output)?;
     let size = std::fs::metadata(output).map(|m| m.len()).unwrap_or(0);
+    // How the bag was read, where the command line overrode it (a forced camera_info).
+    let bag_notes: String = match &frames {
+        FrameFeed::Bag { input, .. } => match input.frames.as_ref() {
+            pushdrag::input::FrameSource::Bag(bag) => bag
+                .bag()
+                .notes
+                .iter()
+                .map(|note| format!("note: {note}\n"))
+                .collect(),
+            pushdrag::input::FrameSource::Loaded(_) => String::new(),
+        },
+        FrameFeed::Listed(_) => String::new(),
+    };
     Ok(format!(
-        "wrote {} ({:.2} MB, {} frame{})\n",
+        "wrote {} ({:.2} MB, {} frame{})\n{bag_notes}",
         output.display(),
         size as f64 / 1e6,
         frames.len(),

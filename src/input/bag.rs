@@ -112,8 +112,7 @@ pub struct BagFrames {
 impl BagFrames {
     /// Opens the bag at `path` (reading its index, transforms, camera_info and detections;
     /// the channels `options` name) and works out how `session` and `options.roi_frame`
-    /// place its frames; `progress` hears the
-    /// fraction of the bag walked.
+    /// place its frames; `progress` hears the fraction of the bag walked.
     pub fn open(
         path: &Path,
         options: &super::OpenOptions,
@@ -200,6 +199,7 @@ fn place_frame(
             roi_from_sensor
         }
     };
+    super::check_finite_points(path, &format!("frame {index}"), &cloud)?;
     let detections = frame
         .detections
         .iter()
@@ -219,7 +219,6 @@ fn place_frame(
         .into_iter()
         .flatten()
         .collect();
-    super::check_finite_points(path, &format!("frame {index}"), &cloud)?;
     Ok(InputFrame {
         cloud_in_roi: Arc::new(cloud),
         detections,

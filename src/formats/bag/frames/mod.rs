@@ -5,6 +5,7 @@
 //! camera_info and detections, and each frame's header; a frame's points are decoded when
 //! the frame is asked for.
 
+mod companions;
 mod opening;
 
 use super::camera_info::CameraInfo;
