@@ -83,14 +83,12 @@ impl DepthCompanions {
                     // Another camera's, only to say which one the bag has.
                     let others: Vec<&(u32, &ChannelInfo)> =
                         infos.iter().filter(|(key, _)| has_messages(*key)).collect();
-                    match &others[..] {
-                        [only] => Some(*only),
-                        _ => others
-                            .iter()
-                            .copied()
-                            .find(|(_, c)| is_depth_topic(&c.topic)),
-                    }
-                    .map(|(key, _)| (*key, InfoChoice::Other))
+                    others
+                        .iter()
+                        .copied()
+                        .find(|(_, c)| is_depth_topic(&c.topic))
+                        .or_else(|| others.first().copied())
+                        .map(|(key, _)| (*key, InfoChoice::Other))
                 })
                 .filter(|(key, _)| has_messages(*key))
                 .ok_or_else(|| {
