@@ -4,9 +4,10 @@
 //! every transform, camera_info and detection whole, each frame's and colour image's header,
 //! and each image topic's first message.
 
+use super::companions::DepthCompanions;
 use super::{
-    ColourSource, DepthSource, FrameRef, HEADER_PREFIX, Kind, OpenBag, camera_namespace,
-    image_message, is_cdr, is_depth_topic, is_readable, kind_of, tf_frame,
+    Channels, FrameRef, HEADER_PREFIX, Kind, OpenBag, image_message, is_cdr, is_depth_topic,
+    is_readable, kind_of, tf_frame,
 };
 use crate::formats::FormatError;
 use crate::formats::bag::camera_info::{CameraInfo, decode_camera_info};
@@ -42,7 +43,8 @@ struct Read {
 }
 
 impl OpenBag {
-    pub(super) fn from_index(index: BagIndex, topic: Option<&str>) -> Result<OpenBag, FormatError> {
+    pub(super) fn from_index(index: BagIndex, chosen: &Channels) -> Result<OpenBag, FormatError> {
+        let topic = chosen.topic;
         let channels = index.channels.clone();
         let topics: Vec<TopicInfo> = channels
             .iter()
@@ -67,7 +69,12 @@ impl OpenBag {
             )));
         }
         let companions = if from_depth {
-            Some(DepthCompanions::of(&index, &channels, frame_key)?)
+            Some(DepthCompanions::of(
+                &index,
+                &channels,
+                frame_key,
+                chosen.camera_info,
+            )?)
         } else {
             None
         };
@@ -219,9 +226,16 @@ impl OpenBag {
             .collect();
         read.infos.sort_by_key(|(number, _)| *number);
         read.detections.sort_by_key(|(number, _, _)| *number);
+        let mut notes = Vec::new();
         let depth = match companions {
             Some(companions) => {
                 frames.sort_by_key(|frame| frame.stamp_ns);
+                let infos: Vec<&CameraInfo> = read.infos.iter().map(|(_, info)| info).collect();
+                if let Some(note) =
+                    companions.check_frames(&channels, frame_key, &frames, &infos)?
+                {
+                    notes.push(note);
+                }
                 Some(companions.source(
                     &index,
                     &channels,
@@ -257,6 +271,7 @@ impl OpenBag {
             frame_cdr: is_cdr(&frame_channel_info),
             depth,
             detections,
+            notes,
             index,
         })
     }
@@ -355,105 +370,5 @@ fn image_topic(channel: &ChannelInfo, data: &[u8]) -> ImageTopic {
         width,
         height,
         depth: is_depth_topic(&channel.topic),
-    }
-}
-
-/// The camera_info and colour channels that go with a depth channel.
-struct DepthCompanions {
-    info: u32,
-    colour: Option<u32>,
-}
-
-impl DepthCompanions {
-    /// For depth channel `depth`: the camera_info of its namespace (else the only one, else
-    /// a depth one), and the colour image (not a depth topic, `color` in its name first, raw
-    /// before compressed).
-    fn of(
-        index: &BagIndex,
-        channels: &BTreeMap<u32, ChannelInfo>,
-        depth: u32,
-    ) -> Result<DepthCompanions, FormatError> {
-        let depth_topic = channels.get(&depth).map_or("", |c| c.topic.as_str());
-        let namespace = camera_namespace(depth_topic);
-        let expected_info = format!("{namespace}/camera_info");
-        let infos: Vec<(u32, &ChannelInfo)> = channels
-            .iter()
-            .filter(|(_, c)| kind_of(&c.schema) == Kind::CameraInfo)
-            .map(|(&key, c)| (key, c))
-            .collect();
-        let info = infos
-            .iter()
-            .find(|(_, c)| c.topic == expected_info)
-            .or_else(|| match &infos[..] {
-                [only] => Some(only),
-                _ => infos.iter().find(|(_, c)| is_depth_topic(&c.topic)),
-            })
-            .map(|(key, _)| *key)
-            .filter(|key| !index.messages_of(*key).is_empty())
-            .ok_or_else(|| {
-                FormatError::new(format!(
-                    "{depth_topic}: no camera_info to deproject it with (looked for \
-                     {expected_info})"
-                ))
-            })?;
-        let mut colours: Vec<(u32, &ChannelInfo)> = channels
-            .iter()
-            .filter(|(key, c)| {
-                **key != depth
-                    && matches!(kind_of(&c.schema), Kind::Image | Kind::CompressedImage)
-                    && !is_depth_topic(&c.topic)
-            })
-            .map(|(&key, c)| (key, c))
-            .collect();
-        colours.sort_by_key(|(_, c)| {
-            (
-                !c.topic.to_ascii_lowercase().contains("color"),
-                kind_of(&c.schema) != Kind::Image,
-            )
-        });
-        Ok(DepthCompanions {
-            info,
-            colour: colours.first().map(|(key, _)| *key),
-        })
-    }
-
-    /// The depth source, given the decoded camera_info messages and the colour images'
-    /// header stamps.
-    fn source(
-        &self,
-        index: &BagIndex,
-        channels: &BTreeMap<u32, ChannelInfo>,
-        depth: u32,
-        infos: Vec<CameraInfo>,
-        colour_stamps: Vec<u64>,
-    ) -> Result<DepthSource, FormatError> {
-        let channel = |key: u32| {
-            channels
-                .get(&key)
-                .ok_or_else(|| FormatError::new("a chosen channel is gone"))
-        };
-        let depth_channel = channel(depth)?;
-        let colour = match self.colour {
-            Some(key) => {
-                let colour_channel = channel(key)?;
-                Some(ColourSource {
-                    kind: kind_of(&colour_channel.schema),
-                    cdr: is_cdr(colour_channel),
-                    topic: colour_channel.topic.clone(),
-                    messages: colour_stamps
-                        .into_iter()
-                        .zip(index.messages_of(key).iter().copied())
-                        .collect(),
-                })
-            }
-            None => None,
-        };
-        Ok(DepthSource {
-            kind: kind_of(&depth_channel.schema),
-            cdr: is_cdr(depth_channel),
-            info_topic: channel(self.info)?.topic.clone(),
-            infos,
-            colour,
-        })
     }
 }
