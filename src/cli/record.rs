@@ -2,7 +2,7 @@
 
 use super::{CliError, ParamArgs, effective_params, parse_target, session_params};
 use clap::Args;
-use pushdrag::formats::FileError;
+use pushdrag::formats::{FileError, FileErrorKind};
 use pushdrag::formats::occupancy::read_occupancy;
 use pushdrag::formats::session::{Session, SessionTarget};
 use pushdrag::input::CloudContents;
@@ -369,6 +369,8 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         outcomes: &outcomes,
     };
     let multi_frame = frames.len() > 1;
+    // A bag's blind frames (no finite point: a covered lens), stepped over and said after.
+    let mut skipped_frames: Vec<FileError> = Vec::new();
     let result = (|| -> Result<(), FileError> {
         let recording_failed = |error: pushdrag::record::RecordError| failed(error.to_string());
         if let Some((_, path)) = &executed {
@@ -413,7 +415,14 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         }
         .map_err(recording_failed)?;
         for index in 0..frames.len() {
-            let (frame, stamp_ns) = frames.frame(index)?;
+            let (frame, stamp_ns) = match frames.frame(index) {
+                Ok(found) => found,
+                Err(error) if multi_frame && error.kind == FileErrorKind::NothingToPlanOn => {
+                    skipped_frames.push(error);
+                    continue;
+                }
+                Err(error) => return Err(error),
+            };
             let boxes: Vec<TargetBox> = frame.targets.iter().map(|(_, t)| *t).collect();
             let mut planned = plan_targets(
                 &boxes,
@@ -489,6 +498,18 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             )
             .map_err(recording_failed)?;
         }
+        if let Some(first) = skipped_frames.first()
+            && skipped_frames.len() == frames.len()
+        {
+            return Err(FileError::new(
+                &first.path,
+                format!(
+                    "none of its {} frames holds a finite point to plan on (the first: {})",
+                    frames.len(),
+                    first.message
+                ),
+            ));
+        }
         Ok(())
     })();
     let flushed = rec.flush_blocking();
@@ -516,12 +537,20 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
         },
         FrameFeed::Listed(_) => String::new(),
     };
+    let skipped_notes: String = skipped_frames
+        .iter()
+        .map(|why| format!("note: skipped {}\n", why.message))
+        .collect();
     Ok(format!(
-        "wrote {} ({:.2} MB, {} frame{})\n{bag_notes}",
+        "wrote {} ({:.2} MB, {} frame{})\n{bag_notes}{skipped_notes}",
         output.display(),
         size as f64 / 1e6,
-        frames.len(),
-        if frames.len() == 1 { "" } else { "s" }
+        frames.len() - skipped_frames.len(),
+        if frames.len() - skipped_frames.len() == 1 {
+            ""
+        } else {
+            "s"
+        }
     ))
 }
 

@@ -20,6 +20,18 @@ use std::path::{Path, PathBuf};
 pub struct FileError {
     pub path: PathBuf,
     pub message: String,
+    pub kind: FileErrorKind,
+}
+
+/// What kind of failure a [`FileError`] is, for the callers that handle one kind apart.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FileErrorKind {
+    /// The file (or this frame of it) cannot be used.
+    #[default]
+    Unusable,
+    /// One frame holds no finite point to plan on (a covered lens, a blind frame): the frame
+    /// is refused, while a reader of the whole file may step over it.
+    NothingToPlanOn,
 }
 
 impl fmt::Display for FileError {
@@ -34,7 +46,13 @@ impl FileError {
         FileError {
             path: path.to_owned(),
             message: message.into(),
+            kind: FileErrorKind::Unusable,
         }
+    }
+
+    /// The same error, of `kind`.
+    pub fn of_kind(self, kind: FileErrorKind) -> FileError {
+        FileError { kind, ..self }
     }
 }
 

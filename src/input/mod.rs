@@ -331,7 +331,8 @@ pub fn check_finite_points(file: &Path, what: &str, cloud: &Cloud) -> Result<(),
     Err(FileError::new(
         file,
         format!("{what}no finite point in the RoI frame ({why}): nothing to plan on"),
-    ))
+    )
+    .of_kind(crate::formats::FileErrorKind::NothingToPlanOn))
 }
 
 /// Refuses an analysis whose HSI filter (saved in `file`) kept no finite point of its cloud:
