@@ -4,6 +4,7 @@
 
 pub mod atomic;
 pub mod bag;
+pub mod budget;
 pub mod lzf;
 pub mod occupancy;
 pub mod pcd;

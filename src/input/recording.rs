@@ -4,7 +4,9 @@
 //! The recording is read in full (at most [`CLOUD_FILE_LIMIT`]) and its framing walked before
 //! Rerun's decoder sees it: every message must fit in the bytes left, and a compressed
 //! message may not claim to grow more than LZ4 can, so no allocation is sized by a hostile
-//! header. Only the part up to the stream's end marker is decoded.
+//! header, and what all of them decode to is within the budget of
+//! [`crate::formats::budget`], checked before any is decoded. Only the part up to the
+//! stream's end marker is decoded, one message at a time.
 //!
 //! Labels of a reopened recording are kept in a session folder beside it, `NAME.session/`
 //! for `NAME.rrd`, whose `[cloud]` is the recording: it is made the first time the recording
@@ -38,6 +40,7 @@ pub fn labels_folder(recording: &Path) -> PathBuf {
 #[cfg(feature = "record")]
 mod decode {
     use super::*;
+    use crate::formats::budget::{Budget, size_text};
     use crate::formats::recorded::PART_NAMES;
     use rerun::external::re_log_encoding::DecoderApp;
     use rerun::log::{Chunk, LogMsg};
@@ -96,11 +99,16 @@ mod decode {
         Some((uncompressed, payload))
     }
 
-    /// The recording's bytes up to its end marker, once every message is seen to fit.
-    pub(super) fn checked_stream(bytes: &[u8]) -> Result<&[u8], String> {
+    /// The recording's bytes up to its end marker, once every message is seen to fit and
+    /// what they decode to is seen to be within `budget`: no message may decode to more than
+    /// a quarter of it (the decoder holds a message's bytes about three times over), nor all
+    /// of them together to more than [`Budget::inflation_limit`] of the recording's size.
+    pub(super) fn checked_stream(bytes: &[u8], budget: Budget) -> Result<&[u8], String> {
         if bytes.len() < STREAM_HEADER || &bytes[..4] != b"RRF2" {
             return Err("not a Rerun recording (no RRF2 header)".to_owned());
         }
+        let total_limit = budget.inflation_limit(bytes.len() as u64);
+        let mut decoded = 0u64;
         let mut at = STREAM_HEADER;
         while at < bytes.len() {
             let header = bytes
@@ -120,6 +128,7 @@ mod decode {
             if kind == END {
                 return Ok(&bytes[..at]);
             }
+            let mut decodes_to = length;
             if kind == ARROW_MSG {
                 let (uncompressed, payload) =
                     arrow_sizes(message).ok_or("a malformed data message")?;
@@ -128,6 +137,25 @@ mod decode {
                         "a data message claims {uncompressed} bytes from {payload}"
                     ));
                 }
+                decodes_to = decodes_to.max(uncompressed);
+            }
+            let start = at - length as usize - MESSAGE_HEADER;
+            if decodes_to > budget.bytes / 4 {
+                return Err(budget
+                    .exceeded(&format!(
+                        "the message at byte {start} decodes to {}",
+                        size_text(decodes_to)
+                    ))
+                    .message);
+            }
+            decoded = decoded.saturating_add(decodes_to);
+            if decoded > total_limit {
+                return Err(budget
+                    .exceeded(&format!(
+                        "its messages decode to more than {} (at byte {start})",
+                        size_text(total_limit)
+                    ))
+                    .message);
             }
         }
         Ok(bytes)
@@ -172,7 +200,8 @@ pub fn read_source(path: &Path) -> Result<RecordedSource, FileError> {
 #[cfg(feature = "record")]
 fn read_source_bytes(path: &Path, bytes: &[u8]) -> Result<RecordedSource, FileError> {
     let fail = |message: String| FileError::new(path, message);
-    let stream = decode::checked_stream(bytes).map_err(fail)?;
+    let budget = crate::formats::budget::Budget::from_env().map_err(|e| e.in_file(path))?;
+    let stream = decode::checked_stream(bytes, budget).map_err(fail)?;
     let parts = decode::source_parts(stream).map_err(fail)?;
     if parts.is_empty() {
         return Err(fail(format!(
@@ -309,7 +338,12 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 #[cfg(all(test, feature = "record"))]
 mod tests {
-    use super::decode::checked_stream;
+    use super::decode;
+    use crate::formats::budget::Budget;
+
+    fn checked_stream(bytes: &[u8]) -> Result<&[u8], String> {
+        decode::checked_stream(bytes, Budget::default())
+    }
 
     fn stream(messages: &[(u64, Vec<u8>)]) -> Vec<u8> {
         let mut bytes = b"RRF2\0\0\x24\0\x01\x02\0\0".to_vec();
@@ -343,5 +377,45 @@ mod tests {
             Ok(whole.len() - 17)
         );
         assert!(checked_stream(b"RRF0....").is_err());
+    }
+
+    /// A varint of `value`.
+    fn varint(mut value: u64) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        while value >= 0x80 {
+            bytes.push((value as u8) | 0x80);
+            value >>= 7;
+        }
+        bytes.push(value as u8);
+        bytes
+    }
+
+    /// An LZ4 data message of `payload` bytes claiming to decode to `claim`.
+    fn claiming(claim: u64, payload: usize) -> Vec<u8> {
+        let mut message = vec![0x10, 2, 0x18];
+        message.extend(varint(claim));
+        message.extend([0x20, 1, 0x2a]);
+        message.extend(varint(payload as u64));
+        message.extend(vec![0; payload]);
+        message
+    }
+
+    #[test]
+    fn messages_decoding_past_the_budget_are_refused_before_any_is_decoded() {
+        let budget = Budget { bytes: 64 << 20 };
+        // One message of a quarter of the budget: fine; one more byte: refused.
+        let quarter = stream(&[(2, claiming(16 << 20, 1 << 16))]);
+        assert!(decode::checked_stream(&quarter, budget).is_ok());
+        let past = stream(&[(2, claiming((16 << 20) + 1, 1 << 16))]);
+        let refusal = decode::checked_stream(&past, budget).expect_err("refused");
+        assert!(refusal.contains("budget of 64 MiB"), "{refusal}");
+        // Eight of 12 MiB: each fine, together past 64 MiB and 32 times the recording.
+        let many = vec![(2, claiming(12 << 20, 1 << 16)); 8];
+        let refusal = decode::checked_stream(&stream(&many), budget).expect_err("refused");
+        assert!(
+            refusal.contains("its messages decode to more than")
+                && refusal.contains("PUSHDRAG_BAG_BUDGET"),
+            "{refusal}"
+        );
     }
 }

@@ -6,7 +6,7 @@ use crate::formats::FormatError;
 
 /// A channel of a bag, as its Channel and Schema records (or a ROS 1 connection, or a sqlite3
 /// topic) describe it.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct ChannelInfo {
     pub topic: String,
     pub schema: String,

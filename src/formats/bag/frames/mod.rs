@@ -54,6 +54,11 @@ fn kind_of(schema: &str) -> Kind {
     }
 }
 
+/// Whether opening reads a channel's messages (else the index only counts them).
+fn is_read(channel: &ChannelInfo) -> bool {
+    kind_of(&channel.schema) != Kind::Other
+}
+
 /// A depth topic, by its name (`.../depth/...`, `.../aligned_depth_to_color/...`).
 fn is_depth_topic(topic: &str) -> bool {
     topic.to_ascii_lowercase().contains("depth")
@@ -135,7 +140,7 @@ impl OpenBag {
     ) -> Result<OpenBag, FileError> {
         let parts = bag_parts(path)?
             .ok_or_else(|| FileError::new(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
-        let index = BagIndex::open(path, &parts, progress)?;
+        let index = BagIndex::open(path, &parts, is_read, progress)?;
         OpenBag::from_index(index, topic).map_err(|error| error.in_file(path))
     }
 
@@ -144,7 +149,7 @@ impl OpenBag {
         let container = Container::detect(Path::new(""), bytes)
             .filter(|c| *c != Container::Sqlite)
             .ok_or_else(|| FormatError::new("not an MCAP file: no MCAP magic at the start"))?;
-        let index = BagIndex::from_bytes(Path::new(""), container, bytes.to_vec())?;
+        let index = BagIndex::from_bytes(Path::new(""), container, bytes.to_vec(), is_read)?;
         OpenBag::from_index(index, topic)
     }
 

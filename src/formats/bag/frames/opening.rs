@@ -50,7 +50,7 @@ impl OpenBag {
                 topic: channel.topic.clone(),
                 schema: channel.schema.clone(),
                 encoding: channel.encoding.clone(),
-                messages: index.messages_of(*key).len() as u64,
+                messages: index.message_count(*key),
             })
             .collect();
         let (frame_key, from_depth) = frame_channel(&channels, &topics, topic)?;

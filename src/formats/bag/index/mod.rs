@@ -3,25 +3,33 @@
 //! every message's channel, receive time and place, and a message's bytes are read when they
 //! are asked for. An uncompressed chunk is walked by reading its record headers only; a
 //! compressed one is decompressed once on the walk and again when a message in it is read,
-//! the last two kept. Memory grows with the number of messages, not their size. Records are
+//! the last two kept. Memory grows with the number of messages of the channels pushdrag
+//! reads, not their size, and all of it is charged to one budget per bag ([`part::Meter`],
+//! [`crate::formats::budget`]): a bag that needs more is refused. Records are
 //! walked here rather than by the mcap crate's reader, which sizes buffers by untrusted
 //! string and record lengths (found by this project's robustness tests).
 
+mod part;
+mod read;
+#[cfg(test)]
+mod tests;
 mod walk;
+
+pub use read::FileSpan;
 
 use super::container::{BagPart, Container};
 use super::records::{ChannelInfo, chunk_limit};
-use super::{records, ros1, sqlite};
+use super::{ros1, sqlite};
+use crate::formats::budget::Budget;
 use crate::formats::{FileError, FormatError};
-use std::borrow::Cow;
-use std::collections::{BTreeMap, VecDeque};
+use part::{Meter, PartIndex};
+use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::fs::File;
-use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
-use walk::{
-    FileSource, Memory, PartIndex, Source, walk_mcap, walk_mcap_file, walk_ros1, walk_ros1_file,
-};
+use walk::{FileSource, Memory, Source, walk_mcap, walk_mcap_file, walk_ros1, walk_ros1_file};
+
+pub use part::Retain;
 
 /// What [`BagIndex::visit_in_place_order`] calls with each message's place in the list and
 /// its bytes.
@@ -59,52 +67,6 @@ impl MessageRef {
     }
 }
 
-/// A message that lies whole in one of a bag's files: `length` bytes at `offset` of a file
-/// of `size` bytes.
-pub struct FileSpan<'b> {
-    file: &'b File,
-    size: u64,
-    offset: u64,
-    length: u64,
-    path: &'b Path,
-}
-
-impl FileSpan<'_> {
-    /// The message's length, checked against the file's: the walk checked it when it found
-    /// the message, and it is checked again, as the file may have shrunk since.
-    pub fn length(&self) -> Result<usize, FileError> {
-        let fits = self
-            .offset
-            .checked_add(self.length)
-            .is_some_and(|end| end <= self.size);
-        usize::try_from(self.length)
-            .ok()
-            .filter(|_| fits)
-            .ok_or_else(|| {
-                FormatError::new(format!("byte {}: a message runs past the end", self.offset))
-                    .in_file(self.path)
-            })
-    }
-
-    /// Fills `bytes` from the message's byte `at` (which, with `bytes`, lies within the
-    /// message).
-    pub fn read_at(&self, at: usize, bytes: &mut [u8]) -> Result<(), FileError> {
-        let offset = self.offset.saturating_add(at as u64);
-        let inside = (at as u64)
-            .checked_add(bytes.len() as u64)
-            .is_some_and(|end| end <= self.length);
-        if !inside {
-            return Err(
-                FormatError::new(format!("byte {offset}: a read runs past its message"))
-                    .in_file(self.path),
-            );
-        }
-        self.file.read_exact_at(bytes, offset).map_err(|error| {
-            FormatError::new(format!("byte {offset}: cannot read: {error}")).in_file(self.path)
-        })
-    }
-}
-
 /// A compressed chunk: where its compressed bytes are and what they decompress to.
 #[derive(Clone, Debug)]
 pub(super) struct ChunkRef {
@@ -134,8 +96,11 @@ pub struct BagIndex {
     files: Vec<Opened>,
     /// Channel key -> channel (split files of one recording share keys).
     pub channels: BTreeMap<u32, ChannelInfo>,
-    /// Channel key -> its messages in receive-time order.
+    /// Channel key -> its messages in receive-time order (none kept for a channel the
+    /// walk was told not to retain).
     pub messages: BTreeMap<u32, Vec<MessageRef>>,
+    /// Channel key -> how many messages it has.
+    counts: BTreeMap<u32, u64>,
     chunks: Vec<ChunkRef>,
     /// The first bytes (or all) of each message in a compressed chunk, by (chunk, offset).
     kept: BTreeMap<(u32, u64), Vec<u8>>,
@@ -147,46 +112,40 @@ pub struct BagIndex {
 const CACHED_CHUNKS: usize = 2;
 
 impl BagIndex {
-    /// Walks `parts` (the files of the bag at `path`), calling `progress` with the fraction
-    /// of bytes walked.
+    /// Walks `parts` (the files of the bag at `path`) under the budget
+    /// [`Budget::from_env`] sets, keeping the place of the messages of the channels `retain`
+    /// accepts (counting the others'), and calling `progress` with the fraction of bytes
+    /// walked.
     pub fn open(
         path: &Path,
         parts: &[BagPart],
+        retain: Retain,
         progress: &mut dyn FnMut(f32),
     ) -> Result<BagIndex, FileError> {
+        let budget = Budget::from_env().map_err(|error| error.in_file(path))?;
+        let file_bytes = parts
+            .iter()
+            .filter_map(|part| std::fs::metadata(&part.path).ok())
+            .map(|metadata| metadata.len())
+            .fold(0u64, u64::saturating_add);
+        let mut meter = Meter::new(budget, file_bytes);
         let container = parts.first().map_or(Container::Mcap, |part| part.container);
-        let mut index = BagIndex {
-            path: path.to_owned(),
-            container,
-            files: Vec::with_capacity(parts.len()),
-            channels: BTreeMap::new(),
-            messages: BTreeMap::new(),
-            chunks: Vec::new(),
-            kept: BTreeMap::new(),
-            cache: Mutex::new(VecDeque::new()),
-        };
+        let mut index = BagIndex::empty(path, container, parts.len());
         let total = parts.len().max(1) as f32;
         for (number, part) in parts.iter().enumerate() {
             let part_number = u16::try_from(number)
                 .map_err(|_| FileError::new(path, "more than 65535 files in one bag"))?;
-            let mut walked = PartIndex::new(part_number);
+            let mut walked = PartIndex::new(part_number, &mut meter, retain);
+            let in_part = |error: FormatError| error.in_file(&part.path);
             let opened = match part.container {
                 Container::Sqlite => {
-                    let reader = sqlite::Reader::open(&part.path)
-                        .map_err(|error| error.in_file(&part.path))?;
-                    walked.channels = reader.channels.clone();
-                    for (id, channel, time) in
-                        reader.rows().map_err(|error| error.in_file(&part.path))?
-                    {
-                        walked.messages.push((
-                            channel,
-                            time,
-                            Location::Row {
-                                part: part_number,
-                                id,
-                            },
-                        ));
+                    let reader = sqlite::Reader::open(&part.path).map_err(in_part)?;
+                    for (id, channel) in &reader.channels {
+                        walked.add_channel(*id, channel.clone()).map_err(in_part)?;
                     }
+                    reader
+                        .rows(&mut |id, channel, time| walked.add_row(channel, time, id))
+                        .map_err(in_part)?;
                     Opened::Sqlite(Mutex::new(reader))
                 }
                 container => {
@@ -219,7 +178,7 @@ impl BagIndex {
                         Container::Mcap => walk_mcap_file(&source, &mut walked, &mut on_progress),
                         _ => walk_ros1_file(&source, &mut walked, &mut on_progress),
                     }
-                    .map_err(|error| error.in_file(&part.path))?;
+                    .map_err(in_part)?;
                     Opened::File { file, length }
                 }
             };
@@ -227,19 +186,20 @@ impl BagIndex {
             index.merge(walked, &part.path)?;
             progress((number + 1) as f32 / total);
         }
-        for messages in index.messages.values_mut() {
-            messages.sort_by_key(|message| message.log_time);
-        }
+        index.sort();
         Ok(index)
     }
 
-    /// Walks a bag held in memory (an MCAP or ROS 1 file's bytes), named `path` in errors.
+    /// Walks a bag held in memory (an MCAP or ROS 1 file's bytes), named `path` in errors,
+    /// as [`BagIndex::open`] walks a file.
     pub fn from_bytes(
         path: &Path,
         container: Container,
         bytes: Vec<u8>,
+        retain: Retain,
     ) -> Result<BagIndex, FormatError> {
-        let mut walked = PartIndex::new(0);
+        let mut meter = Meter::new(Budget::from_env()?, bytes.len() as u64);
+        let mut walked = PartIndex::new(0, &mut meter, retain);
         walked.limit = chunk_limit(bytes.len());
         let magic_length = match container {
             Container::Mcap => super::MCAP_MAGIC.len(),
@@ -288,23 +248,33 @@ impl BagIndex {
                 )?;
             }
         }
-        let mut index = BagIndex {
-            path: path.to_owned(),
-            container,
-            files: vec![Opened::Memory(bytes)],
-            channels: BTreeMap::new(),
-            messages: BTreeMap::new(),
-            chunks: Vec::new(),
-            kept: BTreeMap::new(),
-            cache: Mutex::new(VecDeque::new()),
-        };
+        let mut index = BagIndex::empty(path, container, 0);
         index
             .merge(walked, path)
             .map_err(|error| FormatError::new(error.message))?;
-        for messages in index.messages.values_mut() {
+        index.files.push(Opened::Memory(bytes));
+        index.sort();
+        Ok(index)
+    }
+
+    fn empty(path: &Path, container: Container, files: usize) -> BagIndex {
+        BagIndex {
+            path: path.to_owned(),
+            container,
+            files: Vec::with_capacity(files),
+            channels: BTreeMap::new(),
+            messages: BTreeMap::new(),
+            counts: BTreeMap::new(),
+            chunks: Vec::new(),
+            kept: BTreeMap::new(),
+            cache: Mutex::new(VecDeque::new()),
+        }
+    }
+
+    fn sort(&mut self) {
+        for messages in self.messages.values_mut() {
             messages.sort_by_key(|message| message.log_time);
         }
-        Ok(index)
     }
 
     /// The container of the bag's first file.
@@ -325,33 +295,48 @@ impl BagIndex {
             .unwrap_or_default()
     }
 
+    /// How many messages channel `key` has (its places kept or not).
+    pub fn message_count(&self, key: u32) -> u64 {
+        self.counts.get(&key).copied().unwrap_or(0)
+    }
+
     /// Takes one part's channels and messages in: a channel with the topic, type and
     /// serialization of an earlier part's shares its key (split files of one recording),
     /// while two channels of one part stay apart.
-    fn merge(&mut self, walked: PartIndex, part_path: &Path) -> Result<(), FileError> {
-        let earlier: Vec<u32> = self.channels.keys().copied().collect();
+    fn merge(&mut self, walked: PartIndex<'_>, part_path: &Path) -> Result<(), FileError> {
+        // Each earlier channel's keys, smallest last, to be taken once each.
+        let mut earlier: HashMap<&ChannelInfo, Vec<u32>> = HashMap::new();
+        for (key, channel) in self.channels.iter().rev() {
+            earlier.entry(channel).or_default().push(*key);
+        }
         let mut keys: BTreeMap<u32, u32> = BTreeMap::new();
+        let mut added: Vec<(u32, ChannelInfo)> = Vec::new();
+        let mut next_key = self.channels.keys().next_back().map_or(0, |last| last + 1);
         for (local, channel) in &walked.channels {
-            let taken: Vec<u32> = keys.values().copied().collect();
-            let key = earlier
-                .iter()
-                .copied()
-                .find(|key| !taken.contains(key) && self.channels.get(key) == Some(channel))
-                .unwrap_or_else(|| {
-                    let key = self.channels.keys().next_back().map_or(0, |last| last + 1);
-                    self.channels.insert(key, channel.clone());
-                    key
-                });
+            let key = match earlier.get_mut(channel).and_then(Vec::pop) {
+                Some(key) => key,
+                None => {
+                    added.push((next_key, channel.clone()));
+                    next_key += 1;
+                    next_key - 1
+                }
+            };
             keys.insert(*local, key);
+        }
+        self.channels.extend(added);
+        let undeclared = |local: u32| {
+            FileError::new(
+                part_path,
+                format!("a message is on channel {local}, which no channel record declares"),
+            )
+        };
+        for (local, count) in &walked.counts {
+            let key = keys.get(local).ok_or_else(|| undeclared(*local))?;
+            *self.counts.entry(*key).or_default() += count;
         }
         let chunk_base = u32::try_from(self.chunks.len()).unwrap_or(u32::MAX);
         for (local, log_time, location) in walked.messages {
-            let Some(&channel) = keys.get(&local) else {
-                return Err(FileError::new(
-                    part_path,
-                    format!("a message is on channel {local}, which no channel record declares"),
-                ));
-            };
+            let channel = *keys.get(&local).ok_or_else(|| undeclared(local))?;
             let location = match location {
                 Location::Span {
                     part,
@@ -382,201 +367,5 @@ impl BagIndex {
             }),
         );
         Ok(())
-    }
-
-    /// The first `most` bytes of one message (all of it when shorter): enough for its
-    /// header without reading a large message whole.
-    pub fn read_prefix(&self, message: &MessageRef, most: u64) -> Result<Vec<u8>, FileError> {
-        let location = match message.location {
-            Location::Span {
-                part,
-                chunk,
-                offset,
-                length,
-            } => Location::Span {
-                part,
-                chunk,
-                offset,
-                length: length.min(most),
-            },
-            Location::Row { part, id } => {
-                return match self.files.get(usize::from(part)) {
-                    Some(Opened::Sqlite(reader)) => reader
-                        .lock()
-                        .map_err(|_| FormatError::new("the sqlite3 reader failed earlier"))
-                        .and_then(|reader| reader.prefix(id, most)),
-                    _ => Err(FormatError::new("a message refers to a file the bag lacks")),
-                }
-                .map_err(|error| error.in_file(&self.path));
-            }
-        };
-        self.read_location(location)
-            .map_err(|error| error.in_file(&self.path))
-    }
-
-    /// Reads many messages (each whole, or its first `most` bytes) in the order they sit in
-    /// the bag, so that a compressed chunk is decompressed once for all of them; `visit`
-    /// hears each one's position in `wanted` and its bytes.
-    pub fn visit_in_place_order(
-        &self,
-        wanted: &[(MessageRef, Option<u64>)],
-        visit: &mut MessageVisit<'_>,
-    ) -> Result<(), FileError> {
-        let place = |message: &MessageRef| match message.location {
-            Location::Span {
-                part,
-                chunk,
-                offset,
-                ..
-            } => (part, chunk.map_or(0, |c| u64::from(c) + 1), offset),
-            Location::Row { part, id } => (part, 0, id.max(0) as u64),
-        };
-        let mut order: Vec<usize> = (0..wanted.len()).collect();
-        order.sort_by_key(|&at| place(&wanted[at].0));
-        for at in order {
-            let (message, most) = &wanted[at];
-            let bytes = match most {
-                Some(most) => self.read_prefix(message, *most)?,
-                None => self.read(message)?,
-            };
-            visit(at, &bytes).map_err(|error| error.in_file(&self.path))?;
-        }
-        Ok(())
-    }
-
-    /// The bytes of one message.
-    pub fn read(&self, message: &MessageRef) -> Result<Vec<u8>, FileError> {
-        self.read_location(message.location)
-            .map_err(|error| error.in_file(&self.path))
-    }
-
-    /// [`BagIndex::read`] into `buffer` (replacing what it held): a message read in place
-    /// from the file reuses the buffer's memory, so a reader of frame after frame does not
-    /// fault in fresh pages for each.
-    pub fn read_into(&self, message: &MessageRef, buffer: &mut Vec<u8>) -> Result<(), FileError> {
-        if let Some(span) = self.file_span(message) {
-            let length = span.length()?;
-            // Filled whole by the read: only a longer buffer needs zeroing first.
-            buffer.resize(length, 0);
-            return span.read_at(0, buffer);
-        }
-        *buffer = self.read(message)?;
-        Ok(())
-    }
-
-    /// The place of a message that lies whole, uncompressed, in one of the bag's files, to be
-    /// read piece by piece; `None` for a message of a compressed chunk or a sqlite3 row.
-    pub fn file_span(&self, message: &MessageRef) -> Option<FileSpan<'_>> {
-        let Location::Span {
-            part,
-            chunk: None,
-            offset,
-            length,
-        } = message.location
-        else {
-            return None;
-        };
-        match self.files.get(usize::from(part)) {
-            Some(Opened::File { file, length: size }) => Some(FileSpan {
-                file,
-                size: *size,
-                offset,
-                length,
-                path: &self.path,
-            }),
-            _ => None,
-        }
-    }
-
-    fn read_location(&self, location: Location) -> Result<Vec<u8>, FormatError> {
-        match location {
-            Location::Span {
-                part,
-                chunk: None,
-                offset,
-                length,
-            } => match self.files.get(usize::from(part)) {
-                Some(Opened::File { file, length: size }) => FileSource {
-                    file,
-                    length: *size,
-                }
-                .bytes(offset, length, "a message")
-                .map(Cow::into_owned),
-                Some(Opened::Memory(bytes)) => Memory(bytes)
-                    .bytes(offset, length, "a message")
-                    .map(Cow::into_owned),
-                _ => Err(FormatError::new("a message refers to a file the bag lacks")),
-            },
-            Location::Span {
-                chunk: Some(chunk),
-                offset,
-                length,
-                ..
-            } => {
-                // What the walk kept: a small message whole, or a long one's first bytes.
-                if let Some(kept) = self.kept.get(&(chunk, offset))
-                    && (kept.len() as u64) >= length
-                {
-                    return Ok(kept[..length as usize].to_vec());
-                }
-                let inflated = self.chunk(chunk)?;
-                offset
-                    .checked_add(length)
-                    .and_then(|end| inflated.get(offset as usize..end as usize))
-                    .map(<[u8]>::to_vec)
-                    .ok_or_else(|| FormatError::new("a message runs past the end of its chunk"))
-            }
-            Location::Row { part, id } => match self.files.get(usize::from(part)) {
-                Some(Opened::Sqlite(reader)) => reader
-                    .lock()
-                    .map_err(|_| FormatError::new("the sqlite3 reader failed earlier"))?
-                    .data(id),
-                _ => Err(FormatError::new("a message refers to a file the bag lacks")),
-            },
-        }
-    }
-
-    /// Chunk `number` decompressed (from the cache when it was read lately).
-    fn chunk(&self, number: u32) -> Result<Arc<Vec<u8>>, FormatError> {
-        if let Ok(cache) = self.cache.lock()
-            && let Some((_, inflated)) = cache.iter().find(|(n, _)| *n == number)
-        {
-            return Ok(inflated.clone());
-        }
-        let chunk = self
-            .chunks
-            .get(number as usize)
-            .ok_or_else(|| FormatError::new("a message refers to a chunk the bag lacks"))?;
-        let compressed = match self.files.get(usize::from(chunk.part)) {
-            Some(Opened::File { file, length }) => FileSource {
-                file,
-                length: *length,
-            }
-            .bytes(chunk.offset, chunk.length, "a chunk")?
-            .into_owned(),
-            Some(Opened::Memory(bytes)) => Memory(bytes)
-                .bytes(chunk.offset, chunk.length, "a chunk")?
-                .into_owned(),
-            _ => return Err(FormatError::new("a chunk refers to a file the bag lacks")),
-        };
-        let inflated = Arc::new(inflate(chunk, &compressed)?.into_owned());
-        if let Ok(mut cache) = self.cache.lock() {
-            if cache.len() >= CACHED_CHUNKS {
-                cache.pop_front();
-            }
-            cache.push_back((number, inflated.clone()));
-        }
-        Ok(inflated)
-    }
-}
-
-pub(super) fn inflate<'a>(
-    chunk: &ChunkRef,
-    compressed: &'a [u8],
-) -> Result<Cow<'a, [u8]>, FormatError> {
-    let size = chunk.size as usize;
-    match chunk.container {
-        Container::Ros1 => ros1::inflate(chunk.compression.as_bytes(), compressed, size),
-        _ => records::inflate(&chunk.compression, compressed, size),
     }
 }

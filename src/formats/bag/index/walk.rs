@@ -2,86 +2,20 @@
 //! Channel, Message, Chunk, up to DataEnd) and ROS 1 records (connections, message data,
 //! chunks), each length checked against the bytes present before anything is read. An
 //! uncompressed chunk is walked in place by its record headers; a compressed one is
-//! decompressed (no larger than it declares, at most 4x the file plus 64 MiB) and walked in
+//! decompressed (no larger than it declares, at most 4x the file plus 64 MiB and a tenth of
+//! the bag's budget, all chunks together within it: [`super::part::Meter`]) and walked in
 //! memory.
 
-use super::{ChunkRef, Location, inflate};
+use super::ChunkRef;
+use super::part::PartIndex;
+use super::read::inflate;
 use crate::formats::FormatError;
 use crate::formats::bag::container::Container;
 use crate::formats::bag::records::{ChannelInfo, McapRecord, chunk_limit, parse_records};
 use crate::formats::bag::ros1;
 use std::borrow::Cow;
-use std::collections::BTreeMap;
 use std::fs::File;
 use std::os::unix::fs::FileExt;
-
-/// What the walk of one file gathers, with the file's own channel ids.
-pub(super) struct PartIndex {
-    pub(super) part: u16,
-    pub(super) schemas: BTreeMap<u16, String>,
-    pub(super) channels: BTreeMap<u32, ChannelInfo>,
-    pub(super) messages: Vec<(u32, u64, Location)>,
-    pub(super) chunks: Vec<ChunkRef>,
-    /// The most a chunk of this file may decompress to.
-    pub(super) limit: u64,
-    /// Of each message in a compressed chunk, by (chunk, offset): the message whole when it
-    /// is small, else its first bytes (its header), so that opening need not decompress the
-    /// chunk again.
-    pub(super) kept: BTreeMap<(u32, u64), Vec<u8>>,
-}
-
-/// A message in a compressed chunk at most this long is kept whole on the walk; of a longer
-/// one, this many first bytes.
-pub(super) const KEPT_BYTES: u64 = 4096;
-
-impl PartIndex {
-    pub(super) fn new(part: u16) -> PartIndex {
-        PartIndex {
-            part,
-            schemas: BTreeMap::new(),
-            channels: BTreeMap::new(),
-            messages: Vec::new(),
-            chunks: Vec::new(),
-            limit: 0,
-            kept: BTreeMap::new(),
-        }
-    }
-
-    /// Notes a message at `offset..offset + length` of `source` (in compressed chunk
-    /// `chunk`, or in the file), keeping its first bytes when it is in a compressed chunk.
-    fn add_message(
-        &mut self,
-        source: &dyn Source,
-        channel: u32,
-        log_time: u64,
-        chunk: Option<u32>,
-        (offset, length): (u64, u64),
-    ) -> Result<(), FormatError> {
-        if let Some(chunk) = chunk {
-            let kept = source.bytes(offset, length.min(KEPT_BYTES), "a message")?;
-            self.kept.insert((chunk, offset), kept.into_owned());
-        }
-        self.messages.push((
-            channel,
-            log_time,
-            Location::Span {
-                part: self.part,
-                chunk,
-                offset,
-                length,
-            },
-        ));
-        Ok(())
-    }
-
-    /// Notes a compressed chunk; returns its number in this file.
-    fn add_chunk(&mut self, chunk: ChunkRef) -> Result<u32, FormatError> {
-        let number = u32::try_from(self.chunks.len())
-            .map_err(|_| FormatError::new("more than 2^32 chunks"))?;
-        self.chunks.push(chunk);
-        Ok(number)
-    }
-}
 
 /// Bytes to walk: a file read piece by piece, or a decompressed chunk in memory.
 pub(super) trait Source {
@@ -157,13 +91,15 @@ const MCAP_CHANNEL: u8 = 0x04;
 const MCAP_MESSAGE: u8 = 0x05;
 const MCAP_CHUNK: u8 = 0x06;
 const MCAP_DATA_END: u8 = 0x0F;
+/// The longest name of a chunk's compression taken (`zstd`, `lz4`).
+const MCAP_COMPRESSION_NAME: u64 = 64;
 /// A Message record's fields before its data: channel id, sequence, log and publish time.
 const MCAP_MESSAGE_HEADER: u64 = 2 + 4 + 8 + 8;
 
 /// Walks an MCAP file's data section, up to its DataEnd record.
 pub(super) fn walk_mcap_file(
     file: &FileSource<'_>,
-    walked: &mut PartIndex,
+    walked: &mut PartIndex<'_>,
     progress: &mut dyn FnMut(f32),
 ) -> Result<(), FormatError> {
     let magic = crate::formats::bag::MCAP_MAGIC;
@@ -197,7 +133,7 @@ pub(super) fn walk_mcap(
     end: u64,
     chunk: Option<u32>,
     inside_chunk: bool,
-    walked: &mut PartIndex,
+    walked: &mut PartIndex<'_>,
     progress: &mut dyn FnMut(f32),
 ) -> Result<(), FormatError> {
     let in_chunk = |error: FormatError| match chunk {
@@ -233,13 +169,18 @@ pub(super) fn walk_mcap(
             |error: &str| in_chunk(FormatError::new(format!("byte {record_start}: {error}")));
         match opcode {
             MCAP_SCHEMA | MCAP_CHANNEL => {
+                if body_length > walked.meter.chunk_limit() {
+                    return Err(fail(&format!(
+                        "a record of {body_length} bytes describes a channel"
+                    )));
+                }
                 let record = source
                     .bytes(record_start, 9 + body_length, "a record")
                     .map_err(in_chunk)?;
                 for parsed in parse_records(&record) {
                     match parsed.map_err(in_chunk)? {
                         McapRecord::Schema { id, name } => {
-                            walked.schemas.insert(id, name);
+                            walked.add_schema(id, name).map_err(in_chunk)?;
                         }
                         McapRecord::Channel {
                             id,
@@ -249,14 +190,16 @@ pub(super) fn walk_mcap(
                         } => {
                             let schema =
                                 walked.schemas.get(&schema_id).cloned().unwrap_or_default();
-                            walked.channels.insert(
-                                u32::from(id),
-                                ChannelInfo {
-                                    topic,
-                                    schema,
-                                    encoding: message_encoding,
-                                },
-                            );
+                            walked
+                                .add_channel(
+                                    u32::from(id),
+                                    ChannelInfo {
+                                        topic,
+                                        schema,
+                                        encoding: message_encoding,
+                                    },
+                                )
+                                .map_err(in_chunk)?;
                         }
                         _ => {}
                     }
@@ -296,6 +239,11 @@ pub(super) fn walk_mcap(
                 let fixed = source.bytes(body_start, FIXED, "a chunk header")?;
                 let size = u64_at(&fixed, 16);
                 let compression_length = u64::from(u32_at(&fixed, 28));
+                if compression_length > MCAP_COMPRESSION_NAME {
+                    return Err(fail(&format!(
+                        "a chunk's compression is named in {compression_length} bytes"
+                    )));
+                }
                 if FIXED + compression_length + 8 > body_length {
                     return Err(fail("chunk compression runs past the end of its record"));
                 }
@@ -345,6 +293,10 @@ pub(super) fn walk_mcap(
                         compression,
                         container: Container::Mcap,
                     };
+                    walked
+                        .meter
+                        .charge_chunk(records_length, size)
+                        .map_err(|error| fail(&error.message))?;
                     let compressed = source.bytes(records_start, records_length, "a chunk")?;
                     let inflated = inflate(&chunk_ref, &compressed)?;
                     let number = walked.add_chunk(chunk_ref)?;
@@ -372,7 +324,7 @@ pub(super) fn walk_mcap(
 /// Walks a ROS 1 bag's records.
 pub(super) fn walk_ros1_file(
     file: &FileSource<'_>,
-    walked: &mut PartIndex,
+    walked: &mut PartIndex<'_>,
     progress: &mut dyn FnMut(f32),
 ) -> Result<(), FormatError> {
     let magic = ros1::ROS1_MAGIC;
@@ -403,7 +355,7 @@ pub(super) fn walk_ros1(
     end: u64,
     chunk: Option<u32>,
     inside_chunk: bool,
-    walked: &mut PartIndex,
+    walked: &mut PartIndex<'_>,
     progress: &mut dyn FnMut(f32),
 ) -> Result<(), FormatError> {
     let mut position = start;
@@ -418,6 +370,11 @@ pub(super) fn walk_ros1(
         if header_start + header_length + 4 > end {
             return Err(FormatError::new(format!(
                 "byte {record_start}: a record header of {header_length} bytes runs past the end"
+            )));
+        }
+        if header_length > walked.meter.chunk_limit() {
+            return Err(FormatError::new(format!(
+                "byte {record_start}: a record header of {header_length} bytes"
             )));
         }
         let header = source.bytes(header_start, header_length, "a record header")?;
@@ -445,13 +402,18 @@ pub(super) fn walk_ros1(
                 walked.add_message(source, connection, time, chunk, (data_start, data_length))?;
             }
             ros1::OP_CONNECTION => {
+                if data_length > walked.meter.chunk_limit() {
+                    return Err(FormatError::new(format!(
+                        "byte {record_start}: a connection record of {data_length} bytes"
+                    )));
+                }
                 let body = source.bytes(data_start, data_length, "a connection record")?;
                 let record = ros1::Record {
                     body: &body,
                     ..record
                 };
                 let (id, info) = ros1::connection_info(&record)?;
-                walked.channels.insert(id, info);
+                walked.add_channel(id, info)?;
             }
             ros1::OP_CHUNK if !inside_chunk => {
                 let size = u64::from(record.u32_field("size")?);
@@ -491,9 +453,14 @@ pub(super) fn walk_ros1(
                         compression: String::from_utf8_lossy(compression).into_owned(),
                         container: Container::Ros1,
                     };
+                    let at_chunk =
+                        |e: FormatError| FormatError::new(format!("byte {record_start}: {e}"));
+                    walked
+                        .meter
+                        .charge_chunk(data_length, size)
+                        .map_err(at_chunk)?;
                     let compressed = source.bytes(data_start, data_length, "a chunk")?;
-                    let inflated = inflate(&chunk_ref, &compressed)
-                        .map_err(|e| FormatError::new(format!("byte {record_start}: {e}")))?;
+                    let inflated = inflate(&chunk_ref, &compressed).map_err(at_chunk)?;
                     let number = walked.add_chunk(chunk_ref)?;
                     walk_ros1(
                         &Memory(inflated.as_ref()),
