@@ -186,15 +186,15 @@ fn the_budget_is_set_by_pushdrag_bag_budget() {
     nonsense.assert_refused(&["images.mcap", "PUSHDRAG_BAG_BUDGET", "not a size"]);
 }
 
-/// Twelve million messages on a channel pushdrag does not read (an IMU) beside one frame:
-/// counted, not indexed, so `info` prints the frame and the count within the bounds (the
-/// index grew past 1 GiB before).
+/// Five million messages on a channel pushdrag does not read (an IMU) beside one frame, in
+/// 40 KB of zstd chunks: counted, not indexed, so `info` prints the frame and the count
+/// within the bounds (the index grew past 1 GiB before).
 #[test]
 fn many_messages_on_an_unread_channel_are_counted_not_kept() {
     let folder = scratch("hostile_unread_channel");
     let bag = folder.join("imu_flood.mcap");
-    let records = empty_messages(1, 2_000_000 * 31);
-    mcap_bomb(&bag, "sensor_msgs/msg/Imu", "/imu", &records, 6, false);
+    let records = empty_messages(1, 1_000_000 * 31);
+    mcap_bomb(&bag, "sensor_msgs/msg/Imu", "/imu", &records, 5, false);
     let run = run_bounded(&["info", text(&bag), "--json"], &[]);
     run.assert_success();
     let info: serde_json::Value = serde_json::from_str(&run.stdout).expect("JSON");
@@ -203,13 +203,14 @@ fn many_messages_on_an_unread_channel_are_counted_not_kept() {
         .iter()
         .find(|t| t["topic"] == "/imu")
         .expect("the IMU topic");
-    assert_eq!(imu["messages"], 12_000_000);
+    assert_eq!(imu["messages"], 5_000_000);
     assert_eq!(info["frames"].as_array().map(Vec::len), Some(1));
     assert_eq!(info["points"], 3);
 }
 
 /// The same flood inflating to 1 GiB in all (each chunk under the limit of one): refused as
-/// soon as the chunks together pass the budget and 32 times the file, not walked to the end.
+/// soon as the chunks together pass a quarter of the budget and 32 times the file, not
+/// walked to the end.
 #[test]
 fn chunks_inflating_past_the_budget_in_all_are_refused() {
     let folder = scratch("hostile_inflation");
@@ -286,4 +287,52 @@ fn a_ros1_bag_of_lz4_chunks_of_tiny_image_messages_is_refused_naming_the_budget(
     std::fs::write(&bag, bytes).expect("bag written");
     let run = run_bounded(&["info", text(&bag)], &[]);
     run.assert_refused(&["image_bomb.bag", "budget of 640 MiB", "PUSHDRAG_BAG_BUDGET"]);
+}
+
+// Rerun recordings.
+
+/// A protobuf varint.
+#[cfg(feature = "record")]
+fn varint(mut value: u64) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    while value >= 0x80 {
+        bytes.push((value as u8) | 0x80);
+        value >>= 7;
+    }
+    bytes.push(value as u8);
+    bytes
+}
+
+/// A bug report someone sends: a real recording's stream header, then one LZ4 data message
+/// of 4.2 MB claiming 256 times as much (all LZ4 can grow to, so it passed the check of each
+/// message). Rerun's decoder sized its buffer by the claim and the process aborted; the
+/// claims are now checked against the budget before anything is decoded.
+#[cfg(feature = "record")]
+#[test]
+fn a_recording_claiming_256_times_its_size_is_refused_before_decoding() {
+    let folder = scratch("hostile_recording");
+    let real = folder.join("real.rrd");
+    let occupancy = common::asset("fig4a-single-push.json");
+    let recorded = run_bounded(
+        &["record", "--occupancy", &occupancy, "-o", text(&real)],
+        &[],
+    );
+    recorded.assert_success();
+    let stream = std::fs::read(&real).expect("a recording");
+    let payload = 4_200_000usize;
+    // compression LZ4 (2), uncompressed size (3), encoding Arrow IPC (4), payload (5).
+    let mut message = vec![0x10, 2, 0x18];
+    message.extend(varint(payload as u64 * 256));
+    message.extend([0x20, 1, 0x2a]);
+    message.extend(varint(payload as u64));
+    message.extend(vec![0u8; payload]);
+    let mut bytes = stream[..12].to_vec();
+    bytes.extend(2u64.to_le_bytes());
+    bytes.extend((message.len() as u64).to_le_bytes());
+    bytes.extend(message);
+    bytes.extend([0u8; 16]);
+    let bomb = folder.join("bug_report.rrd");
+    std::fs::write(&bomb, bytes).expect("written");
+    let run = run_bounded(&["plan", text(&bomb), "--json"], &[]);
+    run.assert_refused(&["bug_report.rrd", "budget of 640 MiB", "PUSHDRAG_BAG_BUDGET"]);
 }

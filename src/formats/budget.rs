@@ -12,7 +12,8 @@ pub const BUDGET_VARIABLE: &str = "PUSHDRAG_BAG_BUDGET";
 /// their companions (see `index::tests`), and under the 1 GiB a crafted file is tested in.
 pub const DEFAULT_BUDGET: u64 = 640 * MIB;
 
-/// How many times its own size a file's compressed parts may inflate to, beyond the budget.
+/// How many times its own size a file's compressed parts may inflate to, beyond a quarter of
+/// the budget.
 pub const INFLATION_RATIO: u64 = 32;
 
 const KIB: u64 = 1024;
@@ -51,10 +52,11 @@ impl Budget {
         }
     }
 
-    /// The most the compressed parts of files of `file_bytes` bytes may inflate to, in all.
+    /// The most the compressed parts of files of `file_bytes` bytes may inflate to, in all:
+    /// [`INFLATION_RATIO`] times their size and a quarter of the budget (the bags here inflate
+    /// 1 to 7 times). It bounds the time a decompression bomb is walked for.
     pub fn inflation_limit(&self, file_bytes: u64) -> u64 {
-        self.bytes
-            .saturating_add(file_bytes.saturating_mul(INFLATION_RATIO))
+        (self.bytes / 4).saturating_add(file_bytes.saturating_mul(INFLATION_RATIO))
     }
 
     /// The refusal of a file that needs more than the budget: `needs` says what for.
@@ -96,20 +98,15 @@ pub fn parse_size(text: &str) -> Option<u64> {
     (bytes.is_finite() && bytes >= 0.0 && bytes < u64::MAX as f64).then_some(bytes as u64)
 }
 
-/// A size as a reader writes it: `640 MiB`, `2 GiB`, `1000 bytes`.
+/// A size as a reader writes it: `640 MiB`, `1.5 GiB`, `1000 bytes`.
 pub fn size_text(bytes: u64) -> String {
-    for (unit, scale) in [
-        ("TiB", 1024 * GIB),
-        ("GiB", GIB),
-        ("MiB", MIB),
-        ("KiB", KIB),
-    ] {
-        if bytes >= scale && bytes % scale == 0 {
-            return format!("{} {unit}", bytes / scale);
+    for (unit, scale) in [("TiB", 1024 * GIB), ("GiB", GIB), ("MiB", MIB)] {
+        if bytes >= scale {
+            return match bytes % scale {
+                0 => format!("{} {unit}", bytes / scale),
+                _ => format!("{:.1} {unit}", bytes as f64 / scale as f64),
+            };
         }
-    }
-    if bytes >= MIB {
-        return format!("{:.1} MiB", bytes as f64 / MIB as f64);
     }
     format!("{bytes} bytes")
 }
@@ -142,5 +139,8 @@ mod tests {
         );
         assert_eq!(size_text(1000), "1000 bytes");
         assert_eq!(size_text(3 * GIB), "3 GiB");
+        assert_eq!(size_text(1_075_200_000), "1.0 GiB");
+        assert_eq!(size_text(161 * MIB + MIB / 10), "161.1 MiB");
+        assert_eq!(size_text(3 * GIB / 2), "1.5 GiB");
     }
 }

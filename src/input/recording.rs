@@ -409,7 +409,7 @@ mod tests {
         let past = stream(&[(2, claiming((16 << 20) + 1, 1 << 16))]);
         let refusal = decode::checked_stream(&past, budget).expect_err("refused");
         assert!(refusal.contains("budget of 64 MiB"), "{refusal}");
-        // Eight of 12 MiB: each fine, together past 64 MiB and 32 times the recording.
+        // Eight of 12 MiB: each fine, together past 16 MiB and 32 times the recording.
         let many = vec![(2, claiming(12 << 20, 1 << 16)); 8];
         let refusal = decode::checked_stream(&stream(&many), budget).expect_err("refused");
         assert!(

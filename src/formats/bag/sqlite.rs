@@ -74,17 +74,14 @@ impl Reader {
         })
     }
 
-    /// Calls `each` with every message's row id, topic id and time, in time order (their
-    /// data not read), one at a time: `each` refuses a table past the bag's budget.
-    pub(super) fn rows(
-        &self,
-        each: &mut dyn FnMut(i64, u32, u64) -> Result<(), FormatError>,
-    ) -> Result<(), FormatError> {
+    /// Every message's row id, topic id and time, in time order (their data not read).
+    pub(super) fn rows(&self) -> Result<Vec<(i64, u32, u64)>, FormatError> {
         let mut statement = self
             .connection
             .prepare("SELECT id, topic_id, timestamp FROM messages ORDER BY timestamp, id")
             .map_err(sqlite_error)?;
         let mut rows = statement.query([]).map_err(sqlite_error)?;
+        let mut found = Vec::new();
         while let Some(row) = rows.next().map_err(sqlite_error)? {
             let id: i64 = row.get(0).map_err(sqlite_error)?;
             let topic_id: i64 = row.get(1).map_err(sqlite_error)?;
@@ -97,9 +94,9 @@ impl Reader {
                         "messages: row {id} is on topic {topic_id}, which the topics table lacks"
                     ))
                 })?;
-            each(id, topic, timestamp.max(0) as u64)?;
+            found.push((id, topic, timestamp.max(0) as u64));
         }
-        Ok(())
+        Ok(found)
     }
 
     /// The data of message row `id`.

@@ -143,9 +143,9 @@ impl BagIndex {
                     for (id, channel) in &reader.channels {
                         walked.add_channel(*id, channel.clone()).map_err(in_part)?;
                     }
-                    reader
-                        .rows(&mut |id, channel, time| walked.add_row(channel, time, id))
-                        .map_err(in_part)?;
+                    for (id, channel, time) in reader.rows().map_err(in_part)? {
+                        walked.add_row(channel, time, id).map_err(in_part)?;
+                    }
                     Opened::Sqlite(Mutex::new(reader))
                 }
                 container => {

@@ -105,8 +105,7 @@ impl Meter {
 
     /// Charges a compressed chunk of `compressed` bytes that decompresses to `size`: no
     /// chunk may decompress to more than [`Meter::chunk_limit`], nor all of them together to
-    /// more than the budget and [`INFLATION_RATIO`](crate::formats::budget::INFLATION_RATIO)
-    /// times the bag's size.
+    /// more than [`Budget::inflation_limit`] of the bag's size.
     pub(super) fn charge_chunk(&mut self, compressed: u64, size: u64) -> Result<(), FormatError> {
         self.take(CHUNK_BYTES, |_| "its chunks need more".to_owned())?;
         let limit = self.chunk_limit();

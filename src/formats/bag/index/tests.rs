@@ -143,7 +143,8 @@ fn a_bag_past_its_budget_is_refused_naming_it() {
     assert!(walked.kept.len() as u64 * 80 <= 64 * MIB / 10 + 80);
 }
 
-/// Compressed chunks together inflating past the budget and 32 times the file are refused,
+/// Compressed chunks together inflating past a quarter of the budget and 32 times the file
+/// are refused,
 /// though each is under the limit of one chunk.
 #[test]
 fn chunks_inflating_past_the_bag_budget_are_refused() {
@@ -152,7 +153,7 @@ fn chunks_inflating_past_the_bag_budget_are_refused() {
         .map(|_| meter.charge_chunk(1000, 32 * MIB))
         .position(|charged| charged.is_err())
         .expect("refused");
-    assert_eq!(refused, 20, "640 MiB + 3.2 MB hold 20 chunks of 32 MiB");
+    assert_eq!(refused, 5, "160 MiB + 3.2 MB hold 5 chunks of 32 MiB");
     let mut meter = Meter::new(Budget { bytes: 640 * MIB }, 100_000);
     let one_chunk = meter
         .charge_chunk(1000, 65 * MIB)
