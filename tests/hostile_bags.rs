@@ -225,6 +225,79 @@ fn chunks_inflating_past_the_budget_in_all_are_refused() {
     ]);
 }
 
+/// A depth bag just under the default budget: 400,000 one-pixel depth frames (and their
+/// camera_info), which opening indexes, reads the header of and lists as frames, and `info`
+/// deprojects and prints one by one: opened within 30 s and 1 GiB, as every charge to the
+/// budget is at least what is held. (1.2 million such frames needed 905 MB and 19 s before,
+/// and abort under 1 GiB; they are now refused when the frames are listed.)
+#[test]
+fn a_depth_bag_just_under_the_budget_stays_within_the_bounds() {
+    use pushdrag::formats::bag::image_writer::{encode_camera_info, encode_image};
+    use pushdrag::perception::deproject::Intrinsics;
+    let folder = scratch("hostile_under_budget");
+    let bag = folder.join("depth_flood.mcap");
+    let pinhole = Intrinsics {
+        fx: 1.0,
+        fy: 1.0,
+        cx: 0.5,
+        cy: 0.5,
+        width: 1,
+        height: 1,
+    };
+    let depth = encode_image(
+        1_000_000_000,
+        "camera",
+        1,
+        1,
+        "16UC1",
+        2,
+        &[0xe8, 0x03],
+        true,
+    );
+    let frames = mcap_message(1, 1_000_000_000, &depth).repeat(200_000);
+    let compressed = zstd::bulk::compress(&frames, 3).expect("compresses");
+    let mut bytes = b"\x89MCAP0\r\n".to_vec();
+    bytes.extend(mcap_schema(1, "sensor_msgs/msg/CameraInfo"));
+    bytes.extend(mcap_schema(2, "sensor_msgs/msg/Image"));
+    bytes.extend(mcap_channel(0, 1, "/camera/depth/camera_info"));
+    bytes.extend(mcap_channel(1, 2, "/camera/depth/image_rect_raw"));
+    let info = encode_camera_info(1_000_000_000, "camera", &pinhole, true);
+    bytes.extend(mcap_message(0, 1_000_000_000, &info));
+    for _ in 0..2 {
+        bytes.extend(mcap_chunk(frames.len(), &compressed));
+    }
+    bytes.extend(mcap_record(0x0F, &0u32.to_le_bytes()));
+    bytes.extend(b"\x89MCAP0\r\n");
+    std::fs::write(&bag, bytes).expect("bag written");
+    let run = run_bounded(&["info", text(&bag)], &[]);
+    run.assert_success();
+    assert!(
+        run.stdout.contains("400000 messages  <- frames"),
+        "{}",
+        run.stdout
+    );
+    assert!(
+        run.stdout
+            .contains("  399999: stamp 1000000000 ns, 1 points"),
+        "{}",
+        run.stdout
+    );
+    let more = bag.with_file_name("more_frames.mcap");
+    let mut bytes = std::fs::read(&bag).expect("the bag");
+    let data_end = bytes.len() - 8 - 13;
+    let chunk = mcap_chunk(frames.len(), &compressed);
+    for _ in 0..4 {
+        bytes.splice(data_end..data_end, chunk.iter().copied());
+    }
+    std::fs::write(&more, bytes).expect("bag written");
+    let run = run_bounded(&["info", text(&more)], &[]);
+    run.assert_refused(&[
+        "more_frames.mcap",
+        "listing 1200000 frames",
+        "PUSHDRAG_BAG_BUDGET",
+    ]);
+}
+
 // ROS 1, written record by record.
 
 fn ros1_record(fields: &[(&str, &[u8])], data: &[u8]) -> Vec<u8> {

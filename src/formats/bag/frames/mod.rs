@@ -69,6 +69,11 @@ pub fn tf_frame(frame_id: &str) -> &str {
     frame_id.trim_start_matches('/')
 }
 
+/// What is held for each frame beyond its message's index entry, charged to the bag's
+/// budget when the frames are listed: its stamp and frame id as opening reads them, and what
+/// `info` and `plan` make of it (a summary, a line or a JSON object).
+pub(crate) const FRAME_BYTES: u64 = 768;
+
 /// How many bytes of a message are read for its header (stamp and frame id).
 const HEADER_PREFIX: u64 = 4096;
 

@@ -5,8 +5,8 @@
 //! and each image topic's first message.
 
 use super::{
-    ColourSource, DepthSource, FrameRef, HEADER_PREFIX, Kind, OpenBag, camera_namespace,
-    image_message, is_cdr, is_depth_topic, is_readable, kind_of, tf_frame,
+    ColourSource, DepthSource, FRAME_BYTES, FrameRef, HEADER_PREFIX, Kind, OpenBag,
+    camera_namespace, image_message, is_cdr, is_depth_topic, is_readable, kind_of, tf_frame,
 };
 use crate::formats::FormatError;
 use crate::formats::bag::camera_info::{CameraInfo, decode_camera_info};
@@ -42,7 +42,10 @@ struct Read {
 }
 
 impl OpenBag {
-    pub(super) fn from_index(index: BagIndex, topic: Option<&str>) -> Result<OpenBag, FormatError> {
+    pub(super) fn from_index(
+        mut index: BagIndex,
+        topic: Option<&str>,
+    ) -> Result<OpenBag, FormatError> {
         let channels = index.channels.clone();
         let topics: Vec<TopicInfo> = channels
             .iter()
@@ -66,6 +69,11 @@ impl OpenBag {
                 frame_channel_info.topic, frame_channel_info.encoding
             )));
         }
+        let frame_count = index.messages_of(frame_key).len();
+        index.charge(
+            frame_count as u64 * FRAME_BYTES,
+            &format!("listing {frame_count} frames"),
+        )?;
         let companions = if from_depth {
             Some(DepthCompanions::of(&index, &channels, frame_key)?)
         } else {
@@ -117,7 +125,6 @@ impl OpenBag {
         }
         let mut read = Read::default();
         let mut tf = TfBuffer::default();
-        let frame_count = index.messages_of(frame_key).len();
         let mut frame_headers: Vec<Option<(u64, String)>> = vec![None; frame_count];
         let colour_count = companions
             .as_ref()

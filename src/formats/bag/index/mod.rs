@@ -106,6 +106,8 @@ pub struct BagIndex {
     kept: BTreeMap<(u32, u64), Vec<u8>>,
     /// The last decompressed chunks read.
     cache: Mutex<VecDeque<(u32, Arc<Vec<u8>>)>>,
+    /// The bag's budget, what the walk took of it.
+    meter: Meter,
 }
 
 /// How many decompressed chunks are kept.
@@ -130,7 +132,7 @@ impl BagIndex {
             .fold(0u64, u64::saturating_add);
         let mut meter = Meter::new(budget, file_bytes);
         let container = parts.first().map_or(Container::Mcap, |part| part.container);
-        let mut index = BagIndex::empty(path, container, parts.len());
+        let mut index = BagIndex::empty(path, container, parts.len(), budget);
         let total = parts.len().max(1) as f32;
         for (number, part) in parts.iter().enumerate() {
             let part_number = u16::try_from(number)
@@ -186,6 +188,7 @@ impl BagIndex {
             index.merge(walked, &part.path)?;
             progress((number + 1) as f32 / total);
         }
+        index.meter = meter;
         index.sort();
         Ok(index)
     }
@@ -198,7 +201,8 @@ impl BagIndex {
         bytes: Vec<u8>,
         retain: Retain,
     ) -> Result<BagIndex, FormatError> {
-        let mut meter = Meter::new(Budget::from_env()?, bytes.len() as u64);
+        let budget = Budget::from_env()?;
+        let mut meter = Meter::new(budget, bytes.len() as u64);
         let mut walked = PartIndex::new(0, &mut meter, retain);
         walked.limit = chunk_limit(bytes.len());
         let magic_length = match container {
@@ -248,17 +252,19 @@ impl BagIndex {
                 )?;
             }
         }
-        let mut index = BagIndex::empty(path, container, 0);
+        let mut index = BagIndex::empty(path, container, 0, budget);
         index
             .merge(walked, path)
             .map_err(|error| FormatError::new(error.message))?;
+        index.meter = meter;
         index.files.push(Opened::Memory(bytes));
         index.sort();
         Ok(index)
     }
 
-    fn empty(path: &Path, container: Container, files: usize) -> BagIndex {
+    fn empty(path: &Path, container: Container, files: usize, budget: Budget) -> BagIndex {
         BagIndex {
+            meter: Meter::new(budget, 0),
             path: path.to_owned(),
             container,
             files: Vec::with_capacity(files),
@@ -293,6 +299,12 @@ impl BagIndex {
             .get(&key)
             .map(Vec::as_slice)
             .unwrap_or_default()
+    }
+
+    /// Charges `bytes` more to the bag's budget, held by its reader for what `needs` says
+    /// (e.g. a list of its frames); refused past the budget.
+    pub fn charge(&mut self, bytes: u64, needs: &str) -> Result<(), FormatError> {
+        self.meter.charge(bytes, needs)
     }
 
     /// How many messages channel `key` has (its places kept or not).

@@ -72,6 +72,11 @@ impl Meter {
         Ok(())
     }
 
+    /// Charges `bytes` more, held for what `needs` says.
+    pub(super) fn charge(&mut self, bytes: u64, needs: &str) -> Result<(), FormatError> {
+        self.take(bytes, |_| needs.to_owned())
+    }
+
     /// Charges one more message whose place is kept.
     pub(super) fn charge_message(&mut self) -> Result<(), FormatError> {
         self.messages += 1;

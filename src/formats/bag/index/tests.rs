@@ -1,6 +1,7 @@
 use super::part::{MESSAGE_BYTES, Meter, PartIndex};
 use super::walk::Memory;
 use super::{ChunkRef, Container};
+use crate::formats::bag::frames::FRAME_BYTES;
 use crate::formats::bag::records::ChannelInfo;
 use crate::formats::budget::Budget;
 
@@ -104,9 +105,15 @@ fn an_hour_of_frames_at_30_fps_is_indexed_within_the_default_budget() {
     let kept_places = walked.messages.len() as u64;
     assert_eq!(kept_places, seconds * (30 * 5 + 100));
     assert_eq!(walked.counts[&6], seconds * 200, "the IMU is counted");
-    drop(walked);
-    // 900,000 messages indexed, at MESSAGE_BYTES each, within the 640 MiB budget.
-    assert!(kept_places * MESSAGE_BYTES < budget.bytes);
+    // The depth frames listed, as opening charges them.
+    let frames = seconds * 30;
+    walked
+        .meter
+        .charge(frames * FRAME_BYTES, "listing the frames")
+        .expect("within the budget");
+    // 900,000 messages at MESSAGE_BYTES and 108,000 frames at FRAME_BYTES: 430 MB of the
+    // 671 MB, beside the room of two chunks (134 MB) and what was kept (at most 67 MB).
+    assert!(kept_places * MESSAGE_BYTES + frames * FRAME_BYTES < 430_000_000);
 }
 
 /// The same messages with a budget of 64 MiB are refused, in one line naming it.
