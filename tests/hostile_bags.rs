@@ -228,8 +228,8 @@ fn chunks_inflating_past_the_budget_in_all_are_refused() {
 /// A depth bag just under the default budget: 400,000 one-pixel depth frames (and their
 /// camera_info), which opening indexes, reads the header of and lists as frames, and `info`
 /// deprojects and prints one by one: opened within 30 s and 1 GiB, as every charge to the
-/// budget is at least what is held. (1.2 million such frames needed 905 MB and 19 s before,
-/// and abort under 1 GiB; they are now refused when the frames are listed.)
+/// budget is at least what is held. Three times as many frames (which took 840 MB and 15 s
+/// before, at the edge of 1 GiB) are refused when the frames are listed.
 #[test]
 fn a_depth_bag_just_under_the_budget_stays_within_the_bounds() {
     use pushdrag::formats::bag::image_writer::{encode_camera_info, encode_image};
