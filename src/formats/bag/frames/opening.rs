@@ -6,8 +6,8 @@
 
 use super::companions::DepthCompanions;
 use super::{
-    Channels, FrameRef, HEADER_PREFIX, Kind, OpenBag, image_message, is_cdr, is_depth_topic,
-    is_readable, kind_of, tf_frame,
+    Channels, FRAME_BYTES, FrameRef, HEADER_PREFIX, Kind, OpenBag, image_message, is_cdr,
+    is_depth_topic, is_readable, kind_of, tf_frame,
 };
 use crate::formats::FormatError;
 use crate::formats::bag::camera_info::{CameraInfo, decode_camera_info};
@@ -43,7 +43,10 @@ struct Read {
 }
 
 impl OpenBag {
-    pub(super) fn from_index(index: BagIndex, chosen: &Channels) -> Result<OpenBag, FormatError> {
+    pub(super) fn from_index(
+        mut index: BagIndex,
+        chosen: &Channels,
+    ) -> Result<OpenBag, FormatError> {
         let topic = chosen.topic;
         let channels = index.channels.clone();
         let topics: Vec<TopicInfo> = channels
@@ -52,7 +55,7 @@ impl OpenBag {
                 topic: channel.topic.clone(),
                 schema: channel.schema.clone(),
                 encoding: channel.encoding.clone(),
-                messages: index.messages_of(*key).len() as u64,
+                messages: index.message_count(*key),
             })
             .collect();
         let (frame_key, from_depth) = frame_channel(&channels, &topics, topic)?;
@@ -68,6 +71,11 @@ impl OpenBag {
                 frame_channel_info.topic, frame_channel_info.encoding
             )));
         }
+        let frame_count = index.messages_of(frame_key).len();
+        index.charge(
+            frame_count as u64 * FRAME_BYTES,
+            &format!("listing {frame_count} frames"),
+        )?;
         let companions = if from_depth {
             Some(DepthCompanions::of(
                 &index,
@@ -124,7 +132,6 @@ impl OpenBag {
         }
         let mut read = Read::default();
         let mut tf = TfBuffer::default();
-        let frame_count = index.messages_of(frame_key).len();
         let mut frame_headers: Vec<Option<(u64, String)>> = vec![None; frame_count];
         let colour_count = companions
             .as_ref()
