@@ -722,7 +722,12 @@ fn whatif_and_report_count_a_bags_pick_attempts() {
         .expect("copied");
     }
     let mut session = Session::load(&session_folder).expect("loads");
-    assert!(session.add_attempt(2, Some(1), "1").expect("marked"));
+    // Saved with frame 2's stamp, as the app saves an attempt.
+    let stamp = pushdrag::input::open_input(&session_folder)
+        .expect("opens")
+        .frames
+        .stamp_ns(2);
+    assert!(session.add_attempt(2, stamp, "1").expect("marked"));
     let mut patch = OutcomePatch::default();
     patch.set(OutcomeField::Drag, "failure").expect("valid");
     session

@@ -4,9 +4,11 @@
 //! lock, into the file as it is now, only the fields this edit changed; so a label written
 //! meanwhile by `pushdrag label` or another window is kept, and shown.
 
+use super::retune::Redo;
 use super::viewer_log::LogParts;
 use super::workbench::Workbench;
 use crate::formats::session::{Outcome, OutcomeField, OutcomePatch, Pick};
+use crate::perception::pipeline::{TargetSource, target_outside_cloud};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -32,12 +34,8 @@ impl Workbench {
     /// What a target's label is at the frame shown: its attempt there when one is marked,
     /// else the target.
     pub fn pick_of(&self, target_id: &str) -> Pick {
-        match self
-            .view
-            .as_ref()
-            .and_then(|v| v.session.as_ref().map(|s| (v, s)))
-        {
-            Some((view, session)) => session.pick_at(view.frame, target_id),
+        match &self.view {
+            Some(view) => view.pick_here(target_id),
             None => Pick::Target(target_id.to_owned()),
         }
     }
@@ -208,11 +206,13 @@ impl Workbench {
         };
         let (frame, stamp_ns, file) =
             (view.frame, view.frames.stamp_ns(view.frame), session.file());
+        // The attempt here is found by its stamp; it is saved under the index it was marked at.
+        let saved_frame = view.attempt_here(target_id).map_or(frame, |a| a.frame);
         let result = crate::store::edit_session(&file, |session| {
             if marked {
                 return session.add_attempt(frame, stamp_ns, target_id);
             }
-            if let Some(attempt) = session.attempt(frame, target_id)
+            if let Some(attempt) = session.attempt(saved_frame, target_id)
                 && attempt.outcome.is_some()
             {
                 return Err(crate::formats::FileError::new(
@@ -223,7 +223,7 @@ impl Workbench {
                     ),
                 ));
             }
-            session.remove_attempt(frame, target_id)
+            session.remove_attempt(saved_frame, target_id)
         });
         match result {
             Ok((saved, changed)) => {
@@ -252,7 +252,33 @@ impl Workbench {
             Ok(fresh) => {
                 let changed =
                     fresh.targets != session.targets || fresh.attempts != session.attempts;
+                // Target boxes edited on disk: the view plans the boxes saved now.
+                let retarget = (fresh.cloud.is_some() && !fresh.targets.is_empty())
+                    .then(|| fresh.target_source())
+                    .filter(|source| *source != view.analysis.source);
+                let refused = match &retarget {
+                    Some(TargetSource::Given(targets)) => {
+                        target_outside_cloud(&view.analysis.cloud_in_roi, targets)
+                            .map(|message| format!("error: {}: {message}", fresh.file().display()))
+                    }
+                    _ => None,
+                };
                 view.session = Some(fresh);
+                match (refused, retarget) {
+                    (Some(text), _) => {
+                        // Checked every few seconds: say it once.
+                        if self.messages.last().is_none_or(|m| m.text != text) {
+                            self.error(text);
+                        }
+                    }
+                    (None, Some(source)) => {
+                        view.analysis.source = source;
+                        self.refresh_badges();
+                        self.start_retune(Redo::Targets, Instant::now());
+                        return;
+                    }
+                    (None, None) => {}
+                }
                 if changed {
                     self.refresh_badges();
                     self.relog(

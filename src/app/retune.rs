@@ -23,6 +23,9 @@ pub(super) enum Redo {
     Occupancy,
     /// Blocks move: recount.
     Geometry,
+    /// Other targets (a session's boxes edited on disk): found from the analysis' source
+    /// again, counted and planned.
+    Targets,
     /// Other points kept: refilter, detect again when the detector finds the targets,
     /// recount, and the whole cloud again.
     Filter,
@@ -35,6 +38,7 @@ impl Redo {
             Redo::Plan => "re-planned",
             Redo::Occupancy => "re-planned, blocks recoloured",
             Redo::Geometry => "recounted and re-planned",
+            Redo::Targets => "targets read again, recounted and re-planned",
             Redo::Filter => "refiltered and recounted",
         }
     }
@@ -149,11 +153,17 @@ fn retune(
     match redo {
         Redo::Filter => analysis.refilter(&tuning.hsi_filter, &tuning.params),
         Redo::Geometry => analysis.recount(&tuning.params),
+        Redo::Targets => {
+            let source = analysis.source.clone();
+            analysis.retarget(source, &tuning.params);
+        }
         Redo::Occupancy | Redo::Plan => analysis.replan(&tuning.params),
     }
     let cloud = match redo {
         Redo::Filter => whole_cloud(&analysis, &tuning.params, camera),
-        Redo::Geometry | Redo::Occupancy | Redo::Plan => obstacle_cloud(&analysis, &tuning.params),
+        Redo::Targets | Redo::Geometry | Redo::Occupancy | Redo::Plan => {
+            obstacle_cloud(&analysis, &tuning.params)
+        }
     };
     (analysis, cloud)
 }
@@ -162,7 +172,7 @@ fn retune(
 fn parts_for(redo: Redo) -> LogParts {
     match redo {
         Redo::Plan => LogParts::PLAN,
-        Redo::Occupancy | Redo::Geometry | Redo::Filter => LogParts::ALL,
+        Redo::Occupancy | Redo::Geometry | Redo::Targets | Redo::Filter => LogParts::ALL,
     }
 }
 
@@ -265,7 +275,10 @@ impl Workbench {
                 .into_iter()
                 .map(str::to_owned)
                 .collect();
+            // Targets read again meanwhile: kept, and found by the job that follows.
+            let source = view.analysis.source.clone();
             view.analysis = retuned.analysis;
+            view.analysis.source = source;
             // A path parameter moved meanwhile: re-planned here (quick), the rest follows.
             if view.params != retuned.tuning.params {
                 view.analysis.replan(&view.params);

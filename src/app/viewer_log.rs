@@ -249,7 +249,7 @@ pub(super) fn outcomes_of(view: &View) -> Vec<(String, String)> {
         .target_ids()
         .into_iter()
         .filter_map(|id| {
-            let outcome = match session.attempt(view.frame, id) {
+            let outcome = match view.attempt_here(id) {
                 Some(attempt) => attempt.outcome.as_ref(),
                 None => session
                     .targets

@@ -7,7 +7,8 @@ use super::labels::Draft;
 use super::loader::{Finished, Loading};
 use super::sessions::badges_of;
 pub(super) use super::tuning::Tuning;
-use crate::formats::session::{Outcome, Session};
+use crate::formats::session::{Attempt, Outcome, Pick, Session};
+use crate::input::AttemptPlace;
 use crate::model::{BlockName, Layer, Params};
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{FrameAnalysis, PlannedTarget};
@@ -123,8 +124,44 @@ impl View {
     pub fn outcome(&self, target_id: &str) -> Outcome {
         self.session
             .as_ref()
-            .map(|s| s.pick_outcome(&s.pick_at(self.frame, target_id)))
+            .map(|s| s.pick_outcome(&self.pick_here(target_id)))
             .unwrap_or_default()
+    }
+
+    /// Where attempt `attempt` is in the view's bag (found by its saved stamp).
+    pub fn attempt_place(&self, attempt: &Attempt) -> AttemptPlace {
+        crate::input::attempts::place_of(attempt, self.frames.len(), &|frame| {
+            self.frames.stamp_ns(frame)
+        })
+    }
+
+    /// The pick attempt on `target_id` at the frame shown, found by its saved stamp (an
+    /// attempt saved at this index in a bag since trimmed is another frame's, or none).
+    pub fn attempt_here(&self, target_id: &str) -> Option<&Attempt> {
+        self.session.as_ref()?.attempts.iter().find(|attempt| {
+            attempt.target == target_id && self.attempt_place(attempt).frame() == Some(self.frame)
+        })
+    }
+
+    /// What a target's label is at the frame shown: its attempt here, else the target.
+    pub fn pick_here(&self, target_id: &str) -> Pick {
+        match self.attempt_here(target_id) {
+            Some(attempt) => Pick::Attempt {
+                frame: attempt.frame,
+                target: attempt.target.clone(),
+            },
+            None => Pick::Target(target_id.to_owned()),
+        }
+    }
+
+    /// One line per pick attempt whose stamp no frame of the view's bag has.
+    pub fn orphan_notes(&self) -> Vec<String> {
+        self.session
+            .iter()
+            .flat_map(|session| &session.attempts)
+            .filter(|attempt| self.attempt_place(attempt) == AttemptPlace::Orphaned)
+            .map(crate::input::attempts::orphan_note)
+            .collect()
     }
 
     /// A pick's outcome as the view's session holds it.

@@ -197,6 +197,9 @@ pub struct PlanArgs {
     /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (x forward, y left, z up).
     #[arg(long, value_name = "FRAME", default_value = None)]
     pub roi_frame: Option<String>,
+    /// How far a bag's detections may be stamped from their frame, in milliseconds.
+    #[arg(long, value_name = "MS", default_value_t = 50)]
+    pub detection_tolerance_ms: u64,
     /// Also decide each target over N perturbed copies of its box (a detector's and a
     /// D435's errors, seeded): the share of each strategy per stage and how many points each
     /// block is from flipping (`robustness` in the JSON).
@@ -445,9 +448,19 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
         None => session.file(),
     };
     let params = session_params(&session, &args.params)?;
-    let analyse = |params: &Params| match &recorded {
+    // The session's cloud or bag, opened once: for its plan and its notes.
+    let opened = match (&recorded, &session.cloud) {
+        (None, Some(_)) => Some(pushdrag::input::session_input(session.clone())?),
+        _ => None,
+    };
+    let input = recorded.as_ref().or(opened.as_ref());
+    let analyse = |params: &Params| match input {
         Some(input) => input.analyse(input.default_frame, &session.hsi_filter, params),
         None => pushdrag::input::analyse_session(&session, params),
+    };
+    let notes = match opened.as_ref() {
+        Some(input) => pushdrag::input::attempts::session_plan_notes(input)?,
+        None => Vec::new(),
     };
     // With --robustness, the analysis itself: its kept points are what the samples count.
     let (analysis, kept_points) = match args.robustness {
@@ -487,13 +500,16 @@ fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError
             })
             .collect();
         let mut text = serde_json::to_string_pretty(
-            &serde_json::json!({ "session": session.name, "targets": targets }),
+            &serde_json::json!({ "session": session.name, "notes": notes, "targets": targets }),
         )
         .unwrap_or_default();
         text.push('\n');
         return Ok(text);
     }
     let mut text = format!("session {}: {}\n", session.name, session.description);
+    for note in &notes {
+        text.push_str(&format!("note: {note}\n"));
+    }
     for (id, planned) in kept {
         text.push_str(&format!(
             "\n== target {id}\n{}",

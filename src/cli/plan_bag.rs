@@ -15,6 +15,9 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
     let options = OpenOptions {
         topic: args.topic.clone(),
         roi_frame: args.roi_frame.clone(),
+        detection_tolerance: Some(std::time::Duration::from_millis(
+            args.detection_tolerance_ms,
+        )),
     };
     let input = open_input_with(bag_path, &options)?;
     if args.frame >= input.frames.len() {
@@ -39,15 +42,21 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
             .collect::<Result<_, _>>()?
     };
     if targets.is_empty() {
+        let why = frame
+            .notes
+            .first()
+            .map_or_else(String::new, |note| format!(" ({note})"));
         return Err(CliError::Target {
             text: String::new(),
             message: format!(
-                "frame {} of {} has no detections: give --target CX,CY,CZ,SX,SY,SZ (RoI frame)",
+                "frame {} of {} has no detections{why}: give --target CX,CY,CZ,SX,SY,SZ (RoI \
+                 frame)",
                 args.frame,
                 bag_path.display()
             ),
         });
     }
+    let notes: Vec<&String> = input.notes.iter().chain(&frame.notes).collect();
     let cloud = &frame.cloud_in_roi;
     let boxes: Vec<TargetBox> = targets.iter().map(|(_, t)| *t).collect();
     let mut planned = plan_targets(&boxes, Some(&cloud.positions), None, params);
@@ -85,7 +94,7 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
         let mut document = serde_json::json!({
             "frame": args.frame,
             "stamp_ns": frame.stamp_ns,
-            "notes": input.notes,
+            "notes": notes,
         });
         // One target's keys are also at the top level, as `plan --cloud` prints them for a
         // single target of a cloud file.
@@ -109,7 +118,7 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
             .stamp_ns
             .map_or_else(|| "-".to_owned(), |s| s.to_string())
     );
-    for note in &input.notes {
+    for note in &notes {
         text.push_str(&format!("note: {note}\n"));
     }
     for ((id, _), planned) in targets.iter().zip(&planned) {

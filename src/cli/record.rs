@@ -45,6 +45,9 @@ pub struct RecordArgs {
     /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (default base_link).
     #[arg(long, value_name = "FRAME")]
     pub roi_frame: Option<String>,
+    /// How far a bag's detections may be stamped from their frame, in milliseconds.
+    #[arg(long, value_name = "MS", default_value_t = 50)]
+    pub detection_tolerance_ms: u64,
     /// The gripper's TF frame in a bag: its path on /tf is recorded beside the plan
     /// (`arm/executed`), with each target's largest deviation per stage in its document
     /// (default: a session's `gripper_frame`).
@@ -203,6 +206,9 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<FrameFeed, CliErro
         let options = OpenOptions {
             topic: args.topic.clone(),
             roi_frame: args.roi_frame.clone(),
+            detection_tolerance: Some(std::time::Duration::from_millis(
+                args.detection_tolerance_ms,
+            )),
         };
         return Ok(FrameFeed::Bag {
             input: Box::new(open_input_with(path, &options)?),

@@ -1,13 +1,14 @@
 //! A bag's frames placed in the RoI frame. With TF, the RoI frame is fixed to a TF frame `F`
 //! (`--roi-frame`, a session's `roi_frame`, default `base_link`), read as REP 103 unless a
 //! session gives `roi_from_frame`; each frame's cloud goes through the transform from its
-//! sensor frame to `F` at its stamp, and each detection through the one from its own frame.
+//! sensor frame to `F` at its stamp, and each detection through the one from its own frame
+//! at its own stamp.
 //! A session's `roi_from_camera` is used as it stands; a bag with neither is taken to be in
 //! the RoI frame already, and the notes say so. A frame is decoded when it is asked for.
 
-use super::{CameraPose, InputFrame};
+use super::{CameraPose, InputFrame, OpenOptions};
 use crate::formats::FileError;
-use crate::formats::bag::frames::tf_frame;
+use crate::formats::bag::frames::{DetectionMatch, tf_frame};
 use crate::formats::bag::{Detection, Frame, OpenBag};
 use crate::formats::session::Session;
 use crate::model::TargetBox;
@@ -111,17 +112,19 @@ pub struct BagFrames {
 
 impl BagFrames {
     /// Opens the bag at `path` (reading its index, transforms, camera_info and detections)
-    /// and works out how `session` and `roi_frame` place its frames; `progress` hears the
-    /// fraction of the bag walked.
+    /// and works out how `session` and `options` (the topic, RoI frame and detection
+    /// tolerance) place its frames; `progress` hears the fraction of the bag walked.
     pub fn open(
         path: &Path,
-        topic: Option<&str>,
+        options: &OpenOptions,
         session: Option<&Session>,
-        roi_frame: Option<&str>,
         progress: &mut dyn FnMut(f32),
     ) -> Result<BagFrames, FileError> {
-        let bag = OpenBag::open(path, topic, progress)?;
-        let placement = Placement::of(&bag.tf, session, roi_frame);
+        let mut bag = OpenBag::open(path, options.topic.as_deref(), progress)?;
+        if let Some(tolerance) = options.detection_tolerance {
+            bag.set_detection_tolerance(u64::try_from(tolerance.as_nanos()).unwrap_or(u64::MAX));
+        }
+        let placement = Placement::of(&bag.tf, session, options.roi_frame.as_deref());
         Ok(BagFrames {
             bag,
             placement,
@@ -196,17 +199,26 @@ fn place_frame(
             roi_from_sensor
         }
     };
+    // Each detection through TF at its own array's stamp: the camera may have moved since
+    // the frame's.
+    let detection_stamp_ns = match frame.detection_match {
+        DetectionMatch::Matched { stamp_ns } => Some(stamp_ns),
+        DetectionMatch::NoDetections | DetectionMatch::TooFar { .. } => None,
+    };
     let detections = frame
         .detections
         .iter()
         .map(|detection| {
-            let roi_from_box = if detection.frame_id.is_empty()
-                || tf_frame(&detection.frame_id) == cloud.frame_id
-            {
+            let box_frame = match tf_frame(&detection.frame_id) {
+                "" => cloud.frame_id.as_str(),
+                named => named,
+            };
+            let box_stamp_ns = detection_stamp_ns.or(stamp_ns).unwrap_or(0);
+            let roi_from_box = if box_frame == cloud.frame_id && Some(box_stamp_ns) == stamp_ns {
                 roi_from_sensor
             } else {
                 placement
-                    .roi_from(tf, &detection.frame_id, stamp_ns.unwrap_or(0))
+                    .roi_from(tf, box_frame, box_stamp_ns)
                     .map_err(|error| fail(format!("detection {}: {error}", detection.id)))?
             };
             Ok(target_of(detection, &roi_from_box))
@@ -219,6 +231,7 @@ fn place_frame(
         cloud_in_roi: Arc::new(cloud),
         detections,
         stamp_ns,
+        notes: frame.detection_match.note().into_iter().collect(),
         camera: (*placement != Placement::AsIs).then_some(CameraPose {
             roi_from_camera: roi_from_sensor,
             intrinsics: frame.intrinsics,

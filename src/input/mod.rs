@@ -5,6 +5,7 @@
 //! frame's targets come from, and the session when there is one; [`Input::analyse`] filters,
 //! counts and plans a frame.
 
+pub mod attempts;
 pub mod bag;
 pub mod recording;
 pub mod source;
@@ -19,6 +20,7 @@ use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{
     FrameAnalysis, PlannedTarget, TargetSource, plan_targets, target_outside_cloud,
 };
+pub use attempts::{AttemptAnalyses, AttemptPlace, analyse_attempt_frames};
 use bag::BagFrames;
 use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
@@ -60,6 +62,8 @@ pub struct InputFrame {
     pub detections: Vec<(String, TargetBox)>,
     /// The header stamp of a bag's frame.
     pub stamp_ns: Option<u64>,
+    /// What a reader of this frame's plan should know (a detection too far from its stamp).
+    pub notes: Vec<String>,
     /// The camera, when the input placed it (TF or a session's extrinsics).
     pub camera: Option<CameraPose>,
 }
@@ -118,6 +122,8 @@ pub struct OpenOptions {
     pub topic: Option<String>,
     /// The TF frame the RoI frame is fixed to (default: the session's, else `base_link`).
     pub roi_frame: Option<String>,
+    /// How far a bag's detections may be stamped from their frame (default 50 ms).
+    pub detection_tolerance: Option<std::time::Duration>,
 }
 
 /// An opened input.
@@ -335,7 +341,7 @@ fn session_input_with(session: Session, options: &OpenOptions) -> Result<Input, 
     };
     let options = OpenOptions {
         topic: options.topic.clone().or(cloud.topic.clone()),
-        roi_frame: options.roi_frame.clone(),
+        ..options.clone()
     };
     let mut input = open_cloud(&cloud.path, &options, Some(&session))?;
     input.default_frame = cloud.frame.min(input.frames.len().saturating_sub(1));
@@ -348,36 +354,6 @@ fn session_input_with(session: Session, options: &OpenOptions) -> Result<Input, 
 pub fn analyse_session(session: &Session, params: &Params) -> Result<FrameAnalysis, FileError> {
     let input = session_input(session.clone())?;
     input.analyse(input.default_frame, &session.hsi_filter, params)
-}
-
-/// The analysis of each frame of a session's bag that holds a pick attempt, under `params`,
-/// in frame order (the bag opened once; nothing for a session without attempts).
-pub fn analyse_attempt_frames(
-    session: &Session,
-    params: &Params,
-) -> Result<Vec<(usize, FrameAnalysis)>, FileError> {
-    let mut frames: Vec<usize> = session.attempts.iter().map(|a| a.frame).collect();
-    frames.sort_unstable();
-    frames.dedup();
-    if frames.is_empty() {
-        return Ok(Vec::new());
-    }
-    let input = session_input(session.clone())?;
-    frames
-        .into_iter()
-        .map(|frame| {
-            if frame >= input.frames.len() {
-                return Err(FileError::new(
-                    &session.file(),
-                    format!(
-                        "an attempt is at frame {frame}, but the bag has {} frames",
-                        input.frames.len()
-                    ),
-                ));
-            }
-            Ok((frame, input.analyse(frame, &session.hsi_filter, params)?))
-        })
-        .collect()
 }
 
 /// Plans a session's targets: on its cloud (see [`analyse_session`]), or, for a session kept
@@ -419,13 +395,7 @@ fn open_cloud(
 ) -> Result<Input, FileError> {
     let mut notes = Vec::new();
     let frames = if bag_parts(path)?.is_some() {
-        let bag = BagFrames::open(
-            path,
-            options.topic.as_deref(),
-            session,
-            options.roi_frame.as_deref(),
-            &mut |_| {},
-        )?;
+        let bag = BagFrames::open(path, options, session, &mut |_| {})?;
         notes.push(bag.placement().note());
         FrameSource::Bag(Box::new(bag))
     } else if recording::is_recording(path) {
@@ -443,6 +413,7 @@ fn open_cloud(
             }),
             detections: Vec::new(),
             stamp_ns: None,
+            notes: Vec::new(),
             camera: roi_from_camera.map(|roi_from_camera| CameraPose {
                 roi_from_camera,
                 intrinsics: None,

@@ -137,6 +137,7 @@ pub fn place_frame(path: &Path, frame: &SourceFrame) -> Result<Arc<InputFrame>, 
         cloud_in_roi: Arc::new(cloud_in_roi),
         detections: frame.detections.clone(),
         stamp_ns: frame.stamp_ns,
+        notes: Vec::new(),
         camera: frame.roi_from_sensor.map(|roi_from_camera| CameraPose {
             roi_from_camera,
             intrinsics: frame.raw.intrinsics(),

@@ -158,6 +158,13 @@ impl FrameAnalysis {
         }
     }
 
+    /// Takes its targets from `source` instead (a session's boxes edited on disk): found,
+    /// counted and planned on the points already kept, not filtered again.
+    pub fn retarget(&mut self, source: TargetSource, params: &Params) {
+        self.source = source;
+        self.find_targets(params);
+    }
+
     /// The target ids, in order.
     pub fn target_ids(&self) -> Vec<&str> {
         self.targets.iter().map(|(id, _)| id.as_str()).collect()
@@ -173,6 +180,12 @@ impl FrameAnalysis {
             .map(|(p, _)| *p)
             .collect::<Vec<_>>()
             .into();
+        self.find_targets(params);
+    }
+
+    /// The targets from the source (given, or detected on the kept points), counted and
+    /// planned.
+    fn find_targets(&mut self, params: &Params) {
         let targets: Vec<(String, TargetBox)> = match &self.source {
             TargetSource::Given(targets) => targets.clone(),
             TargetSource::Detector => {

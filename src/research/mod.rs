@@ -172,46 +172,79 @@ pub fn study_targets(
         .collect())
 }
 
-/// A session's pick attempts as study targets (`1 @ frame 42`), each counted in its frame's
-/// analysis (`analyses`: per attempted frame, as [`crate::input::analyse_attempt_frames`]
-/// gives them).
+/// A session's pick attempts as study targets (`1 @ frame 42`, named by the frame each was
+/// found at), each counted in its frame's analysis (`analyses`, as
+/// [`crate::input::analyse_attempt_frames`] gives them); orphaned attempts are left out.
 pub fn attempt_targets(
     session: &Session,
-    analyses: &[(usize, crate::perception::pipeline::FrameAnalysis)],
+    analyses: &crate::input::AttemptAnalyses,
 ) -> Result<Vec<StudyTarget>, String> {
+    let mut targets = Vec::new();
+    for (attempt, place) in session.attempts.iter().zip(&analyses.places) {
+        let Some(frame) = place.frame() else {
+            continue;
+        };
+        let planned = analyses
+            .frames
+            .iter()
+            .find(|(analysed, _)| *analysed == frame)
+            .and_then(|(_, analysis)| {
+                analysis
+                    .targets
+                    .iter()
+                    .find(|(id, _)| *id == attempt.target)
+            })
+            .map(|(_, planned)| planned)
+            .ok_or_else(|| {
+                format!(
+                    "attempt {}: frame {frame} has no target `{}`",
+                    attempt.name(),
+                    attempt.target
+                )
+            })?;
+        targets.push(StudyTarget {
+            session: session.name.clone(),
+            id: format!("{} @ frame {frame}", attempt.target),
+            tags: session.tags.clone(),
+            target: planned.roi.target,
+            counts: planned.counts,
+            params: session.params.clone(),
+            outcome: attempt.outcome.clone(),
+            from_cloud: true,
+            attempt_frame: Some(frame),
+        });
+    }
+    Ok(targets)
+}
+
+/// A pick attempt no frame of its bag has: named, never counted.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OrphanAttempt {
+    pub session: String,
+    pub target: String,
+    /// The frame index it was saved at.
+    pub frame: usize,
+    pub stamp_ns: Option<u64>,
+    /// Whether it was labelled (its outcome is what is not counted).
+    pub labelled: bool,
+}
+
+/// The orphaned attempts of a session, from their places.
+pub fn orphan_attempts(
+    session: &Session,
+    places: &[crate::input::AttemptPlace],
+) -> Vec<OrphanAttempt> {
     session
         .attempts
         .iter()
-        .map(|attempt| {
-            let planned = analyses
-                .iter()
-                .find(|(frame, _)| *frame == attempt.frame)
-                .and_then(|(_, analysis)| {
-                    analysis
-                        .targets
-                        .iter()
-                        .find(|(id, _)| *id == attempt.target)
-                })
-                .map(|(_, planned)| planned)
-                .ok_or_else(|| {
-                    format!(
-                        "attempt {}: frame {} has no target `{}`",
-                        attempt.name(),
-                        attempt.frame,
-                        attempt.target
-                    )
-                })?;
-            Ok(StudyTarget {
-                session: session.name.clone(),
-                id: attempt.name(),
-                tags: session.tags.clone(),
-                target: planned.roi.target,
-                counts: planned.counts,
-                params: session.params.clone(),
-                outcome: attempt.outcome.clone(),
-                from_cloud: true,
-                attempt_frame: Some(attempt.frame),
-            })
+        .zip(places)
+        .filter(|(_, place)| place.frame().is_none())
+        .map(|(attempt, _)| OrphanAttempt {
+            session: session.name.clone(),
+            target: attempt.target.clone(),
+            frame: attempt.frame,
+            stamp_ns: attempt.stamp_ns,
+            labelled: attempt.outcome.is_some(),
         })
         .collect()
 }

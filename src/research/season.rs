@@ -2,7 +2,9 @@
 //! read in one pass (with a recount under changed geometry when asked), stoppable between
 //! sessions. `report`, `whatif`, `sweep` and their benchmarks all read seasons this way.
 
-use super::{Change, StudyTarget, attempt_targets, strategies, study_targets};
+use super::{
+    Change, OrphanAttempt, StudyTarget, attempt_targets, orphan_attempts, strategies, study_targets,
+};
 use crate::formats::FileError;
 use crate::formats::session::{SESSION_FILE, Session};
 use crate::input::{analyse_attempt_frames, analyse_session, occupancy_targets};
@@ -43,6 +45,8 @@ pub struct Season {
     pub targets: Vec<StudyTarget>,
     /// With a recount: the targets whose decisions the changed parameters alter.
     pub changes: Vec<Change>,
+    /// Pick attempts whose stamp no frame of their bag has (not counted).
+    pub orphans: Vec<OrphanAttempt>,
     /// Sessions read, of those found (fewer when stopped).
     pub read: usize,
     pub total: usize,
@@ -59,6 +63,7 @@ pub fn read_season(
 ) -> Result<Season, FileError> {
     let mut targets = Vec::new();
     let mut changes = Vec::new();
+    let mut orphans = Vec::new();
     let mut read = 0;
     for folder in folders {
         if stop() {
@@ -79,12 +84,13 @@ pub fn read_season(
         let study =
             study_targets(&session, counted).map_err(|message| FileError::new(folder, message))?;
         targets.extend(study);
-        // A bag's pick attempts: each frame with one analysed once.
+        // A bag's pick attempts: each found by its stamp, each frame with one analysed once.
         let mut attempted = analyse_attempt_frames(&session, &session.params)?;
         targets.extend(
             attempt_targets(&session, &attempted)
                 .map_err(|message| FileError::new(&session.file(), message))?,
         );
+        orphans.extend(orphan_attempts(&session, &attempted.places));
         if let Some(apply) = recount {
             let mut params = session.params.clone();
             apply(&mut params);
@@ -113,11 +119,17 @@ pub fn read_season(
                 |id| id.to_owned(),
                 target_outcome,
             ));
-            for (frame, analysis) in &mut attempted {
+            let mut frames = std::mem::take(&mut attempted.frames);
+            for (frame, analysis) in &mut frames {
                 let old = analysis.targets.clone();
                 analysis.recount(&params);
                 let frame = *frame;
-                let attempts_here = |id: &str| session.attempt(frame, id);
+                let attempts_here = |id: &str| {
+                    attempted
+                        .attempts_at(&session, frame)
+                        .find(|(_, a)| a.target == id)
+                        .map(|(_, a)| a)
+                };
                 // Only the attempted targets of the frame count.
                 let (old, new): (Vec<_>, Vec<_>) = old
                     .into_iter()
@@ -128,7 +140,7 @@ pub fn read_season(
                     &session,
                     &old,
                     &new,
-                    |id| attempts_here(id).map_or_else(|| id.to_owned(), |a| a.name()),
+                    |id| format!("{id} @ frame {frame}"),
                     |id| attempts_here(id).and_then(|a| a.outcome.clone()),
                 ));
             }
@@ -139,6 +151,7 @@ pub fn read_season(
     Ok(Season {
         targets,
         changes,
+        orphans,
         read,
         total: folders.len(),
     })

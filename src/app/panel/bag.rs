@@ -71,7 +71,7 @@ pub(super) fn bag_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec
                 .iter()
                 .flat_map(|s| &s.attempts)
                 .filter(|a| target.is_some_and(|t| t == a.target))
-                .map(|a| a.frame)
+                .filter_map(|a| view.attempt_place(a).frame())
                 .collect();
             decision_strip_ui(
                 ui,

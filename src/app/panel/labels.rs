@@ -83,11 +83,7 @@ pub(super) fn outcome_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
     let id = id.clone();
     let has_session = view.session.is_some();
     let in_bag = view.frames.len() > 1;
-    let attempt = view
-        .session
-        .as_ref()
-        .and_then(|session| session.attempt(view.frame, &id))
-        .cloned();
+    let attempt = view.attempt_here(&id).cloned();
     let mut edited = workbench.shown_outcome(&id);
     let editing = &mut edited;
     // A choice is saved at once; typed text once typing pauses or the field is left.
@@ -137,6 +133,10 @@ pub(super) fn outcome_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
                     .small()
                     .weak(),
                 );
+                // Attempts whose stamp no frame has: named, never shown on another frame.
+                for note in view.orphan_notes() {
+                    ui.colored_label(egui::Color32::YELLOW, note);
+                }
             }
             egui::Grid::new("outcome-grid")
                 .num_columns(2)

@@ -2,6 +2,7 @@
 //! sweeps over folders of sessions (searched recursively), with a progress bar on a terminal
 //! and a clean stop on Ctrl-C (the partial result is marked as such).
 
+mod orphans;
 mod sweep;
 
 pub use sweep::sweep_command;
@@ -156,6 +157,17 @@ fn load_targets(dirs: &[PathBuf], what: &str) -> Result<(Vec<StudyTarget>, Parti
     Ok((targets, partial))
 }
 
+/// [`load_targets`] with the pick attempts no frame of their bag has.
+fn load_report_targets(dirs: &[PathBuf]) -> Result<orphans::Loaded, CliError> {
+    let season = read_found_season(dirs, "report", None)?;
+    let partial = (season.read < season.total).then_some((season.read, season.total));
+    Ok(orphans::Loaded {
+        targets: season.targets,
+        orphans: season.orphans,
+        partial,
+    })
+}
+
 /// [`load_targets`]; with `recount` (a geometry change), each cloud session's kept points
 /// are also recounted under its parameters so changed, and the decisions that change are
 /// collected in the same pass: every cloud is read once, and Ctrl-C stops the whole pass.
@@ -164,6 +176,17 @@ fn load_targets_recounted(
     what: &str,
     recount: Option<&dyn Fn(&mut Params)>,
 ) -> Result<(Vec<StudyTarget>, Vec<Change>, Partial), CliError> {
+    let season = read_found_season(dirs, what, recount)?;
+    let partial = (season.read < season.total).then_some((season.read, season.total));
+    Ok((season.targets, season.changes, partial))
+}
+
+/// Every session under the folders read, with a progress bar that Ctrl-C stops.
+fn read_found_season(
+    dirs: &[PathBuf],
+    what: &str,
+    recount: Option<&dyn Fn(&mut Params)>,
+) -> Result<pushdrag::research::season::Season, CliError> {
     let folders = find_sessions(dirs)?;
     if folders.is_empty() {
         return Err(FileError::new(
@@ -177,9 +200,7 @@ fn load_targets_recounted(
         progress.tick()
     });
     progress.finish();
-    let season = season?;
-    let partial = (season.read < season.total).then_some((season.read, season.total));
-    Ok((season.targets, season.changes, partial))
+    Ok(season?)
 }
 
 fn partial_note(partial: Partial) -> String {
@@ -213,7 +234,11 @@ fn tally_json(tally: &Tally) -> serde_json::Value {
 
 /// `pushdrag report`.
 pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
-    let (targets, partial) = load_targets(&args.folders.dirs, "report")?;
+    let orphans::Loaded {
+        targets,
+        orphans,
+        partial,
+    } = load_report_targets(&args.folders.dirs)?;
     let by: Vec<GroupBy> = args.by.iter().map(|key| GroupBy::parse(key)).collect();
     let rows = research::success_table(&targets, &by);
     #[cfg(feature = "record")]
@@ -243,6 +268,7 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
             "groups": groups,
             "targets": targets.len(),
             "bag_attempts": attempts,
+            "orphaned_attempts": orphans::orphans_json(&orphans),
         });
         if !by.is_empty() {
             // A group's `tag` is its keys' values joined by ` / `, in this order.
@@ -277,9 +303,14 @@ pub fn report_command(args: &ReportArgs) -> Result<String, CliError> {
         if partial.is_some() {
             text.push_str(&format!("# {}", partial_note(partial)));
         }
+        for orphan in &orphans {
+            text.push_str(&format!("# {}\n", orphans::orphan_line(orphan)));
+        }
         return Ok(text);
     }
-    Ok(report_text(&rows, &by, &targets, partial))
+    let mut text = report_text(&rows, &by, &targets, partial);
+    text.push_str(&orphans::orphans_text(&orphans));
+    Ok(text)
 }
 
 /// The `--by` keys as written (`cultivar, setting`).

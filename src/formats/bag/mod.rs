@@ -64,9 +64,11 @@ pub struct Frame {
     /// PointField names in message order (`x, y, z` and `rgb` for a deprojected image).
     pub fields: Vec<String>,
     pub log_time_ns: u64,
-    /// Detections of this frame's stamp (nearest within 20 ms, else the latest received
-    /// before it), each in its own frame.
+    /// Detections of this frame's stamp (the array nearest it, within the bag's tolerance),
+    /// each in its own frame, stamped as `detection_match` says.
     pub detections: Vec<Detection>,
+    /// How the detections were found (their array's stamp), or how far the nearest was.
+    pub detection_match: frames::DetectionMatch,
     /// The pinhole the depth image was deprojected with (none for a PointCloud2).
     pub intrinsics: Option<Intrinsics>,
     /// The transform the cloud was moved by as it was read (`None`: in its sensor frame).

@@ -1,7 +1,7 @@
 //! A bag's frames, from any container: each PointCloud2 message of the chosen topic, or each
 //! depth image (raw or compressed) deprojected with the camera_info of its stamp and coloured
-//! by the colour image of its stamp (nearest within 20 ms); the detections of the same stamp;
-//! `/tf_static` and `/tf` in a TF buffer. Opening reads the bag's index, the transforms,
+//! by the colour image of its stamp (nearest within 20 ms); the detections nearest its stamp
+//! within a tolerance (default 50 ms); `/tf_static` and `/tf` in a TF buffer. Opening reads the bag's index, the transforms,
 //! camera_info and detections, and each frame's header; a frame's points are decoded when
 //! the frame is asked for.
 
@@ -29,6 +29,49 @@ pub type Placer<'p> = dyn Fn(&TfBuffer, &str, u64) -> Result<Isometry3<f64>, Str
 
 /// Messages of another topic go with a frame when their stamps are this close.
 pub const MATCH_WINDOW_NS: u64 = 20_000_000;
+
+/// A Detection3DArray goes with a frame when its header stamp is this close to the frame's,
+/// unless the bag is opened with another tolerance.
+pub const DETECTION_TOLERANCE_NS: u64 = 50_000_000;
+
+/// How a frame's detections were found.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DetectionMatch {
+    /// The bag has no Detection3DArray message.
+    #[default]
+    NoDetections,
+    /// The array nearest the frame's stamp, within the tolerance, stamped `stamp_ns`.
+    Matched { stamp_ns: u64 },
+    /// No array within `tolerance_ns` of the frame's stamp: the nearest is `nearest_ns` away.
+    TooFar { nearest_ns: u64, tolerance_ns: u64 },
+}
+
+impl DetectionMatch {
+    /// What a plan's notes say when the frame's detections were left out (none otherwise).
+    pub fn note(&self) -> Option<String> {
+        match self {
+            DetectionMatch::TooFar {
+                nearest_ns,
+                tolerance_ns,
+            } => Some(format!(
+                "no detection within {} of the frame's stamp: the nearest is {} away",
+                milliseconds(*tolerance_ns),
+                milliseconds(*nearest_ns)
+            )),
+            DetectionMatch::NoDetections | DetectionMatch::Matched { .. } => None,
+        }
+    }
+}
+
+/// `50 ms`, `1.5 ms`, `2400 ms`: nanoseconds as milliseconds, as notes write them.
+fn milliseconds(ns: u64) -> String {
+    let ms = ns as f64 / 1e6;
+    if ns % 1_000_000 == 0 {
+        format!("{} ms", ns / 1_000_000)
+    } else {
+        format!("{ms:.1} ms")
+    }
+}
 
 /// What a channel carries, by its type (ROS 1 `pkg/Type` or ROS 2 `pkg/msg/Type`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -121,6 +164,8 @@ pub struct OpenBag {
     depth: Option<DepthSource>,
     /// Each Detection3DArray message: header stamp, receive time, detections.
     detections: Vec<(u64, u64, Vec<Detection>)>,
+    /// How far a detection's stamp may be from its frame's.
+    detection_tolerance_ns: u64,
 }
 
 impl OpenBag {
@@ -156,6 +201,12 @@ impl OpenBag {
     /// The bag's container (of its first file).
     pub fn container(&self) -> Container {
         self.index.container()
+    }
+
+    /// Detections go with a frame when their stamp is within `tolerance_ns` of the frame's
+    /// (default [`DETECTION_TOLERANCE_NS`]).
+    pub fn set_detection_tolerance(&mut self, tolerance_ns: u64) {
+        self.detection_tolerance_ns = tolerance_ns;
     }
 
     /// The frames, in order, not yet decoded.
@@ -211,7 +262,7 @@ impl OpenBag {
     ) -> Result<FrameSummary, FileError> {
         let fail = |error: FormatError| error.in_file(self.index.path());
         let frame = self.frame_ref(number).map_err(fail)?;
-        let detections = self.detections_of(frame).len();
+        let detections = self.detections_of(frame).0.len();
         let cloud = match &self.depth {
             None => {
                 // A message in place in the file is counted piece by piece as it is read;
@@ -293,6 +344,7 @@ impl OpenBag {
                     fields: decoded.fields,
                     log_time_ns: frame.log_time_ns,
                     detections: Vec::new(),
+                    detection_match: DetectionMatch::NoDetections,
                     intrinsics: None,
                     placed,
                 }
@@ -301,23 +353,32 @@ impl OpenBag {
                 .frame(self, frame, &data, placed)
                 .map_err(|e| FormatError::new(format!("{topic}: message {message_number}: {e}")))?,
         };
-        decoded.detections = self.detections_of(frame);
+        (decoded.detections, decoded.detection_match) = self.detections_of(frame);
         Ok(decoded)
     }
 
-    /// A frame's detections: the message of its stamp (nearest within 20 ms), else the
-    /// latest received before it.
-    fn detections_of(&self, frame: &FrameRef) -> Vec<Detection> {
-        let stamps: Vec<u64> = self.detections.iter().map(|(stamp, _, _)| *stamp).collect();
-        let by_time = || {
-            self.detections
-                .iter()
-                .rposition(|(_, log_time, _)| *log_time <= frame.log_time_ns)
-        };
-        nearest(&stamps, frame.stamp_ns, MATCH_WINDOW_NS)
-            .or_else(by_time)
-            .map(|at| self.detections[at].2.clone())
-            .unwrap_or_default()
+    /// A frame's detections: the array whose header stamp is nearest the frame's, when it is
+    /// within the tolerance (an older or later one belongs to another view of the plants).
+    fn detections_of(&self, frame: &FrameRef) -> (Vec<Detection>, DetectionMatch) {
+        let nearest_array = self
+            .detections
+            .iter()
+            .min_by_key(|(stamp, _, _)| stamp.abs_diff(frame.stamp_ns));
+        match nearest_array {
+            None => (Vec::new(), DetectionMatch::NoDetections),
+            Some((stamp, _, found))
+                if stamp.abs_diff(frame.stamp_ns) <= self.detection_tolerance_ns =>
+            {
+                (found.clone(), DetectionMatch::Matched { stamp_ns: *stamp })
+            }
+            Some((stamp, _, _)) => (
+                Vec::new(),
+                DetectionMatch::TooFar {
+                    nearest_ns: stamp.abs_diff(frame.stamp_ns),
+                    tolerance_ns: self.detection_tolerance_ns,
+                },
+            ),
+        }
     }
 
     /// Every frame decoded, as a [`Bag`].
@@ -523,6 +584,7 @@ impl DepthSource {
             fields,
             log_time_ns: frame.log_time_ns,
             detections: Vec::new(),
+            detection_match: DetectionMatch::NoDetections,
             intrinsics: Some(intrinsics),
             placed,
         })

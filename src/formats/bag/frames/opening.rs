@@ -257,6 +257,7 @@ impl OpenBag {
             frame_cdr: is_cdr(&frame_channel_info),
             depth,
             detections,
+            detection_tolerance_ns: super::DETECTION_TOLERANCE_NS,
             index,
         })
     }
