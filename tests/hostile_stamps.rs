@@ -152,10 +152,10 @@ fn recorded_frame(n: u64) -> Cloud {
     }
 }
 
-/// The recording's frames `first..5` as a bag (frames before `first` dropped, as a trimmed
+/// The recording's frames `first..6` as a bag (frames before `first` dropped, as a trimmed
 /// or re-exported bag has them).
 fn write_recording(path: &Path, first: u64) {
-    let clouds: Vec<Cloud> = (first..5).map(recorded_frame).collect();
+    let clouds: Vec<Cloud> = (first..6).map(recorded_frame).collect();
     let frames: Vec<FrameToWrite<'_>> = clouds
         .iter()
         .map(|cloud| FrameToWrite {

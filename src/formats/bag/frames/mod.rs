@@ -66,7 +66,7 @@ impl DetectionMatch {
 /// `50 ms`, `1.5 ms`, `2400 ms`: nanoseconds as milliseconds, as notes write them.
 fn milliseconds(ns: u64) -> String {
     let ms = ns as f64 / 1e6;
-    if ns % 1_000_000 == 0 {
+    if ns.is_multiple_of(1_000_000) {
         format!("{} ms", ns / 1_000_000)
     } else {
         format!("{ms:.1} ms")
