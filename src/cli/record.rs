@@ -2,9 +2,9 @@
 
 use super::{CliError, ParamArgs, effective_params, parse_target, session_params};
 use clap::Args;
-use pushdrag::formats::{FileError, FileErrorKind};
 use pushdrag::formats::occupancy::read_occupancy;
 use pushdrag::formats::session::{Session, SessionTarget};
+use pushdrag::formats::{FileError, FileErrorKind};
 use pushdrag::input::CloudContents;
 use pushdrag::input::{CameraPose, OpenOptions, occupancy_targets, open_input_with, session_input};
 use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
@@ -49,6 +49,9 @@ pub struct RecordArgs {
     /// their own namespace and frame; nothing else is used unless named here).
     #[arg(long, value_name = "TOPIC", requires = "cloud")]
     pub camera_info: Option<String>,
+    /// How far a bag's detections may be stamped from their frame, in milliseconds.
+    #[arg(long, value_name = "MS", default_value_t = 50)]
+    pub detection_tolerance_ms: u64,
     /// The gripper's TF frame in a bag: its path on /tf is recorded beside the plan
     /// (`arm/executed`), with each target's largest deviation per stage in its document
     /// (default: a session's `gripper_frame`).
@@ -208,6 +211,9 @@ fn input_frames(args: &RecordArgs, params: &Params) -> Result<FrameFeed, CliErro
             topic: args.topic.clone(),
             roi_frame: args.roi_frame.clone(),
             camera_info: args.camera_info.clone(),
+            detection_tolerance: Some(std::time::Duration::from_millis(
+                args.detection_tolerance_ms,
+            )),
         };
         return Ok(FrameFeed::Bag {
             input: Box::new(open_input_with(path, &options)?),

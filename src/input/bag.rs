@@ -1,13 +1,14 @@
 //! A bag's frames placed in the RoI frame. With TF, the RoI frame is fixed to a TF frame `F`
 //! (`--roi-frame`, a session's `roi_frame`, default `base_link`), read as REP 103 unless a
 //! session gives `roi_from_frame`; each frame's cloud goes through the transform from its
-//! sensor frame to `F` at its stamp, and each detection through the one from its own frame.
+//! sensor frame to `F` at its stamp, and each detection through the one from its own frame
+//! at its own stamp.
 //! A session's `roi_from_camera` is used as it stands; a bag with neither is taken to be in
 //! the RoI frame already, and the notes say so. A frame is decoded when it is asked for.
 
-use super::{CameraPose, InputFrame};
+use super::{CameraPose, InputFrame, OpenOptions};
 use crate::formats::FileError;
-use crate::formats::bag::frames::tf_frame;
+use crate::formats::bag::frames::{DetectionMatch, tf_frame};
 use crate::formats::bag::{Channels, Detection, Frame, OpenBag};
 use crate::formats::session::Session;
 use crate::model::TargetBox;
@@ -111,11 +112,12 @@ pub struct BagFrames {
 
 impl BagFrames {
     /// Opens the bag at `path` (reading its index, transforms, camera_info and detections;
-    /// the channels `options` name) and works out how `session` and `options.roi_frame`
-    /// place its frames; `progress` hears the fraction of the bag walked.
+    /// the channels `options` name) and works out how `session` and `options` (the topic,
+    /// RoI frame and detection tolerance) place its frames; `progress` hears the fraction of
+    /// the bag walked.
     pub fn open(
         path: &Path,
-        options: &super::OpenOptions,
+        options: &OpenOptions,
         session: Option<&Session>,
         progress: &mut dyn FnMut(f32),
     ) -> Result<BagFrames, FileError> {
@@ -123,7 +125,10 @@ impl BagFrames {
             topic: options.topic.as_deref(),
             camera_info: options.camera_info.as_deref(),
         };
-        let bag = OpenBag::open_with(path, &chosen, progress)?;
+        let mut bag = OpenBag::open_with(path, &chosen, progress)?;
+        if let Some(tolerance) = options.detection_tolerance {
+            bag.set_detection_tolerance(u64::try_from(tolerance.as_nanos()).unwrap_or(u64::MAX));
+        }
         let placement = Placement::of(&bag.tf, session, options.roi_frame.as_deref());
         Ok(BagFrames {
             bag,
@@ -200,17 +205,26 @@ fn place_frame(
         }
     };
     super::check_finite_points(path, &format!("frame {index}"), &cloud)?;
+    // Each detection through TF at its own array's stamp: the camera may have moved since
+    // the frame's.
+    let detection_stamp_ns = match frame.detection_match {
+        DetectionMatch::Matched { stamp_ns } => Some(stamp_ns),
+        DetectionMatch::NoDetections | DetectionMatch::TooFar { .. } => None,
+    };
     let detections = frame
         .detections
         .iter()
         .map(|detection| {
-            let roi_from_box = if detection.frame_id.is_empty()
-                || tf_frame(&detection.frame_id) == cloud.frame_id
-            {
+            let box_frame = match tf_frame(&detection.frame_id) {
+                "" => cloud.frame_id.as_str(),
+                named => named,
+            };
+            let box_stamp_ns = detection_stamp_ns.or(stamp_ns).unwrap_or(0);
+            let roi_from_box = if box_frame == cloud.frame_id && Some(box_stamp_ns) == stamp_ns {
                 roi_from_sensor
             } else {
                 placement
-                    .roi_from(tf, &detection.frame_id, stamp_ns.unwrap_or(0))
+                    .roi_from(tf, box_frame, box_stamp_ns)
                     .map_err(|error| fail(format!("detection {}: {error}", detection.id)))?
             };
             Ok(target_of(detection, &roi_from_box))
@@ -223,6 +237,7 @@ fn place_frame(
         cloud_in_roi: Arc::new(cloud),
         detections,
         stamp_ns,
+        notes: frame.detection_match.note().into_iter().collect(),
         camera: (*placement != Placement::AsIs).then_some(CameraPose {
             roi_from_camera: roi_from_sensor,
             intrinsics: frame.intrinsics,

@@ -5,6 +5,7 @@
 //! frame's targets come from, and the session when there is one; [`Input::analyse`] filters,
 //! counts and plans a frame.
 
+pub mod attempts;
 pub mod bag;
 pub mod recording;
 pub mod source;
@@ -19,6 +20,7 @@ use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{
     FrameAnalysis, PlannedTarget, TargetSource, plan_targets, target_outside_cloud,
 };
+pub use attempts::{AttemptAnalyses, AttemptPlace, analyse_attempt_frames};
 use bag::BagFrames;
 use nalgebra::Isometry3;
 use std::path::{Path, PathBuf};
@@ -71,6 +73,8 @@ pub struct InputFrame {
     pub detections: Vec<(String, TargetBox)>,
     /// The header stamp of a bag's frame.
     pub stamp_ns: Option<u64>,
+    /// What a reader of this frame's plan should know (a detection too far from its stamp).
+    pub notes: Vec<String>,
     /// The camera, when the input placed it (TF or a session's extrinsics).
     pub camera: Option<CameraPose>,
 }
@@ -132,6 +136,8 @@ pub struct OpenOptions {
     /// The camera_info topic a bag's depth images are deprojected with (default: the one of
     /// their own namespace and frame); the notes say it was forced.
     pub camera_info: Option<String>,
+    /// How far a bag's detections may be stamped from their frame (default 50 ms).
+    pub detection_tolerance: Option<std::time::Duration>,
 }
 
 /// An opened input.
@@ -402,8 +408,7 @@ fn session_input_with(session: Session, options: &OpenOptions) -> Result<Input, 
     };
     let options = OpenOptions {
         topic: options.topic.clone().or(cloud.topic.clone()),
-        roi_frame: options.roi_frame.clone(),
-        camera_info: options.camera_info.clone(),
+        ..options.clone()
     };
     let mut input = open_cloud(&cloud.path, &options, Some(&session))?;
     input.default_frame = cloud.frame.min(input.frames.len().saturating_sub(1));
@@ -416,36 +421,6 @@ fn session_input_with(session: Session, options: &OpenOptions) -> Result<Input, 
 pub fn analyse_session(session: &Session, params: &Params) -> Result<FrameAnalysis, FileError> {
     let input = session_input(session.clone())?;
     input.analyse(input.default_frame, &session.hsi_filter, params)
-}
-
-/// The analysis of each frame of a session's bag that holds a pick attempt, under `params`,
-/// in frame order (the bag opened once; nothing for a session without attempts).
-pub fn analyse_attempt_frames(
-    session: &Session,
-    params: &Params,
-) -> Result<Vec<(usize, FrameAnalysis)>, FileError> {
-    let mut frames: Vec<usize> = session.attempts.iter().map(|a| a.frame).collect();
-    frames.sort_unstable();
-    frames.dedup();
-    if frames.is_empty() {
-        return Ok(Vec::new());
-    }
-    let input = session_input(session.clone())?;
-    frames
-        .into_iter()
-        .map(|frame| {
-            if frame >= input.frames.len() {
-                return Err(FileError::new(
-                    &session.file(),
-                    format!(
-                        "an attempt is at frame {frame}, but the bag has {} frames",
-                        input.frames.len()
-                    ),
-                ));
-            }
-            Ok((frame, input.analyse(frame, &session.hsi_filter, params)?))
-        })
-        .collect()
 }
 
 /// Plans a session's targets: on its cloud (see [`analyse_session`]), or, for a session kept
@@ -508,6 +483,7 @@ fn open_cloud(
             cloud_in_roi: Arc::new(cloud_in_roi),
             detections: Vec::new(),
             stamp_ns: None,
+            notes: Vec::new(),
             camera: roi_from_camera.map(|roi_from_camera| CameraPose {
                 roi_from_camera,
                 intrinsics: None,

@@ -279,6 +279,7 @@ impl OpenBag {
             depth,
             detections,
             notes,
+            detection_tolerance_ns: super::DETECTION_TOLERANCE_NS,
             index,
         })
     }
