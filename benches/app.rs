@@ -5,6 +5,10 @@
 //! an HSI filter change (refilter, recount, the cloud re-sent) run in the background: for
 //! those the UI thread's own time is measured too (the change, then every poll until the
 //! result is installed; goal 16 ms in all), and the longest single block is printed.
+//! While another writer holds the session's lock for 5 s (the very `flock` a second pushdrag
+//! process takes), the panel keeps labelling and reading the labels again: the longest
+//! stretch the UI thread spends in one frame's work (its actions applied, then `poll`; goal
+//! under 16 ms) is what that case reports.
 
 mod common;
 
@@ -178,6 +182,71 @@ fn time_background_changes(
     measured
 }
 
+/// How long the other writer holds the session's lock.
+const LOCK_HELD: Duration = Duration::from_secs(5);
+
+/// The bench session's file.
+fn session_file() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bench-app/session.toml")
+}
+
+/// One run of the app's frames (every 5 ms: the panel's actions of that frame applied, then
+/// `poll`) while another writer holds the session's lock for [`LOCK_HELD`], until every save
+/// asked for meanwhile is answered; returns the longest frame's work on the UI thread.
+fn longest_frame_while_locked(
+    workbench: &mut Workbench,
+    receiver: &viewer_channel::Receiver,
+) -> Duration {
+    let (held, is_held) = std::sync::mpsc::channel();
+    let holder = std::thread::spawn(move || {
+        let lock = pushdrag::store::SessionLock::acquire(&session_file()).expect("locked");
+        held.send(()).expect("told");
+        std::thread::sleep(LOCK_HELD);
+        drop(lock);
+    });
+    is_held.recv().expect("the lock is held");
+    let started = Instant::now();
+    let mut longest = Duration::ZERO;
+    let mut frame: u64 = 0;
+    while started.elapsed() < LOCK_HELD + Duration::from_millis(500) || workbench.disk_busy() {
+        frame += 1;
+        let target = ((frame / 50) % 3 + 1).to_string();
+        let actions = match frame % 50 {
+            0 => vec![Action::EditOutcome {
+                target,
+                outcome: pushdrag::formats::session::Outcome {
+                    whole: if frame % 100 == 0 {
+                        pushdrag::formats::session::StageOutcome::Success
+                    } else {
+                        pushdrag::formats::session::StageOutcome::Failure
+                    },
+                    ..Default::default()
+                },
+                typing: false,
+            }],
+            10 | 12 | 14 => vec![Action::EditOutcome {
+                target,
+                outcome: pushdrag::formats::session::Outcome {
+                    note: format!("typed in frame {frame}"),
+                    ..Default::default()
+                },
+                typing: true,
+            }],
+            25 => vec![Action::ReloadLabels],
+            40 => vec![Action::FlushOutcome],
+            _ => Vec::new(),
+        };
+        let frame_started = Instant::now();
+        workbench.apply_all(actions);
+        workbench.poll();
+        longest = longest.max(frame_started.elapsed());
+        receiver.drain();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    holder.join().expect("the holder ran");
+    longest
+}
+
 /// A change made to the workbench, given the running count.
 type ChangeFn = dyn Fn(&mut Workbench, u64);
 
@@ -280,6 +349,29 @@ fn latency(c: &mut Criterion) {
     println!(
         "last change: {:?}",
         workbench.last_update.as_ref().map(|u| (u.what, u.elapsed))
+    );
+
+    // Each sample is one 5 s run; what it reports is that run's longest frame (criterion's
+    // iteration count is ignored: the time given back is the longest frame per iteration).
+    let mut group = c.benchmark_group("app UI thread while another writer holds the lock 5 s");
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_millis(1));
+    let mut longest_frames: Vec<Duration> = Vec::new();
+    group.bench_function("labels saved and read again: longest frame", |b| {
+        b.iter_custom(|iterations| {
+            let longest = longest_frame_while_locked(&mut workbench, &receiver);
+            longest_frames.push(longest);
+            longest * u32::try_from(iterations).unwrap_or(u32::MAX)
+        });
+    });
+    group.finish();
+    let errors: Vec<_> = workbench.messages.iter().filter(|m| m.is_error).collect();
+    println!(
+        "UI thread's longest frame while the lock was held 5 s, over {} runs: {:?} (goal under \
+         16 ms; errors said: {})",
+        longest_frames.len(),
+        longest_frames.iter().max().copied().unwrap_or_default(),
+        errors.len()
     );
 }
 

@@ -93,6 +93,14 @@ fn copy_sessions(test: &str, names: &[&str]) -> PathBuf {
     folder
 }
 
+/// Waits for the label saves handed to the disk worker (they run off the UI thread).
+fn saved(workbench: &mut Workbench) {
+    assert!(
+        workbench.wait_for_saves(Duration::from_secs(60)),
+        "saved in time"
+    );
+}
+
 fn loaded(workbench: &mut Workbench) {
     assert!(
         workbench.wait_for_load(Duration::from_secs(120)),
@@ -278,6 +286,7 @@ fn an_outcome_edit_is_on_disk_after_switching_session() {
         ..Outcome::default()
     };
     workbench.set_outcome("1", outcome.clone());
+    saved(&mut workbench);
     assert_eq!(
         workbench.entries[0].badges[0].1,
         [
@@ -604,6 +613,7 @@ fn two_windows_on_one_session_keep_each_others_labels_and_hand_edits() {
             ..Outcome::default()
         },
     );
+    saved(&mut first);
     second.set_outcome(
         &ids[1],
         Outcome {
@@ -612,6 +622,7 @@ fn two_windows_on_one_session_keep_each_others_labels_and_hand_edits() {
             ..Outcome::default()
         },
     );
+    saved(&mut second);
     let errors: Vec<_> = first
         .messages
         .iter()
@@ -680,6 +691,7 @@ fn typing_is_saved_once_it_pauses_not_on_every_keystroke() {
         workbench
             .flush_outcome_if_due(start + Duration::from_millis(200) + pushdrag::app::SAVE_PAUSE)
     );
+    saved(&mut workbench);
     assert_eq!(
         Session::load(&folder.join("fig8a-drag"))
             .expect("loads")
@@ -750,6 +762,7 @@ fn a_label_written_by_the_command_while_the_app_is_open_is_kept_and_shown() {
             ..Outcome::default()
         },
     );
+    saved(&mut workbench);
     let on_disk = Session::load(&session).expect("loads");
     assert_eq!(
         on_disk.outcome(&ids[1]).note,
@@ -770,6 +783,7 @@ fn a_label_written_by_the_command_while_the_app_is_open_is_kept_and_shown() {
     // Labelled again while the app only shows it: reading the labels again shows it.
     label(&["--target", &ids[1], "--drag", "success"]);
     workbench.apply(Action::ReloadLabels);
+    saved(&mut workbench);
     let entry = &workbench.entries[workbench.current.expect("one")];
     let badge = entry
         .badges
@@ -800,6 +814,7 @@ fn a_label_that_cannot_be_saved_keeps_the_typed_text() {
         ..Outcome::default()
     };
     workbench.set_outcome("1", typed.clone());
+    saved(&mut workbench);
     assert!(
         workbench
             .outcome_due_in(std::time::Instant::now())
@@ -820,6 +835,7 @@ fn a_label_that_cannot_be_saved_keeps_the_typed_text() {
     assert!(workbench.has_unsaved_outcome());
     std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o644)).expect("chmod");
     workbench.flush_outcome();
+    saved(&mut workbench);
     assert!(!workbench.has_unsaved_outcome());
     assert_eq!(
         Session::load(&folder.join("fig8a-drag"))
@@ -1020,6 +1036,7 @@ fn attempt_labels_survive_a_switch_a_restart_and_a_kill() {
         target: "1".to_owned(),
         marked: true,
     });
+    saved(&mut workbench);
     let on_disk = Session::load(&bag).expect("loads");
     assert_eq!(on_disk.attempts.len(), 1);
     assert_eq!(
@@ -1037,6 +1054,7 @@ fn attempt_labels_survive_a_switch_a_restart_and_a_kill() {
     let start = std::time::Instant::now();
     workbench.edit_outcome_at("1", typed.clone(), true, start);
     assert!(workbench.flush_outcome_if_due(start + pushdrag::app::SAVE_PAUSE));
+    saved(&mut workbench);
     let on_disk = Session::load(&bag).expect("loads");
     let attempt = on_disk.attempt(2, "1").expect("the attempt");
     assert_eq!(
@@ -1069,6 +1087,7 @@ fn attempt_labels_survive_a_switch_a_restart_and_a_kill() {
         target: "1".to_owned(),
         marked: false,
     });
+    saved(&mut workbench);
     assert!(
         workbench
             .messages

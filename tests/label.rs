@@ -202,6 +202,65 @@ fn a_csv_with_quoted_commas_labels_every_row_exactly() {
     assert_kept(&text_of(&folder));
 }
 
+/// The temporary files (`.session.toml.PID.N.tmp`) beside a session.
+fn temporaries(folder: &Path) -> Vec<PathBuf> {
+    let mut found: Vec<PathBuf> = std::fs::read_dir(folder)
+        .expect("listed")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name().is_some_and(|n| {
+                n.to_string_lossy().starts_with(".session.toml.")
+                    && n.to_string_lossy().ends_with(".tmp")
+            })
+        })
+        .collect();
+    found.sort();
+    found
+}
+
+/// A `label` writer of target `victim` that is killed: at a random moment, or (`mid_write`)
+/// once its temporary file is complete and it waits before the rename (a debug build's
+/// test-only pause), which proves the kill lands mid-write.
+fn kill_a_writer(folder: &Path, victim: &str, cause: &str, moment: Option<Duration>) {
+    let mut writer = Command::new(env!("CARGO_BIN_EXE_pushdrag"));
+    writer
+        .arg("label")
+        .arg(folder)
+        .args(["--target", victim, "--cause", cause])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+    if moment.is_none() {
+        writer.env(
+            pushdrag::formats::atomic::PAUSE_BEFORE_RENAME_FOR_TESTS,
+            "20000",
+        );
+    }
+    let before = text_of(folder);
+    let mut child = writer.spawn().expect("spawned");
+    match moment {
+        Some(moment) => std::thread::sleep(moment),
+        None => {
+            let started = std::time::Instant::now();
+            while temporaries(folder).is_empty() {
+                assert!(
+                    started.elapsed() < Duration::from_secs(20),
+                    "the writer never wrote its temporary file"
+                );
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+    }
+    child.kill().expect("SIGKILL sent");
+    child.wait().expect("reaped");
+    if moment.is_none() {
+        assert!(
+            !temporaries(folder).is_empty(),
+            "killed between the temporary file and the rename"
+        );
+        assert_eq!(text_of(folder), before, "the file is as it was");
+    }
+}
+
 #[test]
 fn writers_killed_at_random_moments_never_break_the_file_or_lose_a_saved_label() {
     let folder = session_of_24("label-killed");
@@ -223,23 +282,17 @@ fn writers_killed_at_random_moments_never_break_the_file_or_lose_a_saved_label()
             &note,
         ]);
         saved.push((id, note));
+        // The killed writers' temporary files are gone with the next save; none is read.
+        assert_eq!(temporaries(&folder), Vec::<PathBuf>::new(), "round {round}");
         let victim = ((round + 7) % TARGETS + 1).to_string();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
-            .arg("label")
-            .arg(&folder)
-            .args([
-                "--target",
-                &victim,
-                "--cause",
-                &format!("killed in round {round}"),
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("spawned");
-        std::thread::sleep(Duration::from_micros(state % 6_000));
-        child.kill().expect("SIGKILL sent");
-        child.wait().expect("reaped");
+        let cause = format!("killed in round {round}");
+        kill_a_writer(
+            &folder,
+            &victim,
+            &cause,
+            Some(Duration::from_micros(state % 6_000)),
+        );
+        kill_a_writer(&folder, &victim, &format!("{cause}, mid-write"), None);
         let loaded = Session::load(&folder)
             .unwrap_or_else(|e| panic!("round {round}: the file no longer parses: {e}"));
         for (id, note) in &saved {

@@ -179,6 +179,10 @@ fn the_app_reopens_a_bug_report_to_retune_and_label() {
         outcome: typed.clone(),
         typing: false,
     });
+    assert!(
+        second.wait_for_saves(std::time::Duration::from_secs(60)),
+        "saved off the UI thread, in time"
+    );
     let kept = Session::load(&labels).expect("the labels folder is a session");
     assert_eq!(kept.outcome("1").note, typed.note);
     assert_eq!(kept.name, "robot-fig4a-single-push");

@@ -49,8 +49,12 @@ pub enum Action {
         target: String,
         marked: bool,
     },
-    /// Read the shown session's labels again (another writer saved it).
+    /// Read the shown session's labels again (another writer saved it), off the UI thread.
     ReloadLabels,
+    /// Apply the labels an earlier run kept in a recovery file beside the session.
+    ApplyRecovery,
+    /// Discard them (the recovery file is removed).
+    DiscardRecovery,
     Hover(Option<(Layer, BlockName)>),
     Play,
     Pause,
@@ -128,15 +132,15 @@ impl Workbench {
             Action::FlushOutcome => self.flush_outcome(),
             Action::MarkAttempt { target, marked } => self.mark_attempt(&target, marked),
             Action::ReloadLabels => self.reload_labels(),
+            Action::ApplyRecovery => self.apply_recovery(),
+            Action::DiscardRecovery => self.discard_recovery(),
             Action::Hover(block) => self.hover(block),
             Action::Play => self.play(),
             Action::Pause => self.pause(),
             Action::SetSpeed(speed) => self.set_speed(speed),
             Action::SetLooping(looping) => self.set_looping(looping),
             Action::SeekStage(stage) => self.seek_stage(stage),
-            Action::WriteReport => {
-                self.write_report();
-            }
+            Action::WriteReport => self.start_report(),
             Action::DismissMessage(index) => self.dismiss_message(index),
             Action::SetAb(baseline) => self.set_ab(baseline),
             Action::PinBaseline => self.pin_baseline(),

@@ -10,63 +10,145 @@ use crate::record::{self, FrameRecord, RecordError, outcome_markdown};
 use std::path::{Path, PathBuf};
 
 impl Workbench {
-    /// Writes `reports/<session>-<time>.rrd` with everything shown now, the parameters, the
-    /// outcomes and the app version; returns its path.
-    pub fn write_report(&mut self) -> Option<PathBuf> {
+    /// Starts writing `reports/<session>-<time>.rrd` with everything shown now, the
+    /// parameters, the outcomes and the app version, on a thread of its own (the view as it
+    /// is now goes with it); the panel says when it is written.
+    pub fn start_report(&mut self) {
         let Some(view) = &self.view else {
             self.error("error: nothing is open to report");
-            return None;
+            return;
         };
         let at = crate::store::now_rfc3339();
         let stamp: String = at.chars().filter(|c| *c != '-' && *c != ':').collect();
-        // A second report within the same second gets `-2`, `-3`, ...: none replaces another.
-        let name = record::safe_name(&view.title);
-        let path = (1..)
-            .map(|number| {
-                let suffix = if number == 1 {
-                    String::new()
-                } else {
-                    format!("-{number}")
-                };
-                self.reports_folder
-                    .join(format!("{name}-{stamp}{suffix}.rrd"))
-            })
-            .find(|path| !path.exists())
-            .unwrap_or_default();
+        let name = format!("{}-{stamp}", record::safe_name(&view.title));
         // The whole-bag plan, when it is this view's and counted under its tuning.
         let bag_plan = self
             .bag_plan
             .as_ref()
-            .filter(|plan| plan.path == view.path && !plan.stale && !plan.frames.is_empty());
+            .filter(|plan| plan.path == view.path && !plan.stale && !plan.frames.is_empty())
+            .map(ReportPlan::of);
         let shown_robustness = self.shown_robustness().cloned();
-        match write_report_file(&path, view, bag_plan, shown_robustness.as_deref(), &at) {
-            Ok(()) => {
+        let view = view.clone();
+        let folder = self.reports_folder.clone();
+        self.disk.spawn(move || {
+            let result = write_report_named(
+                &folder,
+                &name,
+                &view,
+                bag_plan.as_ref(),
+                shown_robustness.as_deref(),
+                &at,
+            );
+            super::disk::DiskDone::Report {
+                result: result.map_err(|e| e.to_string()),
+            }
+        });
+    }
+
+    /// A bug report's answer, for the panel.
+    pub(super) fn report_written(&mut self, result: Result<PathBuf, String>) {
+        self.reports_answered += 1;
+        match result {
+            Ok(path) => {
                 self.info(format!("wrote the bug report {}", path.display()));
-                self.last_report = Some(path.clone());
-                Some(path)
+                self.last_report = Some(path);
             }
-            Err(error) => {
-                self.error(format!("error: {error}"));
-                None
-            }
+            Err(error) => self.error(format!("error: {error}")),
         }
     }
+
+    /// Writes a bug report and waits for it (for callers not on the UI thread: tests, the
+    /// benchmarks); returns its path.
+    pub fn write_report(&mut self) -> Option<PathBuf> {
+        self.view.as_ref()?;
+        let wanted = self.reports_answered + 1;
+        let errors = self.messages.iter().filter(|m| m.is_error).count();
+        self.start_report();
+        while self.reports_answered < wanted {
+            if !self.wait_for_saves(std::time::Duration::from_secs(600)) {
+                return None;
+            }
+        }
+        let failed = self.messages.iter().filter(|m| m.is_error).count() > errors;
+        if failed {
+            None
+        } else {
+            self.last_report.clone()
+        }
+    }
+}
+
+/// What a bug report keeps of the whole-bag plan.
+struct ReportPlan {
+    every: usize,
+    total: usize,
+    running: bool,
+    frames: Vec<super::bag_plan::FramePlan>,
+}
+
+impl ReportPlan {
+    fn of(plan: &BagPlan) -> ReportPlan {
+        ReportPlan {
+            every: plan.every,
+            total: plan.total,
+            running: plan.running,
+            frames: plan.frames.clone(),
+        }
+    }
+}
+
+/// Writes the report under the first free name `NAME.rrd`, `NAME-2.rrd`, ... in `folder`
+/// (taken by creating it, so two reports at once never share one).
+fn write_report_named(
+    folder: &Path,
+    name: &str,
+    view: &View,
+    bag_plan: Option<&ReportPlan>,
+    shown_robustness: Option<&crate::perception::robustness::Robustness>,
+    at: &str,
+) -> Result<PathBuf, FileError> {
+    if !folder.as_os_str().is_empty() {
+        std::fs::create_dir_all(folder)
+            .map_err(|e| FileError::new(folder, format!("cannot create the folder: {e}")))?;
+    }
+    let mut taken = None;
+    for number in 1..1000 {
+        let suffix = if number == 1 {
+            String::new()
+        } else {
+            format!("-{number}")
+        };
+        let path = folder.join(format!("{name}{suffix}.rrd"));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
+            Ok(_) => {
+                taken = Some(path);
+                break;
+            }
+            Err(error) if error.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(error) => return Err(FileError::new(&path, format!("cannot create: {error}"))),
+        }
+    }
+    let path = taken.ok_or_else(|| FileError::new(folder, "no free report name"))?;
+    let written = write_report_file(&path, view, bag_plan, shown_robustness, at);
+    if written.is_err() {
+        // The name was taken for this report only.
+        std::fs::remove_file(&path).ok();
+    }
+    written.map(|()| path)
 }
 
 fn write_report_file(
     path: &Path,
     view: &View,
-    bag_plan: Option<&BagPlan>,
+    bag_plan: Option<&ReportPlan>,
     shown_robustness: Option<&crate::perception::robustness::Robustness>,
     at: &str,
 ) -> Result<(), FileError> {
     let failed = |message: String| FileError::new(path, message);
-    if let Some(folder) = path.parent()
-        && !folder.as_os_str().is_empty()
-    {
-        std::fs::create_dir_all(folder)
-            .map_err(|e| failed(format!("cannot create the folder: {e}")))?;
-    }
     let (rec, storage) = rerun::RecordingStreamBuilder::new("pushdrag")
         .recording_name(format!("bug report {} {at}", view.title))
         .memory()
@@ -147,7 +229,7 @@ fn write_report_file(
 /// and `ros_time` timelines, as `record` logs a bag's.
 fn log_bag_plan_series(
     rec: &rerun::RecordingStream,
-    plan: &BagPlan,
+    plan: &ReportPlan,
     params: &crate::model::Params,
 ) -> Result<(), RecordError> {
     for frame in &plan.frames {
@@ -174,7 +256,7 @@ fn log_bag_plan_series(
 
 /// The bug report's own document: where it came from, the app version, the parameters as
 /// TOML, the filter, and every target's decision and outcome.
-fn report_markdown(view: &View, bag_plan: Option<&BagPlan>, at: &str) -> String {
+fn report_markdown(view: &View, bag_plan: Option<&ReportPlan>, at: &str) -> String {
     let mut text = format!(
         "# Bug report: {}\n\nWritten {at} by pushdrag {} (rerun {}).\n\n",
         view.title,

@@ -1,34 +1,78 @@
-//! Outcome labels in the app: an edit becomes a draft, saved at once for a choice (a stage's
-//! outcome, the cause tag) and when typing pauses for text (cause, note), on focus loss, on a
-//! session switch and on exit. A save goes through the session store: under the session's
-//! lock, into the file as it is now, only the fields this edit changed; so a label written
-//! meanwhile by `pushdrag label` or another window is kept, and shown.
+//! Outcome labels in the app: an edit becomes a draft of its own per session file and pick
+//! (a target, or its attempt at a frame), saved at once for a choice (a stage's outcome, the
+//! cause tag) and when typing pauses for text (cause, note), on focus loss, on a session
+//! switch and on exit. A save runs on the disk worker (`disk`), under the session's lock, into
+//! the file as it is now, only the fields this edit changed; so a label written meanwhile by
+//! `pushdrag label` or another window is kept, and shown. A draft stays until its own save
+//! succeeds: a failed save is said once and tried again later (backing off), and a save
+//! answered after the draft was edited again leaves the newer edit waiting.
 
+use super::disk::{DiskDone, DiskJob};
 use super::viewer_log::LogParts;
 use super::workbench::Workbench;
-use crate::formats::session::{Outcome, OutcomeField, OutcomePatch, Pick};
-use std::path::PathBuf;
+use crate::formats::session::{Outcome, OutcomeField, OutcomePatch, Pick, Session};
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// How long typing must pause before the text is saved.
 pub const SAVE_PAUSE: Duration = Duration::from_millis(500);
 
-/// How long after a failed save the draft is tried again.
-const RETRY_AFTER: Duration = Duration::from_secs(5);
+/// How long after a first failed save the draft is tried again (doubling up to
+/// [`LONGEST_RETRY`]).
+const FIRST_RETRY: Duration = Duration::from_secs(1);
+const LONGEST_RETRY: Duration = Duration::from_secs(30);
 
 /// An outcome edited and not saved yet.
+#[derive(Clone, Debug)]
 pub(crate) struct Draft {
     /// The session file it belongs to (the view may have moved on).
-    session_file: PathBuf,
+    pub(super) session_file: PathBuf,
     /// The target, or its attempt at the frame shown when the edit began.
-    pick: Pick,
-    /// The outcome as it was when the edit began.
-    base: Outcome,
-    edited: Outcome,
-    last_edit: Instant,
+    pub(super) pick: Pick,
+    /// The outcome as it was when the edit began (or as last saved).
+    pub(super) base: Outcome,
+    pub(super) edited: Outcome,
+    /// When it is to be saved: once typing pauses, or the retry after a failed save.
+    pub(super) due: Instant,
+    /// Counts its edits: a save answers for the edit it started at.
+    pub(super) edit: u64,
+    /// The edit a save in flight saves, and the outcome it saves.
+    pub(super) saving: Option<(u64, Outcome)>,
+    /// Failed saves in a row.
+    pub(super) failures: u32,
+}
+
+impl Draft {
+    fn is(&self, session_file: &Path, pick: &Pick) -> bool {
+        self.session_file == session_file && &self.pick == pick
+    }
+
+    /// The fields to save: what changed from the base, stamped with who and when.
+    pub(super) fn patch(&self) -> OutcomePatch {
+        let mut patch = OutcomePatch::between(&self.base, &self.edited);
+        patch
+            .fields
+            .retain(|(field, _)| !matches!(field, OutcomeField::By | OutcomeField::At));
+        patch
+    }
+}
+
+/// The wait before the next try after `failures` failed saves in a row.
+fn retry_after(failures: u32) -> Duration {
+    FIRST_RETRY
+        .saturating_mul(1 << failures.saturating_sub(1).min(5))
+        .min(LONGEST_RETRY)
 }
 
 impl Workbench {
+    /// The session file of the view, when it shows a session.
+    pub(super) fn shown_session_file(&self) -> Option<PathBuf> {
+        self.view
+            .as_ref()
+            .and_then(|v| v.session.as_ref())
+            .map(Session::file)
+    }
+
     /// What a target's label is at the frame shown: its attempt there when one is marked,
     /// else the target.
     pub fn pick_of(&self, target_id: &str) -> Pick {
@@ -49,23 +93,23 @@ impl Workbench {
             return Outcome::default();
         };
         let pick = self.pick_of(target_id);
-        match &self.draft {
-            Some(draft)
-                if draft.pick == pick
-                    && view
-                        .session
-                        .as_ref()
-                        .is_some_and(|s| s.file() == draft.session_file) =>
-            {
-                draft.edited.clone()
-            }
-            _ => view.pick_outcome(&pick),
+        let draft = self
+            .shown_session_file()
+            .and_then(|file| self.drafts.iter().find(|d| d.is(&file, &pick)));
+        match draft {
+            Some(draft) => draft.edited.clone(),
+            None => view.pick_outcome(&pick),
         }
     }
 
-    /// Whether an edit waits to be saved.
+    /// Whether an edit waits to be saved (in any session).
     pub fn has_unsaved_outcome(&self) -> bool {
-        self.draft.is_some()
+        !self.drafts.is_empty()
+    }
+
+    /// How many edits wait to be saved (in any session).
+    pub fn unsaved_outcomes(&self) -> usize {
+        self.drafts.len()
     }
 
     /// Edits a target's outcome; `typing`: text typed, saved once typing pauses, else saved
@@ -82,45 +126,38 @@ impl Workbench {
         typing: bool,
         now: Instant,
     ) {
-        let Some(session_file) = self
-            .view
-            .as_ref()
-            .and_then(|v| v.session.as_ref())
-            .map(|s| s.file())
-        else {
+        let Some(session_file) = self.shown_session_file() else {
             self.error("error: a cloud opened alone has no session to label");
             return;
         };
         let pick = self.pick_of(target_id);
-        let same = self
-            .draft
-            .as_ref()
-            .is_some_and(|d| d.pick == pick && d.session_file == session_file);
-        if !same {
-            self.flush_outcome();
-        }
-        match &mut self.draft {
-            Some(draft) if same => {
+        let due = if typing { now + SAVE_PAUSE } else { now };
+        match self.drafts.iter_mut().find(|d| d.is(&session_file, &pick)) {
+            Some(draft) => {
                 draft.edited = outcome;
-                draft.last_edit = now;
+                draft.edit += 1;
+                draft.due = due;
             }
-            _ => {
+            None => {
                 let base = self
                     .view
                     .as_ref()
                     .map(|v| v.pick_outcome(&pick))
                     .unwrap_or_default();
-                self.draft = Some(Draft {
+                self.drafts.push(Draft {
                     session_file,
                     pick,
                     base,
                     edited: outcome,
-                    last_edit: now,
+                    due,
+                    edit: 0,
+                    saving: None,
+                    failures: 0,
                 });
             }
         }
         if !typing {
-            self.flush_outcome();
+            self.flush_outcome_if_due(now);
         }
     }
 
@@ -129,130 +166,213 @@ impl Workbench {
         self.edit_outcome(target_id, outcome, false);
     }
 
-    /// How long until the draft is due to be saved (for the window's repaint timer).
+    /// How long until a draft is due to be saved (for the window's repaint timer).
     pub fn outcome_due_in(&self, now: Instant) -> Option<Duration> {
-        self.draft
-            .as_ref()
-            .map(|d| (d.last_edit + SAVE_PAUSE).saturating_duration_since(now))
+        self.drafts
+            .iter()
+            .filter(|d| d.saving.is_none())
+            .map(|d| d.due.saturating_duration_since(now))
+            .min()
     }
 
-    /// Saves the draft when typing has paused long enough; returns whether it saved.
+    /// Hands every draft due by `now` (and not being saved) to the disk worker; returns
+    /// whether it handed any.
     pub fn flush_outcome_if_due(&mut self, now: Instant) -> bool {
-        if self.outcome_due_in(now).is_some_and(|left| left.is_zero()) {
-            self.flush_outcome();
-            return true;
+        let due = |d: &Draft| d.saving.is_none() && d.due <= now;
+        // Edited back to what is saved: nothing to write.
+        self.drafts.retain(|d| !(due(d) && d.patch().is_empty()));
+        let mut jobs = Vec::new();
+        for draft in self.drafts.iter_mut().filter(|d| due(d)) {
+            let mut patch = draft.patch();
+            patch
+                .fields
+                .push((OutcomeField::By, crate::store::current_user()));
+            patch
+                .fields
+                .push((OutcomeField::At, crate::store::now_rfc3339()));
+            draft.saving = Some((draft.edit, draft.edited.clone()));
+            jobs.push(DiskJob::SaveOutcome {
+                session_file: draft.session_file.clone(),
+                pick: draft.pick.clone(),
+                edit: draft.edit,
+                patch,
+            });
         }
-        false
+        let any = !jobs.is_empty();
+        for job in jobs {
+            self.disk.send(job);
+        }
+        any
     }
 
-    /// Saves the draft now: its changed fields, stamped with who and when, merged into the
-    /// session file as it is on disk. On failure the draft (the typed text) stays.
+    /// Saves every draft now (a field lost focus, the session is switched): each is handed
+    /// to the disk worker, the failed ones tried again at once.
     pub fn flush_outcome(&mut self) {
-        let Some(draft) = self.draft.take() else {
-            return;
-        };
-        let mut patch = OutcomePatch::between(&draft.base, &draft.edited);
-        patch
-            .fields
-            .retain(|(field, _)| !matches!(field, OutcomeField::By | OutcomeField::At));
-        if patch.is_empty() {
-            return;
+        let now = Instant::now();
+        for draft in &mut self.drafts {
+            draft.due = draft.due.min(now);
         }
-        patch
-            .fields
-            .push((OutcomeField::By, crate::store::current_user()));
-        patch
-            .fields
-            .push((OutcomeField::At, crate::store::now_rfc3339()));
-        let result = crate::store::edit_session(&draft.session_file, |session| {
-            session.apply_pick_patch(&draft.pick, &patch)
+        self.flush_outcome_if_due(now);
+    }
+
+    /// A save's answer: the draft goes when this save saved its latest edit; a newer edit
+    /// stays (based on what was saved); a failure keeps it, said once, tried again later.
+    pub(super) fn outcome_saved(
+        &mut self,
+        session_file: PathBuf,
+        pick: Pick,
+        edit: u64,
+        result: Result<Session, String>,
+    ) {
+        let now = Instant::now();
+        let index = self.drafts.iter().position(|d| {
+            d.is(&session_file, &pick) && d.saving.as_ref().is_some_and(|s| s.0 == edit)
         });
         match result {
-            Ok((saved, _)) => {
-                let started = Instant::now();
-                if let Some(view) = &mut self.view
-                    && view
-                        .session
-                        .as_ref()
-                        .is_some_and(|s| s.file() == draft.session_file)
-                {
-                    view.session = Some(saved);
-                    self.refresh_badges();
-                    self.relog("outcome saved", LogParts::DECISION, None, started);
+            Ok(saved) => {
+                if let Some(index) = index {
+                    let draft = &mut self.drafts[index];
+                    let (saved_edit, saved_outcome) = draft.saving.take().unwrap_or_default();
+                    if draft.edit == saved_edit {
+                        self.drafts.remove(index);
+                    } else {
+                        draft.base = saved_outcome;
+                        draft.failures = 0;
+                    }
                 }
+                if self.saves_failing && self.drafts.iter().all(|d| d.failures == 0) {
+                    self.saves_failing = false;
+                    self.info("the labels that could not be saved are saved now");
+                }
+                self.install_saved_session(saved, "outcome saved");
             }
             Err(error) => {
-                // Keep what was typed; try again later rather than on every frame.
-                let text = format!("error: the label was not saved: {error}");
-                if self.messages.last().is_none_or(|m| m.text != text) {
-                    self.error(text);
+                if let Some(index) = index {
+                    let draft = &mut self.drafts[index];
+                    draft.saving = None;
+                    draft.failures += 1;
+                    draft.due = draft.due.max(now + retry_after(draft.failures));
                 }
-                self.draft = Some(Draft {
-                    last_edit: Instant::now() + RETRY_AFTER,
-                    ..draft
-                });
+                // Said once while saves keep failing, not once per retry or per draft.
+                if !self.saves_failing {
+                    self.saves_failing = true;
+                    self.error(format!(
+                        "error: the label was not saved (kept, tried again): {error}"
+                    ));
+                }
             }
         }
+    }
+
+    /// Puts a session as saved by the worker into the view, when the view shows it.
+    pub(super) fn install_saved_session(&mut self, saved: Session, what: &'static str) {
+        let started = Instant::now();
+        let Some(view) = &mut self.view else { return };
+        if !view
+            .session
+            .as_ref()
+            .is_some_and(|s| s.file() == saved.file())
+        {
+            return;
+        }
+        view.session = Some(saved);
+        self.session_generation += 1;
+        self.refresh_badges();
+        self.relog(what, LogParts::DECISION, None, started);
     }
 
     /// Marks (or unmarks) target `target_id` at the frame shown as a pick attempt, with the
-    /// frame's stamp, saved at once (under the session's lock, into the file as it is now).
-    /// An attempt with an outcome is not unmarked: its label would be lost.
+    /// frame's stamp, saved on the disk worker (under the session's lock, into the file as it
+    /// is now). An attempt with an outcome is not unmarked: its label would be lost.
     pub fn mark_attempt(&mut self, target_id: &str, marked: bool) {
-        // A draft goes where it was typed before the pick it labels changes.
+        // Drafts go where they were typed before the pick they label changes (the worker
+        // saves in order).
         self.flush_outcome();
         let Some(view) = &self.view else { return };
         let Some(session) = &view.session else {
             self.error("error: a cloud opened alone has no session to mark attempts in");
             return;
         };
-        let (frame, stamp_ns, file) =
-            (view.frame, view.frames.stamp_ns(view.frame), session.file());
-        let result = crate::store::edit_session(&file, |session| {
-            if marked {
-                return session.add_attempt(frame, stamp_ns, target_id);
-            }
-            if let Some(attempt) = session.attempt(frame, target_id)
-                && attempt.outcome.is_some()
-            {
-                return Err(crate::formats::FileError::new(
-                    &session.file(),
-                    format!(
-                        "attempt {} is labelled: clear its outcome before unmarking it",
-                        attempt.name()
-                    ),
-                ));
-            }
-            session.remove_attempt(frame, target_id)
-        });
-        match result {
-            Ok((saved, changed)) => {
-                if let Some(view) = &mut self.view {
-                    view.session = Some(saved);
-                }
-                self.refresh_badges();
-                self.relog("attempt marked", LogParts::DECISION, None, Instant::now());
-                if changed {
-                    self.info(format!(
-                        "{} target {target_id} at frame {frame} as a pick attempt",
-                        if marked { "marked" } else { "unmarked" }
-                    ));
-                }
-            }
-            Err(error) => self.error(format!("error: {error}")),
-        }
+        let job = DiskJob::MarkAttempt {
+            session_file: session.file(),
+            frame: view.frame,
+            stamp_ns: view.frames.stamp_ns(view.frame),
+            target: target_id.to_owned(),
+            marked,
+        };
+        self.disk.send(job);
     }
 
-    /// Reads the shown session's labels again from disk (after another writer), keeping a
-    /// draft being typed.
+    /// Reads the shown session's labels again from disk (after another writer), on the disk
+    /// worker; drafts stay (they are shown over what is read).
     pub fn reload_labels(&mut self) {
-        let Some(view) = &mut self.view else { return };
-        let Some(session) = &view.session else { return };
-        match crate::formats::session::Session::load(&session.file()) {
+        let Some(session_file) = self.shown_session_file() else {
+            return;
+        };
+        if self.disk.reloading {
+            return;
+        }
+        self.reload_generation = self.session_generation;
+        self.disk.send(DiskJob::Reload { session_file });
+    }
+
+    /// Installs what the disk worker did; returns whether anything changed.
+    pub(super) fn install_disk(&mut self, done: DiskDone) -> bool {
+        match done {
+            DiskDone::OutcomeSaved {
+                session_file,
+                pick,
+                edit,
+                result,
+            } => self.outcome_saved(session_file, pick, edit, result),
+            DiskDone::AttemptMarked {
+                frame,
+                target,
+                marked,
+                result,
+                ..
+            } => match result {
+                Ok((saved, changed)) => {
+                    self.install_saved_session(saved, "attempt marked");
+                    if changed {
+                        self.info(format!(
+                            "{} target {target} at frame {frame} as a pick attempt",
+                            if marked { "marked" } else { "unmarked" }
+                        ));
+                    }
+                }
+                Err(error) => self.error(format!("error: {error}")),
+            },
+            DiskDone::Reloaded {
+                session_file,
+                result,
+            } => self.labels_reloaded(&session_file, result),
+            DiskDone::Report { result } => self.report_written(result),
+            DiskDone::RecoveryRemoved { result } => {
+                if let Err(error) = result {
+                    self.error(format!("error: {error}"));
+                }
+            }
+        }
+        true
+    }
+
+    /// A reload's answer, installed only when the view still shows that session and nothing
+    /// newer was installed since it was asked for.
+    fn labels_reloaded(&mut self, session_file: &Path, result: Result<Session, String>) {
+        if self.shown_session_file().as_deref() != Some(session_file)
+            || self.reload_generation != self.session_generation
+        {
+            return;
+        }
+        match result {
             Ok(fresh) => {
+                let Some(session) = self.view.as_mut().and_then(|v| v.session.as_mut()) else {
+                    return;
+                };
                 let changed =
                     fresh.targets != session.targets || fresh.attempts != session.attempts;
-                view.session = Some(fresh);
+                *session = fresh;
                 if changed {
                     self.refresh_badges();
                     self.relog(
@@ -271,5 +391,48 @@ impl Workbench {
                 }
             }
         }
+    }
+
+    /// Takes what the disk worker finished; returns whether anything changed.
+    pub(super) fn poll_disk(&mut self) -> bool {
+        let mut changed = false;
+        while let Some(done) = self.disk.take(Duration::ZERO) {
+            changed |= self.install_disk(done);
+        }
+        changed
+    }
+
+    /// Whether the disk worker has jobs not answered yet (saves, a reload, a bug report).
+    pub fn disk_busy(&self) -> bool {
+        self.disk.in_flight > 0
+    }
+
+    /// Waits (at most `timeout`) until the disk worker has answered every job asked of it
+    /// (saves, reloads, bug reports), installing the answers; returns whether none is left.
+    pub fn wait_for_saves(&mut self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        self.flush_outcome_if_due(Instant::now());
+        while self.disk.in_flight > 0 {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return false;
+            }
+            if let Some(done) = self.disk.take(left) {
+                self.install_disk(done);
+            }
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn app_label_retries_back_off_to_a_ceiling() {
+        let waits: Vec<u64> = (1..=8).map(|n| retry_after(n).as_secs()).collect();
+        assert_eq!(waits, [1, 2, 4, 8, 16, 30, 30, 30]);
+        assert_eq!(retry_after(u32::MAX), LONGEST_RETRY);
     }
 }

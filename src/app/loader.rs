@@ -53,6 +53,9 @@ pub(super) struct LoadedEntry {
     saved: Tuning,
     /// The arm's executed path, or why the session's `gripper_frame` gave none.
     executed: Option<Result<Arc<crate::input::ExecutedArm>, String>>,
+    /// Labels an earlier run could not save, kept beside the session (read here, not on the
+    /// UI thread).
+    recovery: Option<Result<super::recovery::RecoveryOffer, String>>,
 }
 
 /// Another frame of the view's input, analysed under the tuning it was given.
@@ -115,7 +118,9 @@ fn load_entry(
     let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
     let executed = crate::input::ExecutedArm::of_session(&input)
         .map(|arm| arm.map(Arc::new).map_err(|error| format!("error: {error}")));
+    let recovery = input.session.as_ref().and_then(super::recovery::find_offer);
     Ok(Box::new(LoadedEntry {
+        recovery,
         entry: entry_index,
         session: input.session,
         title,
@@ -221,11 +226,12 @@ impl Workbench {
         changed |= self.poll_bag_plan();
         changed |= self.poll_season();
         changed |= self.poll_robustness();
+        changed |= self.poll_disk();
         changed | self.flush_outcome_if_due(Instant::now())
     }
 
-    /// Waits (at most `timeout`) for the load in progress and the change being redone in the
-    /// background; returns whether none is left.
+    /// Waits (at most `timeout`) for the load in progress, the change being redone in the
+    /// background and the disk worker's jobs (label saves); returns whether none is left.
     pub fn wait_for_load(&mut self, timeout: Duration) -> bool {
         let deadline = Instant::now() + timeout;
         while self.loading.is_some() || self.retuning.is_some() {
@@ -240,7 +246,7 @@ impl Workbench {
                 Err(_) => return false,
             }
         }
-        true
+        self.wait_for_saves(deadline.saturating_duration_since(Instant::now()))
     }
 
     fn install(&mut self, finished: Finished) -> bool {
@@ -322,6 +328,15 @@ impl Workbench {
         if let Some(Err(error)) = loaded.executed {
             self.error(error);
         }
+        self.session_generation += 1;
+        self.recovery = match loaded.recovery {
+            Some(Ok(offer)) => Some(offer),
+            Some(Err(error)) => {
+                self.error(format!("error: {error}"));
+                None
+            }
+            None => None,
+        };
         self.log_new_recording_or_say(&loaded.cloud);
     }
 

@@ -9,10 +9,12 @@ pub mod ab;
 pub mod action;
 pub mod bag_plan;
 mod bug_report;
+mod disk;
 mod labels;
 mod loader;
 #[cfg(feature = "viewer")]
 mod panel;
+mod recovery;
 mod retune;
 pub mod robustness_check;
 pub mod season_whatif;
@@ -26,6 +28,7 @@ pub mod workbench;
 pub use action::Action;
 pub use labels::SAVE_PAUSE;
 pub use loader::Loading;
+pub use recovery::{Exit, MARKER as RECOVERY_MARKER, RecoveredLabel, RecoveryOffer, recovery_path};
 pub use sessions::{Entry, EntryKind, entries_of};
 #[cfg(feature = "viewer")]
 pub use window::{AppError, ViewOptions, default_sessions_folder, run};

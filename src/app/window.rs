@@ -65,6 +65,9 @@ const SCREENSHOT_TIMEOUT: Duration = Duration::from_secs(240);
 /// How often the shown session's labels are read again (another writer may have saved).
 const LABELS_CHECK: Duration = Duration::from_secs(2);
 
+/// How long closing the window waits for label saves before keeping them in a recovery file.
+const EXIT_PATIENCE: Duration = Duration::from_secs(3);
+
 struct PushdragApp {
     viewer: re_viewer::App,
     workbench: Workbench,
@@ -362,13 +365,15 @@ impl eframe::App for PushdragApp {
         if let Some(left) = self.workbench.outcome_due_in(Instant::now()) {
             ctx.request_repaint_after(left);
         }
-        // Labels written meanwhile by `pushdrag label` or another window show up.
-        if self.labels_checked.elapsed() >= LABELS_CHECK && !self.workbench.has_unsaved_outcome() {
+        // Labels written meanwhile by `pushdrag label` or another window show up (read on
+        // the disk worker; drafts are shown over them).
+        if self.labels_checked.elapsed() >= LABELS_CHECK {
             self.labels_checked = Instant::now();
             self.workbench.apply(Action::ReloadLabels);
         }
         ctx.request_repaint_after(LABELS_CHECK);
         if self.workbench.loading.is_some()
+            || self.workbench.disk_busy()
             || self.workbench.season_busy()
             || self.workbench.robustness_running()
         {
@@ -423,8 +428,19 @@ impl eframe::App for PushdragApp {
         self.viewer.save(storage);
     }
 
-    /// Nothing typed is lost on closing the window.
+    /// Nothing typed is lost on closing the window: saved, or kept in a recovery file beside
+    /// its session (said on stderr too).
     fn on_exit(&mut self) {
-        self.workbench.flush_outcome();
+        let exit = self.workbench.exit(EXIT_PATIENCE);
+        for (file, labels) in &exit.kept_in {
+            eprintln!(
+                "pushdrag: {labels} label(s) could not be saved: kept in {} (offered when the \
+                 session is opened again)",
+                file.display()
+            );
+        }
+        for error in &exit.errors {
+            eprintln!("{error}");
+        }
     }
 }

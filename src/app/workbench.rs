@@ -66,6 +66,7 @@ pub struct Playback {
 }
 
 /// The loaded frame and everything tuned on it.
+#[derive(Clone)]
 pub struct View {
     pub entry: usize,
     /// The entry's path (what unsaved tuning is remembered by).
@@ -150,10 +151,22 @@ pub struct Workbench {
     /// Parameters and filter tuned on an entry but not saved, by the entry's path: kept when
     /// another entry is opened, and in force again when this one is reopened.
     pub(super) unsaved_tuning: HashMap<PathBuf, Tuning>,
-    /// The outcome being typed, saved when typing pauses.
-    pub(super) draft: Option<Draft>,
+    /// The outcomes edited and not saved yet, one per session file and pick.
+    pub(super) drafts: Vec<Draft>,
+    /// The worker that saves labels, marks attempts and reads labels again off the UI thread.
+    pub(super) disk: super::disk::Disk,
+    /// Whether a label save failed and was said (said once until saves succeed again).
+    pub(super) saves_failing: bool,
+    /// Counts the sessions installed in the view (loaded or saved); a reload asked for
+    /// before the latest is not installed.
+    pub(super) session_generation: u64,
+    pub(super) reload_generation: u64,
+    /// Labels left unsaved by an earlier run, found beside the session shown.
+    pub(super) recovery: Option<super::recovery::RecoveryOffer>,
     /// The bug report written last.
     pub last_report: Option<PathBuf>,
+    /// How many bug reports were answered (written or failed).
+    pub(super) reports_answered: u64,
     pub(super) feed: Feed,
     pub(super) rec: Option<RecordingStream>,
     pub(super) commands: Vec<ViewerCommand>,
@@ -191,8 +204,14 @@ impl Workbench {
             last_update: None,
             reports_folder: PathBuf::from("reports"),
             unsaved_tuning: HashMap::new(),
-            draft: None,
+            drafts: Vec::new(),
+            disk: Default::default(),
+            saves_failing: false,
+            session_generation: 0,
+            reload_generation: 0,
+            recovery: None,
             last_report: None,
+            reports_answered: 0,
             feed,
             rec: None,
             commands: Vec::new(),

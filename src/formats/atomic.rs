@@ -1,7 +1,8 @@
 //! Replacing a file atomically: the new bytes go to a temporary file beside it (a name no other
 //! thread or process uses), which is synced, given the old file's permissions and renamed over
 //! it; then the folder is synced so the rename itself survives a power cut. A failure at any
-//! step leaves the old file as it was.
+//! step leaves the old file as it was. A temporary file left by a writer killed midway is never
+//! read as the file; [`remove_stale_temporaries`] removes those of processes that are gone.
 
 use super::FileError;
 use std::fs::{File, OpenOptions};
@@ -60,6 +61,7 @@ pub fn commit(temporary: &Path, path: &Path) -> Result<(), FileError> {
             file.set_permissions(old.permissions())?;
         }
         drop(file);
+        pause_before_rename_for_tests();
         std::fs::rename(temporary, path)?;
         sync_folder_of(path)
     })();
@@ -67,6 +69,69 @@ pub fn commit(temporary: &Path, path: &Path) -> Result<(), FileError> {
         std::fs::remove_file(temporary).ok();
         FileError::new(path, format!("cannot save: {error}"))
     })
+}
+
+/// The environment variable that makes a debug build wait this many milliseconds between a
+/// complete temporary file and its rename (so a test can kill a writer mid-write for sure).
+/// Release builds ignore it.
+pub const PAUSE_BEFORE_RENAME_FOR_TESTS: &str = "PUSHDRAG_TEST_PAUSE_BEFORE_RENAME_MS";
+
+fn pause_before_rename_for_tests() {
+    #[cfg(debug_assertions)]
+    if let Some(millis) = std::env::var(PAUSE_BEFORE_RENAME_FOR_TESTS)
+        .ok()
+        .and_then(|text| text.parse::<u64>().ok())
+    {
+        std::thread::sleep(std::time::Duration::from_millis(millis.min(60_000)));
+    }
+}
+
+/// The process id in a temporary name of `path` (`.NAME.PID.N.tmp`), when it is one.
+fn writer_of_temporary(path: &Path, candidate: &str) -> Option<u32> {
+    let name = path.file_name()?.to_string_lossy().into_owned();
+    let middle = candidate
+        .strip_prefix(&format!(".{name}."))?
+        .strip_suffix(".tmp")?;
+    let (pid, number) = middle.split_once('.')?;
+    number.parse::<u64>().ok()?;
+    pid.parse::<u32>().ok()
+}
+
+/// Whether a process may still be writing (where that cannot be told: yes).
+fn may_be_running(pid: u32) -> bool {
+    if pid == std::process::id() {
+        return true;
+    }
+    if cfg!(target_os = "linux") {
+        Path::new("/proc").join(pid.to_string()).exists()
+    } else {
+        true
+    }
+}
+
+/// Removes the temporary files beside `path` (see [`temporary_beside`]) whose writer is gone
+/// (killed between writing and renaming); returns how many. Only names of that exact form
+/// are touched, never another file.
+pub fn remove_stale_temporaries(path: &Path) -> usize {
+    let folder = match path.parent() {
+        Some(folder) if !folder.as_os_str().is_empty() => folder,
+        _ => Path::new("."),
+    };
+    let Ok(listing) = std::fs::read_dir(folder) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for entry in listing.filter_map(Result::ok) {
+        let candidate = entry.file_name().to_string_lossy().into_owned();
+        if let Some(pid) = writer_of_temporary(path, &candidate)
+            && !may_be_running(pid)
+            && entry.file_type().is_ok_and(|t| t.is_file())
+            && std::fs::remove_file(entry.path()).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    removed
 }
 
 /// Syncs the folder that holds `path` (where its name lives).
@@ -150,6 +215,26 @@ mod tests {
         assert_eq!(mode & 0o777, 0o640);
         assert_eq!(std::fs::read_to_string(&path).expect("read"), "new");
         std::fs::remove_dir_all(&folder).ok();
+    }
+
+    #[test]
+    fn only_temporaries_of_writers_that_are_gone_are_removed() {
+        let folder = scratch("stale");
+        let path = folder.join("session.toml");
+        std::fs::write(&path, "kept").expect("written");
+        // No process has a pid past the kernel's maximum (2^22).
+        let gone = folder.join(".session.toml.4194305.0.tmp");
+        let ours = temporary_beside(&path);
+        let other_file = folder.join(".session.toml.notes.tmp");
+        let other_session = folder.join(".other.toml.4194305.0.tmp");
+        for file in [&gone, &ours, &other_file, &other_session] {
+            std::fs::write(file, "partial").expect("written");
+        }
+        assert_eq!(remove_stale_temporaries(&path), 1);
+        assert!(!gone.exists());
+        for file in [&ours, &other_file, &other_session, &path] {
+            assert!(file.exists(), "{} kept", file.display());
+        }
     }
 
     #[test]

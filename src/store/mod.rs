@@ -11,6 +11,7 @@ use crate::formats::FileError;
 use crate::formats::session::{SESSION_FILE, Session};
 use std::fs::{File, OpenOptions, TryLockError};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// How long a writer waits for another to finish before giving up.
@@ -43,6 +44,14 @@ pub struct SessionLock {
 impl SessionLock {
     /// Waits (at most [`LOCK_PATIENCE`]) until no other writer holds the session.
     pub fn acquire(session_file: &Path) -> Result<SessionLock, FileError> {
+        SessionLock::acquire_unless(&AtomicBool::new(false), session_file)
+    }
+
+    /// [`SessionLock::acquire`], giving up as soon as `stop` is set (the app closing).
+    pub fn acquire_unless(
+        stop: &AtomicBool,
+        session_file: &Path,
+    ) -> Result<SessionLock, FileError> {
         let path = lock_path(session_file);
         let file = OpenOptions::new()
             .create(true)
@@ -54,6 +63,12 @@ impl SessionLock {
         loop {
             match file.try_lock() {
                 Ok(()) => return Ok(SessionLock { _file: file }),
+                Err(TryLockError::WouldBlock) if stop.load(Ordering::Relaxed) => {
+                    return Err(FileError::new(
+                        session_file,
+                        "another writer holds the session: not saved",
+                    ));
+                }
                 Err(TryLockError::WouldBlock) if started.elapsed() < LOCK_PATIENCE => {
                     std::thread::sleep(Duration::from_millis(5));
                 }
@@ -97,9 +112,20 @@ pub fn edit_session<T>(
     folder_or_file: &Path,
     edit: impl FnOnce(&mut Session) -> Result<T, FileError>,
 ) -> Result<(Session, T), FileError> {
+    edit_session_unless(&AtomicBool::new(false), folder_or_file, edit)
+}
+
+/// [`edit_session`], giving up the wait for the lock as soon as `stop` is set. Under the
+/// lock, temporary files left beside the session by writers that died midway are removed.
+pub fn edit_session_unless<T>(
+    stop: &AtomicBool,
+    folder_or_file: &Path,
+    edit: impl FnOnce(&mut Session) -> Result<T, FileError>,
+) -> Result<(Session, T), FileError> {
     let session_file = session_file_of(folder_or_file);
     check_writable(&session_file)?;
-    let _lock = SessionLock::acquire(&session_file)?;
+    let _lock = SessionLock::acquire_unless(stop, &session_file)?;
+    crate::formats::atomic::remove_stale_temporaries(&session_file);
     let mut session = Session::load(&session_file)?;
     let before = session.to_toml_string();
     let result = edit(&mut session)?;

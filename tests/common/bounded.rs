@@ -33,8 +33,17 @@ impl Bounded {
             self.stderr
         );
         let lines: Vec<&str> = self.stderr.lines().collect();
-        assert_eq!(lines.len(), 1, "expected one error line, got: {}", self.stderr);
-        assert!(lines[0].starts_with("error: "), "not an error line: {}", lines[0]);
+        assert_eq!(
+            lines.len(),
+            1,
+            "expected one error line, got: {}",
+            self.stderr
+        );
+        assert!(
+            lines[0].starts_with("error: "),
+            "not an error line: {}",
+            lines[0]
+        );
         for word in words {
             assert!(
                 lines[0].contains(word),

@@ -206,6 +206,47 @@ pub(super) fn outcome_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
     }
 }
 
+/// Labels an earlier run could not save, offered once the session is open again.
+pub(super) fn recovery_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {
+    let Some(offer) = workbench.recovery_offer() else {
+        return;
+    };
+    ui.group(|ui| {
+        ui.label(
+            RichText::new(format!(
+                "{} label(s) were not saved when the app last closed (kept in {})",
+                offer.labels.len(),
+                offer.file.display()
+            ))
+            .strong(),
+        );
+        for label in &offer.labels {
+            let fields: Vec<String> = label
+                .patch
+                .fields
+                .iter()
+                .map(|(field, value)| format!("{field} = {value:?}"))
+                .collect();
+            ui.label(
+                RichText::new(format!(
+                    "target {}: {}",
+                    label.pick.target(),
+                    fields.join(", ")
+                ))
+                .small(),
+            );
+        }
+        ui.horizontal(|ui| {
+            if ui.button("apply").clicked() {
+                actions.push(Action::ApplyRecovery);
+            }
+            if ui.button("discard").clicked() {
+                actions.push(Action::DiscardRecovery);
+            }
+        });
+    });
+}
+
 pub(super) fn report_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {
     if workbench.view.is_none() {
         return;

@@ -88,6 +88,7 @@ pub fn panel_ui(ui: &mut egui::Ui, workbench: &Workbench, state: &mut PanelState
             ab::ab_ui(ui, workbench, &mut actions);
             season::season_ui(ui, workbench, &mut actions);
             labels::playback_ui(ui, workbench, &mut actions);
+            labels::recovery_ui(ui, workbench, &mut actions);
             labels::outcome_ui(ui, workbench, &mut actions);
             parameters::parameters_ui(ui, workbench, &mut actions);
             labels::report_ui(ui, workbench, &mut actions);
