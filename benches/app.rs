@@ -215,7 +215,7 @@ fn longest_frame_while_locked(
             0 => vec![Action::EditOutcome {
                 target,
                 outcome: pushdrag::formats::session::Outcome {
-                    whole: if frame % 100 == 0 {
+                    whole: if frame.is_multiple_of(100) {
                         pushdrag::formats::session::StageOutcome::Success
                     } else {
                         pushdrag::formats::session::StageOutcome::Failure
@@ -368,10 +368,11 @@ fn latency(c: &mut Criterion) {
     let errors: Vec<_> = workbench.messages.iter().filter(|m| m.is_error).collect();
     println!(
         "UI thread's longest frame while the lock was held 5 s, over {} runs: {:?} (goal under \
-         16 ms; errors said: {})",
+         16 ms; errors said: {}); each run's: {:?}",
         longest_frames.len(),
         longest_frames.iter().max().copied().unwrap_or_default(),
-        errors.len()
+        errors.len(),
+        longest_frames
     );
 }
 

@@ -264,21 +264,29 @@ impl Workbench {
         }
     }
 
-    /// Puts a session as saved by the worker into the view, when the view shows it.
+    /// Puts a session as saved by the worker into the view, when the view shows it; the
+    /// badges and the decisions follow once the answers at hand are all in.
     pub(super) fn install_saved_session(&mut self, saved: Session, what: &'static str) {
-        let started = Instant::now();
         let Some(view) = &mut self.view else { return };
-        if !view
+        if view
             .session
             .as_ref()
-            .is_some_and(|s| s.file() == saved.file())
+            .is_none_or(|s| s.file() != saved.file())
         {
             return;
         }
         view.session = Some(saved);
         self.session_generation += 1;
-        self.refresh_badges();
-        self.relog(what, LogParts::DECISION, None, started);
+        self.labels_changed = Some(what);
+    }
+
+    /// Shows the labels the disk worker's answers changed: the list's badges and the
+    /// decisions, once for however many answers came in together.
+    fn show_changed_labels(&mut self) {
+        if let Some(what) = self.labels_changed.take() {
+            self.refresh_badges();
+            self.relog(what, LogParts::DECISION, None, Instant::now());
+        }
     }
 
     /// Marks (or unmarks) target `target_id` at the frame shown as a pick attempt, with the
@@ -374,13 +382,7 @@ impl Workbench {
                     fresh.targets != session.targets || fresh.attempts != session.attempts;
                 *session = fresh;
                 if changed {
-                    self.refresh_badges();
-                    self.relog(
-                        "labels read again",
-                        LogParts::DECISION,
-                        None,
-                        Instant::now(),
-                    );
+                    self.labels_changed = Some("labels read again");
                 }
             }
             Err(error) => {
@@ -399,6 +401,7 @@ impl Workbench {
         while let Some(done) = self.disk.take(Duration::ZERO) {
             changed |= self.install_disk(done);
         }
+        self.show_changed_labels();
         changed
     }
 
@@ -415,12 +418,14 @@ impl Workbench {
         while self.disk.in_flight > 0 {
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
+                self.show_changed_labels();
                 return false;
             }
             if let Some(done) = self.disk.take(left) {
                 self.install_disk(done);
             }
         }
+        self.show_changed_labels();
         true
     }
 }

@@ -161,6 +161,8 @@ pub struct Workbench {
     /// before the latest is not installed.
     pub(super) session_generation: u64,
     pub(super) reload_generation: u64,
+    /// What the disk worker's answers changed in the shown labels, not yet shown.
+    pub(super) labels_changed: Option<&'static str>,
     /// Labels left unsaved by an earlier run, found beside the session shown.
     pub(super) recovery: Option<super::recovery::RecoveryOffer>,
     /// The bug report written last.
@@ -209,6 +211,7 @@ impl Workbench {
             saves_failing: false,
             session_generation: 0,
             reload_generation: 0,
+            labels_changed: None,
             recovery: None,
             last_report: None,
             reports_answered: 0,
