@@ -131,6 +131,10 @@ fn parse(text: &str) -> Option<Result<Vec<RecoveredLabel>, String>> {
                 return bad(&error);
             }
         }
+        // In the order the fields are written (the table's own order is by key).
+        patch
+            .fields
+            .sort_by_key(|(field, _)| OutcomeField::ALL.iter().position(|f| f == field));
         labels.push(RecoveredLabel { pick, patch });
     }
     Some(Ok(labels))
