@@ -134,3 +134,32 @@ fn a_session_whose_cloud_is_a_fifo_is_refused() {
     run_bounded(&["plan", &folder.to_string_lossy()], &[])
         .assert_refused(&["cloud.pcd", "not a regular file"]);
 }
+
+/// A session file or an occupancy file nested a hundred thousand deep: the parsers' recursion
+/// limits refuse them in one line, never a stack overflow.
+#[test]
+fn files_nested_past_the_parsers_recursion_limits_are_refused() {
+    let folder = common::scratch("hostile-nesting");
+    let session = folder.join("s");
+    std::fs::create_dir_all(&session).expect("folder");
+    let depth = 100_000;
+    std::fs::write(
+        session.join("session.toml"),
+        format!(
+            "name = \"deep\"\ndescription = \"\"\nv = {}{}\n",
+            "[".repeat(depth),
+            "]".repeat(depth)
+        ),
+    )
+    .expect("write");
+    run_bounded(&["plan", &session.to_string_lossy()], &[])
+        .assert_refused(&["session.toml", "recursion"]);
+    let occupancy = folder.join("deep.json");
+    std::fs::write(
+        &occupancy,
+        format!("{}1{}", "{\"target\":".repeat(depth), "}".repeat(depth)),
+    )
+    .expect("write");
+    run_bounded(&["plan", "--occupancy", &occupancy.to_string_lossy()], &[])
+        .assert_refused(&["deep.json"]);
+}
