@@ -220,6 +220,7 @@ fn saved_parameters_reach_the_session_file() {
         .set_param(ParamKey::AmplitudeH, ParamValue::Positive(0.025))
         .expect("valid");
     workbench.save_params();
+    assert!(workbench.wait_for_saves(Duration::from_secs(20)), "saved");
     assert!(workbench.changed_keys().is_empty());
     let session = Session::load(&folder.join("fig4a-single-push")).expect("loads");
     assert_eq!(session.params.a_h, 0.025);
@@ -579,6 +580,7 @@ fn a_frame_loading_keeps_what_the_user_changed_meanwhile() {
         "the outcome stays in the view"
     );
     workbench.apply(Action::SaveParams);
+    assert!(workbench.wait_for_saves(Duration::from_secs(20)), "saved");
     let on_disk = Session::load(&folder.join("mcap-fig8a-drag")).expect("loads");
     assert_eq!(
         on_disk.outcome("1").note,

@@ -257,10 +257,10 @@ fn closing_with_unsaved_labels_keeps_them_for_the_next_run_to_offer() {
     assert!(errors(&last).is_empty(), "{:?}", errors(&last));
 }
 
-/// Defect: the UI thread read the labels again, and saved them, itself: a session file that
-/// does not answer (here a FIFO nobody writes, as a stalled network share would be) froze the
-/// window, and another writer holding the lock froze it for up to 20 s. Now every action
-/// returns at once; the answers come in through `poll`.
+/// Defect: the UI thread read the labels again, and saved them, itself: another writer holding
+/// the lock froze the window for up to 20 s, and a session file that does not answer (a FIFO
+/// nobody writes) froze it for good. Now every action returns at once; the answers come in
+/// through `poll`, and a FIFO is refused without being opened.
 #[test]
 fn reloads_saves_and_reports_never_wait_on_the_disk_on_the_ui_thread() {
     let (mut workbench, folder) = opened("hostile-app-off-thread");
@@ -289,33 +289,57 @@ fn reloads_saves_and_reports_never_wait_on_the_disk_on_the_ui_thread() {
     );
     let text = std::fs::read_to_string(&file).expect("read");
 
-    // A session file that never answers a read: the reload waits on the worker.
+    // A reload queued behind a save that waits for another writer's lock: both wait on the
+    // worker, none on the UI thread.
+    let lock = SessionLock::acquire(&file).expect("locked");
+    let answered = Arc::new(AtomicBool::new(false));
+    let releaser = {
+        let answered = answered.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_secs(3));
+            answered.store(true, Ordering::SeqCst);
+            drop(lock);
+        })
+    };
+    workbench.apply(Action::EditOutcome {
+        target: "1".to_owned(),
+        outcome: whole(StageOutcome::Failure),
+        typing: false,
+    });
+    workbench.apply(Action::ReloadLabels);
+    workbench.poll();
+    assert!(
+        !answered.load(Ordering::SeqCst),
+        "the reload returned before the lock was let go"
+    );
+    assert!(workbench.disk_busy());
+    poll_until(&mut workbench, Duration::from_secs(30), |w| !w.disk_busy());
+    releaser.join().expect("the lock was let go");
+    assert!(errors(&workbench).is_empty(), "{:?}", errors(&workbench));
+    assert_eq!(
+        Session::load(&folder).expect("loads").outcome("1").whole,
+        StageOutcome::Failure
+    );
+    let text = std::fs::read_to_string(&file).expect("read");
+
+    // A session file that would never answer a read (a FIFO nobody writes, as a stalled
+    // share would be) is refused without being opened: said once, the view kept.
     std::fs::remove_file(&file).expect("removed");
     let made = std::process::Command::new("mkfifo")
         .arg(&file)
         .status()
         .expect("mkfifo runs");
     assert!(made.success());
-    let answered = Arc::new(AtomicBool::new(false));
-    let writer = {
-        let (file, text, answered) = (file.clone(), text.clone(), answered.clone());
-        std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_secs(3));
-            answered.store(true, Ordering::SeqCst);
-            // Opening for writing lets the reader in.
-            std::fs::write(&file, text).expect("written into the FIFO");
-        })
-    };
     workbench.apply(Action::ReloadLabels);
-    workbench.poll();
-    assert!(
-        !answered.load(Ordering::SeqCst),
-        "the reload returned before the file answered"
-    );
-    assert!(workbench.disk_busy());
     poll_until(&mut workbench, Duration::from_secs(30), |w| !w.disk_busy());
-    writer.join().expect("the writer ran");
-    assert!(errors(&workbench).is_empty(), "{:?}", errors(&workbench));
+    assert!(
+        errors(&workbench)
+            .iter()
+            .any(|e| e.contains("not a regular file")),
+        "{:?}",
+        errors(&workbench)
+    );
+    assert_eq!(workbench.shown_outcome("1").whole, StageOutcome::Failure);
     std::fs::remove_file(&file).expect("the FIFO removed");
     std::fs::write(&file, &text).expect("a file again");
 

@@ -1,5 +1,5 @@
-//! The app's disk worker: label saves (the session's lock wait, the write, the fsync), marking
-//! pick attempts and reading the labels again run on one background thread, in the order they
+//! The app's disk worker: label and parameter saves (the session's lock wait, the write, the
+//! fsync), marking pick attempts and reading the labels again run on one background thread, in the order they
 //! were asked for, so the UI thread never waits on a file. A job carries its inputs and hands
 //! back only its result; the workbench installs it only where the user changed nothing
 //! meanwhile (see `labels`).
@@ -7,6 +7,8 @@
 use super::recovery::RecoveredLabel;
 use crate::formats::FileError;
 use crate::formats::session::{OutcomePatch, Pick, Session};
+use crate::model::Params;
+use crate::perception::hsi::HsiFilter;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -33,6 +35,12 @@ pub(super) enum DiskJob {
         target: String,
         marked: bool,
     },
+    /// Save the parameters and HSI filter into the session file as it is on disk.
+    SaveParams {
+        session_file: PathBuf,
+        params: Params,
+        filter: HsiFilter,
+    },
     /// Read the session's labels again (another writer may have saved).
     Reload { session_file: PathBuf },
     /// Remove a recovery file while it holds `text` (with `once_held`: once the session
@@ -57,6 +65,11 @@ pub(super) enum DiskDone {
         target: String,
         marked: bool,
         result: Result<(Session, bool), String>,
+    },
+    ParamsSaved {
+        params: Params,
+        filter: HsiFilter,
+        result: Result<Session, String>,
     },
     Reloaded {
         session_file: PathBuf,
@@ -183,6 +196,23 @@ fn run(job: DiskJob, stop: &AtomicBool) -> DiskDone {
                 frame,
                 target,
                 marked,
+                result,
+            }
+        }
+        DiskJob::SaveParams {
+            session_file,
+            params,
+            filter,
+        } => {
+            let result = crate::store::edit_session_unless(stop, &session_file, |session| {
+                session.set_params(&params)?;
+                session.set_hsi_filter(&filter)
+            })
+            .map(|(saved, ())| saved)
+            .map_err(say);
+            DiskDone::ParamsSaved {
+                params,
+                filter,
                 result,
             }
         }

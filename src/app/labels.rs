@@ -352,6 +352,11 @@ impl Workbench {
                 }
                 Err(error) => self.error(format!("error: {error}")),
             },
+            DiskDone::ParamsSaved {
+                params,
+                filter,
+                result,
+            } => self.params_saved(params, filter, result),
             DiskDone::Reloaded {
                 session_file,
                 result,

@@ -2,9 +2,11 @@
 //! (re-plan, recolour, recount, refilter), reverting, saving into the session, and tuning kept
 //! per entry while the app runs.
 
+use super::disk::DiskJob;
 use super::retune::Redo;
 use super::viewer_log::LogParts;
 use super::workbench::Workbench;
+use crate::formats::session::Session;
 use crate::model::{ParamGroup, ParamKey, ParamSpec, ParamValue, Params};
 use crate::perception::hsi::HsiFilter;
 use std::time::Instant;
@@ -152,25 +154,39 @@ impl Workbench {
     }
 
     /// Saves the parameters and filter into the session file as it is on disk now (under its
-    /// lock: labels and edits made meanwhile by others are kept).
+    /// lock: labels and edits made meanwhile by others are kept), on the disk worker.
     pub fn save_params(&mut self) {
-        let Some(view) = &mut self.view else { return };
+        let Some(view) = &self.view else { return };
         let Some(session) = &view.session else {
             self.error("error: a cloud opened alone has no session to save parameters into");
             return;
         };
-        let (params, filter) = (view.params.clone(), view.hsi_filter.clone());
-        let result = crate::store::edit_session(&session.file(), |session| {
-            session.set_params(&params)?;
-            session.set_hsi_filter(&filter)
-        });
+        let job = DiskJob::SaveParams {
+            session_file: session.file(),
+            params: view.params.clone(),
+            filter: view.hsi_filter.clone(),
+        };
+        self.disk.send(job);
+    }
+
+    /// A parameter save's answer: what was saved becomes the view's saved tuning, when the
+    /// view still shows that session (tuning changed since stays, unsaved).
+    pub(super) fn params_saved(
+        &mut self,
+        params: Params,
+        filter: HsiFilter,
+        result: Result<Session, String>,
+    ) {
         match result {
-            Ok((saved, ())) => {
+            Ok(saved) => {
                 let file = saved.file();
-                view.saved_params = params;
-                view.saved_filter = filter;
-                view.session = Some(saved);
-                self.refresh_badges();
+                if let Some(view) = &mut self.view
+                    && view.session.as_ref().is_some_and(|s| s.file() == file)
+                {
+                    view.saved_params = params;
+                    view.saved_filter = filter;
+                }
+                self.install_saved_session(saved, "parameters saved");
                 self.info(format!("saved the parameters to {}", file.display()));
             }
             Err(error) => self.error(format!("error: {error}")),

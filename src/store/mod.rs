@@ -72,14 +72,16 @@ impl SessionLock {
             .map_err(|e| FileError::new(session_file, format!("cannot lock for writing: {e}")))?;
         let started = Instant::now();
         loop {
+            // Looked at before each try, not only when the lock is taken: a writer that lets go
+            // just after `stop` was set must not be followed by a save nobody waits for.
+            if stop.load(Ordering::Relaxed) {
+                return Err(FileError::new(
+                    session_file,
+                    "another writer holds the session: not saved",
+                ));
+            }
             match file.try_lock() {
                 Ok(()) => return Ok(SessionLock { _file: file }),
-                Err(TryLockError::WouldBlock) if stop.load(Ordering::Relaxed) => {
-                    return Err(FileError::new(
-                        session_file,
-                        "another writer holds the session: not saved",
-                    ));
-                }
                 Err(TryLockError::WouldBlock) if started.elapsed() < LOCK_PATIENCE => {
                     std::thread::sleep(Duration::from_millis(5));
                 }
