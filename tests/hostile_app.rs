@@ -287,7 +287,6 @@ fn reloads_saves_and_reports_never_wait_on_the_disk_on_the_ui_thread() {
         Session::load(&folder).expect("loads").outcome("2").whole,
         StageOutcome::Success
     );
-    let text = std::fs::read_to_string(&file).expect("read");
 
     // A reload queued behind a save that waits for another writer's lock: both wait on the
     // worker, none on the UI thread.
