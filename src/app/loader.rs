@@ -234,19 +234,27 @@ impl Workbench {
     /// background and the disk worker's jobs (label saves); returns whether none is left.
     pub fn wait_for_load(&mut self, timeout: Duration) -> bool {
         let deadline = Instant::now() + timeout;
-        while self.loading.is_some() || self.retuning.is_some() {
-            let left = deadline.saturating_duration_since(Instant::now());
-            if left.is_zero() {
+        loop {
+            while self.loading.is_some() || self.retuning.is_some() {
+                let left = deadline.saturating_duration_since(Instant::now());
+                if left.is_zero() {
+                    return false;
+                }
+                match self.receiver.recv_timeout(left) {
+                    Ok(finished) => {
+                        self.install(finished);
+                    }
+                    Err(_) => return false,
+                }
+            }
+            if !self.wait_for_saves(deadline.saturating_duration_since(Instant::now())) {
                 return false;
             }
-            match self.receiver.recv_timeout(left) {
-                Ok(finished) => {
-                    self.install(finished);
-                }
-                Err(_) => return false,
+            // A disk answer may have started a job (a reload that moved a target box).
+            if self.loading.is_none() && self.retuning.is_none() {
+                return true;
             }
         }
-        self.wait_for_saves(deadline.saturating_duration_since(Instant::now()))
     }
 
     fn install(&mut self, finished: Finished) -> bool {
