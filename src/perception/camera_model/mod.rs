@@ -200,16 +200,30 @@ impl Distortion {
 /// the rational denominator vanishes.
 fn radial_tangential(k: &[f64; 6], p: &[f64; 2], [x, y]: [f64; 2]) -> Option<[f64; 2]> {
     let r2 = x * x + y * y;
-    let numerator = 1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[2]));
-    let denominator = 1.0 + r2 * (k[3] + r2 * (k[4] + r2 * k[5]));
+    let (numerator, denominator) = radial_terms(k, r2);
     if denominator.abs() < 1e-12 {
         return None;
     }
     let radial = numerator / denominator;
-    Some([
-        x * radial + 2.0 * p[0] * x * y + p[1] * (r2 + 2.0 * x * x),
-        y * radial + p[0] * (r2 + 2.0 * y * y) + 2.0 * p[1] * x * y,
-    ])
+    let [delta_x, delta_y] = tangential(p, [x, y], r2);
+    Some([x * radial + delta_x, y * radial + delta_y])
+}
+
+/// The radial factor's numerator `1 + k1 r^2 + k2 r^4 + k3 r^6` and denominator
+/// `1 + k4 r^2 + k5 r^4 + k6 r^6` at `r2` = r^2.
+fn radial_terms(k: &[f64; 6], r2: f64) -> (f64, f64) {
+    (
+        1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[2])),
+        1.0 + r2 * (k[3] + r2 * (k[4] + r2 * k[5])),
+    )
+}
+
+/// The tangential shift `(2 p1 x y + p2 (r^2 + 2 x^2), p1 (r^2 + 2 y^2) + 2 p2 x y)`.
+fn tangential(p: &[f64; 2], [x, y]: [f64; 2], r2: f64) -> [f64; 2] {
+    [
+        2.0 * p[0] * x * y + p[1] * (r2 + 2.0 * x * x),
+        p[0] * (r2 + 2.0 * y * y) + 2.0 * p[1] * x * y,
+    ]
 }
 
 /// The fisheye formula: an undistorted normalized point to its distorted one (`None` past
@@ -219,11 +233,7 @@ fn equidistant(k: &[f64; 4], [x, y]: [f64; 2]) -> Option<[f64; 2]> {
     if r < 1e-12 {
         return Some([x, y]);
     }
-    let theta = r.atan();
-    let theta2 = theta * theta;
-    let theta_d =
-        theta * (1.0 + theta2 * (k[0] + theta2 * (k[1] + theta2 * (k[2] + theta2 * k[3]))));
-    let scale = theta_d / r;
+    let scale = fisheye_theta_d(k, r.atan()) / r;
     Some([x * scale, y * scale])
 }
 
@@ -298,14 +308,12 @@ fn undistort_iteration(k: &[f64; 6], p: &[f64; 2], distorted: [f64; 2]) -> [f64;
     let (mut x, mut y) = (x0, y0);
     for _ in 0..10 {
         let r2 = x * x + y * y;
-        let numerator = 1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[2]));
-        let denominator = 1.0 + r2 * (k[3] + r2 * (k[4] + r2 * k[5]));
+        let (numerator, denominator) = radial_terms(k, r2);
         let inverse_radial = denominator / numerator;
         if !inverse_radial.is_finite() || inverse_radial < 0.0 {
             return [x0, y0];
         }
-        let delta_x = 2.0 * p[0] * x * y + p[1] * (r2 + 2.0 * x * x);
-        let delta_y = p[0] * (r2 + 2.0 * y * y) + 2.0 * p[1] * x * y;
+        let [delta_x, delta_y] = tangential(p, [x, y], r2);
         x = (x0 - delta_x) * inverse_radial;
         y = (y0 - delta_y) * inverse_radial;
     }
@@ -343,19 +351,6 @@ impl CameraModel {
             height,
             distortion: Distortion::from_camera_info(name, d)?,
         })
-    }
-
-    /// A pinhole camera.
-    pub fn pinhole(fx: f64, fy: f64, cx: f64, cy: f64, width: u32, height: u32) -> CameraModel {
-        CameraModel {
-            fx,
-            fy,
-            cx,
-            cy,
-            width,
-            height,
-            distortion: Distortion::None,
-        }
     }
 
     /// The distorted normalized point of a ray (`None` where the model cannot map it).
