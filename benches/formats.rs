@@ -44,7 +44,8 @@ fn formats(c: &mut Criterion) {
 
 /// The depth and colour messages of one frame of a realsense-style bag of a synthetic scene.
 fn image_frame(compressed: bool) -> (Vec<u8>, Vec<u8>) {
-    use pushdrag::formats::bag::realsense::{RecordingOptions, record_scene};
+    use pushdrag::formats::bag::realsense::encode_scene;
+    use pushdrag::perception::synth::recording::RecordingOptions;
     use pushdrag::perception::synth::{Scenario, scene};
     let options = RecordingOptions {
         frames: 1,
@@ -55,7 +56,7 @@ fn image_frame(compressed: bool) -> (Vec<u8>, Vec<u8>) {
         camera_shift: [0.0; 3],
         gripper: false,
     };
-    let recording = record_scene(&scene(Scenario::Fig8aDrag), &options);
+    let recording = encode_scene(&scene(Scenario::Fig8aDrag), &options);
     let find = |part: &str| {
         recording
             .messages

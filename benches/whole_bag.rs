@@ -7,11 +7,12 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use pushdrag::formats::bag::FrameToWrite;
 use pushdrag::formats::bag::image_writer::{metadata_yaml, write_mcap};
-use pushdrag::formats::bag::realsense::{RecordingOptions, record_scene};
+use pushdrag::formats::bag::realsense::encode_scene;
 use pushdrag::formats::bag::writer::BagWriter;
 use pushdrag::input::open_input;
 use pushdrag::model::Params;
 use pushdrag::perception::hsi::HsiFilter;
+use pushdrag::perception::synth::recording::RecordingOptions;
 use pushdrag::perception::synth::{Scenario, render, scene};
 use std::path::{Path, PathBuf};
 
@@ -26,7 +27,7 @@ fn folder() -> PathBuf {
 /// A bag of `FRAMES` PointCloud2 renderings with the target's detection.
 fn cloud_bag(folder: &Path) -> PathBuf {
     let scene = scene(Scenario::Fig4aSinglePush);
-    let detections = pushdrag::formats::bag::realsense::scene_detections(&scene);
+    let detections = pushdrag::perception::synth::recording::scene_detections(&scene);
     let path = folder.join("clouds.mcap");
     let file = std::fs::File::create(&path).expect("creates the bag");
     let mut writer = BagWriter::new(
@@ -62,7 +63,7 @@ fn image_bag(folder: &Path) -> PathBuf {
         camera_shift: [0.0; 3],
         gripper: false,
     };
-    let recording = record_scene(&scene(Scenario::Fig4aSinglePush), &options);
+    let recording = encode_scene(&scene(Scenario::Fig4aSinglePush), &options);
     let bag = folder.join("images");
     std::fs::create_dir_all(&bag).expect("the bag folder");
     std::fs::write(

@@ -4,8 +4,8 @@ use super::CliError;
 use clap::Args;
 use pushdrag::formats::FileError;
 use pushdrag::formats::atomic::write_atomically;
-use pushdrag::formats::bag::realsense::GRIPPER_FRAME;
 use pushdrag::formats::pcd::{PcdEncoding, write_pcd};
+use pushdrag::perception::synth::recording::GRIPPER_FRAME;
 use pushdrag::perception::synth::{Scenario, render, scene};
 use pushdrag::store::owned_folder::OwnedFolder;
 use std::fmt::Write;
@@ -284,7 +284,8 @@ fn write_image_bag(
     use pushdrag::formats::bag::image_writer::{
         metadata_yaml, write_mcap, write_ros1, write_sqlite,
     };
-    use pushdrag::formats::bag::realsense::{RecordingOptions, record_scene};
+    use pushdrag::formats::bag::realsense::encode_scene;
+    use pushdrag::perception::synth::recording::RecordingOptions;
     let options = RecordingOptions {
         frames: frames.max(1),
         seed: args.seed,
@@ -294,7 +295,7 @@ fn write_image_bag(
         camera_shift: args.camera_shift.unwrap_or([0.0; 3]),
         gripper: args.gripper,
     };
-    let recording = record_scene(scene, &options);
+    let recording = encode_scene(scene, &options);
     let truth_path = args.out.join("truth.json");
     let mut truth = serde_json::to_string_pretty(&recording.truth).unwrap_or_default();
     truth.push('\n');
@@ -339,7 +340,7 @@ fn write_cloud_bag(
     use pushdrag::formats::atomic::{commit, temporary_beside};
     use pushdrag::formats::bag::FrameToWrite;
     use pushdrag::formats::bag::writer::BagWriter;
-    let detections = pushdrag::formats::bag::realsense::scene_detections(scene);
+    let detections = pushdrag::perception::synth::recording::scene_detections(scene);
     let temporary = temporary_beside(path);
     let written = (|| -> Result<(), FileError> {
         let file = std::fs::OpenOptions::new()

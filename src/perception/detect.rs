@@ -6,6 +6,24 @@ use super::hsi::hsi_from_rgb;
 use crate::model::{Cloud, TargetBox};
 use std::collections::HashMap;
 
+/// A 3D detection, as a detector publishes it (a `vision_msgs/Detection3D`): a box
+/// (`center`, `orientation`, `size`) in its header's frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Detection {
+    pub id: String,
+    pub class_id: String,
+    pub score: f64,
+    pub center: [f64; 3],
+    /// The box's rotation as a quaternion `[x, y, z, w]`.
+    pub orientation: [f64; 4],
+    pub size: [f64; 3],
+    /// The frame the box is in (the detection's header, else the array's).
+    pub frame_id: String,
+}
+
+/// No rotation, as a quaternion `[x, y, z, w]`.
+pub const IDENTITY_ORIENTATION: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
+
 /// The detector's thresholds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DetectParams {

@@ -22,6 +22,16 @@ enum LinkKind {
     Dynamic(BTreeMap<u64, Isometry3<f64>>),
 }
 
+/// One stamped link, as a `geometry_msgs/TransformStamped` carries it: the child frame's
+/// pose in the parent frame at `stamp_ns`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StampedTransform {
+    pub stamp_ns: u64,
+    pub parent: String,
+    pub child: String,
+    pub parent_from_child: Isometry3<f64>,
+}
+
 /// Why a lookup failed.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum TfError {

@@ -3,22 +3,7 @@
 
 use super::serialization::{CdrWriter, Message, MessageError};
 
-/// A 3D detection: a box (`center`, `orientation`, `size`) in its header's frame.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Detection {
-    pub id: String,
-    pub class_id: String,
-    pub score: f64,
-    pub center: [f64; 3],
-    /// The box's rotation as a quaternion `[x, y, z, w]`.
-    pub orientation: [f64; 4],
-    pub size: [f64; 3],
-    /// The frame the box is in (the detection's header, else the array's).
-    pub frame_id: String,
-}
-
-/// No rotation, as a quaternion `[x, y, z, w]`.
-pub const IDENTITY_ORIENTATION: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
+pub use crate::perception::detect::{Detection, IDENTITY_ORIENTATION};
 
 /// Decodes a vision_msgs/msg/Detection3DArray (ROS 2, vision_msgs 4) in CDR.
 pub fn decode_detection3d_array(data: &[u8]) -> Result<(u64, Vec<Detection>), MessageError> {

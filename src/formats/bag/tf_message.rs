@@ -3,14 +3,7 @@
 use super::serialization::{Message, MessageError};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
-/// One `geometry_msgs/TransformStamped`: the child frame's pose in the parent frame.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StampedTransform {
-    pub stamp_ns: u64,
-    pub parent: String,
-    pub child: String,
-    pub parent_from_child: Isometry3<f64>,
-}
+pub use crate::perception::tf::StampedTransform;
 
 /// Decodes a `tf2_msgs/TFMessage` (CDR when `cdr`, else ROS 1). A transform with a non-finite
 /// value or a zero quaternion is an error; quaternions are normalized.

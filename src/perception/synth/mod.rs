@@ -11,6 +11,7 @@ use crate::model::{BlockName, Cloud, Layer, Params, TargetBox};
 use crate::perception::extrinsics::roi_from_camera_pose;
 use crate::planner::{DragStrategy, HorizontalStrategy, VerticalStrategy};
 
+pub mod recording;
 mod scenario;
 
 use crate::roi::Roi;
