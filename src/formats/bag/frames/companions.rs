@@ -2,6 +2,7 @@
 //! namespace's, of its own frame, or the one `--camera-info` forces; another camera's is
 //! never used silently) and the colour channel that colours it.
 
+use super::matching::StampIndex;
 use super::{
     ColourSource, DepthSource, FrameRef, Kind, camera_namespace, is_cdr, is_depth_topic, kind_of,
     tf_frame,
@@ -195,6 +196,7 @@ impl DepthCompanions {
                     kind: kind_of(&colour_channel.schema),
                     cdr: is_cdr(colour_channel),
                     topic: colour_channel.topic.clone(),
+                    stamps: StampIndex::new(colour_stamps.iter().copied()),
                     messages: colour_stamps
                         .into_iter()
                         .zip(index.messages_of(key).iter().copied())
@@ -207,6 +209,7 @@ impl DepthCompanions {
             kind: kind_of(&depth_channel.schema),
             cdr: is_cdr(depth_channel),
             info_topic: channel(self.info)?.topic.clone(),
+            info_stamps: StampIndex::new(infos.iter().map(|info| info.stamp_ns)),
             infos,
             colour,
         })

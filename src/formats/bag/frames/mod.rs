@@ -10,7 +10,7 @@ mod companions;
 mod matching;
 mod opening;
 
-use matching::nearest;
+use matching::StampIndex;
 pub use matching::{DETECTION_TOLERANCE_NS, DetectionMatch, MATCH_WINDOW_NS};
 
 use super::camera_info::CameraInfo;
@@ -97,6 +97,7 @@ struct DepthSource {
     cdr: bool,
     info_topic: String,
     infos: Vec<CameraInfo>,
+    info_stamps: StampIndex,
     colour: Option<ColourSource>,
 }
 
@@ -106,6 +107,7 @@ struct ColourSource {
     cdr: bool,
     topic: String,
     messages: Vec<(u64, MessageRef)>,
+    stamps: StampIndex,
 }
 
 /// What `info` tells of one frame: its points counted, its log time and its detections.
@@ -134,6 +136,7 @@ pub struct OpenBag {
     depth: Option<DepthSource>,
     /// Each Detection3DArray message: header stamp, receive time, detections.
     detections: Vec<(u64, u64, Vec<Detection>)>,
+    detection_stamps: StampIndex,
     /// What a reader of a plan should know about how the bag was read (a forced camera_info).
     pub notes: Vec<String>,
     /// How far a detection's stamp may be from its frame's.
@@ -366,9 +369,9 @@ impl OpenBag {
     /// within the tolerance (an older or later one belongs to another view of the plants).
     fn detections_of(&self, frame: &FrameRef) -> (Vec<Detection>, DetectionMatch) {
         let nearest_array = self
-            .detections
-            .iter()
-            .min_by_key(|(stamp, _, _)| stamp.abs_diff(frame.stamp_ns));
+            .detection_stamps
+            .nearest_with_distance(frame.stamp_ns)
+            .and_then(|(number, _)| self.detections.get(number));
         match nearest_array {
             None => (Vec::new(), DetectionMatch::NoDetections),
             Some((stamp, _, found))
@@ -468,9 +471,9 @@ impl DepthSource {
     fn depth_pixels_of(&self, data: &[u8]) -> Result<(DepthPixels, Intrinsics, u64), String> {
         let image = image_message(self.kind, self.cdr, data)?;
         let stamp = image.stamp_ns();
-        let info_stamps: Vec<u64> = self.infos.iter().map(|info| info.stamp_ns).collect();
-        let info_number = nearest(&info_stamps, stamp, MATCH_WINDOW_NS)
-            .or_else(|| nearest(&info_stamps, stamp, u64::MAX))
+        let info_number = (self.info_stamps)
+            .nearest(stamp, MATCH_WINDOW_NS)
+            .or_else(|| self.info_stamps.nearest(stamp, u64::MAX))
             .ok_or("no camera_info")?;
         let intrinsics = self.infos[info_number]
             .intrinsics()
@@ -516,18 +519,15 @@ impl DepthSource {
     fn raw_frame(&self, bag: &OpenBag, frame: &FrameRef, data: &[u8]) -> Result<RawFrame, String> {
         let (depth, intrinsics, stamp) = self.depth_of(data)?;
         let colour_data = match &self.colour {
-            Some(colour) => {
-                let stamps: Vec<u64> = colour.messages.iter().map(|(stamp, _)| *stamp).collect();
-                match nearest(&stamps, stamp, MATCH_WINDOW_NS) {
-                    Some(at) => Some((
-                        at,
-                        bag.index
-                            .read(&colour.messages[at].1)
-                            .map_err(|error| error.message)?,
-                    )),
-                    None => None,
-                }
-            }
+            Some(colour) => match colour.stamps.nearest(stamp, MATCH_WINDOW_NS) {
+                Some(at) => Some((
+                    at,
+                    bag.index
+                        .read(&colour.messages[at].1)
+                        .map_err(|error| error.message)?,
+                )),
+                None => None,
+            },
             None => None,
         };
         let colour_image = match (&self.colour, &colour_data) {

@@ -5,6 +5,7 @@
 //! and each image topic's first message.
 
 use super::companions::DepthCompanions;
+use super::matching::StampIndex;
 use super::{
     Channels, FRAME_BYTES, FrameRef, HEADER_PREFIX, Kind, OpenBag, image_message, is_cdr,
     is_depth_topic, is_readable, kind_of, tf_frame,
@@ -254,7 +255,7 @@ impl OpenBag {
             None => None,
         };
         let detection_messages = detection_key.map_or(&[][..], |key| index.messages_of(key));
-        let detections = read
+        let detections: Vec<(u64, u64, Vec<Detection>)> = read
             .detections
             .into_iter()
             .map(|(number, stamp, found)| {
@@ -277,6 +278,7 @@ impl OpenBag {
             frames,
             frame_cdr: is_cdr(&frame_channel_info),
             depth,
+            detection_stamps: StampIndex::new(detections.iter().map(|(stamp, _, _)| *stamp)),
             detections,
             notes,
             detection_tolerance_ns: super::DETECTION_TOLERANCE_NS,
