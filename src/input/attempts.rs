@@ -37,6 +37,10 @@ impl AttemptPlace {
 /// Where `attempt` is among a bag's `frame_count` frames (`stamp_of` gives each frame's
 /// header stamp): the frame whose stamp is within [`ATTEMPT_STAMP_TOLERANCE_NS`] of its own
 /// (its saved index first, then the nearest), else orphaned; without a stamp, its saved index.
+///
+/// The frames are in stamp order (a bag's are, as opened), so the frames near the saved stamp
+/// are found by binary search: `O(log n)` calls of `stamp_of`, as the app's panel asks on every
+/// redraw.
 pub fn place_of(
     attempt: &Attempt,
     frame_count: usize,
@@ -56,12 +60,33 @@ pub fn place_of(
     if attempt.frame < frame_count && distance(attempt.frame).is_some() {
         return AttemptPlace::Stamped(attempt.frame);
     }
-    (0..frame_count)
+    let earliest = saved.saturating_sub(ATTEMPT_STAMP_TOLERANCE_NS);
+    let latest = saved.saturating_add(ATTEMPT_STAMP_TOLERANCE_NS);
+    let first_near = first_frame_not(frame_count, &|frame| {
+        stamp_of(frame).is_none_or(|stamp| stamp < earliest)
+    });
+    (first_near..frame_count)
+        .take_while(|&frame| stamp_of(frame).is_some_and(|stamp| stamp <= latest))
         .filter_map(|frame| distance(frame).map(|d| (d, frame)))
         .min()
         .map_or(AttemptPlace::Orphaned, |(_, frame)| {
             AttemptPlace::Stamped(frame)
         })
+}
+
+/// The first of `0..count` for which `before` is false, `before` being true up to some
+/// frame and false from it on (a partition point over frame numbers).
+fn first_frame_not(count: usize, before: &dyn Fn(usize) -> bool) -> usize {
+    let (mut low, mut high) = (0, count);
+    while low < high {
+        let middle = low + (high - low) / 2;
+        if before(middle) {
+            low = middle + 1;
+        } else {
+            high = middle;
+        }
+    }
+    low
 }
 
 /// Every attempt's place, in the session's order.
@@ -210,6 +235,71 @@ mod tests {
         assert_eq!(
             place_of(&attempt(3, None), 3, &stamp_of),
             AttemptPlace::Orphaned
+        );
+    }
+
+    /// The scan binary search replaced: the saved index, else the nearest within tolerance.
+    fn place_by_scan(attempt: &Attempt, stamps: &[u64]) -> AttemptPlace {
+        let Some(saved) = attempt.stamp_ns else {
+            return place_of(attempt, stamps.len(), &|frame| stamps.get(frame).copied());
+        };
+        let distance = |frame: usize| {
+            Some(stamps[frame].abs_diff(saved)).filter(|d| *d <= ATTEMPT_STAMP_TOLERANCE_NS)
+        };
+        if attempt.frame < stamps.len() && distance(attempt.frame).is_some() {
+            return AttemptPlace::Stamped(attempt.frame);
+        }
+        (0..stamps.len())
+            .filter_map(|frame| distance(frame).map(|d| (d, frame)))
+            .min()
+            .map_or(AttemptPlace::Orphaned, |(_, frame)| {
+                AttemptPlace::Stamped(frame)
+            })
+    }
+
+    #[test]
+    fn binary_search_places_every_attempt_where_a_scan_does() {
+        // 20000 frames 33.3 ms apart with jitter, runs of repeated stamps and a gap, and
+        // attempts on, near, between and beyond them.
+        let mut state = 11_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut stamps: Vec<u64> = (0..20_000_u64)
+            .map(|n| 1_000_000_000 + n * 33_333_333 + next() % 900_000)
+            .collect();
+        for frame in 500..505 {
+            stamps[frame] = stamps[499];
+        }
+        for stamp in &mut stamps[10_000..] {
+            *stamp += 5_000_000_000;
+        }
+        stamps.sort_unstable();
+        let stamp_of = |frame: usize| stamps.get(frame).copied();
+        let count = stamps.len();
+        for round in 0..4000_usize {
+            let near_frame = (next() as usize) % count;
+            let saved = match round % 4 {
+                0 => stamps[near_frame],
+                1 => stamps[near_frame] + next() % 1_500_000,
+                2 => stamps[near_frame].saturating_sub(next() % 1_500_000),
+                _ => next() % 800_000_000_000,
+            };
+            let saved_frame = (next() as usize) % (count + 3);
+            let attempt = attempt(saved_frame, Some(saved));
+            assert_eq!(
+                place_of(&attempt, count, &stamp_of),
+                place_by_scan(&attempt, &stamps),
+                "attempt saved at frame {saved_frame}, stamp {saved}"
+            );
+        }
+        assert_eq!(
+            place_of(&attempt(0, Some(stamps[502])), count, &stamp_of),
+            AttemptPlace::Stamped(499),
+            "of frames with one stamp, the first"
         );
     }
 
