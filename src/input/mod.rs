@@ -423,18 +423,6 @@ pub fn analyse_session(session: &Session, params: &Params) -> Result<FrameAnalys
     input.analyse(input.default_frame, &session.hsi_filter, params)
 }
 
-/// Plans a session's targets: on its cloud (see [`analyse_session`]), or, for a session kept
-/// without a cloud, on its targets' occupied blocks.
-pub fn plan_session_targets(
-    session: &Session,
-    params: &Params,
-) -> Result<Vec<(String, PlannedTarget)>, FileError> {
-    if session.cloud.is_some() {
-        return Ok(analyse_session(session, params)?.targets);
-    }
-    Ok(occupancy_targets(session, params))
-}
-
 /// The targets of a session without a cloud, planned on their occupied blocks.
 pub fn occupancy_targets(session: &Session, params: &Params) -> Vec<(String, PlannedTarget)> {
     let boxes: Vec<TargetBox> = session.targets.iter().map(|t| t.target).collect();

@@ -55,14 +55,6 @@ pub fn roi_from_camera_pose(
     )
 }
 
-/// The transform for a camera at `translation` whose optical axis (z) looks along the RoI
-/// frame's +y, with image x to the right (+x) and image y down (−z): the usual mounting for
-/// picking from the front.
-pub fn optical_frame_looking_rear(translation: [f64; 3]) -> Isometry3<f64> {
-    // Camera x -> RoI x, camera y -> RoI -z, camera z -> RoI y: a rotation of -90° about x.
-    roi_from_camera_pose(translation, -std::f64::consts::FRAC_PI_2, 0.0, 0.0)
-}
-
 /// The cloud in the RoI frame: every point mapped by `roi_from_camera` (NaN stays NaN);
 /// colours and organization are kept.
 pub fn transform_cloud(roi_from_camera: &Isometry3<f64>, cloud_in_camera: &Cloud) -> Cloud {
@@ -89,6 +81,14 @@ pub fn transform_cloud_in_place(roi_from_camera: &Isometry3<f64>, cloud: &mut Cl
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The transform for a camera at `translation` whose optical axis (z) looks along the RoI
+    /// frame's +y, with image x to the right (+x) and image y down (−z): the usual mounting for
+    /// picking from the front.
+    fn optical_frame_looking_rear(translation: [f64; 3]) -> Isometry3<f64> {
+        // Camera x -> RoI x, camera y -> RoI -z, camera z -> RoI y: a rotation of -90° about x.
+        roi_from_camera_pose(translation, -std::f64::consts::FRAC_PI_2, 0.0, 0.0)
+    }
 
     #[test]
     fn optical_axes_map_to_the_roi_frame() {

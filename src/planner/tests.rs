@@ -274,7 +274,7 @@ fn stage2_zigzag_swings_towards_the_obstacles_of_either_layer() {
     assert_eq!(v.strategy, VerticalStrategy::Zigzag);
     let expected: Vector2<f64> = [B::R_C, B::R_F]
         .iter()
-        .map(|&b| roi.block(Layer::Upper, b).displacement())
+        .map(|&b| -roi.block(Layer::Upper, b).vector)
         .sum();
     assert_close2(v.axis, expected.normalize());
     assert_eq!(v.path.len(), params.n_vp as usize + 1);
@@ -347,7 +347,7 @@ fn stage3_drag_towards_the_free_side_then_push_back() {
     assert_eq!(d.group.blocks, [B::R_F, B::R_C]);
     let sum: Vector2<f64> = [B::R_F, B::R_C]
         .iter()
-        .map(|&b| roi.block(Layer::Above, b).displacement())
+        .map(|&b| -roi.block(Layer::Above, b).vector)
         .sum();
     assert_close2(d.direction, sum.normalize() * params.l);
     assert!(d.direction.x > 0.0 && d.direction.y < 0.0);

@@ -24,11 +24,6 @@ impl Block {
         nalgebra::center(&self.min, &self.max)
     }
 
-    /// From the centre of `C_C` to this block's centre (the opposite of [`Block::vector`]).
-    pub fn displacement(&self) -> Vector2<f64> {
-        -self.vector
-    }
-
     /// Half-open containment, the rule the counters use.
     pub fn contains(&self, point: &Point3<f64>) -> bool {
         crate::model::within_half_open(&self.min, &self.max, point)

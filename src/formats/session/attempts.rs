@@ -232,16 +232,4 @@ impl Session {
             Pick::Attempt { frame, target } => self.apply_attempt_patch(*frame, target, patch),
         }
     }
-
-    /// The pick target `target` is at frame `frame`: its attempt there when one is marked,
-    /// else the target itself.
-    pub fn pick_at(&self, frame: usize, target: &str) -> Pick {
-        match self.attempt(frame, target) {
-            Some(_) => Pick::Attempt {
-                frame,
-                target: target.to_owned(),
-            },
-            None => Pick::Target(target.to_owned()),
-        }
-    }
 }
