@@ -9,6 +9,7 @@ pub mod lzf;
 pub mod occupancy;
 pub mod pcd;
 pub mod ply;
+mod positional;
 pub mod recorded;
 pub mod scalar;
 pub mod session;

@@ -5,10 +5,10 @@ use super::walk::{FileSource, Memory, Source};
 use super::{BagIndex, CACHED_CHUNKS, ChunkRef, Location, MessageRef, MessageVisit, Opened};
 use crate::formats::bag::container::Container;
 use crate::formats::bag::{records, ros1};
+use crate::formats::positional::read_exact_at;
 use crate::formats::{FileError, FormatError};
 use std::borrow::Cow;
 use std::fs::File;
-use std::os::unix::fs::FileExt;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -52,7 +52,7 @@ impl FileSpan<'_> {
                     .in_file(self.path),
             );
         }
-        self.file.read_exact_at(bytes, offset).map_err(|error| {
+        read_exact_at(self.file, bytes, offset).map_err(|error| {
             FormatError::new(format!("byte {offset}: cannot read: {error}")).in_file(self.path)
         })
     }

@@ -13,9 +13,9 @@ use crate::formats::FormatError;
 use crate::formats::bag::container::Container;
 use crate::formats::bag::records::{ChannelInfo, McapRecord, chunk_limit, parse_records};
 use crate::formats::bag::ros1;
+use crate::formats::positional::read_exact_at;
 use std::borrow::Cow;
 use std::fs::File;
-use std::os::unix::fs::FileExt;
 
 /// Bytes to walk: a file read piece by piece, or a decompressed chunk in memory.
 pub(super) trait Source {
@@ -48,8 +48,7 @@ impl Source for FileSource<'_> {
             return Err(past_end(what, offset, length, self.length));
         }
         let mut buffer = vec![0u8; length as usize];
-        self.file
-            .read_exact_at(&mut buffer, offset)
+        read_exact_at(self.file, &mut buffer, offset)
             .map_err(|error| FormatError::new(format!("byte {offset}: cannot read: {error}")))?;
         Ok(Cow::Owned(buffer))
     }
