@@ -1,4 +1,6 @@
-//! The command line: argument definitions and the commands `plan` and `params`.
+//! The command line: argument definitions, dispatch, and the commands `plan` and `params`;
+//! the others (`info`, `record`, `synth`, `label`, `report`, `whatif`, `sweep`, ...) each
+//! have a module of their own.
 //!
 //! Every failure becomes one [`CliError`] line; `main` prints it after `error:` and exits 2.
 

@@ -1,6 +1,11 @@
-//! Files: point clouds (PCD, PLY, ROS 2 / MCAP bags) and the occupancy JSON of the `plan`
-//! contract. Readers work on bytes in memory and never allocate more than the bytes present
-//! can justify; every failure is one line naming the file and the place.
+//! Files, read and written: point clouds ([`pcd`], [`ply`]), bags ([`bag`]: ROS 2 folders,
+//! MCAP, sqlite3, ROS 1; point clouds or depth images, TF, camera_info, detections), sessions
+//! ([`session`]), what a recording carries to be reopened ([`recorded`]) and the occupancy
+//! JSON of the `plan` contract ([`occupancy`]). A cloud file is read whole (within a limit);
+//! a bag is opened by an index of where its messages are, its frames read from the file by
+//! position when asked for, within a [`budget`] per file. No reader allocates more than the
+//! bytes present can justify; every failure is one line naming the file and the place.
+//! Files are replaced atomically ([`atomic`]).
 
 pub mod atomic;
 pub mod bag;

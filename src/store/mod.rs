@@ -2,8 +2,8 @@
 //! (an advisory lock on a file beside `session.toml`), each write re-reads the file under the
 //! lock and edits only what it changes (one target's outcome fields, the parameters, the
 //! filter), keeping comments, unknown keys and other targets' labels; then the file is
-//! replaced atomically. The lock is the kernel's (`flock`): a writer that is killed lets go
-//! of it at once, so a stale lock never blocks.
+//! replaced atomically. The lock is the operating system's (`File::try_lock`: `flock` on
+//! Unix): a writer that is killed lets go of it at once, so a stale lock never blocks.
 
 pub mod labels;
 pub mod owned_folder;

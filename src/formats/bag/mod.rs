@@ -4,7 +4,9 @@
 //! and ROS 1 bytes), one module per message ([`point_cloud2`], [`image`], [`camera_info`],
 //! [`tf_message`], [`detection3d`]), [`frames`] (a bag's frames: each PointCloud2, or each
 //! depth image deprojected with its camera_info and coloured, with its detections and the
-//! TF buffer, decoded when asked for) and [`writer`].
+//! TF buffer, decoded when asked for); the writers: [`writer`] (PointCloud2 bags),
+//! [`image_writer`] (realsense-style image bags), [`path_writer`] (planned paths) and
+//! [`realsense`] (a synthetic scene's recording encoded).
 
 pub mod camera_info;
 pub mod container;
