@@ -2,6 +2,7 @@
 //!
 //! Every failure becomes one [`CliError`] line; `main` prints it after `error:` and exits 2.
 
+mod export;
 mod info;
 mod label;
 mod plan_bag;
@@ -119,6 +120,8 @@ pub enum Command {
     Plan(PlanArgs),
     /// Describe a point cloud file (PCD, PLY, or an MCAP bag's topics and frames).
     Info(InfoArgs),
+    /// Write one frame's cloud, as planned, to a PCD or PLY file (for PCL, Open3D, CloudCompare).
+    Export(export::ExportArgs),
     /// Write a Rerun recording (.rrd) of the analysis: cloud, 36 blocks, plan, gripper, decision.
     #[cfg(feature = "record")]
     Record(record::RecordArgs),
@@ -305,6 +308,7 @@ pub fn run(command: Command) -> Result<(), CliError> {
             };
             info::info(&args.file, &chosen, args.json)?
         }
+        Command::Export(args) => export::export_command(&args)?,
         Command::Synth(args) => synth::synth_command(&args)?,
         Command::Report(args) => research::report_command(&args)?,
         Command::Whatif(args) => research::whatif_command(&args)?,

@@ -7,6 +7,7 @@
 
 pub mod attempts;
 pub mod bag;
+pub mod export;
 pub mod recording;
 pub mod source;
 

@@ -515,7 +515,7 @@ fn read_ascii(header: &Header, selection: &Selection, body: &[u8]) -> Result<Clo
     })
 }
 
-pub use writer::write_pcd;
+pub use writer::{PcdLayout, PcdRgb, write_pcd, write_pcd_with};
 
 #[cfg(test)]
 mod tests {
