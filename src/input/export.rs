@@ -238,8 +238,8 @@ pub fn export_with(
     before_commit: impl FnOnce(),
 ) -> Result<Exported, FileError> {
     let output = &request.output;
-    let format = ExportFormat::of_path(output)?;
     let found = OutputState::of(output)?;
+    let format = ExportFormat::of_path(output)?;
     let input = open_input_with(&request.input, &request.options)?;
     refuse_an_input_as_output(request, &input)?;
     let number = request.frame.unwrap_or(input.default_frame);

@@ -1,0 +1,643 @@
+//! `pushdrag export` through the real binary: a frame's cloud written as PCD and PLY reads back
+//! (through our own readers) as exactly the cloud `plan` plans on, in the RoI frame or the
+//! sensor's; the PCD planned as a cloud file gives the bag's truth; bad requests get one
+//! `error:` line and leave every file as it was.
+//!
+//! The ignored tier reads the files with independent readers: PCL 1.13's `PCDReader` (a small
+//! C++ program compiled here against `libpcl-dev`, cached under the target folder) and
+//! `plyfile` (PyPI, in `PUSHDRAG_PYTHON`); with `PUSHDRAG_INTEROP_DATA` also the bags of
+//! `../shared/data/realsense_ros`. By hand:
+//! `PUSHDRAG_PYTHON=V/bin/python PUSHDRAG_INTEROP_DATA=../shared/data cargo test --test export -- --ignored`.
+
+mod common;
+
+use common::bounded::run_bounded;
+use pushdrag::formats::pcd::read_pcd;
+use pushdrag::formats::ply::read_ply;
+use pushdrag::input::{OpenOptions, open_input_with, read_cloud};
+use pushdrag::model::Cloud;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// The generated inputs: a name and the `synth` arguments after `--out DIR`. A new kind of
+/// recording (another container, distortion, unaligned depth) is one line here.
+const GENERATED: &[(&str, &[&str])] = &[
+    (
+        "drag-mcap",
+        &["--scenario", "fig8a-drag", "--image-bag", "mcap"],
+    ),
+    (
+        "single-sqlite-compressed-moving",
+        &[
+            "--scenario",
+            "fig4a-single-push",
+            "--image-bag",
+            "sqlite3",
+            "--compressed",
+            "--moving",
+        ],
+    ),
+    (
+        "zigzag-ros1-shifted",
+        &[
+            "--scenario",
+            "fig8b-zigzag",
+            "--image-bag",
+            "ros1",
+            "--camera-shift",
+            "0.01,-0.015,0.005",
+        ],
+    ),
+];
+
+/// A generated input: its bag and its truth.
+struct Generated {
+    bag: PathBuf,
+    truth: Value,
+}
+
+/// Writes the generated input `name` under a scratch folder of `test`.
+fn generate(test: &str, name: &str, synth_args: &[&str]) -> Generated {
+    let folder = common::scratch(&format!("export-{test}-{name}"));
+    let out = folder.join("session");
+    let out_text = out.to_string_lossy().into_owned();
+    let mut args = vec!["synth", "--out", &out_text];
+    args.extend_from_slice(synth_args);
+    common::pushdrag_stdout(&args);
+    let bag = if out.join("bag.bag").is_file() {
+        out.join("bag.bag")
+    } else {
+        out.join("bag")
+    };
+    let truth = serde_json::from_slice(&std::fs::read(out.join("truth.json")).expect("truth"))
+        .expect("truth is JSON");
+    Generated { bag, truth }
+}
+
+/// Runs `pushdrag export INPUT ARGS...`; its stdout once it succeeded.
+fn export(input: &Path, args: &[&str]) -> String {
+    let input_text = input.to_string_lossy().into_owned();
+    let mut all = vec!["export", &input_text];
+    all.extend_from_slice(args);
+    let run = run_bounded(&all, &[]);
+    run.assert_success();
+    run.stdout
+}
+
+/// The cloud `plan` plans on: frame `frame` of `input` in the RoI frame.
+fn planned_cloud(input: &Path, frame: usize) -> Cloud {
+    let opened = open_input_with(input, &OpenOptions::default()).expect("the input opens");
+    opened
+        .frame(frame)
+        .expect("the frame")
+        .cloud_in_roi
+        .as_ref()
+        .clone()
+}
+
+fn same_bits(a: &[f32; 3], b: &[f32; 3]) -> bool {
+    (0..3).all(|axis| a[axis].to_bits() == b[axis].to_bits())
+}
+
+fn finite(p: &[f32; 3]) -> bool {
+    p.iter().all(|v| v.is_finite())
+}
+
+/// `written` holds exactly `expected`'s points, grid and colours (a PCD).
+fn assert_pcd_holds(written: &Path, expected: &Cloud) {
+    let file = read_pcd(&std::fs::read(written).expect("written")).expect("our reader reads it");
+    assert_eq!(file.encoding, "binary", "{}", written.display());
+    assert_eq!(file.fields, ["x", "y", "z", "rgb"]);
+    assert!(
+        expected.organized.is_some(),
+        "a depth image's cloud is organized"
+    );
+    assert_eq!(file.cloud.organized, expected.organized);
+    assert_eq!(file.cloud.len(), expected.len());
+    let mismatched = file
+        .cloud
+        .positions
+        .iter()
+        .zip(&expected.positions)
+        .filter(|(a, b)| !same_bits(a, b))
+        .count();
+    assert_eq!(mismatched, 0, "{}: positions differ", written.display());
+    assert_eq!(file.cloud.colours, expected.colours);
+    assert!(
+        file.cloud.finite_count() < file.cloud.len(),
+        "NaN points kept"
+    );
+}
+
+/// `written` holds exactly `expected`'s finite points, in order, with their colours (a PLY).
+fn assert_ply_holds(written: &Path, expected: &Cloud) {
+    let file = read_ply(&std::fs::read(written).expect("written")).expect("our reader reads it");
+    assert_eq!(file.encoding, "binary_little_endian");
+    assert_eq!(file.fields, ["x", "y", "z", "red", "green", "blue"]);
+    let keep: Vec<usize> = (0..expected.len())
+        .filter(|&i| finite(&expected.positions[i]))
+        .collect();
+    assert_eq!(file.cloud.len(), keep.len(), "{}", written.display());
+    assert!(
+        keep.iter()
+            .zip(&file.cloud.positions)
+            .all(|(&i, read)| same_bits(&expected.positions[i], read))
+    );
+    let colours = expected.colours.as_ref().expect("colour");
+    let wanted: Vec<[u8; 3]> = keep.iter().map(|&i| colours[i]).collect();
+    assert_eq!(file.cloud.colours, Some(wanted));
+}
+
+/// The truth's box as `--target CX,CY,CZ,SX,SY,SZ`.
+fn truth_box(truth: &Value) -> String {
+    let target = &truth["target_roi"];
+    ["center", "size"]
+        .iter()
+        .flat_map(|key| target[key].as_array().expect("numbers").clone())
+        .map(|v| v.as_f64().expect("a number").to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// The exported PCD of frame `frame`, planned as a plain cloud file with the truth's box,
+/// counts what the truth counts and decides what it decides.
+fn assert_pcd_plans_as_truth(pcd: &Path, truth: &Value, frame: usize) {
+    let pcd_text = pcd.to_string_lossy().into_owned();
+    let target = truth_box(truth);
+    let plan: Value = serde_json::from_slice(&common::pushdrag_stdout(&[
+        "plan", "--cloud", &pcd_text, "--target", &target, "--json",
+    ]))
+    .expect("plan prints JSON");
+    let expected = &truth["frames"][frame];
+    for layer in plan["layers"].as_array().expect("layers") {
+        for block in layer["blocks"].as_array().expect("blocks") {
+            let key = format!(
+                "{}:{}",
+                layer["layer"],
+                block["name"].as_str().unwrap_or("")
+            );
+            let want = expected["counts"][&key].as_i64().expect("a truth count");
+            let got = block["count"].as_i64().expect("a count");
+            assert!(
+                (got - want).abs() <= 2,
+                "{pcd_text}: block {key} has {got} points, truth {want}"
+            );
+        }
+    }
+    for stage in ["horizontal", "vertical", "drag"] {
+        assert_eq!(
+            plan["stages"][stage]["strategy"], expected["stages"][stage],
+            "{pcd_text}: {stage}"
+        );
+    }
+}
+
+#[test]
+fn every_generated_frame_exports_as_the_cloud_plan_uses() {
+    for (name, synth_args) in GENERATED {
+        let generated = generate("roundtrip", name, synth_args);
+        let folder = generated.bag.parent().expect("a folder").to_owned();
+        let frames = generated.truth["frames"].as_array().expect("frames").len();
+        assert!(frames >= 2, "{name}");
+        for frame in 0..frames {
+            let frame_text = frame.to_string();
+            let pcd = folder.join(format!("frame{frame}.pcd"));
+            let ply = folder.join(format!("frame{frame}.ply"));
+            let planned = planned_cloud(&generated.bag, frame);
+            for out in [&pcd, &ply] {
+                let printed = export(
+                    &generated.bag,
+                    &["--frame", &frame_text, "-o", &out.to_string_lossy()],
+                );
+                assert!(printed.contains("RoI frame"), "{printed}");
+            }
+            assert_pcd_holds(&pcd, &planned);
+            assert_ply_holds(&ply, &planned);
+            assert_eq!(
+                planned.finite_count() as u64,
+                generated.truth["frames"][frame]["finite_points"]
+                    .as_u64()
+                    .expect("a count"),
+                "{name} frame {frame}"
+            );
+            assert_pcd_plans_as_truth(&pcd, &generated.truth, frame);
+        }
+    }
+}
+
+#[test]
+fn the_camera_frame_keeps_the_optical_frame() {
+    let (name, synth_args) = GENERATED[1];
+    let generated = generate("camera", name, synth_args);
+    let folder = generated.bag.parent().expect("a folder").to_owned();
+    let pcd = folder.join("camera.pcd");
+    let ply = folder.join("camera.ply");
+    for out in [&pcd, &ply] {
+        let printed = export(
+            &generated.bag,
+            &[
+                "--frame",
+                "1",
+                "--camera-frame",
+                "-o",
+                &out.to_string_lossy(),
+            ],
+        );
+        assert!(printed.contains("optical_frame"), "{printed}");
+    }
+    let in_sensor = read_cloud(&generated.bag, 1, None).expect("the frame in its sensor frame");
+    assert_pcd_holds(&pcd, &in_sensor);
+    assert_ply_holds(&ply, &in_sensor);
+    // The camera moves: the RoI frame's cloud is the sensor's moved by that frame's pose.
+    let opened = open_input_with(&generated.bag, &OpenOptions::default()).expect("opens");
+    let frame = opened.frame(1).expect("frame 1");
+    let roi_from_camera = frame.camera.expect("placed by TF").roi_from_camera;
+    let mut worst: f64 = 0.0;
+    for (camera, roi) in in_sensor
+        .positions
+        .iter()
+        .zip(&frame.cloud_in_roi.positions)
+    {
+        if finite(camera) {
+            let moved = roi_from_camera
+                * nalgebra::Point3::new(camera[0] as f64, camera[1] as f64, camera[2] as f64);
+            for axis in 0..3 {
+                worst = worst.max((moved[axis] - roi[axis] as f64).abs());
+            }
+        }
+    }
+    assert!(worst < 1e-5, "{worst} m apart");
+    // The VIEWPOINT of the RoI frame's PCD is that camera pose.
+    let roi_pcd = folder.join("roi.pcd");
+    export(
+        &generated.bag,
+        &["--frame", "1", "-o", &roi_pcd.to_string_lossy()],
+    );
+    let header =
+        String::from_utf8_lossy(&std::fs::read(&roi_pcd).expect("written")[..400]).into_owned();
+    let viewpoint: Vec<f64> = header
+        .lines()
+        .find_map(|line| line.strip_prefix("VIEWPOINT "))
+        .expect("a VIEWPOINT line")
+        .split(' ')
+        .map(|v| v.parse().expect("a number"))
+        .collect();
+    let t = roi_from_camera.translation.vector;
+    assert!((viewpoint[0] - t.x).abs() < 1e-12 && (viewpoint[1] - t.y).abs() < 1e-12);
+}
+
+#[test]
+fn an_unorganized_cloud_exports_with_height_one() {
+    let folder = common::scratch("export-unorganized");
+    let input = folder.join("cloud.ply");
+    let cloud = Cloud {
+        positions: vec![[0.0, 0.1, 0.2], [0.3, 0.4, 0.5], [f32::NAN, 0.0, 0.0]],
+        colours: Some(vec![[10, 20, 30], [40, 50, 60], [70, 80, 90]]),
+        ..Cloud::default()
+    };
+    std::fs::write(&input, pushdrag::formats::ply::write_ply(&cloud)).expect("written");
+    let pcd = folder.join("out.pcd");
+    export(&input, &["-o", &pcd.to_string_lossy()]);
+    let text = std::fs::read(&pcd).expect("written");
+    let header = String::from_utf8_lossy(&text).into_owned();
+    assert!(header.contains("WIDTH 3\nHEIGHT 1\n"), "{header}");
+    let read = read_pcd(&text).expect("reads").cloud;
+    assert_eq!(read.colours, cloud.colours);
+    assert!(same_bits(&read.positions[1], &cloud.positions[1]));
+    let ply = folder.join("out.PLY");
+    export(&input, &["-o", &ply.to_string_lossy()]);
+    assert_eq!(
+        read_ply(&std::fs::read(&ply).expect("written"))
+            .expect("reads")
+            .cloud
+            .len(),
+        2
+    );
+}
+
+#[test]
+fn a_session_exports_through_its_extrinsics_unfiltered() {
+    let folder = common::scratch("export-session");
+    let session = folder.join("session");
+    let session_text = session.to_string_lossy().into_owned();
+    common::pushdrag_stdout(&["synth", "--scenario", "fig8a-drag", "--out", &session_text]);
+    let pcd = folder.join("out.pcd");
+    export(&session, &["-o", &pcd.to_string_lossy()]);
+    let planned = planned_cloud(&session, 0);
+    let read = read_pcd(&std::fs::read(&pcd).expect("written"))
+        .expect("reads")
+        .cloud;
+    assert_eq!(read.len(), planned.len());
+    assert!(
+        read.positions
+            .iter()
+            .zip(&planned.positions)
+            .all(|(a, b)| same_bits(a, b))
+    );
+    // In the camera frame: the session's cloud file as it is, within float rounding.
+    let camera = folder.join("camera.pcd");
+    export(
+        &session,
+        &["--camera-frame", "-o", &camera.to_string_lossy()],
+    );
+    let read = read_pcd(&std::fs::read(&camera).expect("written"))
+        .expect("reads")
+        .cloud;
+    let original = read_cloud(&session.join("cloud.pcd"), 0, None).expect("the session's cloud");
+    let worst = read
+        .positions
+        .iter()
+        .zip(&original.positions)
+        .filter(|(a, _)| finite(a))
+        .flat_map(|(a, b)| (0..3).map(move |axis| (a[axis] - b[axis]).abs()))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-5, "{worst} m from the session's own cloud");
+}
+
+#[test]
+fn bad_requests_are_refused_and_leave_files_as_they_were() {
+    let folder = common::scratch("export-refused");
+    let generated = generate("refused", GENERATED[0].0, GENERATED[0].1);
+    let bag = generated.bag.to_string_lossy().into_owned();
+    let kept = folder.join("kept.pcd");
+    std::fs::write(&kept, "someone's file").expect("written");
+    let kept_text = kept.to_string_lossy().into_owned();
+    let cloud = folder.join("cloud.ply");
+    std::fs::write(
+        &cloud,
+        pushdrag::formats::ply::write_ply(&Cloud {
+            positions: vec![[0.0, 0.0, 1.0]],
+            ..Cloud::default()
+        }),
+    )
+    .expect("written");
+    let cloud_text = cloud.to_string_lossy().into_owned();
+    let truncated = folder.join("truncated.pcd");
+    let whole = std::fs::read(&cloud).expect("read");
+    let mut cut = b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n\
+        WIDTH 1000000000\nHEIGHT 1000\nPOINTS 1000000000000\nDATA binary\n"
+        .to_vec();
+    cut.extend_from_slice(&whole[..8]);
+    std::fs::write(&truncated, cut).expect("written");
+    let truncated_text = truncated.to_string_lossy().into_owned();
+    let folder_text = folder.to_string_lossy().into_owned();
+    let missing = folder.join("missing.mcap").to_string_lossy().into_owned();
+    let txt = folder.join("out.txt").to_string_lossy().into_owned();
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (vec![&bag, "-o", &txt], vec!["out.txt", ".pcd or .ply"]),
+        (
+            vec![&bag, "--frame", "9", "-o", &kept_text],
+            vec!["no frame 9"],
+        ),
+        (
+            vec![&bag, "--roi-frame", "nowhere", "-o", &kept_text],
+            vec!["nowhere"],
+        ),
+        (
+            vec![&cloud_text, "-o", &cloud_text],
+            vec!["cloud.ply", "the input itself"],
+        ),
+        (vec![&bag, "-o", &folder_text], vec!["is a folder"]),
+        (
+            vec![&truncated_text, "-o", &kept_text],
+            vec!["truncated.pcd"],
+        ),
+        (vec![&missing, "-o", &kept_text], vec!["missing.mcap"]),
+    ];
+    for (args, words) in cases {
+        let mut all = vec!["export"];
+        all.extend(args);
+        run_bounded(&all, &[]).assert_refused(&words);
+        assert_eq!(
+            std::fs::read_to_string(&kept).expect("kept"),
+            "someone's file",
+            "{all:?}"
+        );
+        assert_eq!(std::fs::read(&cloud).expect("kept"), whole);
+    }
+    let leftovers: Vec<String> = std::fs::read_dir(&folder)
+        .expect("listed")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|name| name.ends_with(".tmp") || name == "out.txt")
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    // Named with -o, an existing file is replaced (as `record -o` does).
+    export(&generated.bag, &["-o", &kept_text]);
+    assert!(read_pcd(&std::fs::read(&kept).expect("written")).is_ok());
+}
+
+// ---- The independent readers (ignored: they need libpcl-dev, g++ and plyfile). ----
+
+/// The C++ reader: PCL's `PCDReader` into `pcl::PointCloud<pcl::PointXYZRGB>`, printing
+/// `width height points is_dense`, then `x y z r g b` a point.
+const PCL_READER: &str = r#"
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+#include <cstdio>
+int main(int argc, char **argv) {
+  if (argc != 2) { std::fprintf(stderr, "usage: read_pcd FILE.pcd\n"); return 2; }
+  pcl::PointCloud<pcl::PointXYZRGB> cloud;
+  pcl::PCDReader reader;
+  if (reader.read(argv[1], cloud) != 0) { std::fprintf(stderr, "PCL cannot read %s\n", argv[1]); return 1; }
+  std::printf("%u %u %zu %d\n", cloud.width, cloud.height, cloud.size(), cloud.is_dense ? 1 : 0);
+  for (const auto &p : cloud.points)
+    std::printf("%.9g %.9g %.9g %u %u %u\n", p.x, p.y, p.z, unsigned(p.r), unsigned(p.g), unsigned(p.b));
+  return 0;
+}
+"#;
+
+/// The plyfile reader: the vertex element's properties, then `x y z red green blue` a vertex.
+const PLYFILE_READER: &str = r#"
+import sys
+from plyfile import PlyData
+ply = PlyData.read(sys.argv[1])
+vertex = ply["vertex"]
+print(ply.text, " ".join(p.name for p in vertex.properties), vertex.count)
+for v in vertex.data:
+    print("%.9g %.9g %.9g %d %d %d" % (v["x"], v["y"], v["z"], v["red"], v["green"], v["blue"]))
+"#;
+
+/// The compiled PCL reader, built once per source text under the target folder.
+fn pcl_reader() -> PathBuf {
+    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pcl-reader");
+    std::fs::create_dir_all(&folder).expect("a folder");
+    let source = folder.join("read_pcd.cpp");
+    let binary = folder.join("read_pcd");
+    let unchanged = std::fs::read_to_string(&source).is_ok_and(|text| text == PCL_READER);
+    if unchanged && binary.is_file() {
+        return binary;
+    }
+    std::fs::write(&source, PCL_READER).expect("written");
+    let built = std::process::Command::new("g++")
+        .args([
+            "-O1",
+            "-std=c++17",
+            "-I/usr/include/pcl-1.13",
+            "-I/usr/include/eigen3",
+        ])
+        .arg(&source)
+        .args(["-lpcl_io", "-lpcl_common", "-o"])
+        .arg(&binary)
+        .output()
+        .expect("g++ runs (install g++ and libpcl-dev)");
+    assert!(
+        built.status.success(),
+        "the PCL reader does not build: {}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+    binary
+}
+
+/// The points an independent reader printed after its first line.
+fn printed_points(text: &str) -> Vec<([f32; 3], [u8; 3])> {
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            let values: Vec<&str> = line.split(' ').collect();
+            let number = |i: usize| values[i].parse::<f32>().expect("a number");
+            let channel = |i: usize| values[i].parse::<u8>().expect("a channel");
+            (
+                [number(0), number(1), number(2)],
+                [channel(3), channel(4), channel(5)],
+            )
+        })
+        .collect()
+}
+
+/// The inputs of the independent tier: the generated ones, and the shared bags when
+/// `PUSHDRAG_INTEROP_DATA` names them.
+fn independent_inputs() -> Vec<(String, Generated)> {
+    let mut inputs: Vec<(String, Generated)> = GENERATED
+        .iter()
+        .map(|(name, args)| (name.to_string(), generate("independent", name, args)))
+        .collect();
+    if let Some(data) = std::env::var_os("PUSHDRAG_INTEROP_DATA") {
+        let folder = Path::new(&data).join("realsense_ros");
+        for bag in ["d435_drag_mcap", "d435_single_db3", "d435_zigzag.bag"] {
+            let stem = bag.trim_end_matches(".bag");
+            let truth = folder.join(format!("{stem}.truth.json"));
+            let truth = serde_json::from_slice(&std::fs::read(&truth).expect("a truth file"))
+                .expect("truth is JSON");
+            inputs.push((
+                bag.to_owned(),
+                Generated {
+                    bag: folder.join(bag),
+                    truth,
+                },
+            ));
+        }
+    }
+    inputs
+}
+
+#[test]
+#[ignore = "needs g++, libpcl-dev and PUSHDRAG_PYTHON with plyfile; run with --ignored"]
+fn pcl_and_plyfile_read_what_the_planner_uses() {
+    let python =
+        std::env::var_os("PUSHDRAG_PYTHON").expect("set PUSHDRAG_PYTHON to a python with plyfile");
+    let reader = pcl_reader();
+    let scratch = common::scratch("export-independent");
+    let script = scratch.join("read_ply.py");
+    std::fs::write(&script, PLYFILE_READER).expect("written");
+    for (name, input) in independent_inputs() {
+        let frames = input.truth["frames"].as_array().expect("frames").len();
+        for frame in 0..frames {
+            let place = format!("{name} frame {frame}");
+            let frame_text = frame.to_string();
+            let pcd = scratch.join(format!("{name}-{frame}.pcd"));
+            let ply = scratch.join(format!("{name}-{frame}.ply"));
+            for out in [&pcd, &ply] {
+                export(
+                    &input.bag,
+                    &["--frame", &frame_text, "-o", &out.to_string_lossy()],
+                );
+            }
+            let planned = planned_cloud(&input.bag, frame);
+            let (width, height) = planned.organized.expect("organized");
+            let colours = planned.colours.clone().expect("colour");
+            // PCL: the grid, every point (NaN where there is none) and every colour.
+            let run = std::process::Command::new(&reader)
+                .arg(&pcd)
+                .output()
+                .expect("the PCL reader runs");
+            let stderr = String::from_utf8_lossy(&run.stderr);
+            assert!(run.status.success(), "{place}: {stderr}");
+            assert!(
+                !stderr.contains("Failed to find match"),
+                "{place}: {stderr}"
+            );
+            let text = String::from_utf8_lossy(&run.stdout);
+            let first = text.lines().next().unwrap_or_default();
+            assert_eq!(
+                first,
+                format!("{width} {height} {} 0", planned.len()),
+                "{place}: PCL's width height points is_dense"
+            );
+            let read = printed_points(&text);
+            assert_eq!(read.len(), planned.len());
+            let mut nan_kept = 0;
+            for (index, ((position, colour), expected)) in
+                read.iter().zip(&planned.positions).enumerate()
+            {
+                if finite(expected) {
+                    let off = (0..3)
+                        .map(|axis| (position[axis] - expected[axis]).abs())
+                        .fold(0.0f32, f32::max);
+                    assert!(off <= 0.001, "{place}: point {index} is {off} m off in PCL");
+                } else {
+                    assert!(
+                        position.iter().any(|v| v.is_nan()),
+                        "{place}: point {index}"
+                    );
+                    nan_kept += 1;
+                }
+                assert_eq!(
+                    *colour, colours[index],
+                    "{place}: point {index}'s colour in PCL"
+                );
+            }
+            assert!(nan_kept > 0, "{place}: no-return pixels are NaN points");
+            let truth_finite = input.truth["frames"][frame]["finite_points"].as_u64();
+            assert_eq!(
+                Some((read.len() - nan_kept) as u64),
+                truth_finite,
+                "{place}: finite points in PCL against the truth"
+            );
+            // plyfile: the finite points only, in order, with their colours.
+            let run = std::process::Command::new(&python)
+                .arg(&script)
+                .arg(&ply)
+                .output()
+                .expect("python runs");
+            assert!(
+                run.status.success(),
+                "{place}: {}",
+                String::from_utf8_lossy(&run.stderr)
+            );
+            let text = String::from_utf8_lossy(&run.stdout);
+            let first = text.lines().next().unwrap_or_default();
+            let keep: Vec<usize> = (0..planned.len())
+                .filter(|&i| finite(&planned.positions[i]))
+                .collect();
+            assert_eq!(
+                first,
+                format!("False x y z red green blue {}", keep.len()),
+                "{place}: plyfile's binary flag is `text`"
+            );
+            let read = printed_points(&text);
+            assert_eq!(read.len(), keep.len());
+            for ((position, colour), &index) in read.iter().zip(&keep) {
+                let expected = planned.positions[index];
+                let off = (0..3)
+                    .map(|axis| (position[axis] - expected[axis]).abs())
+                    .fold(0.0f32, f32::max);
+                assert!(
+                    off <= 0.001,
+                    "{place}: point {index} is {off} m off in plyfile"
+                );
+                assert_eq!(*colour, colours[index], "{place}: point {index} in plyfile");
+            }
+        }
+    }
+}
