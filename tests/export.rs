@@ -316,6 +316,59 @@ fn an_unorganized_cloud_exports_with_height_one() {
 }
 
 #[test]
+fn a_point_cloud2_bag_exports_its_own_grid() {
+    let folder = common::scratch("export-pointcloud2");
+    let session = folder.join("session");
+    common::pushdrag_stdout(&[
+        "synth",
+        "--scenario",
+        "fig8b-zigzag",
+        "--frames",
+        "2",
+        "--out",
+        &session.to_string_lossy(),
+    ]);
+    let bag = session.join("cloud.mcap");
+    for camera_frame in [false, true] {
+        let pcd = folder.join(format!("out-{camera_frame}.pcd"));
+        let ply = folder.join(format!("out-{camera_frame}.ply"));
+        for out in [&pcd, &ply] {
+            let out_text = out.to_string_lossy().into_owned();
+            let mut args = vec!["--frame", "1", "-o", &out_text];
+            if camera_frame {
+                args.push("--camera-frame");
+            }
+            export(&bag, &args);
+        }
+        let expected = if camera_frame {
+            read_cloud(&bag, 1, None).expect("the frame in its sensor frame")
+        } else {
+            planned_cloud(&bag, 1)
+        };
+        let bytes = std::fs::read(&pcd).expect("written");
+        let (width, height) = expected.dimensions();
+        let header = String::from_utf8_lossy(&bytes[..300.min(bytes.len())]).into_owned();
+        assert!(
+            header.contains(&format!("WIDTH {width}\nHEIGHT {height}\n")),
+            "{header}"
+        );
+        let read = read_pcd(&bytes).expect("reads").cloud;
+        assert_eq!(read.len(), expected.len());
+        assert!(
+            read.positions
+                .iter()
+                .zip(&expected.positions)
+                .all(|(a, b)| same_bits(a, b))
+        );
+        assert_eq!(read.colours, expected.colours);
+        let read = read_ply(&std::fs::read(&ply).expect("written"))
+            .expect("reads")
+            .cloud;
+        assert_eq!(read.len(), expected.finite_count());
+    }
+}
+
+#[test]
 fn a_session_exports_through_its_extrinsics_unfiltered() {
     let folder = common::scratch("export-session");
     let session = folder.join("session");
