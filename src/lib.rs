@@ -12,6 +12,7 @@
 pub mod app;
 pub mod formats;
 pub mod input;
+pub mod live;
 pub mod model;
 pub mod perception;
 pub mod planner;

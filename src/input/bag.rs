@@ -125,17 +125,27 @@ impl BagFrames {
             topic: options.topic.as_deref(),
             camera_info: options.camera_info.as_deref(),
         };
-        let mut bag = OpenBag::open_with(path, &chosen, progress)?;
+        let bag = OpenBag::open_with(path, &chosen, progress)?;
+        Ok(BagFrames::of_open_bag(bag, path, options, session))
+    }
+
+    /// A bag already opened (`path` names it in errors), placed as [`BagFrames::open`] does.
+    pub fn of_open_bag(
+        mut bag: OpenBag,
+        path: &Path,
+        options: &OpenOptions,
+        session: Option<&Session>,
+    ) -> BagFrames {
         if let Some(tolerance) = options.detection_tolerance {
             bag.set_detection_tolerance(u64::try_from(tolerance.as_nanos()).unwrap_or(u64::MAX));
         }
         let placement = Placement::of(&bag.tf, session, options.roi_frame.as_deref());
-        Ok(BagFrames {
+        BagFrames {
             bag,
             placement,
             path: path.to_owned(),
             cache: Mutex::new(VecDeque::new()),
-        })
+        }
     }
 
     /// The bag as opened (its topics, TF, frame stamps).

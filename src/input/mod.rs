@@ -454,6 +454,22 @@ pub fn occupancy_targets(session: &Session, params: &Params) -> Vec<(String, Pla
         .collect()
 }
 
+/// A bag opened elsewhere (in memory: a live frame's), as [`open_input_with`] makes an
+/// input of a bag file; `label` names it in errors.
+pub fn bag_input(bag: crate::formats::bag::OpenBag, label: &Path, options: &OpenOptions) -> Input {
+    let bag = BagFrames::of_open_bag(bag, label, options, None);
+    let mut notes = vec![bag.placement().note()];
+    notes.extend(bag.bag().notes.iter().cloned());
+    Input {
+        session: None,
+        cloud_path: label.to_owned(),
+        frames: Arc::new(FrameSource::Bag(Box::new(bag))),
+        default_frame: 0,
+        notes,
+        recorded: None,
+    }
+}
+
 /// Opens a cloud or bag file, through a session's extrinsics (or a bag's TF) when given.
 fn open_cloud(
     path: &Path,

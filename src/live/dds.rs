@@ -1,0 +1,249 @@
+//! The DDS side of live (feature `live`): a read-only participant on the robot's ROS 2
+//! domain (RustDDS: RTPS over UDP, SPDP/SEDP discovery), a reader for each ROS 2 topic a
+//! frame is made of (found by discovery, `rt/` + topic, `pkg::msg::dds_::Type_`) with the QoS
+//! the robot publishes with (sensor data best effort and keep last; `/tf` reliable;
+//! `/tf_static` reliable and transient local, so a late joiner still gets it). Payloads are
+//! kept as the bytes a bag would hold (CDR with its encapsulation header): nothing is decoded
+//! here. No writer is ever made on a robot's topic. `ROS_LOCALHOST_ONLY=1` keeps RTPS on the
+//! loopback (vendor/rustdds's patch).
+
+use super::{LiveMessage, MessageKind, in_namespace, ros_topic_name, ros_type_name};
+use rustdds::no_key::{Decode, DefaultDecoder, DeserializerAdapter, SimpleDataReader};
+use rustdds::policy::{Durability, History, Reliability};
+use rustdds::{
+    DomainParticipant, DomainParticipantBuilder, QosPolicies, QosPolicyBuilder,
+    RepresentationIdentifier, Subscriber, TopicKind,
+};
+use std::collections::BTreeSet;
+
+/// The highest domain id whose ports fit in UDP's (7400 + 250 x id + 11).
+pub const MAX_DOMAIN_ID: u16 = 232;
+
+/// Why the graph could not be joined.
+#[derive(Debug, thiserror::Error)]
+pub enum DdsError {
+    #[error("ROS_DOMAIN_ID={0:?} is not a domain id (0 to {MAX_DOMAIN_ID})")]
+    DomainVariable(String),
+    #[error("--domain {0}: a domain id is 0 to {MAX_DOMAIN_ID}")]
+    Domain(u16),
+    #[error("cannot join DDS domain {domain}: {message}")]
+    Join { domain: u16, message: String },
+    #[error("cannot subscribe to {topic}: {message}")]
+    Subscribe { topic: String, message: String },
+}
+
+/// The domain to join: `--domain` when given, else `ROS_DOMAIN_ID`, else 0.
+pub fn domain_id(given: Option<u16>) -> Result<u16, DdsError> {
+    if let Some(domain) = given {
+        return (domain <= MAX_DOMAIN_ID)
+            .then_some(domain)
+            .ok_or(DdsError::Domain(domain));
+    }
+    match std::env::var("ROS_DOMAIN_ID") {
+        Err(_) => Ok(0),
+        Ok(text) if text.trim().is_empty() => Ok(0),
+        Ok(text) => text
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|domain| *domain <= MAX_DOMAIN_ID)
+            .ok_or(DdsError::DomainVariable(text)),
+    }
+}
+
+/// A payload as it came: the encapsulation header, then the serialized message.
+pub struct RawPayload(pub Vec<u8>);
+
+/// Keeps a payload's bytes (little or big endian CDR), decoding nothing.
+pub struct RawCdr;
+
+#[derive(Clone)]
+pub struct RawDecoder;
+
+impl Decode<RawPayload> for RawDecoder {
+    type Error = std::convert::Infallible;
+
+    fn decode_bytes(
+        self,
+        input_bytes: &[u8],
+        encoding: RepresentationIdentifier,
+    ) -> Result<RawPayload, Self::Error> {
+        let mut bytes = Vec::with_capacity(input_bytes.len() + 4);
+        bytes.extend_from_slice(&encoding.to_bytes());
+        bytes.extend_from_slice(&[0, 0]);
+        bytes.extend_from_slice(input_bytes);
+        Ok(RawPayload(bytes))
+    }
+}
+
+impl DeserializerAdapter<RawPayload> for RawCdr {
+    type Error = std::convert::Infallible;
+    type Decoded = RawPayload;
+
+    fn supported_encodings() -> &'static [RepresentationIdentifier] {
+        &[
+            RepresentationIdentifier::CDR_LE,
+            RepresentationIdentifier::CDR_BE,
+        ]
+    }
+
+    fn transform_decoded(decoded: RawPayload) -> RawPayload {
+        decoded
+    }
+}
+
+impl DefaultDecoder<RawPayload> for RawCdr {
+    type Decoder = RawDecoder;
+    const DECODER: RawDecoder = RawDecoder;
+}
+
+/// The QoS a reader of `topic` asks for: what the robot's publishers offer.
+pub fn reader_qos(topic: &str, kind: MessageKind) -> QosPolicies {
+    let reliable = Reliability::Reliable {
+        max_blocking_time: rustdds::Duration::from_millis(100),
+    };
+    match (topic, kind) {
+        ("/tf_static", _) => QosPolicyBuilder::new()
+            .reliability(reliable)
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 100 })
+            .build(),
+        (_, MessageKind::Tf) => QosPolicyBuilder::new()
+            .reliability(reliable)
+            .durability(Durability::Volatile)
+            .history(History::KeepLast { depth: 100 })
+            .build(),
+        _ => QosPolicyBuilder::new()
+            .reliability(Reliability::BestEffort)
+            .durability(Durability::Volatile)
+            .history(History::KeepLast { depth: 5 })
+            .build(),
+    }
+}
+
+/// A reader of one ROS 2 topic.
+struct TopicReader {
+    topic: String,
+    schema: String,
+    reader: SimpleDataReader<RawPayload, RawCdr>,
+}
+
+/// A topic the graph has, as discovery found it.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct FoundTopic {
+    pub topic: String,
+    pub schema: String,
+}
+
+/// The robot's graph, joined read-only.
+pub struct Graph {
+    participant: DomainParticipant,
+    subscriber: Subscriber,
+    namespace: Option<String>,
+    readers: Vec<TopicReader>,
+    found: BTreeSet<String>,
+}
+
+impl Graph {
+    /// Joins domain `domain`; only topics in `namespace` (and `/tf`, `/tf_static`) are read.
+    pub fn join(domain: u16, namespace: Option<&str>) -> Result<Graph, DdsError> {
+        let participant =
+            DomainParticipantBuilder::new(domain)
+                .build()
+                .map_err(|error| DdsError::Join {
+                    domain,
+                    message: error.to_string(),
+                })?;
+        let subscriber = participant
+            .create_subscriber(&QosPolicyBuilder::new().build())
+            .map_err(|error| DdsError::Join {
+                domain,
+                message: error.to_string(),
+            })?;
+        Ok(Graph {
+            participant,
+            subscriber,
+            namespace: namespace.map(str::to_owned),
+            readers: Vec::new(),
+            found: BTreeSet::new(),
+        })
+    }
+
+    /// The topics discovery has found since the last call that frames are made of, each now
+    /// with a reader.
+    pub fn discover(&mut self) -> Result<Vec<FoundTopic>, DdsError> {
+        let mut new = Vec::new();
+        for discovered in self.participant.discovered_topics() {
+            let dds_topic = discovered.topic_name().clone();
+            if self.found.contains(&dds_topic) {
+                continue;
+            }
+            self.found.insert(dds_topic.clone());
+            let (Some(topic), Some(schema)) = (
+                ros_topic_name(&dds_topic),
+                ros_type_name(discovered.type_name()),
+            ) else {
+                continue;
+            };
+            let Some(kind) = MessageKind::of(&schema) else {
+                continue;
+            };
+            if !in_namespace(&topic, self.namespace.as_deref()) {
+                continue;
+            }
+            let fail = |error: String| DdsError::Subscribe {
+                topic: topic.clone(),
+                message: error,
+            };
+            let qos = reader_qos(&topic, kind);
+            let dds_topic_handle = self
+                .participant
+                .create_topic(
+                    dds_topic.clone(),
+                    discovered.type_name().clone(),
+                    &qos,
+                    TopicKind::NoKey,
+                )
+                .map_err(|e| fail(e.to_string()))?;
+            let reader = self
+                .subscriber
+                .create_simple_datareader_no_key::<RawPayload, RawCdr>(
+                    &dds_topic_handle,
+                    Some(qos),
+                )
+                .map_err(|e| fail(e.to_string()))?;
+            self.readers.push(TopicReader {
+                topic: topic.clone(),
+                schema: schema.clone(),
+                reader,
+            });
+            new.push(FoundTopic { topic, schema });
+        }
+        Ok(new)
+    }
+
+    /// Every message waiting in the readers (at most `most` per topic), in `out`; a sample
+    /// that cannot be taken is named in `notes`.
+    pub fn take(
+        &mut self,
+        most: usize,
+        received_ns: u64,
+        out: &mut Vec<LiveMessage>,
+        notes: &mut Vec<String>,
+    ) {
+        for reader in &self.readers {
+            for _ in 0..most {
+                match reader.reader.try_take_one() {
+                    Ok(Some(change)) => out.push(LiveMessage {
+                        topic: reader.topic.clone(),
+                        schema: reader.schema.clone(),
+                        data: change.into_value().0,
+                        received_ns,
+                    }),
+                    Ok(None) => break,
+                    Err(error) => notes.push(format!("{}: a sample refused: {error}", reader.topic)),
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,131 @@
+//! Live: a running ROS 2 robot's messages, read from its DDS graph (feature `live`, module
+//! `dds`: RTPS over UDP, ROS 2's names and QoS, read-only), made into frames exactly as a
+//! bag's ([`source`]) and planned one by one.
+
+#[cfg(feature = "live")]
+pub mod dds;
+pub mod source;
+
+pub use source::{Counts, LiveFrames, ReadyFrame};
+
+/// One message as it came off the graph: its ROS 2 topic and type, and its CDR bytes with
+/// their 4-byte encapsulation header, as a ROS 2 bag would hold them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LiveMessage {
+    /// `/camera/camera/color/image_raw`.
+    pub topic: String,
+    /// `sensor_msgs/msg/Image`.
+    pub schema: String,
+    pub data: Vec<u8>,
+    /// When it arrived, in nanoseconds since the Unix epoch.
+    pub received_ns: u64,
+}
+
+/// The message types a frame is made of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MessageKind {
+    PointCloud2,
+    Image,
+    CompressedImage,
+    CameraInfo,
+    Tf,
+    Detections,
+}
+
+impl MessageKind {
+    /// The kind of a ROS 2 type (`sensor_msgs/msg/Image`); none for a type frames do not use.
+    pub fn of(schema: &str) -> Option<MessageKind> {
+        Some(match schema {
+            "sensor_msgs/msg/PointCloud2" => MessageKind::PointCloud2,
+            "sensor_msgs/msg/Image" => MessageKind::Image,
+            "sensor_msgs/msg/CompressedImage" => MessageKind::CompressedImage,
+            "sensor_msgs/msg/CameraInfo" => MessageKind::CameraInfo,
+            "tf2_msgs/msg/TFMessage" => MessageKind::Tf,
+            "vision_msgs/msg/Detection3DArray" => MessageKind::Detections,
+            _ => return None,
+        })
+    }
+
+    /// Whether the graph sends these as sensor data (best effort) rather than reliably.
+    pub fn is_sensor_data(self) -> bool {
+        !matches!(self, MessageKind::Tf)
+    }
+}
+
+/// A ROS 2 topic as DDS names it: `/tf` -> `rt/tf`.
+pub fn dds_topic_name(ros_topic: &str) -> String {
+    format!("rt/{}", ros_topic.trim_start_matches('/'))
+}
+
+/// The ROS 2 topic of a DDS topic (`rt/tf` -> `/tf`); none for a topic that is not a ROS 2
+/// topic (services are `rq/`, `rr/`; DDS's own have no prefix).
+pub fn ros_topic_name(dds_topic: &str) -> Option<String> {
+    dds_topic
+        .strip_prefix("rt/")
+        .filter(|rest| !rest.is_empty())
+        .map(|rest| format!("/{rest}"))
+}
+
+/// The ROS 2 type of a DDS type: `sensor_msgs::msg::dds_::Image_` -> `sensor_msgs/msg/Image`.
+pub fn ros_type_name(dds_type: &str) -> Option<String> {
+    let (package, rest) = dds_type.split_once("::msg::dds_::")?;
+    let name = rest.strip_suffix('_')?;
+    let valid = |part: &str| {
+        !part.is_empty() && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+    };
+    (valid(package) && valid(name)).then(|| format!("{package}/msg/{name}"))
+}
+
+/// The DDS type of a ROS 2 type: `sensor_msgs/msg/Image` -> `sensor_msgs::msg::dds_::Image_`.
+pub fn dds_type_name(ros_type: &str) -> Option<String> {
+    let (package, name) = ros_type.split_once("/msg/")?;
+    Some(format!("{package}::msg::dds_::{name}_"))
+}
+
+/// Whether `topic` is in namespace `namespace` (`/robot1` holds `/robot1/camera/...`);
+/// `/tf` and `/tf_static` are in every namespace, as the robot's TF is one tree.
+pub fn in_namespace(topic: &str, namespace: Option<&str>) -> bool {
+    match namespace.map(|ns| ns.trim_end_matches('/')) {
+        None | Some("") => true,
+        Some(namespace) => {
+            let namespace = format!("/{}", namespace.trim_start_matches('/'));
+            topic == "/tf"
+                || topic == "/tf_static"
+                || topic
+                    .strip_prefix(&namespace)
+                    .is_some_and(|rest| rest.starts_with('/'))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ros_2_names_map_onto_dds_and_back() {
+        assert_eq!(dds_topic_name("/tf_static"), "rt/tf_static");
+        assert_eq!(ros_topic_name("rt/camera/color/image_raw").as_deref(), Some("/camera/color/image_raw"));
+        assert_eq!(ros_topic_name("rq/node/get_parametersRequest"), None);
+        assert_eq!(ros_topic_name("rt/"), None);
+        assert_eq!(
+            ros_type_name("tf2_msgs::msg::dds_::TFMessage_").as_deref(),
+            Some("tf2_msgs/msg/TFMessage")
+        );
+        assert_eq!(ros_type_name("tf2_msgs::msg::TFMessage"), None);
+        assert_eq!(ros_type_name("a b::msg::dds_::X_"), None);
+        assert_eq!(
+            dds_type_name("vision_msgs/msg/Detection3DArray").as_deref(),
+            Some("vision_msgs::msg::dds_::Detection3DArray_")
+        );
+    }
+
+    #[test]
+    fn a_namespace_holds_its_own_topics_and_tf() {
+        assert!(in_namespace("/robot1/camera/depth", Some("/robot1")));
+        assert!(in_namespace("/robot1/camera/depth", Some("robot1/")));
+        assert!(!in_namespace("/robot10/camera/depth", Some("/robot1")));
+        assert!(in_namespace("/tf_static", Some("/robot1")));
+        assert!(in_namespace("/anything", None));
+    }
+}
