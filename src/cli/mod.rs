@@ -4,6 +4,8 @@
 
 mod info;
 mod label;
+#[cfg(feature = "live")]
+mod live;
 mod plan_bag;
 mod plan_output;
 #[cfg(feature = "record")]
@@ -135,6 +137,9 @@ pub enum Command {
     Sweep(research::SweepArgs),
     /// Label outcomes: one target's fields, or a CSV of many, saved safely beside other writers.
     Label(label::LabelArgs),
+    /// Watch a running ROS 2 robot over DDS (read-only): each frame planned as a bag's.
+    #[cfg(feature = "live")]
+    Live(live::LiveArgs),
 }
 
 /// `pushdrag params`: the effective parameters, in which format.
@@ -310,6 +315,8 @@ pub fn run(command: Command) -> Result<(), CliError> {
         Command::Whatif(args) => research::whatif_command(&args)?,
         Command::Sweep(args) => research::sweep_command(&args)?,
         Command::Label(args) => label::label_command(&args)?,
+        #[cfg(feature = "live")]
+        Command::Live(args) => live::live_command(&args)?,
         #[cfg(feature = "record")]
         Command::Record(args) => record::record_command(&args)?,
     };

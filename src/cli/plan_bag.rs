@@ -32,7 +32,21 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
         )
         .into());
     }
-    let frame = input.frame(args.frame)?;
+    plan_input_frame(args, &input, args.frame, bag_path, params, false)
+}
+
+/// Plans frame `number` of an opened bag `input` (`bag_path` names it) as `plan --cloud BAG`
+/// does; the document says `args.frame` (a live frame's number since `live` started), on one
+/// line when `one_line`.
+pub fn plan_input_frame(
+    args: &PlanArgs,
+    input: &pushdrag::input::Input,
+    number: usize,
+    bag_path: &Path,
+    params: &Params,
+    one_line: bool,
+) -> Result<String, CliError> {
+    let frame = input.frame(number)?;
     let targets: Vec<(String, TargetBox)> = if args.targets.is_empty() {
         frame.detections.clone()
     } else {
@@ -107,7 +121,12 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
             }
         }
         document["targets"] = serde_json::Value::Array(reports);
-        let mut text = serde_json::to_string_pretty(&document).unwrap_or_default();
+        let mut text = if one_line {
+            serde_json::to_string(&document)
+        } else {
+            serde_json::to_string_pretty(&document)
+        }
+        .unwrap_or_default();
         text.push('\n');
         return Ok(text);
     }
