@@ -45,7 +45,9 @@ const TAKE_PER_TOPIC: usize = 16;
 fn now_ns() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
-        .map_or(0, |since| u64::try_from(since.as_nanos()).unwrap_or(u64::MAX))
+        .map_or(0, |since| {
+            u64::try_from(since.as_nanos()).unwrap_or(u64::MAX)
+        })
 }
 
 fn note(text: &str) {
@@ -127,10 +129,10 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
             }
             continue;
         };
+        let topic = ready.bag.cloud_topic.clone();
         let input = bag_input(ready.bag, &label, &options);
         plan_args.frame = ready.number;
-        let line =
-            super::plan_bag::plan_input_frame(&plan_args, &input, 0, &label, &params, true);
+        let line = super::plan_bag::plan_input_frame(&plan_args, &input, 0, &label, &params, true);
         match line {
             Ok(line) => {
                 planned += 1;
@@ -142,10 +144,17 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
                     Err(error) => return Err(CliError::Output(error)),
                 }
             }
-            Err(error) => note(&format!(
-                "frame {} (stamp {} ns): {error}",
-                ready.number, ready.stamp_ns
-            )),
+            Err(error) => {
+                // A frame's bag is in memory: its errors name no file.
+                let why = match error {
+                    CliError::File(error) => error.message,
+                    other => other.to_string(),
+                };
+                note(&format!(
+                    "{}: frame {} (stamp {} ns): {why}",
+                    topic, ready.number, ready.stamp_ns
+                ))
+            }
         }
     }
     let counts = frames.counts;

@@ -147,13 +147,12 @@ pub struct Graph {
 impl Graph {
     /// Joins domain `domain`; only topics in `namespace` (and `/tf`, `/tf_static`) are read.
     pub fn join(domain: u16, namespace: Option<&str>) -> Result<Graph, DdsError> {
-        let participant =
-            DomainParticipantBuilder::new(domain)
-                .build()
-                .map_err(|error| DdsError::Join {
-                    domain,
-                    message: error.to_string(),
-                })?;
+        let participant = DomainParticipantBuilder::new(domain)
+            .build()
+            .map_err(|error| DdsError::Join {
+                domain,
+                message: error.to_string(),
+            })?;
         let subscriber = participant
             .create_subscriber(&QosPolicyBuilder::new().build())
             .map_err(|error| DdsError::Join {
@@ -207,10 +206,7 @@ impl Graph {
                 .map_err(|e| fail(e.to_string()))?;
             let reader = self
                 .subscriber
-                .create_simple_datareader_no_key::<RawPayload, RawCdr>(
-                    &dds_topic_handle,
-                    Some(qos),
-                )
+                .create_simple_datareader_no_key::<RawPayload, RawCdr>(&dds_topic_handle, Some(qos))
                 .map_err(|e| fail(e.to_string()))?;
             self.readers.push(TopicReader {
                 topic: topic.clone(),
@@ -241,7 +237,9 @@ impl Graph {
                         received_ns,
                     }),
                     Ok(None) => break,
-                    Err(error) => notes.push(format!("{}: a sample refused: {error}", reader.topic)),
+                    Err(error) => {
+                        notes.push(format!("{}: a sample refused: {error}", reader.topic))
+                    }
                 }
             }
         }

@@ -99,33 +99,4 @@ pub fn in_namespace(topic: &str, namespace: Option<&str>) -> bool {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ros_2_names_map_onto_dds_and_back() {
-        assert_eq!(dds_topic_name("/tf_static"), "rt/tf_static");
-        assert_eq!(ros_topic_name("rt/camera/color/image_raw").as_deref(), Some("/camera/color/image_raw"));
-        assert_eq!(ros_topic_name("rq/node/get_parametersRequest"), None);
-        assert_eq!(ros_topic_name("rt/"), None);
-        assert_eq!(
-            ros_type_name("tf2_msgs::msg::dds_::TFMessage_").as_deref(),
-            Some("tf2_msgs/msg/TFMessage")
-        );
-        assert_eq!(ros_type_name("tf2_msgs::msg::TFMessage"), None);
-        assert_eq!(ros_type_name("a b::msg::dds_::X_"), None);
-        assert_eq!(
-            dds_type_name("vision_msgs/msg/Detection3DArray").as_deref(),
-            Some("vision_msgs::msg::dds_::Detection3DArray_")
-        );
-    }
-
-    #[test]
-    fn a_namespace_holds_its_own_topics_and_tf() {
-        assert!(in_namespace("/robot1/camera/depth", Some("/robot1")));
-        assert!(in_namespace("/robot1/camera/depth", Some("robot1/")));
-        assert!(!in_namespace("/robot10/camera/depth", Some("/robot1")));
-        assert!(in_namespace("/tf_static", Some("/robot1")));
-        assert!(in_namespace("/anything", None));
-    }
-}
+mod tests;

@@ -116,12 +116,14 @@ impl LiveFrames {
         let Some(kind) = MessageKind::of(schema) else {
             return;
         };
-        self.topics.entry(topic.to_owned()).or_insert_with(|| Topic {
-            schema: schema.to_owned(),
-            kind,
-            found_ns: now_ns,
-            held: VecDeque::new(),
-        });
+        self.topics
+            .entry(topic.to_owned())
+            .or_insert_with(|| Topic {
+                schema: schema.to_owned(),
+                kind,
+                found_ns: now_ns,
+                held: VecDeque::new(),
+            });
     }
 
     /// The notes gathered since the last call.
@@ -138,7 +140,10 @@ impl LiveFrames {
     pub fn push(&mut self, message: LiveMessage) {
         self.counts.messages += 1;
         let Some(kind) = MessageKind::of(&message.schema) else {
-            self.refuse(&message.topic, format!("type {} is not read", message.schema));
+            self.refuse(
+                &message.topic,
+                format!("type {} is not read", message.schema),
+            );
             return;
         };
         if message.data.len() > MESSAGE_LIMIT {

@@ -1,0 +1,209 @@
+//! The live names and the frame source, fed messages the tests make.
+
+use super::source::{HELD_BUDGET, MESSAGE_LIMIT, SETTLE_NS};
+use super::*;
+use crate::formats::bag::OpenBag;
+use crate::formats::bag::image_writer::{
+    CAMERA_INFO, IMAGE, MessageToWrite, encode_camera_info, encode_image, write_mcap,
+};
+use crate::perception::deproject::Intrinsics;
+
+const DEPTH: &str = "/camera/camera/aligned_depth_to_color/image_raw";
+const DEPTH_INFO: &str = "/camera/camera/aligned_depth_to_color/camera_info";
+const COLOUR: &str = "/camera/camera/color/image_raw";
+
+fn intrinsics() -> Intrinsics {
+    Intrinsics {
+        fx: 6.0,
+        fy: 6.0,
+        cx: 4.0,
+        cy: 3.0,
+        width: 8,
+        height: 6,
+    }
+}
+
+fn depth_image(stamp_ns: u64) -> Vec<u8> {
+    let pixels: Vec<u8> = (0..48u16).flat_map(|i| (400 + i).to_le_bytes()).collect();
+    encode_image(stamp_ns, "cam", 8, 6, "16UC1", 16, &pixels, true)
+}
+
+fn message(topic: &str, schema: &str, data: Vec<u8>, received_ns: u64) -> LiveMessage {
+    LiveMessage {
+        topic: topic.to_owned(),
+        schema: schema.to_owned(),
+        data,
+        received_ns,
+    }
+}
+
+/// A camera_info, then a depth image at `stamp_ns`, as a graph sends them.
+fn camera_messages(stamp_ns: u64) -> Vec<LiveMessage> {
+    vec![
+        message(
+            DEPTH_INFO,
+            CAMERA_INFO,
+            encode_camera_info(stamp_ns, "cam", &intrinsics(), true),
+            stamp_ns,
+        ),
+        message(DEPTH, IMAGE, depth_image(stamp_ns), stamp_ns),
+    ]
+}
+
+#[test]
+fn a_live_frame_is_the_frame_a_bag_of_the_same_messages_gives() {
+    let mut frames = LiveFrames::new();
+    let messages = camera_messages(1_000_000_000);
+    for message in messages.clone() {
+        frames.push(message);
+    }
+    let ready = frames.next_ready(1_000_000_000).expect("a frame is ready");
+    assert_eq!((ready.number, ready.stamp_ns), (0, 1_000_000_000));
+    let bag: Vec<MessageToWrite> = messages
+        .iter()
+        .map(|m| MessageToWrite {
+            topic: m.topic.clone(),
+            schema: if m.schema == IMAGE {
+                IMAGE
+            } else {
+                CAMERA_INFO
+            },
+            time_ns: m.received_ns,
+            data: m.data.clone(),
+        })
+        .collect();
+    let recorded = OpenBag::from_bytes(&write_mcap(&bag).expect("a bag"), None).expect("opens");
+    let live_frame = ready.bag.frame(0, None).expect("decodes");
+    let bag_frame = recorded.frame(0, None).expect("decodes");
+    assert_eq!(live_frame.cloud, bag_frame.cloud);
+    assert_eq!(live_frame.intrinsics, bag_frame.intrinsics);
+    assert!(frames.next_ready(u64::MAX).is_none(), "each frame once");
+}
+
+#[test]
+fn a_frame_waits_for_its_colour_image_until_the_settle_time() {
+    let mut frames = LiveFrames::new();
+    frames.found_topic(COLOUR, IMAGE, 5_000_000_000);
+    for message in camera_messages(5_000_000_000) {
+        frames.push(message);
+    }
+    // The colour topic is known and has sent nothing yet: the frame waits for it...
+    assert!(frames.next_ready(5_000_000_000).is_none());
+    // ...but not past the settle time.
+    assert!(frames.next_ready(5_000_000_000 + SETTLE_NS).is_some());
+}
+
+#[test]
+fn when_planning_is_behind_the_newest_frame_wins_and_the_rest_are_counted() {
+    let mut frames = LiveFrames::new();
+    for stamp_ns in [1_000_000_000, 1_033_000_000, 1_066_000_000] {
+        for message in camera_messages(stamp_ns) {
+            frames.push(message);
+        }
+    }
+    let ready = frames.next_ready(2_000_000_000).expect("a frame is ready");
+    assert_eq!((ready.number, ready.stamp_ns), (2, 1_066_000_000));
+    assert_eq!(frames.counts.dropped, 2);
+    assert!(frames.next_ready(3_000_000_000).is_none());
+}
+
+#[test]
+fn malformed_oversized_and_unknown_messages_are_refused_and_named() {
+    let mut frames = LiveFrames::new();
+    // A header whose frame_id claims 2 GiB.
+    let mut hostile = vec![0, 1, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0];
+    hostile.extend_from_slice(&0x7fff_ffffu32.to_le_bytes());
+    frames.push(message(DEPTH, IMAGE, hostile, 1));
+    frames.push(message(DEPTH, IMAGE, vec![0; MESSAGE_LIMIT + 1], 2));
+    frames.push(message("/chatter", "std_msgs/msg/String", vec![0; 8], 3));
+    frames.push(message(DEPTH, IMAGE, vec![0, 1], 4));
+    let notes = frames.take_notes();
+    assert_eq!(frames.counts.refused, 4, "{notes:?}");
+    assert!(
+        notes[0].starts_with(&format!("{DEPTH}: malformed message")),
+        "{notes:?}"
+    );
+    assert!(notes[1].contains("over the 64 MiB limit"), "{notes:?}");
+    assert!(
+        notes[2].contains("std_msgs/msg/String is not read"),
+        "{notes:?}"
+    );
+    assert_eq!(frames.held_bytes(), 0);
+    assert!(frames.next_ready(u64::MAX).is_none());
+}
+
+#[test]
+fn a_frame_that_cannot_be_made_is_named_and_the_next_still_is() {
+    let mut frames = LiveFrames::new();
+    // A depth image cut short after its header.
+    let mut cut = depth_image(1_000_000_000);
+    cut.truncate(40);
+    frames.push(message(DEPTH, IMAGE, cut, 1_000_000_000));
+    assert!(frames.next_ready(u64::MAX).is_none());
+    let notes = frames.take_notes();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.starts_with(&format!("{DEPTH}: frame 0"))),
+        "{notes:?}"
+    );
+    for message in camera_messages(2_000_000_000) {
+        frames.push(message);
+    }
+    let ready = frames.next_ready(u64::MAX).expect("the next frame");
+    assert_eq!(ready.number, 1);
+}
+
+#[test]
+fn held_messages_stay_within_their_rings_and_the_budget() {
+    let mut frames = LiveFrames::new();
+    let big = encode_image(
+        1,
+        "colour",
+        1024,
+        1024,
+        "mono8",
+        1024,
+        &vec![7; 1 << 20],
+        true,
+    );
+    for received_ns in 0..100 {
+        frames.push(message(COLOUR, IMAGE, big.clone(), received_ns));
+    }
+    assert!(
+        frames.held_bytes() <= 8 * big.len(),
+        "{}",
+        frames.held_bytes()
+    );
+    assert!(frames.held_bytes() <= HELD_BUDGET);
+}
+
+#[test]
+fn ros_2_names_map_onto_dds_and_back() {
+    assert_eq!(dds_topic_name("/tf_static"), "rt/tf_static");
+    assert_eq!(
+        ros_topic_name("rt/camera/color/image_raw").as_deref(),
+        Some("/camera/color/image_raw")
+    );
+    assert_eq!(ros_topic_name("rq/node/get_parametersRequest"), None);
+    assert_eq!(ros_topic_name("rt/"), None);
+    assert_eq!(
+        ros_type_name("tf2_msgs::msg::dds_::TFMessage_").as_deref(),
+        Some("tf2_msgs/msg/TFMessage")
+    );
+    assert_eq!(ros_type_name("tf2_msgs::msg::TFMessage"), None);
+    assert_eq!(ros_type_name("a b::msg::dds_::X_"), None);
+    assert_eq!(
+        dds_type_name("vision_msgs/msg/Detection3DArray").as_deref(),
+        Some("vision_msgs::msg::dds_::Detection3DArray_")
+    );
+}
+
+#[test]
+fn a_namespace_holds_its_own_topics_and_tf() {
+    assert!(in_namespace("/robot1/camera/depth", Some("/robot1")));
+    assert!(in_namespace("/robot1/camera/depth", Some("robot1/")));
+    assert!(!in_namespace("/robot10/camera/depth", Some("/robot1")));
+    assert!(in_namespace("/tf_static", Some("/robot1")));
+    assert!(in_namespace("/anything", None));
+}
