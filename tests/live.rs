@@ -6,6 +6,8 @@
 //! Ignored tier: needs `PUSHDRAG_LIVE_PYTHON` (a python with cyclonedds and rosbags) and
 //! `PUSHDRAG_INTEROP_DATA` (../shared/data), run by .ci/run.
 
+#![cfg(feature = "live")]
+
 mod common;
 
 use serde_json::Value;
@@ -210,4 +212,17 @@ fn malformed_messages_from_the_wire_are_survived_and_named() {
     let mut expected = plan_of(&bag, 1);
     expected["frame"] = Value::from(3);
     assert_eq!(replay.lines[1], expected);
+}
+
+#[test]
+fn a_domain_out_of_range_or_a_bad_ros_domain_id_is_refused_before_joining() {
+    common::bounded::run_bounded(&["live", "--domain", "233", "--json-lines"], &[])
+        .assert_refused(&["--domain 233", "0 to 232"]);
+    common::bounded::run_bounded(&["live", "--json-lines"], &[("ROS_DOMAIN_ID", "robot")])
+        .assert_refused(&["ROS_DOMAIN_ID=\"robot\"", "not a domain id"]);
+}
+
+#[test]
+fn live_without_json_lines_says_what_to_give() {
+    common::bounded::run_bounded(&["live", "--domain", "3"], &[]).assert_refused(&["--json-lines"]);
 }
