@@ -39,6 +39,7 @@ pub use roi::{Roi, count_points, count_points_for_targets};
 pub mod app;
 pub mod formats;
 pub mod input;
+pub mod live;
 pub mod model;
 pub mod perception;
 pub mod planner;
