@@ -8,6 +8,7 @@
 use super::serialization::{Message, MessageError};
 use crate::perception::deproject::{ColourImage, DepthImage, millimetres_to_metres};
 use image::GenericImageView as _;
+use std::borrow::Cow;
 
 /// The most pixels a compressed image may claim (2048 x 1536, 3.1 megapixels): larger is
 /// refused unread. A depth image that large, decoded (2 bytes a pixel), in metres (4) and
@@ -63,7 +64,8 @@ pub struct RawImage<'a> {
     pub encoding: String,
     pub big_endian: bool,
     pub step: u32,
-    pub data: &'a [u8],
+    /// Borrowed from a ROS message; owned when decoded from a Foxglove one.
+    pub data: Cow<'a, [u8]>,
 }
 
 /// A `sensor_msgs/CompressedImage`, its bytes borrowed from the message.
@@ -73,7 +75,8 @@ pub struct CompressedImage<'a> {
     pub frame_id: String,
     /// `jpeg`, `png`, `rgb8; jpeg compressed bgr8`, `16UC1; compressedDepth png`, ...
     pub format: String,
-    pub data: &'a [u8],
+    /// Borrowed from a ROS message; owned when decoded from a Foxglove one.
+    pub data: Cow<'a, [u8]>,
 }
 
 /// Either kind of image message.
@@ -93,7 +96,7 @@ pub fn decode_image(data: &[u8], cdr: bool) -> Result<RawImage<'_>, MessageError
     let big_endian = message.u8("is_bigendian")? != 0;
     let step = message.u32("step")?;
     let length = message.sequence(1, "data")?;
-    let data = message.bytes(length, "data")?;
+    let data = Cow::Borrowed(message.bytes(length, "data")?);
     Ok(RawImage {
         stamp_ns,
         frame_id,
@@ -115,7 +118,7 @@ pub fn decode_compressed_image(
     let (stamp_ns, frame_id) = message.header()?;
     let format = message.string("format")?;
     let length = message.sequence(1, "data")?;
-    let data = message.bytes(length, "data")?;
+    let data = Cow::Borrowed(message.bytes(length, "data")?);
     Ok(CompressedImage {
         stamp_ns,
         frame_id,
@@ -309,7 +312,7 @@ impl CompressedImage<'_> {
                 Some((float(4), float(8))),
             )
         } else {
-            (self.data, None)
+            (&self.data[..], None)
         };
         let decoded = decode_compressed(png, &self.format)?;
         let (width, height) = decoded.dimensions();
@@ -357,7 +360,7 @@ impl CompressedImage<'_> {
                 self.format
             )));
         }
-        let decoded = decode_compressed(self.data, &self.format)?;
+        let decoded = decode_compressed(&self.data, &self.format)?;
         let (width, height) = decoded.dimensions();
         let rgb = decoded
             .into_rgb8()
@@ -432,7 +435,7 @@ mod tests {
             encoding: encoding.to_owned(),
             big_endian: false,
             step,
-            data,
+            data: Cow::Borrowed(data),
         }
     }
 
@@ -488,7 +491,7 @@ mod tests {
             stamp_ns: 0,
             frame_id: String::new(),
             format: "16UC1; compressedDepth png".to_owned(),
-            data: &data,
+            data: Cow::Borrowed(&data),
         };
         let depth = message.depth().expect("decodes");
         assert_eq!((depth.width, depth.height), (2, 1));

@@ -10,6 +10,7 @@ pub mod camera_info;
 pub mod container;
 pub mod definitions;
 pub mod detection3d;
+pub mod foxglove;
 pub mod frames;
 pub mod image;
 pub mod image_writer;

@@ -3,15 +3,34 @@
 //! decompressed into buffers no larger than they declare. [`super::index`] walks the file.
 
 use crate::formats::FormatError;
+use std::sync::Arc;
 
 /// A channel of a bag, as its Channel and Schema records (or a ROS 1 connection, or a sqlite3
 /// topic) describe it.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
 pub struct ChannelInfo {
     pub topic: String,
     pub schema: String,
-    /// `cdr`, `ros1`, ...
+    /// `cdr`, `ros1`, `protobuf`, `json`, ...
     pub encoding: String,
+    /// The schema record's encoding and data, kept for Foxglove's schemas only
+    /// ([`SchemaRecord::keeps_data`]): `protobuf` with a `FileDescriptorSet`, `jsonschema`.
+    pub schema_record: Option<Arc<SchemaRecord>>,
+}
+
+/// An MCAP schema record's encoding and data.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct SchemaRecord {
+    pub encoding: String,
+    pub data: Vec<u8>,
+}
+
+impl SchemaRecord {
+    /// Whether the data of a schema named `name` is kept: Foxglove's (`foxglove.RawImage`,
+    /// ...) are decoded by it; a ROS message definition is not needed.
+    pub fn keeps_data(name: &str) -> bool {
+        name.starts_with("foxglove.")
+    }
 }
 
 /// An MCAP record the index keeps: a schema's name, a channel.
@@ -19,6 +38,8 @@ pub(super) enum McapRecord {
     Schema {
         id: u16,
         name: String,
+        /// Its encoding and data, when [`SchemaRecord::keeps_data`].
+        record: Option<SchemaRecord>,
     },
     Channel {
         id: u16,
@@ -61,6 +82,21 @@ impl<'a> RecordBody<'a> {
         let length = self.u32(what)? as usize;
         Ok(String::from_utf8_lossy(self.take(length, what)?).into_owned())
     }
+
+    /// A schema record after its id: the name, and the encoding and data when
+    /// [`SchemaRecord::keeps_data`] (each length checked against the record's bytes first).
+    fn schema(&mut self, id: u16) -> Result<McapRecord, FormatError> {
+        let name = self.string("schema name")?;
+        let record = if SchemaRecord::keeps_data(&name) {
+            let encoding = self.string("schema encoding")?;
+            let length = self.u32("schema data")? as usize;
+            let data = self.take(length, "schema data")?.to_vec();
+            Some(SchemaRecord { encoding, data })
+        } else {
+            None
+        };
+        Ok(McapRecord::Schema { id, name, record })
+    }
 }
 
 /// Parses the records of `bytes` (a data section without magic), every length checked
@@ -102,10 +138,10 @@ pub(super) fn parse_records(
             let fail =
                 |error: FormatError| FormatError::new(format!("byte {record_start}: {error}"));
             Ok(match opcode {
-                0x03 => McapRecord::Schema {
-                    id: body.u16("schema id").map_err(fail)?,
-                    name: body.string("schema name").map_err(fail)?,
-                },
+                0x03 => {
+                    let id = body.u16("schema id").map_err(fail)?;
+                    body.schema(id).map_err(fail)?
+                }
                 0x04 => McapRecord::Channel {
                     id: body.u16("channel id").map_err(fail)?,
                     schema_id: body.u16("channel schema id").map_err(fail)?,

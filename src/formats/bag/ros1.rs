@@ -116,6 +116,7 @@ pub(super) fn connection_info(record: &Record<'_>) -> Result<(u32, ChannelInfo),
             topic,
             schema: text("type").unwrap_or_default(),
             encoding: "ros1".to_owned(),
+            schema_record: None,
         },
     ))
 }

@@ -3,11 +3,11 @@
 //! never used silently) and the colour channel that colours it.
 
 use super::{
-    ColourSource, DepthSource, FrameRef, Kind, camera_namespace, is_cdr, is_depth_topic, kind_of,
-    tf_frame,
+    ColourSource, DepthSource, FrameRef, Kind, camera_namespace, is_depth_topic, kind_of, tf_frame,
 };
 use crate::formats::FormatError;
 use crate::formats::bag::camera_info::CameraInfo;
+use crate::formats::bag::foxglove::Wire;
 use crate::formats::bag::index::BagIndex;
 use crate::formats::bag::records::ChannelInfo;
 use std::collections::BTreeMap;
@@ -193,7 +193,7 @@ impl DepthCompanions {
                 let colour_channel = channel(key)?;
                 Some(ColourSource {
                     kind: kind_of(&colour_channel.schema),
-                    cdr: is_cdr(colour_channel),
+                    wire: Wire::of(colour_channel)?,
                     topic: colour_channel.topic.clone(),
                     messages: colour_stamps
                         .into_iter()
@@ -205,7 +205,7 @@ impl DepthCompanions {
         };
         Ok(DepthSource {
             kind: kind_of(&depth_channel.schema),
-            cdr: is_cdr(depth_channel),
+            wire: Wire::of(depth_channel)?,
             info_topic: channel(self.info)?.topic.clone(),
             infos,
             colour,

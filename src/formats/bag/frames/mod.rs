@@ -15,11 +15,12 @@ pub use matching::{DETECTION_TOLERANCE_NS, DetectionMatch, MATCH_WINDOW_NS};
 
 use super::camera_info::CameraInfo;
 use super::container::{Container, bag_parts};
-use super::image::{DepthPixels, ImageMessage, decode_compressed_image, decode_image};
+use super::foxglove::{FoxgloveSchema, Wire, is_foxglove};
+use super::image::{DepthPixels, ImageMessage};
 use super::index::{BagIndex, MessageRef};
-use super::point_cloud2::{CloudSummary, summarize_point_cloud2, summarize_point_cloud2_read};
+use super::point_cloud2::{CloudSummary, summarize_point_cloud2_read};
 use super::records::ChannelInfo;
-use super::{Bag, Detection, Frame, ImageTopic, TopicInfo, decode_point_cloud2};
+use super::{Bag, Detection, Frame, ImageTopic, TopicInfo};
 use crate::formats::{FileError, FormatError};
 use crate::perception::deproject::{DepthImage, Intrinsics};
 use crate::perception::depth_summary::{summarize, summarize_millimetres};
@@ -46,6 +47,11 @@ enum Kind {
 }
 
 fn kind_of(schema: &str) -> Kind {
+    // Foxglove's schemas are read as the ROS messages they stand for.
+    let schema: &str = match FoxgloveSchema::of_name(schema) {
+        Some(foxglove) => foxglove.ros_type(),
+        None => schema,
+    };
     match schema.replacen("/msg/", "/", 1).as_str() {
         "sensor_msgs/PointCloud2" => Kind::PointCloud2,
         "sensor_msgs/Image" => Kind::Image,
@@ -94,7 +100,7 @@ pub struct FrameRef {
 /// The depth channel's companions: its camera_info messages and the colour channel.
 struct DepthSource {
     kind: Kind,
-    cdr: bool,
+    wire: Wire,
     info_topic: String,
     infos: Vec<CameraInfo>,
     colour: Option<ColourSource>,
@@ -103,7 +109,7 @@ struct DepthSource {
 /// The colour images that colour depth frames: each message with its header stamp.
 struct ColourSource {
     kind: Kind,
-    cdr: bool,
+    wire: Wire,
     topic: String,
     messages: Vec<(u64, MessageRef)>,
 }
@@ -130,7 +136,7 @@ pub struct OpenBag {
     /// `/tf_static` and `/tf` (empty when the bag has no TF).
     pub tf: TfBuffer,
     frames: Vec<FrameRef>,
-    frame_cdr: bool,
+    frame_wire: Wire,
     depth: Option<DepthSource>,
     /// Each Detection3DArray message: header stamp, receive time, detections.
     detections: Vec<(u64, u64, Vec<Detection>)>,
@@ -272,20 +278,23 @@ impl OpenBag {
             None => {
                 // A message in place in the file is counted piece by piece as it is read;
                 // any other (or one that reader declines) is read whole first.
-                let in_pieces = match self.index.file_span(&frame.message) {
-                    Some(span) => {
+                let in_pieces = match (
+                    self.index.file_span(&frame.message),
+                    self.frame_wire.ros_cdr(),
+                ) {
+                    (Some(span), Some(cdr)) => {
                         let length = span.length()?;
-                        summarize_point_cloud2_read(length, self.frame_cdr, buffer, |at, bytes| {
+                        summarize_point_cloud2_read(length, cdr, buffer, |at, bytes| {
                             span.read_at(at, bytes)
                         })?
                     }
-                    None => None,
+                    _ => None,
                 };
                 match in_pieces {
                     Some(summary) => summary,
                     None => {
                         self.index.read_into(&frame.message, buffer)?;
-                        summarize_point_cloud2(buffer, self.frame_cdr).map_err(|e| {
+                        self.frame_wire.cloud_summary(buffer).map_err(|e| {
                             fail(FormatError::new(format!(
                                 "topic {}: message {}: {e}",
                                 self.cloud_topic, frame.message_number
@@ -335,7 +344,7 @@ impl OpenBag {
         };
         let mut decoded = match &self.depth {
             None => {
-                let decoded = decode_point_cloud2(&data, self.frame_cdr).map_err(|e| {
+                let decoded = self.frame_wire.point_cloud(&data).map_err(|e| {
                     FormatError::new(format!("topic {topic}: message {message_number}: {e}"))
                 })?;
                 let mut cloud = decoded.cloud;
@@ -409,7 +418,7 @@ fn is_cdr(channel: &ChannelInfo) -> bool {
 }
 
 fn is_readable(channel: &ChannelInfo) -> bool {
-    is_cdr(channel) || channel.encoding == "ros1"
+    is_cdr(channel) || channel.encoding == "ros1" || is_foxglove(channel)
 }
 
 /// Reads a bag held in memory (an MCAP or ROS 1 file's bytes): every frame of `topic`
@@ -436,13 +445,10 @@ pub fn read_bag_placed(
     OpenBag::open(path, topic, &mut |_| {})?.into_bag(place)
 }
 
-/// A kept image message decoded (its pixels still borrowed).
-fn image_message<'a>(kind: Kind, cdr: bool, data: &'a [u8]) -> Result<ImageMessage<'a>, String> {
-    match kind {
-        Kind::Image => decode_image(data, cdr).map(ImageMessage::Raw),
-        _ => decode_compressed_image(data, cdr).map(ImageMessage::Compressed),
-    }
-    .map_err(|error| error.to_string())
+/// A kept image message decoded (a ROS message's pixels still borrowed).
+fn image_message<'a>(kind: Kind, wire: &Wire, data: &'a [u8]) -> Result<ImageMessage<'a>, String> {
+    wire.image(kind == Kind::Image, data)
+        .map_err(|error| error.to_string())
 }
 
 /// The parent namespace of an image topic: `/a/b/image_raw/compressedDepth` -> `/a/b`.
@@ -466,7 +472,7 @@ impl DepthSource {
 
     /// [`Self::depth_of`] in the unit the image holds.
     fn depth_pixels_of(&self, data: &[u8]) -> Result<(DepthPixels, Intrinsics, u64), String> {
-        let image = image_message(self.kind, self.cdr, data)?;
+        let image = image_message(self.kind, &self.wire, data)?;
         let stamp = image.stamp_ns();
         let info_stamps: Vec<u64> = self.infos.iter().map(|info| info.stamp_ns).collect();
         let info_number = nearest(&info_stamps, stamp, MATCH_WINDOW_NS)
@@ -532,7 +538,7 @@ impl DepthSource {
         };
         let colour_image = match (&self.colour, &colour_data) {
             (Some(colour), Some((at, data))) => Some(
-                image_message(colour.kind, colour.cdr, data)
+                image_message(colour.kind, &colour.wire, data)
                     .and_then(|message| message.colour().map_err(|e| e.to_string()))
                     .map_err(|e| format!("{}: message {at}: {e}", colour.topic))?,
             ),

@@ -6,16 +6,15 @@
 
 use super::companions::DepthCompanions;
 use super::{
-    Channels, FRAME_BYTES, FrameRef, HEADER_PREFIX, Kind, OpenBag, image_message, is_cdr,
-    is_depth_topic, is_readable, kind_of, tf_frame,
+    Channels, FRAME_BYTES, FrameRef, HEADER_PREFIX, Kind, OpenBag, image_message, is_depth_topic,
+    is_readable, kind_of, tf_frame,
 };
 use crate::formats::FormatError;
-use crate::formats::bag::camera_info::{CameraInfo, decode_camera_info};
+use crate::formats::bag::camera_info::CameraInfo;
+use crate::formats::bag::foxglove::Wire;
 use crate::formats::bag::image::ImageMessage;
 use crate::formats::bag::index::{BagIndex, MessageRef};
 use crate::formats::bag::records::ChannelInfo;
-use crate::formats::bag::serialization::decode_header;
-use crate::formats::bag::tf_message::decode_tf_message;
 use crate::formats::bag::{
     Detection, ImageTopic, TopicInfo, decode_detection3d_array, topics_text,
 };
@@ -71,6 +70,7 @@ impl OpenBag {
                 frame_channel_info.topic, frame_channel_info.encoding
             )));
         }
+        let frame_wire = Wire::of(&frame_channel_info)?;
         let frame_count = index.messages_of(frame_key).len();
         index.charge(
             frame_count as u64 * FRAME_BYTES,
@@ -112,16 +112,45 @@ impl OpenBag {
                 purposes.push((purpose, number));
             }
         };
+        // How each channel read is serialized (a Foxglove protobuf channel's descriptors
+        // read once); an image channel read only for `info` may have none.
+        let mut wires: BTreeMap<u32, Wire> = BTreeMap::new();
+        for (key, channel) in &channels {
+            let needed = kind_of(&channel.schema) == Kind::Tf && is_readable(channel)
+                || *key == frame_key
+                || companions
+                    .as_ref()
+                    .is_some_and(|c| c.info == *key || c.colour == Some(*key));
+            match Wire::of(channel) {
+                Ok(wire) => {
+                    wires.insert(*key, wire);
+                }
+                Err(error) if needed => return Err(error),
+                Err(_) => {}
+            }
+        }
+        // A Foxglove image's frame_id comes after its data: its header needs it whole.
+        let header_bytes = |key: u32| {
+            let whole = wires
+                .get(&key)
+                .is_some_and(Wire::header_needs_whole_message);
+            (!whole).then_some(HEADER_PREFIX)
+        };
         for (key, channel) in &channels {
             if kind_of(&channel.schema) == Kind::Tf && is_readable(channel) {
                 want(*key, Purpose::Transforms(*key), None, false);
             }
         }
-        want(frame_key, Purpose::FrameHeader, Some(HEADER_PREFIX), false);
+        want(
+            frame_key,
+            Purpose::FrameHeader,
+            header_bytes(frame_key),
+            false,
+        );
         if let Some(companions) = &companions {
             want(companions.info, Purpose::CameraInfo, None, false);
             if let Some(colour) = companions.colour {
-                want(colour, Purpose::ColourHeader, Some(HEADER_PREFIX), false);
+                want(colour, Purpose::ColourHeader, header_bytes(colour), false);
             }
         }
         if let Some(key) = detection_key {
@@ -152,7 +181,12 @@ impl OpenBag {
                     Purpose::Detections => detection_key.unwrap_or(frame_key),
                 };
                 let channel = channel_of(channel_key)?;
-                let cdr = is_cdr(channel);
+                let wire = wires.get(&channel_key);
+                let wire_of = || {
+                    wire.ok_or_else(|| {
+                        FormatError::new(format!("topic {}: no decoder", channel.topic))
+                    })
+                };
                 let fail = |error: &dyn std::fmt::Display| {
                     FormatError::new(format!(
                         "topic {}: message {number}: {error}",
@@ -162,7 +196,7 @@ impl OpenBag {
                 match purpose {
                     Purpose::Transforms(_) => {
                         let is_static = channel.topic.ends_with("tf_static");
-                        for transform in decode_tf_message(bytes, cdr).map_err(|e| fail(&e))? {
+                        for transform in wire_of()?.transforms(bytes).map_err(|e| fail(&e))? {
                             let parent = tf_frame(&transform.parent);
                             let child = tf_frame(&transform.child);
                             if is_static {
@@ -179,13 +213,13 @@ impl OpenBag {
                     }
                     Purpose::FrameHeader => {
                         frame_headers[number] =
-                            Some(decode_header(bytes, cdr).map_err(|e| fail(&e))?);
+                            Some(wire_of()?.header(bytes).map_err(|e| fail(&e))?);
                     }
                     Purpose::ColourHeader => {
-                        colour_stamps[number] = decode_header(bytes, cdr).map_err(|e| fail(&e))?.0;
+                        colour_stamps[number] = wire_of()?.header(bytes).map_err(|e| fail(&e))?.0;
                     }
                     Purpose::CameraInfo => {
-                        let info = decode_camera_info(bytes, cdr).map_err(|e| {
+                        let info = wire_of()?.camera_info(bytes).map_err(|e| {
                             FormatError::new(format!("{}: message {number}: {e}", channel.topic))
                         })?;
                         read.infos.push((number, info));
@@ -196,7 +230,8 @@ impl OpenBag {
                         read.detections.push((number, stamp, found));
                     }
                     Purpose::FirstImage(key) => {
-                        read.first_images.insert(key, image_topic(channel, bytes));
+                        read.first_images
+                            .insert(key, image_topic(channel, wire, bytes));
                     }
                 }
                 Ok(())
@@ -275,7 +310,7 @@ impl OpenBag {
             images,
             tf,
             frames,
-            frame_cdr: is_cdr(&frame_channel_info),
+            frame_wire,
             depth,
             detections,
             notes,
@@ -361,13 +396,13 @@ pub(super) fn frame_channel(
 }
 
 /// An image topic as its first message (`data`) describes it.
-fn image_topic(channel: &ChannelInfo, data: &[u8]) -> ImageTopic {
-    let first = image_message(kind_of(&channel.schema), is_cdr(channel), data).ok();
+fn image_topic(channel: &ChannelInfo, wire: Option<&Wire>, data: &[u8]) -> ImageTopic {
+    let first = wire.and_then(|wire| image_message(kind_of(&channel.schema), wire, data).ok());
     let (encoding, width, height) = match &first {
         Some(ImageMessage::Raw(image)) => (image.encoding.clone(), image.width, image.height),
         Some(ImageMessage::Compressed(image)) => {
             let (width, height) =
-                crate::formats::bag::image::compressed_dimensions(image.data).unwrap_or((0, 0));
+                crate::formats::bag::image::compressed_dimensions(&image.data).unwrap_or((0, 0));
             (image.format.clone(), width, height)
         }
         None => (String::new(), 0, 0),

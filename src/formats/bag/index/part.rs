@@ -6,9 +6,10 @@
 use super::walk::Source;
 use super::{ChunkRef, Location};
 use crate::formats::FormatError;
-use crate::formats::bag::records::ChannelInfo;
+use crate::formats::bag::records::{ChannelInfo, SchemaRecord};
 use crate::formats::budget::{Budget, size_text};
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
 
 /// What is held for each message the index keeps the place of: its entry in the walk and in
 /// the index (each with room to grow), and what opening makes of it (the list of messages to
@@ -139,7 +140,8 @@ pub type Retain = fn(&ChannelInfo) -> bool;
 /// What the walk of one file gathers, with the file's own channel ids.
 pub(super) struct PartIndex<'m> {
     pub(super) part: u16,
-    pub(super) schemas: BTreeMap<u16, String>,
+    /// Schema id -> its name, and its record when it is kept.
+    pub(super) schemas: BTreeMap<u16, (String, Option<Arc<SchemaRecord>>)>,
     pub(super) channels: BTreeMap<u32, ChannelInfo>,
     pub(super) messages: Vec<(u32, u64, Location)>,
     /// How many messages each channel has, kept or not.
@@ -174,11 +176,22 @@ impl<'m> PartIndex<'m> {
         }
     }
 
-    /// Notes a schema's name.
-    pub(super) fn add_schema(&mut self, id: u16, name: String) -> Result<(), FormatError> {
-        if self.schemas.get(&id) != Some(&name) {
-            self.meter.charge_channel(name.len() as u64)?;
-            self.schemas.insert(id, name);
+    /// Notes a schema's name (and its record, when it is kept).
+    pub(super) fn add_schema(
+        &mut self,
+        id: u16,
+        name: String,
+        record: Option<SchemaRecord>,
+    ) -> Result<(), FormatError> {
+        let record = record.map(Arc::new);
+        let noted = (name, record);
+        if self.schemas.get(&id) != Some(&noted) {
+            let data = noted
+                .1
+                .as_ref()
+                .map_or(0, |r| r.encoding.len() + r.data.len());
+            self.meter.charge_channel((noted.0.len() + data) as u64)?;
+            self.schemas.insert(id, noted);
         }
         Ok(())
     }

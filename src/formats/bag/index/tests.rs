@@ -13,6 +13,7 @@ fn channel(topic: &str, schema: &str) -> ChannelInfo {
         topic: topic.to_owned(),
         schema: schema.to_owned(),
         encoding: "cdr".to_owned(),
+        schema_record: None,
     }
 }
 

@@ -179,8 +179,8 @@ pub(super) fn walk_mcap(
                     .map_err(in_chunk)?;
                 for parsed in parse_records(&record) {
                     match parsed.map_err(in_chunk)? {
-                        McapRecord::Schema { id, name } => {
-                            walked.add_schema(id, name).map_err(in_chunk)?;
+                        McapRecord::Schema { id, name, record } => {
+                            walked.add_schema(id, name, record).map_err(in_chunk)?;
                         }
                         McapRecord::Channel {
                             id,
@@ -188,7 +188,7 @@ pub(super) fn walk_mcap(
                             topic,
                             message_encoding,
                         } => {
-                            let schema =
+                            let (schema, schema_record) =
                                 walked.schemas.get(&schema_id).cloned().unwrap_or_default();
                             walked
                                 .add_channel(
@@ -197,6 +197,7 @@ pub(super) fn walk_mcap(
                                         topic,
                                         schema,
                                         encoding: message_encoding,
+                                        schema_record,
                                     },
                                 )
                                 .map_err(in_chunk)?;

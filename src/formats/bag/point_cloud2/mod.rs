@@ -49,6 +49,12 @@ struct Head {
     row_step: usize,
 }
 
+/// A message's stamp and frame id.
+struct Header {
+    stamp: u64,
+    frame_id: String,
+}
+
 /// Where a message's `data` lies in its bytes.
 #[derive(Clone, Copy, Debug)]
 struct DataSpan {
@@ -118,6 +124,28 @@ impl Head {
             start,
             length: data_length,
         };
+        let head = Head::checked(
+            Header { stamp, frame_id },
+            (width, height),
+            fields,
+            is_bigendian,
+            (point_step, row_step),
+            data_length,
+        )?;
+        Ok((head, data))
+    }
+
+    /// A layout from its parts, checked: x, y and z are there, every field used lies within
+    /// a point, and `height` rows of `width` points fit in `data_length` bytes.
+    fn checked(
+        header: Header,
+        (width, height): (u32, u32),
+        fields: Vec<PointField>,
+        is_bigendian: bool,
+        (point_step, row_step): (usize, usize),
+        data_length: usize,
+    ) -> Result<Head, MessageError> {
+        let Header { stamp, frame_id } = header;
 
         let position = |name: &str| fields.iter().position(|f| f.name == name);
         let (Some(x), Some(y), Some(z)) = (position("x"), position("y"), position("z")) else {
@@ -169,7 +197,7 @@ impl Head {
                  {needed}"
             )));
         }
-        Ok((head, data))
+        Ok(head)
     }
 
     /// The bytes of one row's points (not its padding up to `row_step`).
@@ -280,32 +308,83 @@ impl<'a> Layout<'a> {
 
 /// Decodes a PointCloud2 message (CDR when `cdr`, else ROS 1).
 pub fn decode_point_cloud2(data: &[u8], cdr: bool) -> Result<DecodedCloud, MessageError> {
-    let layout = Layout::parse(data, cdr)?;
-    let head = &layout.head;
-    let points = head.points();
-    let mut positions = Vec::with_capacity(points);
-    let mut colours = head.colour.map(|_| Vec::with_capacity(points));
-    layout.visit(true, |position, colour| {
-        positions.push(position);
-        if let (Some(colours), Some(packed)) = (colours.as_mut(), colour) {
-            colours.push(unpack_rgb(packed));
+    Ok(Layout::parse(data, cdr)?.decode())
+}
+
+impl Layout<'_> {
+    /// Every point decoded into a cloud.
+    fn decode(&self) -> DecodedCloud {
+        let layout = self;
+        let head = &layout.head;
+        let points = head.points();
+        let mut positions = Vec::with_capacity(points);
+        let mut colours = head.colour.map(|_| Vec::with_capacity(points));
+        layout.visit(true, |position, colour| {
+            positions.push(position);
+            if let (Some(colours), Some(packed)) = (colours.as_mut(), colour) {
+                colours.push(unpack_rgb(packed));
+            }
+        });
+        let (width, height) = (head.width, head.height);
+        let fields = head.field_names();
+        let cloud = Cloud {
+            positions,
+            colours,
+            organized: (height > 1).then_some((width, height)),
+            frame_id: head.frame_id.clone(),
+            timestamp_ns: Some(head.stamp),
+        };
+        DecodedCloud {
+            cloud,
+            width,
+            height,
+            fields,
         }
-    });
-    let (width, height) = (head.width, head.height);
-    let fields = head.field_names();
-    let cloud = Cloud {
-        positions,
-        colours,
-        organized: (height > 1).then_some((width, height)),
-        frame_id: head.frame_id.clone(),
-        timestamp_ns: Some(head.stamp),
-    };
-    Ok(DecodedCloud {
-        cloud,
-        width,
-        height,
+    }
+}
+
+/// One field of a packed point cloud that is not a PointCloud2 (a Foxglove `PointCloud`'s
+/// `PackedElementField`): its name, byte offset in a point and type.
+pub struct PackedField {
+    pub name: String,
+    pub offset: usize,
+    pub scalar: Scalar,
+}
+
+/// Decodes an unorganized cloud of little-endian points `point_step` bytes apart in `data`
+/// (a Foxglove `PointCloud`), checked as a PointCloud2's layout is.
+pub fn decode_packed_points(
+    (stamp, frame_id): (u64, String),
+    fields: Vec<PackedField>,
+    point_step: usize,
+    data: &[u8],
+) -> Result<DecodedCloud, MessageError> {
+    if point_step == 0 || data.len() % point_step != 0 {
+        return Err(MessageError::Invalid(format!(
+            "{} data bytes are not a whole number of points of point_stride {point_step}",
+            data.len()
+        )));
+    }
+    let width = u32::try_from(data.len() / point_step)
+        .map_err(|_| MessageError::Invalid("more than 2^32 points".to_owned()))?;
+    let fields = fields
+        .into_iter()
+        .map(|field| PointField {
+            name: field.name,
+            offset: field.offset,
+            scalar: field.scalar,
+            count: 1,
+        })
+        .collect();
+    let head = Head::checked(
+        Header { stamp, frame_id },
+        (width, 1),
         fields,
-    })
+        false,
+        (point_step, data.len()),
+        data.len(),
+    )?;
+    Ok(Layout { head, data }.decode())
 }
 
 /// A decoded PointCloud2 message.

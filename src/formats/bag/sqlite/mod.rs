@@ -166,6 +166,7 @@ impl Reader {
                 topic: row.get(1).map_err(error)?,
                 schema: row.get(2).map_err(error)?,
                 encoding: row.get(3).map_err(error)?,
+                schema_record: None,
             };
             text_bytes += channel.topic.len() + channel.schema.len() + channel.encoding.len();
             if text_bytes > TOPIC_TEXT_LIMIT {
