@@ -392,6 +392,22 @@ fn a_descriptor_set_without_the_schema_is_refused() {
     refused(&path, &[INFO_TOPIC, "does not define it"]);
 }
 
+/// A file of a syntax prost-reflect does not know: refused (prost-reflect 0.16.5 itself panics
+/// on it, found by the proptest below).
+#[test]
+fn a_descriptor_set_of_an_unknown_syntax_is_refused() {
+    let depth = protobuf_message("foxglove.RawImage", &depth_image_fields());
+    let mut set =
+        FileDescriptorSet::decode(descriptor_set("foxglove.CameraCalibration").as_slice())
+            .expect("descriptors");
+    set.file[1].syntax = Some("proto4".to_owned());
+    let path = crafted(
+        "fox-syntax-descriptors",
+        &protobuf_scene(depth, Some(set.encode_to_vec())),
+    );
+    refused(&path, &[INFO_TOPIC, "syntax `proto4`"]);
+}
+
 /// A field that claims a gibibyte where a few bytes are: refused, nothing allocated for it
 /// (the run is under a 1 GiB address-space limit).
 #[test]
@@ -533,4 +549,112 @@ fn foxglove_recordings_plan_as_the_same_scenes_ros2_bag() {
 #[ignore = "needs PUSHDRAG_PYTHON with foxglove-sdk, mcap and mcap-ros2-support; run with --ignored"]
 fn compressed_images_on_a_moving_camera_plan_as_the_ros2_bag() {
     foxglove_twins_plan_as_the_ros_bag("fox-python-compressed", &["--compressed", "--moving"]);
+}
+
+/// A JSON `PointCloud` (x y z FLOAT32, one type by its name) placed by its `pose`, and TF
+/// from single `FrameTransform`s.
+#[test]
+fn a_json_point_cloud_is_placed_by_its_pose() {
+    let points: Vec<u8> = [[0.0f32, 0.0, 0.5], [0.1, 0.2, 0.3]]
+        .iter()
+        .flatten()
+        .flat_map(|value| value.to_le_bytes())
+        .collect();
+    let cloud = format!(
+        r#"{{"timestamp":{{"sec":{STAMP_S},"nsec":7}},"frame_id":"lidar",
+        "pose":{{"position":{{"x":1,"y":0,"z":0}},"orientation":{{"x":0,"y":0,"z":0,"w":1}}}},
+        "point_stride":12,"fields":[{{"name":"x","offset":0,"type":7}},
+        {{"name":"y","offset":4,"type":"FLOAT32"}},{{"name":"z","offset":8,"type":7}}],
+        "data":"{}"}}"#,
+        base64_of(&points)
+    );
+    let transform = format!(
+        r#"{{"timestamp":{{"sec":{STAMP_S},"nsec":0}},"parent_frame_id":"base_link",
+        "child_frame_id":"lidar","translation":{{"x":0,"y":0,"z":1}},
+        "rotation":{{"x":0,"y":0,"z":0,"w":1}}}}"#
+    );
+    let path = crafted(
+        "fox-json-cloud",
+        &[
+            json_channel("/lidar/points", "foxglove.PointCloud", vec![cloud]),
+            json_channel("/tf_static", "foxglove.FrameTransform", vec![transform]),
+        ],
+    );
+    let path_text = path.to_string_lossy();
+    let info = String::from_utf8(pushdrag_stdout(&["info", &path_text])).expect("utf-8");
+    assert!(info.contains("2 points (2 finite)"), "{info}");
+    assert!(
+        info.contains("x 1.000..1.100  y 0.000..0.200  z 0.300..0.500"),
+        "{info}"
+    );
+    assert!(info.contains("foxglove.PointCloud"), "{info}");
+    assert!(info.contains("base_link -> lidar"), "{info}");
+    let bad_type = r#"{"point_stride":12,"fields":[{"name":"x","offset":0,"type":"FLOAT128"}]}"#;
+    let path = crafted(
+        "fox-json-cloud-type",
+        &[json_channel(
+            "/lidar/points",
+            "foxglove.PointCloud",
+            vec![bad_type.to_owned()],
+        )],
+    );
+    refused(&path, &["/lidar/points", "FLOAT128"]);
+}
+
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+    use pushdrag::formats::bag::foxglove::Wire;
+    use pushdrag::formats::bag::{ChannelInfo, SchemaRecord};
+    use std::sync::Arc;
+
+    fn wire(descriptors: Vec<u8>) -> Result<Wire, String> {
+        Wire::of(&ChannelInfo {
+            topic: "/depth".to_owned(),
+            schema: "foxglove.RawImage".to_owned(),
+            encoding: "protobuf".to_owned(),
+            schema_record: Some(Arc::new(SchemaRecord {
+                encoding: "protobuf".to_owned(),
+                data: descriptors,
+            })),
+        })
+        .map_err(|error| error.message)
+    }
+
+    fn spoiled(mut bytes: Vec<u8>, cuts: &[(usize, u8)], keep: usize) -> Vec<u8> {
+        for (at, value) in cuts {
+            if !bytes.is_empty() {
+                let at = at % bytes.len();
+                bytes[at] = *value;
+            }
+        }
+        bytes.truncate(keep.min(bytes.len()));
+        bytes
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// A spoiled descriptor set or message is decoded or refused, never a panic.
+        #[test]
+        fn spoiled_descriptors_and_messages_never_panic(
+            descriptor_spoils in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..4),
+            descriptor_keep in any::<usize>(),
+            message_spoils in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..6),
+            message_keep in any::<usize>(),
+        ) {
+            let descriptors = spoiled(descriptor_set("foxglove.RawImage"), &descriptor_spoils, descriptor_keep);
+            let message = spoiled(
+                protobuf_message("foxglove.RawImage", &depth_image_fields()),
+                &message_spoils,
+                message_keep,
+            );
+            if let Ok(wire) = wire(descriptors) {
+                if let Ok(image) = wire.image(true, &message) {
+                    let _ = image.depth_pixels();
+                }
+                let _ = wire.header(&message);
+            }
+        }
+    }
 }

@@ -36,7 +36,7 @@ pub use writer::{FrameToWrite, write_bag};
 pub use frames::{
     Channels, FrameRef, FrameSummary, OpenBag, read_bag, read_bag_at, read_bag_placed,
 };
-pub use records::ChannelInfo;
+pub use records::{ChannelInfo, SchemaRecord};
 
 use crate::model::Cloud;
 use crate::perception::deproject::Intrinsics;

@@ -6,6 +6,8 @@
 
 use super::super::serialization::MessageError;
 use super::node::Node;
+use prost_reflect::prost::Message as _;
+use prost_reflect::prost_types::FileDescriptorSet;
 use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, Value};
 
 /// The most bytes a schema's `FileDescriptorSet` may have (Foxglove's are a few KiB).
@@ -25,8 +27,25 @@ pub(super) fn message_descriptor(data: &[u8], name: &str) -> Result<MessageDescr
             data.len()
         ));
     }
-    let pool = DescriptorPool::decode(data)
-        .map_err(|error| format!("{name}: the FileDescriptorSet is not valid: {error}"))?;
+    let invalid = |error: &dyn std::fmt::Display| {
+        format!("{name}: the FileDescriptorSet is not valid: {error}")
+    };
+    let set = FileDescriptorSet::decode(data).map_err(|error| invalid(&error))?;
+    // prost-reflect 0.16.5 panics (an index past its file list) on a file whose syntax it does
+    // not know, where it means to name it in an error: refused here first.
+    if let Some(file) = set.file.iter().find(|file| {
+        !matches!(
+            file.syntax.as_deref(),
+            None | Some("proto2") | Some("proto3")
+        )
+    }) {
+        return Err(invalid(&format!(
+            "file {} has syntax `{}`, not proto2 or proto3",
+            file.name(),
+            file.syntax()
+        )));
+    }
+    let pool = DescriptorPool::from_file_descriptor_set(set).map_err(|error| invalid(&error))?;
     pool.get_message_by_name(name)
         .ok_or_else(|| format!("{name}: the FileDescriptorSet does not define it"))
 }
