@@ -93,11 +93,11 @@ impl Node {
     pub(super) fn float(&mut self, name: &str) -> Result<f64, MessageError> {
         match self.take(name)? {
             Node::Null => Ok(0.0),
-            node => node.as_float(name),
+            node => node.into_float(name),
         }
     }
 
-    fn as_float(self, name: &str) -> Result<f64, MessageError> {
+    fn into_float(self, name: &str) -> Result<f64, MessageError> {
         match self {
             Node::Float(value) => Ok(value),
             Node::Unsigned(value) => Ok(value as f64),
@@ -110,7 +110,7 @@ impl Node {
     pub(super) fn floats(&mut self, name: &str) -> Result<Vec<f64>, MessageError> {
         self.list(name)?
             .into_iter()
-            .map(|node| node.as_float(name))
+            .map(|node| node.into_float(name))
             .collect()
     }
 

@@ -359,7 +359,7 @@ pub fn decode_packed_points(
     point_step: usize,
     data: &[u8],
 ) -> Result<DecodedCloud, MessageError> {
-    if point_step == 0 || data.len() % point_step != 0 {
+    if point_step == 0 || !data.len().is_multiple_of(point_step) {
         return Err(MessageError::Invalid(format!(
             "{} data bytes are not a whole number of points of point_stride {point_step}",
             data.len()
