@@ -12,6 +12,7 @@ pub mod camera_info;
 pub mod container;
 pub mod definitions;
 pub mod detection3d;
+pub mod foxglove;
 pub mod frames;
 pub mod image;
 pub mod image_writer;
@@ -37,7 +38,7 @@ pub use writer::{FrameToWrite, write_bag};
 pub use frames::{
     Channels, FrameRef, FrameSummary, OpenBag, read_bag, read_bag_at, read_bag_placed,
 };
-pub use records::ChannelInfo;
+pub use records::{ChannelInfo, SchemaRecord};
 
 use crate::model::Cloud;
 use crate::perception::deproject::Intrinsics;
