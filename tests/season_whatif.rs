@@ -25,7 +25,7 @@ fn workbench() -> Workbench {
 /// Polls until nothing is pending (the season read, the last tuning's table).
 fn settle(workbench: &mut Workbench) {
     let deadline = Instant::now() + Duration::from_secs(600);
-    while workbench.season_busy() || workbench.loading.is_some() {
+    while workbench.season_busy() || workbench.loading().is_some() {
         assert!(Instant::now() < deadline, "settles");
         workbench.poll();
         std::thread::sleep(Duration::from_millis(5));

@@ -83,7 +83,8 @@ impl Workbench {
         }
     }
 
-    /// Applies one action; what fails is said in the panel's messages.
+    /// Applies one action, then what follows from it; what fails is said in the panel's
+    /// messages.
     pub fn apply(&mut self, action: Action) {
         let tunes = matches!(
             action,
@@ -92,15 +93,25 @@ impl Workbench {
                 | Action::ResetAll { .. }
                 | Action::SetFilter(_)
         );
-        self.apply_one(action);
+        self.apply_action(action);
         if tunes {
-            self.follow_tuning_in_bag_plan();
+            self.follow_ups.tuned = true;
         }
+        self.follow_up();
     }
 
-    fn apply_one(&mut self, action: Action) {
-        self.apply_action(action);
-        // The season's table follows the tuning (asked for only when it changed).
+    /// What follows a change, decided here once rather than by the code that logs or
+    /// installs it (run after every action, and after background results are installed):
+    /// the whole-bag plan follows the tuning, the A/B ghost is drawn again over plans logged
+    /// again, and the season's table is asked for the tuning of now (only when it changed).
+    pub(super) fn follow_up(&mut self) {
+        let follow_ups = std::mem::take(&mut self.follow_ups);
+        if follow_ups.tuned {
+            self.follow_tuning_in_bag_plan();
+        }
+        if follow_ups.plans_logged && self.ab.is_some() {
+            self.log_ab_or_say();
+        }
         self.ask_season_table();
     }
 

@@ -1,10 +1,11 @@
 //! Every frame of a bag planned in the background, so the operator sees where a decision
 //! flips: a job of its own (beside the loader's, so jumping to a frame does not stop it)
 //! decodes, filters, counts and plans each frame (or every Nth) under the tuning it was
-//! given, frame by frame through a channel, until done or cancelled. A change of a threshold
+//! given, streamed frame by frame through its [`JobRunner`], until done or cancelled. A change of a threshold
 //! re-plans the finished frames from their kept counts at once; a change of the geometry or
 //! the filter marks them stale (they need counting again).
 
+use super::jobs::{JobContext, JobRunner};
 use super::workbench::{Tuning, Workbench};
 use crate::input::{FrameSource, TargetRule};
 use crate::model::{BlockCounts, ParamGroup, ParamKey, Params};
@@ -13,8 +14,6 @@ use crate::planner::{self, Plan, Strategy};
 use crate::roi::Roi;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, channel};
 
 /// One target of one planned frame: its RoI and counts (kept for re-planning) and plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,7 +46,6 @@ pub struct FramePlan {
 enum Event {
     Frame(FramePlan),
     Failed(String),
-    Done,
 }
 
 /// The whole-bag plan of the shown input.
@@ -68,8 +66,7 @@ pub struct BagPlan {
     pub took: Option<std::time::Duration>,
     /// What the frames were counted under.
     counted_with: Tuning,
-    cancel: Arc<AtomicBool>,
-    events: Receiver<Event>,
+    job: JobRunner<Event>,
 }
 
 impl BagPlan {
@@ -118,21 +115,19 @@ impl Workbench {
         };
         let rule = TargetRule::of(view.session.as_ref());
         let cloud_path = view.cloud_path.clone();
-        let cancel = Arc::new(AtomicBool::new(false));
-        let (sender, events) = channel();
         let job_tuning = tuning.clone();
-        let job_cancel = cancel.clone();
-        let spawned = std::thread::Builder::new()
-            .name("pushdrag-bag-plan".to_owned())
-            .spawn(move || {
+        let mut job = JobRunner::new("pushdrag-bag-plan");
+        let started = job.start_streaming(
+            "planning every frame",
+            move |context: &JobContext<Event>| {
                 for frame in (0..frames.len()).step_by(every) {
-                    if job_cancel.load(Ordering::Relaxed) {
+                    if context.is_cancelled() {
                         return;
                     }
                     let shown = match frames.get(frame, &cloud_path) {
                         Ok(shown) => shown,
                         Err(error) => {
-                            sender.send(Event::Failed(error.to_string())).ok();
+                            context.send(Event::Failed(error.to_string()));
                             return;
                         }
                     };
@@ -158,14 +153,14 @@ impl Workbench {
                         stamp_ns: shown.stamp_ns,
                         targets,
                     };
-                    if sender.send(Event::Frame(planned)).is_err() {
+                    if !context.send(Event::Frame(planned)) {
                         return;
                     }
                 }
-                sender.send(Event::Done).ok();
-            });
-        if let Err(error) = spawned {
-            self.error(format!("error: cannot start planning the bag: {error}"));
+            },
+        );
+        if let Err(error) = started {
+            self.error(format!("error: planning the bag: {error}"));
             return;
         }
         self.bag_plan = Some(BagPlan {
@@ -179,15 +174,14 @@ impl Workbench {
             started: std::time::Instant::now(),
             took: None,
             counted_with: tuning,
-            cancel,
-            events,
+            job,
         });
     }
 
     /// Stops the whole-bag plan in progress (what it planned stays).
     pub fn cancel_bag_plan(&mut self) {
         if let Some(plan) = &mut self.bag_plan {
-            plan.cancel.store(true, Ordering::Relaxed);
+            plan.job.cancel();
             plan.running = false;
         }
     }
@@ -201,12 +195,12 @@ impl Workbench {
         };
         if Some(&plan.path) != shown.as_ref() {
             // Another entry is shown: the plan is for what is gone.
-            plan.cancel.store(true, Ordering::Relaxed);
+            plan.job.cancel();
             self.bag_plan = None;
             return true;
         }
         let mut changed = false;
-        while let Ok(event) = plan.events.try_recv() {
+        while let Some(event) = plan.job.try_take() {
             changed = true;
             match event {
                 Event::Frame(mut frame) => {
@@ -225,11 +219,13 @@ impl Workbench {
                     plan.error = Some(error);
                     plan.running = false;
                 }
-                Event::Done => {
-                    plan.running = false;
-                    plan.took = Some(plan.started.elapsed());
-                }
             }
+        }
+        // The job ended having planned every frame.
+        if plan.running && !plan.job.is_running() {
+            plan.running = false;
+            plan.took = Some(plan.started.elapsed());
+            changed = true;
         }
         changed
     }

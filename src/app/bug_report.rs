@@ -39,14 +39,12 @@ impl Workbench {
                 shown_robustness.as_deref(),
                 &at,
             );
-            super::disk::DiskDone::Report {
-                result: result.map_err(|e| e.to_string()),
-            }
+            super::disk::DiskDone::Report { result }
         });
     }
 
     /// A bug report's answer, for the panel.
-    pub(super) fn report_written(&mut self, result: Result<PathBuf, String>) {
+    pub(super) fn report_written(&mut self, result: Result<PathBuf, FileError>) {
         self.reports_answered += 1;
         match result {
             Ok(path) => {

@@ -58,29 +58,29 @@ pub(super) enum DiskDone {
         session_file: PathBuf,
         pick: Pick,
         edit: u64,
-        result: Result<Session, String>,
+        result: Result<Session, FileError>,
     },
     AttemptMarked {
         frame: usize,
         target: String,
         marked: bool,
-        result: Result<(Session, bool), String>,
+        result: Result<(Session, bool), FileError>,
     },
     ParamsSaved {
         params: Params,
         filter: HsiFilter,
-        result: Result<Session, String>,
+        result: Result<Session, FileError>,
     },
     Reloaded {
         session_file: PathBuf,
-        result: Result<Session, String>,
+        result: Result<Session, FileError>,
     },
     /// A bug report written (or not) on its own thread.
     Report {
-        result: Result<PathBuf, String>,
+        result: Result<PathBuf, FileError>,
     },
     RecoveryRemoved {
-        result: Result<bool, String>,
+        result: Result<bool, FileError>,
     },
 }
 
@@ -156,7 +156,6 @@ impl Disk {
 }
 
 fn run(job: DiskJob, stop: &AtomicBool) -> DiskDone {
-    let say = |error: FileError| error.to_string();
     match job {
         DiskJob::SaveOutcome {
             session_file,
@@ -167,8 +166,7 @@ fn run(job: DiskJob, stop: &AtomicBool) -> DiskDone {
             let result = crate::store::edit_session_unless(stop, &session_file, |session| {
                 session.apply_pick_patch(&pick, &patch)
             })
-            .map(|(saved, _)| saved)
-            .map_err(say);
+            .map(|(saved, _)| saved);
             DiskDone::OutcomeSaved {
                 session_file,
                 pick,
@@ -190,8 +188,7 @@ fn run(job: DiskJob, stop: &AtomicBool) -> DiskDone {
                 } else {
                     unmark(session, saved_frame, &target)
                 }
-            })
-            .map_err(say);
+            });
             DiskDone::AttemptMarked {
                 frame,
                 target,
@@ -208,8 +205,7 @@ fn run(job: DiskJob, stop: &AtomicBool) -> DiskDone {
                 session.set_params(&params)?;
                 session.set_hsi_filter(&filter)
             })
-            .map(|(saved, ())| saved)
-            .map_err(say);
+            .map(|(saved, ())| saved);
             DiskDone::ParamsSaved {
                 params,
                 filter,
@@ -217,7 +213,7 @@ fn run(job: DiskJob, stop: &AtomicBool) -> DiskDone {
             }
         }
         DiskJob::Reload { session_file } => DiskDone::Reloaded {
-            result: Session::load(&session_file).map_err(say),
+            result: Session::load(&session_file),
             session_file,
         },
         DiskJob::RemoveRecovery {

@@ -11,6 +11,7 @@ use super::disk::{DiskDone, DiskJob};
 use super::retune::Redo;
 use super::viewer_log::LogParts;
 use super::workbench::Workbench;
+use crate::formats::FileError;
 use crate::formats::session::{Outcome, OutcomeField, OutcomePatch, Pick, Session};
 use crate::perception::pipeline::{TargetSource, target_outside_cloud};
 use std::path::{Path, PathBuf};
@@ -220,7 +221,7 @@ impl Workbench {
         session_file: PathBuf,
         pick: Pick,
         edit: u64,
-        result: Result<Session, String>,
+        result: Result<Session, FileError>,
     ) {
         let now = Instant::now();
         let index = self.drafts.iter().position(|d| {
@@ -373,7 +374,7 @@ impl Workbench {
 
     /// A reload's answer, installed only when the view still shows that session and nothing
     /// newer was installed since it was asked for.
-    fn labels_reloaded(&mut self, session_file: &Path, result: Result<Session, String>) {
+    fn labels_reloaded(&mut self, session_file: &Path, result: Result<Session, FileError>) {
         if self.shown_session_file().as_deref() != Some(session_file)
             || self.reload_generation != self.session_generation
         {
@@ -456,6 +457,7 @@ impl Workbench {
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 self.show_changed_labels();
+                self.follow_up();
                 return false;
             }
             if let Some(done) = self.disk.take(left) {
@@ -463,6 +465,7 @@ impl Workbench {
             }
         }
         self.show_changed_labels();
+        self.follow_up();
         true
     }
 }

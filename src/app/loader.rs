@@ -1,8 +1,10 @@
 //! Background jobs: opening an entry (read, bring into the RoI frame, filter, detect, plan)
-//! and analysing another frame of a bag. A job carries its inputs and hands back only what
-//! it computed; installing it never overwrites what the user changed meanwhile (parameters
-//! tuned or outcomes typed while it ran).
+//! and analysing another frame of a bag, run by the workbench's load runner
+//! ([`super::jobs::JobRunner`]: a newer load supersedes an older one). A job carries its
+//! inputs and hands back only what it computed; installing it never overwrites what the user
+//! changed meanwhile (parameters tuned or outcomes typed while it ran).
 
+use super::jobs::JobContext;
 use super::sessions::Entry;
 use super::viewer_log::whole_cloud;
 use super::workbench::{Tuning, View, Workbench};
@@ -14,27 +16,16 @@ use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{FrameAnalysis, TargetSource};
 use crate::record::{CloudFacts, PreparedLog};
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// A job in progress: what it is doing now, for the progress indicator.
-pub struct Loading {
-    pub(super) generation: u64,
-    pub what: Arc<Mutex<String>>,
-    pub started: Instant,
-}
+/// What a load job computed, or why it could not.
+pub(super) type LoadResult = Result<Loaded, FileError>;
 
-/// A finished job.
-pub(super) struct Finished {
-    pub(super) generation: u64,
-    pub(super) result: Result<JobResult, String>,
-}
-
-/// What a job computed.
-pub(super) enum JobResult {
+/// What a load job computed.
+pub(super) enum Loaded {
     Entry(Box<LoadedEntry>),
     Frame(Box<AnalysedFrame>),
-    Retuned(Box<super::retune::Retuned>),
 }
 
 /// An entry opened from disk, with the tuning it was analysed under.
@@ -52,10 +43,10 @@ pub(super) struct LoadedEntry {
     tuning: Tuning,
     saved: Tuning,
     /// The arm's executed path, or why the session's `gripper_frame` gave none.
-    executed: Option<Result<Arc<crate::input::ExecutedArm>, String>>,
+    executed: Option<Result<Arc<crate::input::ExecutedArm>, FileError>>,
     /// Labels an earlier run could not save, kept beside the session (read here, not on the
     /// UI thread).
-    recovery: Option<Result<super::recovery::RecoveryOffer, String>>,
+    recovery: Option<Result<super::recovery::RecoveryOffer, FileError>>,
 }
 
 /// Another frame of the view's input, analysed under the tuning it was given.
@@ -75,13 +66,9 @@ fn load_entry(
     entry: &Entry,
     frame: Option<usize>,
     unsaved: Option<Tuning>,
-    progress: &Mutex<String>,
+    progress: &JobContext<LoadResult>,
 ) -> Result<Box<LoadedEntry>, FileError> {
-    let say = |what: String| {
-        if let Ok(mut text) = progress.lock() {
-            *text = what;
-        }
-    };
+    let say = |what: String| progress.say(what);
     say(format!("reading {}", entry.name));
     let input = crate::input::open_input(&entry.path)?;
     let frame = frame
@@ -116,8 +103,7 @@ fn load_entry(
         None => entry.name.clone(),
     };
     let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
-    let executed = crate::input::ExecutedArm::of_session(&input)
-        .map(|arm| arm.map(Arc::new).map_err(|error| format!("error: {error}")));
+    let executed = crate::input::ExecutedArm::of_session(&input).map(|arm| arm.map(Arc::new));
     let recovery = input.session.as_ref().and_then(super::recovery::find_offer);
     Ok(Box::new(LoadedEntry {
         recovery,
@@ -137,41 +123,28 @@ fn load_entry(
 }
 
 impl Workbench {
-    /// Runs `job` on a background thread as the current job (a newer one supersedes it).
-    fn spawn_job(
+    /// Runs `job` on the load runner (a newer load supersedes it).
+    fn start_load_job(
         &mut self,
         what: String,
-        job: impl FnOnce(&Mutex<String>) -> Result<JobResult, String> + Send + 'static,
+        job: impl FnOnce(&JobContext<LoadResult>) -> LoadResult + Send + 'static,
     ) {
-        self.generation += 1;
-        let generation = self.generation;
-        let what = Arc::new(Mutex::new(what));
-        self.loading = Some(Loading {
-            generation,
-            what: what.clone(),
-            started: Instant::now(),
-        });
-        let sender = self.sender.clone();
-        let spawned = std::thread::Builder::new()
-            .name("pushdrag-loader".to_owned())
-            .spawn(move || {
-                let result = job(&what);
-                sender.send(Finished { generation, result }).ok();
-            });
-        if let Err(error) = spawned {
-            self.loading = None;
-            self.error(format!("error: cannot start a background job: {error}"));
+        if let Err(error) = self.loads.start(what, job) {
+            self.error(format!("error: {error}"));
         }
+    }
+
+    /// The load in progress (opening an entry, analysing another frame), for the panel.
+    pub fn loading(&self) -> Option<&super::jobs::Progress> {
+        self.loads.progress()
     }
 
     /// Starts opening entry `index` (the current view stays until the new one is ready).
     pub(super) fn start_load(&mut self, index: usize, entry: Entry, frame: Option<usize>) {
         self.keep_unsaved_tuning();
         let unsaved = self.unsaved_tuning.get(&entry.path).cloned();
-        self.spawn_job(format!("opening {}", entry.name), move |progress| {
-            load_entry(index, &entry, frame, unsaved, progress)
-                .map(JobResult::Entry)
-                .map_err(|e| e.to_string())
+        self.start_load_job(format!("opening {}", entry.name), move |progress| {
+            load_entry(index, &entry, frame, unsaved, progress).map(Loaded::Entry)
         });
     }
 
@@ -191,13 +164,9 @@ impl Workbench {
             hsi_filter: view.hsi_filter.clone(),
         };
         let path = view.path.clone();
-        self.spawn_job(format!("decoding frame {frame}"), move |progress| {
-            let shown = frames
-                .get(frame, &cloud_path)
-                .map_err(|error| error.to_string())?;
-            if let Ok(mut text) = progress.lock() {
-                *text = format!("analysing frame {frame}");
-            }
+        self.start_load_job(format!("decoding frame {frame}"), move |progress| {
+            let shown = frames.get(frame, &cloud_path)?;
+            progress.say(format!("analysing frame {frame}"));
             let source = rule.source(&shown);
             let analysis = FrameAnalysis::new(
                 shown.cloud_in_roi.clone(),
@@ -206,7 +175,7 @@ impl Workbench {
                 &tuning.params,
             );
             let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
-            Ok(JobResult::Frame(Box::new(AnalysedFrame {
+            Ok(Loaded::Frame(Box::new(AnalysedFrame {
                 path,
                 frame,
                 camera: shown.camera,
@@ -220,14 +189,21 @@ impl Workbench {
     /// Takes finished loads; returns whether anything changed.
     pub fn poll(&mut self) -> bool {
         let mut changed = false;
-        while let Ok(finished) = self.receiver.try_recv() {
-            changed |= self.install(finished);
+        while let Some(loaded) = self.loads.try_take() {
+            self.install(loaded);
+            changed = true;
+        }
+        while let Some(retuned) = self.retunes.try_take() {
+            self.install_retuned(retuned);
+            changed = true;
         }
         changed |= self.poll_bag_plan();
         changed |= self.poll_season();
         changed |= self.poll_robustness();
         changed |= self.poll_disk();
-        changed | self.flush_outcome_if_due(Instant::now())
+        changed |= self.flush_outcome_if_due(Instant::now());
+        self.follow_up();
+        changed
     }
 
     /// Waits (at most `timeout`) for the load in progress, the change being redone in the
@@ -235,60 +211,44 @@ impl Workbench {
     pub fn wait_for_load(&mut self, timeout: Duration) -> bool {
         let deadline = Instant::now() + timeout;
         loop {
-            while self.loading.is_some() || self.retuning.is_some() {
+            while self.loads.is_running() || self.retunes.is_running() {
                 let left = deadline.saturating_duration_since(Instant::now());
                 if left.is_zero() {
                     return false;
                 }
-                match self.receiver.recv_timeout(left) {
-                    Ok(finished) => {
-                        self.install(finished);
+                if self.loads.is_running() {
+                    if let Some(loaded) = self.loads.take_within(left) {
+                        self.install(loaded);
                     }
-                    Err(_) => return false,
+                } else if let Some(retuned) = self.retunes.take_within(left) {
+                    self.install_retuned(retuned);
                 }
             }
+            self.follow_up();
             if !self.wait_for_saves(deadline.saturating_duration_since(Instant::now())) {
                 return false;
             }
             // A disk answer may have started a job (a reload that moved a target box).
-            if self.loading.is_none() && self.retuning.is_none() {
+            if !self.loads.is_running() && !self.retunes.is_running() {
                 return true;
             }
         }
     }
 
-    fn install(&mut self, finished: Finished) -> bool {
-        let finished = match finished.result {
-            Ok(JobResult::Retuned(retuned)) => {
-                return self.install_retuned(finished.generation, *retuned);
-            }
-            result => Finished {
-                generation: finished.generation,
-                result,
-            },
-        };
-        let is_current = self
-            .loading
-            .as_ref()
-            .is_some_and(|l| l.generation == finished.generation);
-        if !is_current {
-            return false;
-        }
-        self.loading = None;
-        match finished.result {
-            Ok(JobResult::Entry(loaded)) => self.install_entry(*loaded),
-            Ok(JobResult::Frame(analysed)) => self.install_frame(*analysed),
-            Ok(JobResult::Retuned(_)) => {}
+    /// Installs the current load's result (the runner dropped a superseded one's).
+    fn install(&mut self, loaded: LoadResult) {
+        match loaded {
+            Ok(Loaded::Entry(loaded)) => self.install_entry(*loaded),
+            Ok(Loaded::Frame(analysed)) => self.install_frame(*analysed),
             Err(error) => {
                 if let Some(entry) = self.current.and_then(|i| self.entries.get_mut(i)) {
-                    entry.problem = Some(error.clone());
+                    entry.problem = Some(error.to_string());
                 }
                 // The list points at what is shown.
                 self.current = self.view.as_ref().map(|v| v.entry);
                 self.error(format!("error: {error}"));
             }
         }
-        true
     }
 
     fn install_entry(&mut self, loaded: LoadedEntry) {
@@ -334,7 +294,7 @@ impl Workbench {
                 .and_then(|arm| arm.as_ref().ok().cloned()),
         });
         if let Some(Err(error)) = loaded.executed {
-            self.error(error);
+            self.error(format!("error: {error}"));
         }
         self.say_if_nothing_kept();
         self.session_generation += 1;

@@ -10,6 +10,7 @@ pub mod action;
 pub mod bag_plan;
 mod bug_report;
 mod disk;
+mod jobs;
 mod labels;
 mod loader;
 #[cfg(feature = "viewer")]
@@ -26,9 +27,10 @@ mod window;
 pub mod workbench;
 
 pub use action::Action;
+pub use jobs::Progress as Loading;
 pub use labels::SAVE_PAUSE;
-pub use loader::Loading;
 pub use recovery::{Exit, MARKER as RECOVERY_MARKER, RecoveredLabel, RecoveryOffer, recovery_path};
 pub use sessions::{Entry, EntryKind, entries_of};
+pub use tuning::TuneError;
 #[cfg(feature = "viewer")]
 pub use window::{AppError, ViewOptions, default_sessions_folder, run};

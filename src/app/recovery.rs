@@ -153,7 +153,7 @@ fn is_held(session: &Session, label: &RecoveredLabel) -> bool {
 /// The recovery file beside a session (read off the UI thread, when the session is opened):
 /// the first of pushdrag's that holds a label the session does not. One whose labels are all
 /// in the session already is removed.
-pub(super) fn find_offer(session: &Session) -> Option<Result<RecoveryOffer, String>> {
+pub(super) fn find_offer(session: &Session) -> Option<Result<RecoveryOffer, FileError>> {
     let session_file = session.file();
     for number in 1..=RECOVERY_NAMES {
         let file = recovery_path(&session_file, number);
@@ -166,7 +166,7 @@ pub(super) fn find_offer(session: &Session) -> Option<Result<RecoveryOffer, Stri
         };
         let labels = match parsed {
             Ok(labels) => labels,
-            Err(error) => return Some(Err(format!("{}: {error}", file.display()))),
+            Err(error) => return Some(Err(FileError::new(&file, error))),
         };
         let labels: Vec<RecoveredLabel> = labels
             .into_iter()
@@ -228,9 +228,9 @@ pub(super) fn remove_recovery(
     file: &Path,
     text: &str,
     once_held: Option<(&Path, &[RecoveredLabel])>,
-) -> Result<bool, String> {
+) -> Result<bool, FileError> {
     if let Some((session_file, labels)) = once_held {
-        let session = Session::load(session_file).map_err(|e| e.to_string())?;
+        let session = Session::load(session_file)?;
         if !labels.iter().all(|label| is_held(&session, label)) {
             return Ok(false);
         }
@@ -238,7 +238,7 @@ pub(super) fn remove_recovery(
     match std::fs::read_to_string(file) {
         Ok(now) if now == text => std::fs::remove_file(file)
             .map(|()| true)
-            .map_err(|e| format!("{}: cannot remove: {e}", file.display())),
+            .map_err(|e| FileError::new(file, format!("cannot remove: {e}"))),
         _ => Ok(false),
     }
 }

@@ -1,11 +1,11 @@
 //! Tuning redone off the UI thread. A change that recounts the blocks or refilters the cloud
 //! (a pass over every point, and the cloud's entities built again) runs as a background job
 //! on a copy of the analysis (the cloud itself shared, not copied); the UI thread only
-//! installs the result and hands the built entities to the viewer. One job runs at a time:
+//! installs the result and hands the built entities to the viewer. One job runs at a time on
+//! the workbench's retune runner ([`super::jobs::JobRunner`]):
 //! changes made meanwhile are gathered and redone together when it ends, so a dragged slider
 //! does not pile up threads, and a result is installed only into the view it was made for.
 
-use super::loader::{Finished, JobResult};
 use super::viewer_log::{LogInput, LogParts, log_parts, obstacle_cloud, outcomes_of, whole_cloud};
 use super::workbench::{Tuning, Workbench};
 use crate::input::CameraPose;
@@ -46,7 +46,6 @@ impl Redo {
 
 /// The job running now, and the changes made since it started.
 pub struct Retuning {
-    generation: u64,
     /// When the first change not yet shown was made.
     started: Instant,
     /// The changes made while the job ran: the most they need redone, and since when.
@@ -179,7 +178,7 @@ fn parts_for(redo: Redo) -> LogParts {
 impl Workbench {
     /// Whether a change is being redone in the background (the view shows the plan before it).
     pub fn is_retuning(&self) -> bool {
-        self.retuning.is_some()
+        self.retunes.is_running()
     }
 
     /// Redoes `redo` for the view's tuning of now: in the background, or after the job
@@ -213,57 +212,49 @@ impl Workbench {
                 .collect(),
             executed: view.executed.clone(),
         });
-        self.generation += 1;
-        let generation = self.generation;
-        let sender = self.sender.clone();
-        let spawned = std::thread::Builder::new()
-            .name("pushdrag-retune".to_owned())
-            .spawn(move || {
-                let (analysis, cloud) = retune(analysis, redo, &tuning, camera.as_ref());
-                // The same targets: the view's log is made here too (other targets start the
-                // recording over, on the UI thread).
-                let same_targets = job_log
-                    .as_ref()
-                    .is_some_and(|log| analysis.target_ids() == log.target_ids);
-                // The camera's image is the cloud's colours: only a new recording needs it.
-                let cloud = if same_targets {
-                    cloud.without_image()
-                } else {
-                    cloud
-                };
-                let prelogged = job_log.filter(|_| same_targets).and_then(|log| {
-                    prelog(log, &analysis, &tuning, camera, parts_for(redo), &cloud)
-                });
-                let retuned = Retuned {
-                    path,
-                    frame,
-                    redo,
-                    tuning,
-                    analysis,
-                    cloud,
-                    prelogged,
-                };
-                let result = Ok(JobResult::Retuned(Box::new(retuned)));
-                sender.send(Finished { generation, result }).ok();
-            });
-        match spawned {
-            Ok(_) => {
+        let started_job = self.retunes.start(redo.what(), move |_| {
+            let (analysis, cloud) = retune(analysis, redo, &tuning, camera.as_ref());
+            // The same targets: the view's log is made here too (other targets start the
+            // recording over, on the UI thread).
+            let same_targets = job_log
+                .as_ref()
+                .is_some_and(|log| analysis.target_ids() == log.target_ids);
+            // The camera's image is the cloud's colours: only a new recording needs it.
+            let cloud = if same_targets {
+                cloud.without_image()
+            } else {
+                cloud
+            };
+            let prelogged = job_log
+                .filter(|_| same_targets)
+                .and_then(|log| prelog(log, &analysis, &tuning, camera, parts_for(redo), &cloud));
+            Retuned {
+                path,
+                frame,
+                redo,
+                tuning,
+                analysis,
+                cloud,
+                prelogged,
+            }
+        });
+        match started_job {
+            Ok(()) => {
                 self.retuning = Some(Retuning {
-                    generation,
                     started,
                     again: None,
                 })
             }
-            Err(error) => self.error(format!("error: cannot start a background job: {error}")),
+            Err(error) => self.error(format!("error: {error}")),
         }
     }
 
     /// Installs a finished job's result into the view it was made for (a view that moved to
     /// another entry or frame has its own analysis), then redoes what changed meanwhile.
-    /// Returns whether it was the current job.
-    pub(super) fn install_retuned(&mut self, generation: u64, retuned: Retuned) -> bool {
-        let Some(retuning) = self.retuning.take_if(|r| r.generation == generation) else {
-            return false;
+    /// The runner hands back the current job's result only.
+    pub(super) fn install_retuned(&mut self, retuned: Retuned) {
+        let Some(retuning) = self.retuning.take() else {
+            return;
         };
         if let Some(view) = &mut self.view
             && view.path == retuned.path
@@ -315,9 +306,7 @@ impl Workbench {
                     elapsed: retuning.started.elapsed(),
                 });
                 // The kept points changed: the baseline's plans are made again.
-                if self.ab.is_some() {
-                    self.log_ab_or_say();
-                }
+                self.follow_ups.plans_logged = true;
             } else {
                 // The camera's image is the cloud's colours: no change makes it new.
                 let cloud = retuned.cloud.without_image();
@@ -332,6 +321,5 @@ impl Workbench {
         if let Some((redo, since)) = retuning.again {
             self.start_retune(redo, since);
         }
-        true
     }
 }

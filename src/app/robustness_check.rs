@@ -1,15 +1,16 @@
 //! How robust the shown target's decision is, asked for in the panel: worked out in the
 //! background over perturbed boxes ([`crate::perception::robustness`], 200 samples, seed 1)
-//! on the points its blocks count, and shown while the target, frame, parameters and filter
+//! on the points its blocks count (a job of its [`JobRunner`]: a newer check supersedes
+//! one under way), and shown while the target, frame, parameters and filter
 //! are those it was worked out for.
 
+use super::jobs::JobRunner;
 use super::workbench::{View, Workbench};
 use crate::model::Params;
 use crate::perception::hsi::HsiFilter;
 use crate::perception::robustness::{ErrorModel, Robustness, robustness};
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, channel};
 
 /// The samples the panel's check draws.
 pub const PANEL_SAMPLES: usize = 200;
@@ -38,10 +39,21 @@ fn key_of(view: &View) -> Option<CheckKey> {
 }
 
 /// The panel's robustness check: the one under way and the last one made.
-#[derive(Default)]
 pub struct RobustnessCheck {
-    running: Option<(CheckKey, Receiver<Robustness>)>,
+    /// What the check under way is made for.
+    running: Option<CheckKey>,
+    job: JobRunner<Robustness>,
     done: Option<(CheckKey, Arc<Robustness>)>,
+}
+
+impl Default for RobustnessCheck {
+    fn default() -> RobustnessCheck {
+        RobustnessCheck {
+            running: None,
+            job: JobRunner::new("pushdrag-robustness"),
+            done: None,
+        }
+    }
 }
 
 impl Workbench {
@@ -53,36 +65,29 @@ impl Workbench {
         };
         let points = view.analysis.kept_positions().to_vec();
         let (target, counts, params) = (planned.roi.target, planned.counts, view.params.clone());
-        let (sender, receiver) = channel();
-        let spawned = std::thread::Builder::new()
-            .name("pushdrag-robustness".to_owned())
-            .spawn(move || {
-                let found = robustness(
-                    &points,
-                    &target,
-                    &counts,
-                    &params,
-                    &ErrorModel::default(),
-                    PANEL_SAMPLES,
-                    PANEL_SEED,
-                );
-                let _ = sender.send(found);
-            });
-        match spawned {
-            Ok(_) => self.robustness.running = Some((key, receiver)),
-            Err(error) => self.error(format!("error: cannot start the robustness check: {error}")),
+        let started = self.robustness.job.start("checking robustness", move |_| {
+            robustness(
+                &points,
+                &target,
+                &counts,
+                &params,
+                &ErrorModel::default(),
+                PANEL_SAMPLES,
+                PANEL_SEED,
+            )
+        });
+        match started {
+            Ok(()) => self.robustness.running = Some(key),
+            Err(error) => self.error(format!("error: the robustness check: {error}")),
         }
     }
 
     /// Takes a finished check; returns whether one arrived.
     pub(super) fn poll_robustness(&mut self) -> bool {
-        let Some((_, receiver)) = &self.robustness.running else {
+        let Some(found) = self.robustness.job.try_take() else {
             return false;
         };
-        let Ok(found) = receiver.try_recv() else {
-            return false;
-        };
-        if let Some((key, _)) = self.robustness.running.take() {
+        if let Some(key) = self.robustness.running.take() {
             self.robustness.done = Some((key, Arc::new(found)));
         }
         true
@@ -104,6 +109,6 @@ impl Workbench {
         self.robustness
             .running
             .as_ref()
-            .is_some_and(|(made_for, _)| Some(made_for) == key.as_ref())
+            .is_some_and(|made_for| Some(made_for) == key.as_ref())
     }
 }

@@ -6,8 +6,9 @@ use super::disk::DiskJob;
 use super::retune::Redo;
 use super::viewer_log::LogParts;
 use super::workbench::Workbench;
+use crate::formats::FileError;
 use crate::formats::session::Session;
-use crate::model::{ParamGroup, ParamKey, ParamSpec, ParamValue, Params};
+use crate::model::{ParamError, ParamGroup, ParamKey, ParamSpec, ParamValue, Params};
 use crate::perception::hsi::HsiFilter;
 use std::time::Instant;
 
@@ -16,6 +17,15 @@ use std::time::Instant;
 pub(super) struct Tuning {
     pub(super) params: Params,
     pub(super) hsi_filter: HsiFilter,
+}
+
+/// A parameter the panel could not set.
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    #[error("nothing is open")]
+    NothingOpen,
+    #[error(transparent)]
+    Param(#[from] ParamError),
 }
 
 fn redo_for(spec: &ParamSpec) -> Redo {
@@ -67,17 +77,15 @@ impl Workbench {
 
     /// Sets a parameter from the panel and re-plans: the paths only, here; the block colours
     /// too (`min_points`) or a recount (geometry), in the background.
-    pub fn set_param(&mut self, key: ParamKey, value: ParamValue) -> Result<(), String> {
+    pub fn set_param(&mut self, key: ParamKey, value: ParamValue) -> Result<(), TuneError> {
         let started = Instant::now();
         let Some(view) = &mut self.view else {
-            return Err("nothing is open".to_owned());
+            return Err(TuneError::NothingOpen);
         };
         if view.params.value(key) == value {
             return Ok(());
         }
-        view.params
-            .set_value(key, value)
-            .map_err(|e| e.to_string())?;
+        view.params.set_value(key, value)?;
         match redo_for(key.spec()) {
             Redo::Plan => {
                 view.analysis.replan(&view.params);
@@ -175,7 +183,7 @@ impl Workbench {
         &mut self,
         params: Params,
         filter: HsiFilter,
-        result: Result<Session, String>,
+        result: Result<Session, FileError>,
     ) {
         match result {
             Ok(saved) => {

@@ -78,12 +78,12 @@ impl Workbench {
         if let Err(error) = self.log_new_recording(cloud) {
             self.error(format!("error: the viewer: {error}"));
         }
-        if self.ab.is_some() {
-            self.log_ab_or_say();
-        }
+        self.follow_ups.plans_logged = true;
     }
 
-    /// Logs `parts` of the view again, with `cloud` when the change rebuilt cloud entities.
+    /// Logs `parts` of the view again, with `cloud` when the change rebuilt cloud entities
+    /// (what follows, such as the A/B ghost drawn over the plans, is decided by
+    /// [`Workbench::follow_up`]).
     pub(super) fn relog(
         &mut self,
         what: &'static str,
@@ -98,10 +98,7 @@ impl Workbench {
         if let Err(error) = result {
             self.error(format!("error: the viewer: {error}"));
         }
-        if self.ab.is_some() {
-            self.log_ab_or_say();
-        }
-        self.ask_season_table();
+        self.follow_ups.plans_logged = true;
         self.last_update = Some(Update {
             what,
             elapsed: started.elapsed(),

@@ -28,7 +28,7 @@ pub struct ViewOptions {
 #[derive(Debug, thiserror::Error)]
 pub enum AppError {
     #[error("{0}")]
-    Path(String),
+    Path(#[from] crate::formats::FileError),
     #[error("the window: {0}")]
     Window(String),
     #[error("{path}: cannot save the screenshot: {message}")]
@@ -83,7 +83,7 @@ struct PushdragApp {
 /// Opens the window and runs until it is closed (or the screenshot is saved).
 pub fn run(options: ViewOptions) -> Result<(), AppError> {
     // A path that cannot be opened is said at once, before any window.
-    super::entries_of(&options.path).map_err(|e| AppError::Path(e.to_string()))?;
+    super::entries_of(&options.path)?;
     let main_thread_token = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
     let runtime = rerun::external::tokio::runtime::Runtime::new()
         .map_err(|e| AppError::Window(format!("cannot start the async runtime: {e}")))?;
@@ -268,7 +268,7 @@ impl PushdragApp {
                 .bag_plan
                 .as_ref()
                 .is_none_or(|plan| !plan.running);
-        let has_data = self.workbench.loading.is_none()
+        let has_data = self.workbench.loading().is_none()
             && bag_planned
             && self.start.is_empty()
             && !self.workbench.is_retuning()
@@ -279,7 +279,7 @@ impl PushdragApp {
             });
         if let Some(error) = self.workbench.messages.iter().find(|m| m.is_error)
             && self.workbench.view.is_none()
-            && self.workbench.loading.is_none()
+            && self.workbench.loading().is_none()
         {
             finish(
                 plan,
@@ -372,7 +372,7 @@ impl eframe::App for PushdragApp {
             self.workbench.apply(Action::ReloadLabels);
         }
         ctx.request_repaint_after(LABELS_CHECK);
-        if self.workbench.loading.is_some()
+        if self.workbench.loading().is_some()
             || self.workbench.disk_busy()
             || self.workbench.season_busy()
             || self.workbench.robustness_running()
@@ -397,7 +397,7 @@ impl eframe::App for PushdragApp {
         }
         // `--set` and `--ab`: applied once the first entry is shown.
         if !self.start.is_empty()
-            && self.workbench.loading.is_none()
+            && self.workbench.loading().is_none()
             && self.workbench.view.is_some()
         {
             let start = std::mem::take(&mut self.start);
@@ -405,7 +405,7 @@ impl eframe::App for PushdragApp {
         }
         // `--plan-every N`: the whole bag planned once its first frame is shown.
         if let Some(every) = self.plan_every
-            && self.workbench.loading.is_none()
+            && self.workbench.loading().is_none()
             && self.workbench.view.is_some()
         {
             self.plan_every = None;

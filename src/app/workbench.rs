@@ -3,8 +3,9 @@
 //! the sibling modules (`sessions`, `loader`, `tuning`, `labels`, `viewer_log`, `bug_report`)
 //! and are reached through [`Action`](super::action::Action)s.
 
+use super::jobs::JobRunner;
 use super::labels::Draft;
-use super::loader::{Finished, Loading};
+use super::loader::LoadResult;
 use super::sessions::badges_of;
 pub(super) use super::tuning::Tuning;
 use crate::formats::session::{Attempt, Outcome, Pick, Session};
@@ -17,7 +18,6 @@ use rerun::RecordingStream;
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Duration;
 
 /// Where the log messages go: the embedded viewer's channel, or a test's collector.
@@ -174,12 +174,21 @@ impl View {
     }
 }
 
+/// What follows the changes made since the last action or poll, decided in one place
+/// ([`Workbench::follow_up`]) rather than by the code that made them.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct FollowUps {
+    /// The parameters or the filter changed.
+    pub(super) tuned: bool,
+    /// The view's plans were logged again (the A/B ghost goes over them).
+    pub(super) plans_logged: bool,
+}
+
 /// The app's state.
 pub struct Workbench {
     pub entries: Vec<Entry>,
     pub current: Option<usize>,
     pub view: Option<View>,
-    pub loading: Option<Loading>,
     pub messages: Vec<Message>,
     pub playback: Playback,
     pub last_update: Option<Update>,
@@ -209,12 +218,13 @@ pub struct Workbench {
     pub(super) feed: Feed,
     pub(super) rec: Option<RecordingStream>,
     pub(super) commands: Vec<ViewerCommand>,
-    pub(super) generation: u64,
-    pub(super) sender: Sender<Finished>,
-    pub(super) receiver: Receiver<Finished>,
+    /// Opening an entry, analysing another frame: the newest load supersedes the others.
+    pub(super) loads: JobRunner<LoadResult>,
+    /// A change being redone in the background (recount, refilter).
+    pub(super) retunes: JobRunner<super::retune::Retuned>,
     /// Every frame of the shown bag planned in the background, when asked for.
     pub bag_plan: Option<super::bag_plan::BagPlan>,
-    /// A change being redone in the background (recount, refilter).
+    /// When the change being redone began, and the changes gathered meanwhile.
     pub(super) retuning: Option<super::retune::Retuning>,
     /// The A/B comparison, when on (kept across entries and frames).
     pub ab: Option<super::ab::AbMode>,
@@ -223,16 +233,15 @@ pub struct Workbench {
     pub season: super::season_whatif::SeasonWhatIf,
     /// The panel's robustness check of the shown target.
     pub(super) robustness: super::robustness_check::RobustnessCheck,
+    pub(super) follow_ups: FollowUps,
 }
 
 impl Workbench {
     pub fn new(feed: Feed) -> Workbench {
-        let (sender, receiver) = channel();
         Workbench {
             entries: Vec::new(),
             current: None,
             view: None,
-            loading: None,
             messages: Vec::new(),
             playback: Playback {
                 playing: false,
@@ -255,15 +264,15 @@ impl Workbench {
             feed,
             rec: None,
             commands: Vec::new(),
-            generation: 0,
-            sender,
-            receiver,
+            loads: JobRunner::new("pushdrag-loader"),
+            retunes: JobRunner::new("pushdrag-retune"),
             bag_plan: None,
             retuning: None,
             ab: None,
             ab_cache: None,
             season: Default::default(),
             robustness: Default::default(),
+            follow_ups: FollowUps::default(),
         }
     }
 

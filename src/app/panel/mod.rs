@@ -119,13 +119,13 @@ fn keyboard(ui: &egui::Ui, actions: &mut Vec<Action>) {
 }
 
 fn status_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {
-    if let Some(loading) = &workbench.loading {
+    if let Some(loading) = workbench.loading() {
         ui.horizontal(|ui| {
             ui.spinner();
-            let what = loading.what.lock().map(|t| t.clone()).unwrap_or_default();
+            let what = loading.what();
             ui.label(format!(
                 "{what}… {:.1} s",
-                loading.started.elapsed().as_secs_f64()
+                loading.started().elapsed().as_secs_f64()
             ));
         });
     } else if let Some(update) = &workbench.last_update {

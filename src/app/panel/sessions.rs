@@ -127,7 +127,7 @@ fn badge_ui(ui: &mut egui::Ui, id: &str, outcomes: &[StageOutcome; 4]) {
 
 pub(super) fn targets_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {
     let Some(view) = &workbench.view else {
-        if workbench.loading.is_none() {
+        if workbench.loading().is_none() {
             ui.label("Nothing open: choose a session, or drop a file or folder here.");
         }
         return;
