@@ -6,10 +6,9 @@
 //! only when its block geometry differs from the current one, and kept until the frame, the
 //! kept points or the baseline change.
 
-use super::workbench::{View, Workbench};
+use super::view::View;
 use crate::model::{BlockCounts, PARAM_SPECS, ParamGroup, Params};
 use crate::planner::{Plan, Stage, Strategy};
-use crate::record::{self, RecordError, TargetRecord};
 use crate::roi::{Roi, count_points};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -147,132 +146,20 @@ fn plans_key(view: &View, params: &Params) -> PlansKey {
     }
 }
 
-impl Workbench {
-    /// Starts comparing with `baseline` (or stops, with `None`).
-    pub fn set_ab(&mut self, baseline: Option<Baseline>) {
-        self.ab = baseline.map(|baseline| AbMode {
-            baseline,
-            shown: self.ab.as_ref().map_or(Shown::Current, |ab| ab.shown),
-        });
-        self.log_ab_or_say();
+/// The baseline's plans of `view` under `params`, made again only when what they depend on
+/// changed since `cache` was made.
+pub(super) fn cached_plans<'a>(
+    cache: &'a mut Option<AbPlans>,
+    view: &View,
+    params: Params,
+) -> &'a AbPlans {
+    let key = plans_key(view, &params);
+    if cache.as_ref().is_some_and(|cached| cached.key != key) {
+        *cache = None;
     }
-
-    /// Pins the current parameters as the baseline.
-    pub fn pin_baseline(&mut self) {
-        if let Some(view) = &self.view {
-            let pinned = view.params.clone();
-            self.set_ab(Some(Baseline::Pinned(pinned)));
-        }
-    }
-
-    /// Swaps which plan is drawn solid (`B`); starts comparing with the saved set when off.
-    pub fn swap_ab_shown(&mut self) {
-        match &mut self.ab {
-            Some(ab) => {
-                ab.shown = match ab.shown {
-                    Shown::Current => Shown::Baseline,
-                    Shown::Baseline => Shown::Current,
-                };
-            }
-            None => {
-                self.ab = Some(AbMode {
-                    baseline: Baseline::Saved,
-                    shown: Shown::Baseline,
-                })
-            }
-        }
-        self.log_ab_or_say();
-    }
-
-    /// The baseline's parameters for the view.
-    fn baseline_params(&self, view: &View) -> Option<Params> {
-        match &self.ab.as_ref()?.baseline {
-            Baseline::Saved => Some(view.saved_params.clone()),
-            Baseline::Pinned(params) => Some(params.clone()),
-        }
-    }
-
-    /// The baseline's plans of the view, made again only when what they depend on changed.
-    pub fn ab_plans(&mut self) -> Option<&AbPlans> {
-        let view = self.view.as_ref()?;
-        let params = self.baseline_params(view)?;
-        let key = plans_key(view, &params);
-        if self
-            .ab_cache
-            .as_ref()
-            .is_none_or(|cached| cached.key != key)
-        {
-            self.ab_cache = Some(AbPlans {
-                targets: plan_baseline(view, &params),
-                params,
-                key,
-            });
-        }
-        self.ab_cache.as_ref()
-    }
-
-    /// Draws the comparison: the plan not shown as the ghost, and the shown one solid (the
-    /// gripper on the `pick` timeline following it); with A/B off, the ghost cleared.
-    pub(super) fn log_ab(&mut self) -> Result<(), RecordError> {
-        let mode = self.ab.clone();
-        let plans = match &mode {
-            Some(_) => self.ab_plans().cloned(),
-            None => None,
-        };
-        let (Some(view), Some(rec)) = (&mut self.view, &self.rec) else {
-            return Ok(());
-        };
-        let ids: Vec<String> = view
-            .analysis
-            .target_ids()
-            .into_iter()
-            .map(str::to_owned)
-            .collect();
-        let (Some(mode), Some(plans)) = (mode, plans) else {
-            for id in &ids {
-                record::clear_ghost_plan(rec, None, id)?;
-            }
-            rec.flush_async()?;
-            return Ok(());
-        };
-        let mut sample_times = std::mem::take(&mut view.sample_times);
-        sample_times.resize(view.analysis.targets.len(), Vec::new());
-        for (index, ((id, planned), baseline)) in
-            view.analysis.targets.iter().zip(&plans.targets).enumerate()
-        {
-            let (solid, ghost, ghost_name) = match mode.shown {
-                Shown::Current => (None, &baseline.plan, "B (baseline)"),
-                Shown::Baseline => (Some(baseline), &planned.plan, "A (current)"),
-            };
-            record::log_ghost_plan(rec, None, id, ghost, ghost_name)?;
-            let record = match solid {
-                Some(baseline) => TargetRecord {
-                    id,
-                    roi: &baseline.roi,
-                    counts: &baseline.counts,
-                    plan: &baseline.plan,
-                    contacts: None,
-                    executed: None,
-                    robustness: None,
-                },
-                None => super::viewer_log::target_record(id, planned),
-            };
-            let params = match solid {
-                Some(_) => &plans.params,
-                None => &view.params,
-            };
-            sample_times[index] =
-                record::log_plan_over(rec, None, &record, params, &sample_times[index])?;
-        }
-        view.sample_times = sample_times;
-        rec.reset_time();
-        rec.flush_async()?;
-        Ok(())
-    }
-
-    pub(super) fn log_ab_or_say(&mut self) {
-        if let Err(error) = self.log_ab() {
-            self.error(format!("error: the viewer: {error}"));
-        }
-    }
+    cache.get_or_insert_with(|| AbPlans {
+        targets: plan_baseline(view, &params),
+        params,
+        key,
+    })
 }

@@ -95,7 +95,7 @@ impl Workbench {
         );
         self.apply_action(action);
         if tunes {
-            self.follow_ups.tuned = true;
+            self.runtime.follow_ups.tuned = true;
         }
         self.follow_up();
     }
@@ -105,7 +105,7 @@ impl Workbench {
     /// the whole-bag plan follows the tuning, the A/B ghost is drawn again over plans logged
     /// again, and the season's table is asked for the tuning of now (only when it changed).
     pub(super) fn follow_up(&mut self) {
-        let follow_ups = std::mem::take(&mut self.follow_ups);
+        let follow_ups = std::mem::take(&mut self.runtime.follow_ups);
         if follow_ups.tuned {
             self.follow_tuning_in_bag_plan();
         }

@@ -5,8 +5,8 @@
 //! re-plans the finished frames from their kept counts at once; a change of the geometry or
 //! the filter marks them stale (they need counting again).
 
-use super::jobs::{JobContext, JobRunner};
-use super::workbench::{Tuning, Workbench};
+use super::jobs::{JobContext, JobRunner, StartError};
+use super::view::{Tuning, View};
 use crate::input::{FrameSource, TargetRule};
 use crate::model::{BlockCounts, ParamGroup, ParamKey, Params};
 use crate::perception::pipeline::FrameAnalysis;
@@ -96,18 +96,23 @@ fn count_alike(a: &Params, b: &Params) -> bool {
         .all(|key| a.value(*key) == b.value(*key))
 }
 
-impl Workbench {
-    /// Starts planning every `every`th frame of the shown bag under the tuning of now (a
-    /// plan in progress is cancelled).
-    pub fn start_bag_plan(&mut self, every: usize) {
-        self.cancel_bag_plan();
-        let Some(view) = &self.view else { return };
+/// Why the whole-bag plan could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum BagPlanError {
+    #[error("planning every frame needs a bag of several frames")]
+    OneFrame,
+    #[error("planning the bag: {0}")]
+    Start(#[from] StartError),
+}
+
+impl BagPlan {
+    /// Starts planning every `every`th frame of the view's bag under its tuning of now.
+    pub(super) fn start(view: &View, every: usize) -> Result<BagPlan, BagPlanError> {
         let every = every.max(1);
         let frames: Arc<FrameSource> = view.frames.clone();
         let total = frames.len().div_ceil(every);
         if frames.len() < 2 {
-            self.error("error: planning every frame needs a bag of several frames".to_owned());
-            return;
+            return Err(BagPlanError::OneFrame);
         }
         let tuning = Tuning {
             params: view.params.clone(),
@@ -159,11 +164,8 @@ impl Workbench {
                 }
             },
         );
-        if let Err(error) = started {
-            self.error(format!("error: planning the bag: {error}"));
-            return;
-        }
-        self.bag_plan = Some(BagPlan {
+        started?;
+        Ok(BagPlan {
             path: view.path.clone(),
             total,
             every,
@@ -175,38 +177,26 @@ impl Workbench {
             took: None,
             counted_with: tuning,
             job,
-        });
+        })
     }
 
-    /// Stops the whole-bag plan in progress (what it planned stays).
-    pub fn cancel_bag_plan(&mut self) {
-        if let Some(plan) = &mut self.bag_plan {
-            plan.job.cancel();
-            plan.running = false;
-        }
+    /// Stops the plan in progress (what it planned stays).
+    pub(super) fn cancel(&mut self) {
+        self.job.cancel();
+        self.running = false;
     }
 
     /// Takes the frames the whole-bag plan finished; returns whether any arrived.
-    pub(super) fn poll_bag_plan(&mut self) -> bool {
-        let shown = self.view.as_ref().map(|v| v.path.clone());
-        let params = self.view.as_ref().map(|v| v.params.clone());
-        let Some(plan) = &mut self.bag_plan else {
-            return false;
-        };
-        if Some(&plan.path) != shown.as_ref() {
-            // Another entry is shown: the plan is for what is gone.
-            plan.job.cancel();
-            self.bag_plan = None;
-            return true;
-        }
+    /// `params`: the view's now (a frame counted under others is planned again).
+    pub(super) fn take_planned(&mut self, params: Option<&Params>) -> bool {
+        let plan = self;
         let mut changed = false;
         while let Some(event) = plan.job.try_take() {
             changed = true;
             match event {
                 Event::Frame(mut frame) => {
                     // A threshold changed while it ran: planned again from its counts.
-                    if let Some(params) =
-                        params.as_ref().filter(|p| **p != plan.counted_with.params)
+                    if let Some(params) = params.filter(|p| **p != plan.counted_with.params)
                         && !plan.stale
                     {
                         for target in &mut frame.targets {
@@ -232,10 +222,8 @@ impl Workbench {
 
     /// Brings the whole-bag plan in line with the view's tuning after a change: re-planned
     /// from the kept counts when they still hold, else marked stale.
-    pub(super) fn follow_tuning_in_bag_plan(&mut self) {
-        let (Some(view), Some(plan)) = (&self.view, &mut self.bag_plan) else {
-            return;
-        };
+    pub(super) fn follow_tuning(&mut self, view: &View) {
+        let plan = self;
         if plan.path != view.path {
             return;
         }

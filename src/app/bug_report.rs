@@ -2,7 +2,7 @@
 //! from, the versions, the parameters and filter, and every target's decision and outcome.
 
 use super::bag_plan::BagPlan;
-use super::viewer_log::{add_executed, outcomes_of};
+use super::log_parts::{add_executed, outcomes_of};
 use super::workbench::{View, Workbench};
 use crate::formats::FileError;
 use crate::formats::atomic::write_atomically;
@@ -30,7 +30,7 @@ impl Workbench {
         let shown_robustness = self.shown_robustness().cloned();
         let view = view.clone();
         let folder = self.reports_folder.clone();
-        self.disk.spawn(move || {
+        self.runtime.disk.spawn(move || {
             let result = write_report_named(
                 &folder,
                 &name,
@@ -45,7 +45,7 @@ impl Workbench {
 
     /// A bug report's answer, for the panel.
     pub(super) fn report_written(&mut self, result: Result<PathBuf, FileError>) {
-        self.reports_answered += 1;
+        self.runtime.reports_answered += 1;
         match result {
             Ok(path) => {
                 self.info(format!("wrote the bug report {}", path.display()));
@@ -59,10 +59,10 @@ impl Workbench {
     /// benchmarks); returns its path.
     pub fn write_report(&mut self) -> Option<PathBuf> {
         self.view.as_ref()?;
-        let wanted = self.reports_answered + 1;
+        let wanted = self.runtime.reports_answered + 1;
         let errors = self.messages.iter().filter(|m| m.is_error).count();
         self.start_report();
-        while self.reports_answered < wanted {
+        while self.runtime.reports_answered < wanted {
             if !self.wait_for_saves(std::time::Duration::from_secs(600)) {
                 return None;
             }

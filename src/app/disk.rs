@@ -4,7 +4,7 @@
 //! back only its result; the workbench installs it only where the user changed nothing
 //! meanwhile (see `labels`).
 
-use super::recovery::RecoveredLabel;
+use super::recovery_file::RecoveredLabel;
 use crate::formats::FileError;
 use crate::formats::session::{OutcomePatch, Pick, Session};
 use crate::model::Params;
@@ -221,7 +221,7 @@ fn run(job: DiskJob, stop: &AtomicBool) -> DiskDone {
             text,
             once_held,
         } => DiskDone::RecoveryRemoved {
-            result: super::recovery::remove_recovery(
+            result: super::recovery_file::remove_recovery(
                 &file,
                 &text,
                 once_held

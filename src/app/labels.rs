@@ -8,64 +8,15 @@
 //! answered after the draft was edited again leaves the newer edit waiting.
 
 use super::disk::{DiskDone, DiskJob};
-use super::retune::Redo;
-use super::viewer_log::LogParts;
+use super::draft::{Draft, SAVE_PAUSE, retry_after};
+use super::log_parts::LogParts;
+use super::retune_job::Redo;
 use super::workbench::Workbench;
 use crate::formats::FileError;
-use crate::formats::session::{Outcome, OutcomeField, OutcomePatch, Pick, Session};
+use crate::formats::session::{Outcome, OutcomeField, Pick, Session};
 use crate::perception::pipeline::{TargetSource, target_outside_cloud};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-
-/// How long typing must pause before the text is saved.
-pub const SAVE_PAUSE: Duration = Duration::from_millis(500);
-
-/// How long after a first failed save the draft is tried again (doubling up to
-/// [`LONGEST_RETRY`]).
-const FIRST_RETRY: Duration = Duration::from_secs(1);
-const LONGEST_RETRY: Duration = Duration::from_secs(30);
-
-/// An outcome edited and not saved yet.
-#[derive(Clone, Debug)]
-pub(crate) struct Draft {
-    /// The session file it belongs to (the view may have moved on).
-    pub(super) session_file: PathBuf,
-    /// The target, or its attempt at the frame shown when the edit began.
-    pub(super) pick: Pick,
-    /// The outcome as it was when the edit began (or as last saved).
-    pub(super) base: Outcome,
-    pub(super) edited: Outcome,
-    /// When it is to be saved: once typing pauses, or the retry after a failed save.
-    pub(super) due: Instant,
-    /// Counts its edits: a save answers for the edit it started at.
-    pub(super) edit: u64,
-    /// The edit a save in flight saves, and the outcome it saves.
-    pub(super) saving: Option<(u64, Outcome)>,
-    /// Failed saves in a row.
-    pub(super) failures: u32,
-}
-
-impl Draft {
-    fn is(&self, session_file: &Path, pick: &Pick) -> bool {
-        self.session_file == session_file && &self.pick == pick
-    }
-
-    /// The fields to save: what changed from the base, stamped with who and when.
-    pub(super) fn patch(&self) -> OutcomePatch {
-        let mut patch = OutcomePatch::between(&self.base, &self.edited);
-        patch
-            .fields
-            .retain(|(field, _)| !matches!(field, OutcomeField::By | OutcomeField::At));
-        patch
-    }
-}
-
-/// The wait before the next try after `failures` failed saves in a row.
-fn retry_after(failures: u32) -> Duration {
-    FIRST_RETRY
-        .saturating_mul(1 << failures.saturating_sub(1).min(5))
-        .min(LONGEST_RETRY)
-}
 
 impl Workbench {
     /// The session file of the view, when it shows a session.
@@ -199,7 +150,7 @@ impl Workbench {
         }
         let any = !jobs.is_empty();
         for job in jobs {
-            self.disk.send(job);
+            self.runtime.disk.send(job);
         }
         any
     }
@@ -239,8 +190,8 @@ impl Workbench {
                         draft.failures = 0;
                     }
                 }
-                if self.saves_failing && self.drafts.iter().all(|d| d.failures == 0) {
-                    self.saves_failing = false;
+                if self.runtime.saves_failing && self.drafts.iter().all(|d| d.failures == 0) {
+                    self.runtime.saves_failing = false;
                     self.info("the labels that could not be saved are saved now");
                 }
                 self.install_saved_session(saved, "outcome saved");
@@ -253,8 +204,8 @@ impl Workbench {
                     draft.due = draft.due.max(now + retry_after(draft.failures));
                 }
                 // Said once while saves keep failing, not once per retry or per draft.
-                if !self.saves_failing {
-                    self.saves_failing = true;
+                if !self.runtime.saves_failing {
+                    self.runtime.saves_failing = true;
                     self.error(format!(
                         "error: the label was not saved (kept, tried again): {error}"
                     ));
@@ -275,14 +226,14 @@ impl Workbench {
             return;
         }
         view.session = Some(saved);
-        self.session_generation += 1;
-        self.labels_changed = Some(what);
+        self.runtime.session_generation += 1;
+        self.runtime.labels_changed = Some(what);
     }
 
     /// Shows the labels the disk worker's answers changed: the list's badges and the
     /// decisions, once for however many answers came in together.
     fn show_changed_labels(&mut self) {
-        if let Some(what) = self.labels_changed.take() {
+        if let Some(what) = self.runtime.labels_changed.take() {
             self.refresh_badges();
             self.relog(what, LogParts::DECISION, None, Instant::now());
         }
@@ -310,7 +261,7 @@ impl Workbench {
             target: target_id.to_owned(),
             marked,
         };
-        self.disk.send(job);
+        self.runtime.disk.send(job);
     }
 
     /// Reads the shown session's labels again from disk (after another writer), on the disk
@@ -319,11 +270,11 @@ impl Workbench {
         let Some(session_file) = self.shown_session_file() else {
             return;
         };
-        if self.disk.reloading {
+        if self.runtime.disk.reloading {
             return;
         }
-        self.reload_generation = self.session_generation;
-        self.disk.send(DiskJob::Reload { session_file });
+        self.runtime.reload_generation = self.runtime.session_generation;
+        self.runtime.disk.send(DiskJob::Reload { session_file });
     }
 
     /// Installs what the disk worker did; returns whether anything changed.
@@ -376,7 +327,7 @@ impl Workbench {
     /// newer was installed since it was asked for.
     fn labels_reloaded(&mut self, session_file: &Path, result: Result<Session, FileError>) {
         if self.shown_session_file().as_deref() != Some(session_file)
-            || self.reload_generation != self.session_generation
+            || self.runtime.reload_generation != self.runtime.session_generation
         {
             return;
         }
@@ -420,7 +371,7 @@ impl Workbench {
                     (None, None) => {}
                 }
                 if changed {
-                    self.labels_changed = Some("labels read again");
+                    self.runtime.labels_changed = Some("labels read again");
                 }
             }
             Err(error) => {
@@ -436,7 +387,7 @@ impl Workbench {
     /// Takes what the disk worker finished; returns whether anything changed.
     pub(super) fn poll_disk(&mut self) -> bool {
         let mut changed = false;
-        while let Some(done) = self.disk.take(Duration::ZERO) {
+        while let Some(done) = self.runtime.disk.take(Duration::ZERO) {
             changed |= self.install_disk(done);
         }
         self.show_changed_labels();
@@ -445,7 +396,7 @@ impl Workbench {
 
     /// Whether the disk worker has jobs not answered yet (saves, a reload, a bug report).
     pub fn disk_busy(&self) -> bool {
-        self.disk.in_flight > 0
+        self.runtime.disk.in_flight > 0
     }
 
     /// Waits (at most `timeout`) until the disk worker has answered every job asked of it
@@ -453,31 +404,19 @@ impl Workbench {
     pub fn wait_for_saves(&mut self, timeout: Duration) -> bool {
         let deadline = Instant::now() + timeout;
         self.flush_outcome_if_due(Instant::now());
-        while self.disk.in_flight > 0 {
+        while self.runtime.disk.in_flight > 0 {
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 self.show_changed_labels();
                 self.follow_up();
                 return false;
             }
-            if let Some(done) = self.disk.take(left) {
+            if let Some(done) = self.runtime.disk.take(left) {
                 self.install_disk(done);
             }
         }
         self.show_changed_labels();
         self.follow_up();
         true
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn app_label_retries_back_off_to_a_ceiling() {
-        let waits: Vec<u64> = (1..=8).map(|n| retry_after(n).as_secs()).collect();
-        assert_eq!(waits, [1, 2, 4, 8, 16, 30, 30, 30]);
-        assert_eq!(retry_after(u32::MAX), LONGEST_RETRY);
     }
 }

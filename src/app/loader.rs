@@ -4,123 +4,15 @@
 //! inputs and hands back only what it computed; installing it never overwrites what the user
 //! changed meanwhile (parameters tuned or outcomes typed while it ran).
 
+use super::entry::Entry;
 use super::jobs::JobContext;
-use super::sessions::Entry;
-use super::viewer_log::whole_cloud;
+use super::load_job::{AnalysedFrame, LoadResult, Loaded, LoadedEntry, load_entry};
+use super::log_parts::whole_cloud;
 use super::workbench::{Tuning, View, Workbench};
-use crate::formats::FileError;
 use crate::formats::session::Session;
-use crate::input::{CameraPose, FrameSource};
-use crate::model::Params;
-use crate::perception::hsi::HsiFilter;
-use crate::perception::pipeline::{FrameAnalysis, TargetSource};
-use crate::record::{CloudFacts, PreparedLog};
-use std::path::PathBuf;
-use std::sync::Arc;
+use crate::perception::pipeline::FrameAnalysis;
+use crate::record::CloudFacts;
 use std::time::{Duration, Instant};
-
-/// What a load job computed, or why it could not.
-pub(super) type LoadResult = Result<Loaded, FileError>;
-
-/// What a load job computed.
-pub(super) enum Loaded {
-    Entry(Box<LoadedEntry>),
-    Frame(Box<AnalysedFrame>),
-}
-
-/// An entry opened from disk, with the tuning it was analysed under.
-pub(super) struct LoadedEntry {
-    entry: usize,
-    session: Option<Session>,
-    title: String,
-    frames: Arc<FrameSource>,
-    cloud_path: PathBuf,
-    camera: Option<CameraPose>,
-    frame: usize,
-    analysis: FrameAnalysis,
-    /// The cloud's entities, built here rather than on the UI thread.
-    cloud: PreparedLog,
-    tuning: Tuning,
-    saved: Tuning,
-    /// The arm's executed path, or why the session's `gripper_frame` gave none.
-    executed: Option<Result<Arc<crate::input::ExecutedArm>, FileError>>,
-    /// Labels an earlier run could not save, kept beside the session (read here, not on the
-    /// UI thread).
-    recovery: Option<Result<super::recovery::RecoveryOffer, FileError>>,
-}
-
-/// Another frame of the view's input, analysed under the tuning it was given.
-pub(super) struct AnalysedFrame {
-    /// The entry it belongs to (the view may have moved on).
-    path: PathBuf,
-    frame: usize,
-    camera: Option<CameraPose>,
-    analysis: FrameAnalysis,
-    cloud: PreparedLog,
-    tuning: Tuning,
-}
-
-/// Opens an entry and analyses `frame` (the session's own when `None`).
-fn load_entry(
-    entry_index: usize,
-    entry: &Entry,
-    frame: Option<usize>,
-    unsaved: Option<Tuning>,
-    progress: &JobContext<LoadResult>,
-) -> Result<Box<LoadedEntry>, FileError> {
-    let say = |what: String| progress.say(what);
-    say(format!("reading {}", entry.name));
-    let input = crate::input::open_input(&entry.path)?;
-    let frame = frame
-        .unwrap_or(input.default_frame)
-        .min(input.frames.len().saturating_sub(1));
-    let saved = match &input.session {
-        Some(session) => Tuning {
-            params: session.params.clone(),
-            hsi_filter: session.hsi_filter.clone(),
-        },
-        None => Tuning {
-            params: Params::default(),
-            hsi_filter: HsiFilter::default(),
-        },
-    };
-    // A reopened recording starts as it was recorded (a bug report's tuned values), the
-    // session's saved values beside them.
-    let recorded = input.recorded.as_ref().map(|recorded| Tuning {
-        params: recorded.params.clone(),
-        hsi_filter: recorded.hsi_filter.clone(),
-    });
-    let tuning = unsaved.or(recorded).unwrap_or_else(|| saved.clone());
-    say(format!("decoding frame {frame}"));
-    let shown = input.frame(frame)?;
-    say(match input.target_source(&shown) {
-        TargetSource::Detector => "filtering, detecting and planning".to_owned(),
-        TargetSource::Given(_) => "filtering and planning".to_owned(),
-    });
-    let analysis = input.analyse(frame, &tuning.hsi_filter, &tuning.params)?;
-    let title = match input.session {
-        Some(_) => input.title(),
-        None => entry.name.clone(),
-    };
-    let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
-    let executed = crate::input::ExecutedArm::of_session(&input).map(|arm| arm.map(Arc::new));
-    let recovery = input.session.as_ref().and_then(super::recovery::find_offer);
-    Ok(Box::new(LoadedEntry {
-        recovery,
-        entry: entry_index,
-        session: input.session,
-        title,
-        frames: input.frames,
-        cloud_path: input.cloud_path,
-        camera: shown.camera,
-        frame,
-        analysis,
-        cloud,
-        tuning,
-        saved,
-        executed,
-    }))
-}
 
 impl Workbench {
     /// Runs `job` on the load runner (a newer load supersedes it).
@@ -129,14 +21,14 @@ impl Workbench {
         what: String,
         job: impl FnOnce(&JobContext<LoadResult>) -> LoadResult + Send + 'static,
     ) {
-        if let Err(error) = self.loads.start(what, job) {
+        if let Err(error) = self.runtime.loads.start(what, job) {
             self.error(format!("error: {error}"));
         }
     }
 
     /// The load in progress (opening an entry, analysing another frame), for the panel.
     pub fn loading(&self) -> Option<&super::jobs::Progress> {
-        self.loads.progress()
+        self.runtime.loads.progress()
     }
 
     /// Starts opening entry `index` (the current view stays until the new one is ready).
@@ -189,11 +81,11 @@ impl Workbench {
     /// Takes finished loads; returns whether anything changed.
     pub fn poll(&mut self) -> bool {
         let mut changed = false;
-        while let Some(loaded) = self.loads.try_take() {
+        while let Some(loaded) = self.runtime.loads.try_take() {
             self.install(loaded);
             changed = true;
         }
-        while let Some(retuned) = self.retunes.try_take() {
+        while let Some(retuned) = self.runtime.retunes.try_take() {
             self.install_retuned(retuned);
             changed = true;
         }
@@ -211,16 +103,16 @@ impl Workbench {
     pub fn wait_for_load(&mut self, timeout: Duration) -> bool {
         let deadline = Instant::now() + timeout;
         loop {
-            while self.loads.is_running() || self.retunes.is_running() {
+            while self.runtime.loads.is_running() || self.runtime.retunes.is_running() {
                 let left = deadline.saturating_duration_since(Instant::now());
                 if left.is_zero() {
                     return false;
                 }
-                if self.loads.is_running() {
-                    if let Some(loaded) = self.loads.take_within(left) {
+                if self.runtime.loads.is_running() {
+                    if let Some(loaded) = self.runtime.loads.take_within(left) {
                         self.install(loaded);
                     }
-                } else if let Some(retuned) = self.retunes.take_within(left) {
+                } else if let Some(retuned) = self.runtime.retunes.take_within(left) {
                     self.install_retuned(retuned);
                 }
             }
@@ -229,7 +121,7 @@ impl Workbench {
                 return false;
             }
             // A disk answer may have started a job (a reload that moved a target box).
-            if !self.loads.is_running() && !self.retunes.is_running() {
+            if !self.runtime.loads.is_running() && !self.runtime.retunes.is_running() {
                 return true;
             }
         }
@@ -297,7 +189,7 @@ impl Workbench {
             self.error(format!("error: {error}"));
         }
         self.say_if_nothing_kept();
-        self.session_generation += 1;
+        self.runtime.session_generation += 1;
         self.recovery = match loaded.recovery {
             Some(Ok(offer)) => Some(offer),
             Some(Err(error)) => {
@@ -345,7 +237,7 @@ impl Workbench {
         self.say_if_nothing_kept();
         self.log_new_recording_or_say(&analysed.cloud);
         if tuned_meanwhile {
-            self.start_retune(super::retune::Redo::Filter, Instant::now());
+            self.start_retune(super::retune_job::Redo::Filter, Instant::now());
         }
     }
 }

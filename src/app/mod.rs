@@ -5,31 +5,50 @@
 //! at once. The state ([`workbench`]) and its [`action`]s need no window (built with the
 //! `record` feature); the window ([`run`]) and the panel's widgets need the `viewer` feature.
 
+// The files form layers (`tests/architecture.rs` fails on an import cycle among them),
+// lowest first: the jobs and the types the workbench holds, none of which imports it
+// (`jobs`, `entry`, `view`, `draft`, `recovery_file`, `disk`, `log_parts`, `load_job`,
+// `retune_job`, `runtime`, `ab`, `bag_plan`, `robustness_check`, `season_state`); the
+// `workbench`; the
+// files implementing its actions (`background`, `bug_report`, `labels`, `loader`, `recovery`,
+// `retune`, `season_whatif`, `sessions`, `tuning`, `viewer_log`); `action`; the window.
 pub mod ab;
 pub mod action;
+mod background;
 pub mod bag_plan;
 mod bug_report;
 mod disk;
+mod draft;
+mod entry;
 mod jobs;
 mod labels;
+mod load_job;
 mod loader;
+mod log_parts;
 #[cfg(feature = "viewer")]
 mod panel;
 mod recovery;
+mod recovery_file;
 mod retune;
+mod retune_job;
 pub mod robustness_check;
+mod runtime;
+mod season_state;
 pub mod season_whatif;
 mod sessions;
 mod tuning;
+mod view;
 mod viewer_log;
 #[cfg(feature = "viewer")]
 mod window;
 pub mod workbench;
 
 pub use action::Action;
+pub use draft::SAVE_PAUSE;
 pub use jobs::Progress as Loading;
-pub use labels::SAVE_PAUSE;
-pub use recovery::{Exit, MARKER as RECOVERY_MARKER, RecoveredLabel, RecoveryOffer, recovery_path};
+pub use recovery_file::{
+    Exit, MARKER as RECOVERY_MARKER, RecoveredLabel, RecoveryOffer, recovery_path,
+};
 pub use sessions::{Entry, EntryKind, entries_of};
 pub use tuning::TuneError;
 #[cfg(feature = "viewer")]

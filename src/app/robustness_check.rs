@@ -4,8 +4,8 @@
 //! one under way), and shown while the target, frame, parameters and filter
 //! are those it was worked out for.
 
-use super::jobs::JobRunner;
-use super::workbench::{View, Workbench};
+use super::jobs::{JobRunner, StartError};
+use super::view::View;
 use crate::model::Params;
 use crate::perception::hsi::HsiFilter;
 use crate::perception::robustness::{ErrorModel, Robustness, robustness};
@@ -56,16 +56,16 @@ impl Default for RobustnessCheck {
     }
 }
 
-impl Workbench {
-    /// Starts working out the shown target's robustness in the background.
-    pub fn check_robustness(&mut self) {
-        let Some(view) = &self.view else { return };
+impl RobustnessCheck {
+    /// Starts working out the view's shown target's robustness in the background (a check
+    /// under way is superseded).
+    pub(super) fn start(&mut self, view: &View) -> Result<(), StartError> {
         let (Some(key), Some((_, planned))) = (key_of(view), view.target()) else {
-            return;
+            return Ok(());
         };
         let points = view.analysis.kept_positions().to_vec();
         let (target, counts, params) = (planned.roi.target, planned.counts, view.params.clone());
-        let started = self.robustness.job.start("checking robustness", move |_| {
+        self.job.start("checking robustness", move |_| {
             robustness(
                 &points,
                 &target,
@@ -75,39 +75,35 @@ impl Workbench {
                 PANEL_SAMPLES,
                 PANEL_SEED,
             )
-        });
-        match started {
-            Ok(()) => self.robustness.running = Some(key),
-            Err(error) => self.error(format!("error: the robustness check: {error}")),
-        }
+        })?;
+        self.running = Some(key);
+        Ok(())
     }
 
     /// Takes a finished check; returns whether one arrived.
-    pub(super) fn poll_robustness(&mut self) -> bool {
-        let Some(found) = self.robustness.job.try_take() else {
+    pub(super) fn poll(&mut self) -> bool {
+        let Some(found) = self.job.try_take() else {
             return false;
         };
-        if let Some(key) = self.robustness.running.take() {
-            self.robustness.done = Some((key, Arc::new(found)));
+        if let Some(key) = self.running.take() {
+            self.done = Some((key, Arc::new(found)));
         }
         true
     }
 
-    /// The shown target's robustness, when a check was made for it as it is now.
-    pub fn shown_robustness(&self) -> Option<&Arc<Robustness>> {
-        let key = key_of(self.view.as_ref()?)?;
-        self.robustness
-            .done
+    /// The view's shown target's robustness, when a check was made for it as it is now.
+    pub(super) fn shown(&self, view: Option<&View>) -> Option<&Arc<Robustness>> {
+        let key = key_of(view?)?;
+        self.done
             .as_ref()
             .filter(|(made_for, _)| *made_for == key)
             .map(|(_, found)| found)
     }
 
-    /// Whether a check for the shown target as it is now is under way.
-    pub fn robustness_running(&self) -> bool {
-        let key = self.view.as_ref().and_then(key_of);
-        self.robustness
-            .running
+    /// Whether a check for the view's shown target as it is now is under way.
+    pub(super) fn running_for(&self, view: Option<&View>) -> bool {
+        let key = view.and_then(key_of);
+        self.running
             .as_ref()
             .is_some_and(|made_for| Some(made_for) == key.as_ref())
     }

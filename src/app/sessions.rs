@@ -1,30 +1,12 @@
 //! The session list: which entries a path opens (a session, every session under a folder, a
 //! cloud file), their outcome badges, and moving through them.
 
+use super::entry::badges_of;
+pub use super::entry::{Entry, EntryKind};
 use super::workbench::Workbench;
 use crate::formats::FileError;
-use crate::formats::session::{SESSION_FILE, Session, StageOutcome};
+use crate::formats::session::{SESSION_FILE, Session};
 use std::path::{Path, PathBuf};
-
-/// What a session entry is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum EntryKind {
-    Session,
-    /// A cloud file opened alone: no session to save labels or parameters into.
-    Cloud,
-}
-
-/// One line of the session list.
-#[derive(Clone, Debug)]
-pub struct Entry {
-    pub path: PathBuf,
-    pub name: String,
-    pub kind: EntryKind,
-    /// Per target: its id and the outcome of stages 1, 2, 3 and the whole pick.
-    pub badges: Vec<(String, [StageOutcome; 4])>,
-    /// Why it could not be opened, once it failed to.
-    pub problem: Option<String>,
-}
 
 /// Whether a folder holds a session.
 pub(super) fn is_session_folder(path: &Path) -> bool {
@@ -34,25 +16,6 @@ pub(super) fn is_session_folder(path: &Path) -> bool {
 /// Whether a folder is a ROS 2 bag (its `metadata.yaml`) rather than a folder of sessions.
 pub(super) fn is_bag_folder(path: &Path) -> bool {
     !is_session_folder(path) && path.join("metadata.yaml").is_file()
-}
-
-pub(super) fn badges_of(session: &Session) -> Vec<(String, [StageOutcome; 4])> {
-    session
-        .targets
-        .iter()
-        .map(|target| {
-            let outcome = target.outcome.clone().unwrap_or_default();
-            (
-                target.id.clone(),
-                [
-                    outcome.horizontal,
-                    outcome.vertical,
-                    outcome.drag,
-                    outcome.whole,
-                ],
-            )
-        })
-        .collect()
 }
 
 /// The entries a path opens: a session, every session under a folder, or a cloud file or

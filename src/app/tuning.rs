@@ -3,21 +3,14 @@
 //! per entry while the app runs.
 
 use super::disk::DiskJob;
-use super::retune::Redo;
-use super::viewer_log::LogParts;
-use super::workbench::Workbench;
+use super::log_parts::LogParts;
+use super::retune_job::Redo;
+use super::workbench::{Tuning, Workbench};
 use crate::formats::FileError;
 use crate::formats::session::Session;
 use crate::model::{ParamError, ParamGroup, ParamKey, ParamSpec, ParamValue, Params};
 use crate::perception::hsi::HsiFilter;
 use std::time::Instant;
-
-/// Parameters and HSI filter, as tuned in the panel.
-#[derive(Clone, Debug, PartialEq)]
-pub(super) struct Tuning {
-    pub(super) params: Params,
-    pub(super) hsi_filter: HsiFilter,
-}
 
 /// A parameter the panel could not set.
 #[derive(Debug, thiserror::Error)]
@@ -174,7 +167,7 @@ impl Workbench {
             params: view.params.clone(),
             filter: view.hsi_filter.clone(),
         };
-        self.disk.send(job);
+        self.runtime.disk.send(job);
     }
 
     /// A parameter save's answer: what was saved becomes the view's saved tuning, when the

@@ -1,34 +1,12 @@
 //! What the app logs to the embedded viewer: a fresh recording per view, and after a change
 //! only the parts it touched (the cloud, the blocks, the plans; the decisions always).
 
+use super::ab::{AbMode, AbPlans, Baseline, Shown, cached_plans};
+use super::log_parts::{LogParts, log_view, target_record};
 use super::workbench::{Update, View, ViewerCommand, Workbench};
-use crate::input::CameraPose;
 use crate::model::{BlockName, Layer, Params};
-use crate::perception::pipeline::FrameAnalysis;
-use crate::record::{
-    self, PreparedLog, RecordContext, RecordError, TargetRecord, outcome_markdown,
-};
-use rerun::RecordingStream;
+use crate::record::{self, PreparedLog, RecordError, TargetRecord};
 use std::time::Instant;
-
-impl View {
-    /// The targets as the recording takes them.
-    pub(super) fn target_records(&self) -> Vec<TargetRecord<'_>> {
-        target_records(&self.analysis)
-    }
-
-    /// What the recording's documents say of the view.
-    pub(super) fn record_context<'a>(
-        &'a self,
-        outcomes: &'a [(String, String)],
-    ) -> RecordContext<'a> {
-        RecordContext {
-            title: &self.title,
-            params: &self.params,
-            outcomes,
-        }
-    }
-}
 
 impl Workbench {
     /// A fresh recording for the view: blueprint, the cloud (built by the job that made the
@@ -37,13 +15,15 @@ impl Workbench {
         let Some(view) = &mut self.view else {
             return Ok(());
         };
-        if let Some(old) = self.rec.take()
+        if let Some(old) = self.runtime.rec.take()
             && let Some(info) = old.store_info()
         {
             let _ = old.flush_blocking();
-            self.commands.push(ViewerCommand::Close(info.store_id));
+            self.runtime
+                .commands
+                .push(ViewerCommand::Close(info.store_id));
         }
-        let feed = self.feed.clone();
+        let feed = self.runtime.feed.clone();
         let rec = rerun::RecordingStreamBuilder::new("pushdrag")
             .recording_name(format!("{} frame {}", view.title, view.frame))
             .buffered()?;
@@ -69,7 +49,7 @@ impl Workbench {
         log_view(&rec, view, LogParts::ALL, Some(cloud))?;
         // Handed to the viewer without waiting for it: the UI thread does not block.
         rec.flush_async()?;
-        self.rec = Some(rec);
+        self.runtime.rec = Some(rec);
         Ok(())
     }
 
@@ -78,7 +58,7 @@ impl Workbench {
         if let Err(error) = self.log_new_recording(cloud) {
             self.error(format!("error: the viewer: {error}"));
         }
-        self.follow_ups.plans_logged = true;
+        self.runtime.follow_ups.plans_logged = true;
     }
 
     /// Logs `parts` of the view again, with `cloud` when the change rebuilt cloud entities
@@ -91,14 +71,14 @@ impl Workbench {
         cloud: Option<&PreparedLog>,
         started: Instant,
     ) {
-        let (Some(view), Some(rec)) = (&mut self.view, &self.rec) else {
+        let (Some(view), Some(rec)) = (&mut self.view, &self.runtime.rec) else {
             return;
         };
         let result = log_view(rec, view, parts, cloud).and_then(|()| Ok(rec.flush_async()?));
         if let Err(error) = result {
             self.error(format!("error: the viewer: {error}"));
         }
-        self.follow_ups.plans_logged = true;
+        self.runtime.follow_ups.plans_logged = true;
         self.last_update = Some(Update {
             what,
             elapsed: started.elapsed(),
@@ -108,14 +88,14 @@ impl Workbench {
     /// Waits until everything logged so far has reached the viewer's feed (tests and
     /// benchmarks; the app itself never waits for the viewer).
     pub fn flush_viewer(&self) {
-        if let Some(rec) = &self.rec {
+        if let Some(rec) = &self.runtime.rec {
             let _ = rec.flush_blocking();
         }
     }
 
     /// Highlights a block of the selected target in the 3D view (or none).
     pub fn hover(&mut self, block: Option<(Layer, BlockName)>) {
-        let (Some(view), Some(rec)) = (&mut self.view, &self.rec) else {
+        let (Some(view), Some(rec)) = (&mut self.view, &self.runtime.rec) else {
             return;
         };
         let hovered = block.map(|(layer, name)| (view.selected_target, layer, name));
@@ -142,225 +122,120 @@ impl Workbench {
     }
 }
 
-/// Gives each target the arm's largest deviation from its plan per stage, when the view
-/// follows the arm.
-pub(super) fn add_executed<'a>(
-    targets: &mut [TargetRecord<'a>],
-    executed: Option<&'a crate::input::ExecutedArm>,
-) {
-    let Some(arm) = executed else { return };
-    let points = arm.points();
-    for target in targets {
-        let deviations =
-            crate::perception::executed::largest_deviation(target.roi, target.plan, &points);
-        target.executed = Some((arm.gripper_frame.as_str(), deviations));
+impl Workbench {
+    /// Starts comparing with `baseline` (or stops, with `None`).
+    pub fn set_ab(&mut self, baseline: Option<Baseline>) {
+        self.ab = baseline.map(|baseline| AbMode {
+            baseline,
+            shown: self.ab.as_ref().map_or(Shown::Current, |ab| ab.shown),
+        });
+        self.log_ab_or_say();
     }
-}
 
-/// The analysis's targets as the recording takes them.
-pub(super) fn target_records(analysis: &FrameAnalysis) -> Vec<TargetRecord<'_>> {
-    analysis
-        .targets
-        .iter()
-        .map(|(id, target)| target_record(id, target))
-        .collect()
-}
-
-/// The whole cloud's entities for `analysis` (and the camera's image), with the targets'
-/// blocks: built by the job that made the analysis, off the UI thread.
-pub(super) fn whole_cloud(
-    analysis: &FrameAnalysis,
-    params: &Params,
-    camera: Option<&CameraPose>,
-) -> PreparedLog {
-    let targets = target_records(analysis);
-    PreparedLog::whole(
-        &analysis.cloud_in_roi,
-        &targets,
-        params,
-        Some(&analysis.filter.kept),
-        camera,
-    )
-    .with_blocks(&targets, params)
-}
-
-/// The obstacle points of `analysis` and the targets' blocks (what changes when blocks move
-/// or change colour).
-pub(super) fn obstacle_cloud(analysis: &FrameAnalysis, params: &Params) -> PreparedLog {
-    let targets = target_records(analysis);
-    PreparedLog::obstacles(
-        &analysis.cloud_in_roi,
-        &targets,
-        params,
-        Some(&analysis.filter.kept),
-    )
-    .with_blocks(&targets, params)
-}
-
-pub(super) fn target_record<'a>(
-    id: &'a str,
-    target: &'a crate::perception::pipeline::PlannedTarget,
-) -> TargetRecord<'a> {
-    TargetRecord {
-        id,
-        roi: &target.roi,
-        counts: &target.counts,
-        plan: &target.plan,
-        contacts: target.contacts.as_ref(),
-        executed: None,
-        robustness: None,
+    /// Pins the current parameters as the baseline.
+    pub fn pin_baseline(&mut self) {
+        if let Some(view) = &self.view {
+            let pinned = view.params.clone();
+            self.set_ab(Some(Baseline::Pinned(pinned)));
+        }
     }
-}
 
-/// Which parts of the view to log besides the cloud's entities (those come built, from the
-/// job that made the analysis).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) struct LogParts {
-    blocks: bool,
-    plan: bool,
-}
+    /// Swaps which plan is drawn solid (`B`); starts comparing with the saved set when off.
+    pub fn swap_ab_shown(&mut self) {
+        match &mut self.ab {
+            Some(ab) => {
+                ab.shown = match ab.shown {
+                    Shown::Current => Shown::Baseline,
+                    Shown::Baseline => Shown::Current,
+                };
+            }
+            None => {
+                self.ab = Some(AbMode {
+                    baseline: Baseline::Saved,
+                    shown: Shown::Baseline,
+                })
+            }
+        }
+        self.log_ab_or_say();
+    }
 
-impl LogParts {
-    /// Blocks, plans and decisions.
-    pub(super) const ALL: LogParts = LogParts {
-        blocks: true,
-        plan: true,
-    };
-    pub(super) const PLAN: LogParts = LogParts {
-        blocks: false,
-        plan: true,
-    };
-    pub(super) const DECISION: LogParts = LogParts {
-        blocks: false,
-        plan: false,
-    };
-}
+    /// The baseline's parameters for the view.
+    fn baseline_params(&self, view: &View) -> Option<Params> {
+        match &self.ab.as_ref()?.baseline {
+            Baseline::Saved => Some(view.saved_params.clone()),
+            Baseline::Pinned(params) => Some(params.clone()),
+        }
+    }
 
-/// Each shown target's outcome as markdown, when labelled: its attempt's at the frame shown
-/// when one is marked there, else the target's.
-pub(super) fn outcomes_of(view: &View) -> Vec<(String, String)> {
-    let Some(session) = &view.session else {
-        return Vec::new();
-    };
-    view.analysis
-        .target_ids()
-        .into_iter()
-        .filter_map(|id| {
-            let outcome = match view.attempt_here(id) {
-                Some(attempt) => attempt.outcome.as_ref(),
-                None => session
-                    .targets
-                    .iter()
-                    .find(|t| t.id == id)
-                    .and_then(|t| t.outcome.as_ref()),
+    /// The baseline's plans of the view, made again only when what they depend on changed.
+    pub fn ab_plans(&mut self) -> Option<&AbPlans> {
+        let view = self.view.as_ref()?;
+        let params = self.baseline_params(view)?;
+        Some(cached_plans(&mut self.ab_cache, view, params))
+    }
+
+    /// Draws the comparison: the plan not shown as the ghost, and the shown one solid (the
+    /// gripper on the `pick` timeline following it); with A/B off, the ghost cleared.
+    pub(super) fn log_ab(&mut self) -> Result<(), RecordError> {
+        let mode = self.ab.clone();
+        let plans = match &mode {
+            Some(_) => self.ab_plans().cloned(),
+            None => None,
+        };
+        let (Some(view), Some(rec)) = (&mut self.view, &self.runtime.rec) else {
+            return Ok(());
+        };
+        let ids: Vec<String> = view
+            .analysis
+            .target_ids()
+            .into_iter()
+            .map(str::to_owned)
+            .collect();
+        let (Some(mode), Some(plans)) = (mode, plans) else {
+            for id in &ids {
+                record::clear_ghost_plan(rec, None, id)?;
+            }
+            rec.flush_async()?;
+            return Ok(());
+        };
+        let mut sample_times = std::mem::take(&mut view.sample_times);
+        sample_times.resize(view.analysis.targets.len(), Vec::new());
+        for (index, ((id, planned), baseline)) in
+            view.analysis.targets.iter().zip(&plans.targets).enumerate()
+        {
+            let (solid, ghost, ghost_name) = match mode.shown {
+                Shown::Current => (None, &baseline.plan, "B (baseline)"),
+                Shown::Baseline => (Some(baseline), &planned.plan, "A (current)"),
             };
-            outcome.map(|o| (id.to_owned(), outcome_markdown(o)))
-        })
-        .collect()
-}
-
-/// Logs the chosen parts of the view and `cloud`; the decisions always.
-pub(super) fn log_view(
-    rec: &RecordingStream,
-    view: &mut View,
-    parts: LogParts,
-    cloud: Option<&PreparedLog>,
-) -> Result<(), RecordError> {
-    let mut sample_times = std::mem::take(&mut view.sample_times);
-    let result = log_view_parts(rec, view, &mut sample_times, parts, cloud);
-    view.sample_times = sample_times;
-    result
-}
-
-/// [`log_view`], with each target's pick-timeline sample times (updated by its plan's).
-fn log_view_parts(
-    rec: &RecordingStream,
-    view: &View,
-    all_sample_times: &mut Vec<Vec<f64>>,
-    parts: LogParts,
-    cloud: Option<&PreparedLog>,
-) -> Result<(), RecordError> {
-    let outcomes = outcomes_of(view);
-    let input = LogInput {
-        analysis: &view.analysis,
-        params: &view.params,
-        hsi_filter: &view.hsi_filter,
-        camera: view.camera,
-        title: &view.title,
-        outcomes: &outcomes,
-        cloud_facts: view.cloud_facts,
-        executed: view.executed.as_deref(),
-    };
-    log_parts(rec, &input, all_sample_times, parts, cloud)
-}
-
-/// What logging a view's parts reads: the view's own, or a background job's copy.
-pub(super) struct LogInput<'a> {
-    pub(super) analysis: &'a FrameAnalysis,
-    pub(super) params: &'a Params,
-    pub(super) hsi_filter: &'a crate::perception::hsi::HsiFilter,
-    pub(super) camera: Option<CameraPose>,
-    pub(super) title: &'a str,
-    /// Outcome labels per target id, as markdown.
-    pub(super) outcomes: &'a [(String, String)],
-    pub(super) cloud_facts: crate::record::CloudFacts,
-    /// The arm's executed path: drawn with the cloud, its deviations in the documents.
-    pub(super) executed: Option<&'a crate::input::ExecutedArm>,
-}
-
-/// Logs the chosen parts of `input` (and `cloud`); the decisions always. Each target's
-/// pick-timeline sample times are updated by its plan's.
-pub(super) fn log_parts(
-    rec: &RecordingStream,
-    input: &LogInput<'_>,
-    all_sample_times: &mut Vec<Vec<f64>>,
-    parts: LogParts,
-    cloud: Option<&PreparedLog>,
-) -> Result<(), RecordError> {
-    // A view logs one frame, on the `pick` timeline only.
-    let frame = None;
-    let context = RecordContext {
-        title: input.title,
-        params: input.params,
-        outcomes: input.outcomes,
-    };
-    let mut targets = target_records(input.analysis);
-    add_executed(&mut targets, input.executed);
-    let filter = Some((input.hsi_filter, &input.analysis.filter));
-    if let Some(cloud) = cloud {
-        if let Some(camera) = input.camera {
-            record::log_camera(rec, frame, &camera)?;
+            record::log_ghost_plan(rec, None, id, ghost, ghost_name)?;
+            let record = match solid {
+                Some(baseline) => TargetRecord {
+                    id,
+                    roi: &baseline.roi,
+                    counts: &baseline.counts,
+                    plan: &baseline.plan,
+                    contacts: None,
+                    executed: None,
+                    robustness: None,
+                },
+                None => target_record(id, planned),
+            };
+            let params = match solid {
+                Some(_) => &plans.params,
+                None => &view.params,
+            };
+            sample_times[index] =
+                record::log_plan_over(rec, None, &record, params, &sample_times[index])?;
         }
-        cloud.log(rec, frame)?;
-        if let Some(arm) = input.executed {
-            record::log_executed_strip(rec, &arm.path)?;
+        view.sample_times = sample_times;
+        rec.reset_time();
+        rec.flush_async()?;
+        Ok(())
+    }
+
+    pub(super) fn log_ab_or_say(&mut self) {
+        if let Err(error) = self.log_ab() {
+            self.error(format!("error: the viewer: {error}"));
         }
     }
-    if let Some(camera) = input
-        .camera
-        .filter(|_| cloud.is_some() || parts.blocks || parts.plan)
-    {
-        record::log_camera_view(rec, frame, &camera, &targets, input.params)?;
-    }
-    all_sample_times.resize(targets.len(), Vec::new());
-    for (target, sample_times) in targets.iter().zip(all_sample_times.iter_mut()) {
-        // Built with the cloud by the job that made the analysis, or here.
-        if parts.blocks && !cloud.is_some_and(PreparedLog::has_blocks) {
-            record::log_blocks(rec, frame, target, input.params)?;
-        }
-        if parts.plan {
-            *sample_times = record::log_plan_over(rec, frame, target, input.params, sample_times)?;
-            record::log_contacts(rec, frame, &input.analysis.cloud_in_roi, target)?;
-        }
-        record::log_decision(
-            rec,
-            frame,
-            &context,
-            target,
-            Some(input.cloud_facts),
-            filter,
-        )?;
-    }
-    rec.reset_time();
-    Ok(())
 }
