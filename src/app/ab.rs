@@ -1,10 +1,11 @@
 //! A/B: the plan of a baseline parameter set (the session's saved one, or a set pinned from the
 //! sliders) beside the current plan. In 3D the plan not shown is drawn ghosted
-//! (`targets/{id}/ab/stage{1,2,3}`, see [`record::log_ghost_plan`]); `B` (or the panel's button) swaps which one is
+//! (`targets/{id}/ab/stage{1,2,3}`, see [`crate::record::log_ghost_plan`]); `B` (or the panel's button) swaps which one is
 //! drawn solid, the gripper following it; the panel lists each stage's decision under both,
 //! the ones that differ marked. The baseline is planned on the frame's kept points, recounted
 //! only when its block geometry differs from the current one, and kept until the frame, the
-//! kept points or the baseline change.
+//! kept points or the baseline change. The workbench's side (switching it, drawing it) is in
+//! `viewer_log`.
 
 use super::view::View;
 use crate::model::{BlockCounts, PARAM_SPECS, ParamGroup, Params};

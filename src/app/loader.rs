@@ -1,8 +1,8 @@
-//! Background jobs: opening an entry (read, bring into the RoI frame, filter, detect, plan)
-//! and analysing another frame of a bag, run by the workbench's load runner
-//! ([`super::jobs::JobRunner`]: a newer load supersedes an older one). A job carries its
-//! inputs and hands back only what it computed; installing it never overwrites what the user
-//! changed meanwhile (parameters tuned or outcomes typed while it ran).
+//! The workbench's loads: opening an entry and analysing another frame of a bag, started on
+//! its load runner ([`super::jobs::JobRunner`]: a newer load supersedes an older one; the job
+//! itself is in `load_job`), polled, waited for and installed. A job carries its inputs and
+//! hands back only what it computed; installing it never overwrites what the user changed
+//! meanwhile (parameters tuned or outcomes typed while it ran).
 
 use super::entry::Entry;
 use super::jobs::JobContext;

@@ -1,5 +1,6 @@
 //! What the app logs to the embedded viewer: a fresh recording per view, and after a change
-//! only the parts it touched (the cloud, the blocks, the plans; the decisions always).
+//! only the parts it touched (the cloud, the blocks, the plans; the decisions always), and the
+//! A/B comparison switched and drawn (see `ab`). What the parts are is in `log_parts`.
 
 use super::ab::{AbMode, AbPlans, Baseline, Shown, cached_plans};
 use super::log_parts::{LogParts, log_view, target_record};
