@@ -1,11 +1,12 @@
 //! Every frame of a bag planned in the background, so the operator sees where a decision
 //! flips: a job of its own (beside the loader's, so jumping to a frame does not stop it)
 //! decodes, filters, counts and plans each frame (or every Nth) under the tuning it was
-//! given, frame by frame through a channel, until done or cancelled. A change of a threshold
+//! given, streamed frame by frame through its [`JobRunner`], until done or cancelled. A change of a threshold
 //! re-plans the finished frames from their kept counts at once; a change of the geometry or
 //! the filter marks them stale (they need counting again).
 
-use super::workbench::{Tuning, Workbench};
+use super::jobs::{JobContext, JobRunner, StartError};
+use super::view::{Tuning, View};
 use crate::input::{FrameSource, TargetRule};
 use crate::model::{BlockCounts, ParamGroup, ParamKey, Params};
 use crate::perception::pipeline::FrameAnalysis;
@@ -13,8 +14,6 @@ use crate::planner::{self, Plan, Strategy};
 use crate::roi::Roi;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, channel};
 
 /// One target of one planned frame: its RoI and counts (kept for re-planning) and plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,7 +46,6 @@ pub struct FramePlan {
 enum Event {
     Frame(FramePlan),
     Failed(String),
-    Done,
 }
 
 /// The whole-bag plan of the shown input.
@@ -68,8 +66,7 @@ pub struct BagPlan {
     pub took: Option<std::time::Duration>,
     /// What the frames were counted under.
     counted_with: Tuning,
-    cancel: Arc<AtomicBool>,
-    events: Receiver<Event>,
+    job: JobRunner<Event>,
 }
 
 impl BagPlan {
@@ -99,18 +96,23 @@ fn count_alike(a: &Params, b: &Params) -> bool {
         .all(|key| a.value(*key) == b.value(*key))
 }
 
-impl Workbench {
-    /// Starts planning every `every`th frame of the shown bag under the tuning of now (a
-    /// plan in progress is cancelled).
-    pub fn start_bag_plan(&mut self, every: usize) {
-        self.cancel_bag_plan();
-        let Some(view) = &self.view else { return };
+/// Why the whole-bag plan could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum BagPlanError {
+    #[error("planning every frame needs a bag of several frames")]
+    OneFrame,
+    #[error("planning the bag: {0}")]
+    Start(#[from] StartError),
+}
+
+impl BagPlan {
+    /// Starts planning every `every`th frame of the view's bag under its tuning of now.
+    pub(super) fn start(view: &View, every: usize) -> Result<BagPlan, BagPlanError> {
         let every = every.max(1);
         let frames: Arc<FrameSource> = view.frames.clone();
         let total = frames.len().div_ceil(every);
         if frames.len() < 2 {
-            self.error("error: planning every frame needs a bag of several frames".to_owned());
-            return;
+            return Err(BagPlanError::OneFrame);
         }
         let tuning = Tuning {
             params: view.params.clone(),
@@ -118,21 +120,19 @@ impl Workbench {
         };
         let rule = TargetRule::of(view.session.as_ref());
         let cloud_path = view.cloud_path.clone();
-        let cancel = Arc::new(AtomicBool::new(false));
-        let (sender, events) = channel();
         let job_tuning = tuning.clone();
-        let job_cancel = cancel.clone();
-        let spawned = std::thread::Builder::new()
-            .name("pushdrag-bag-plan".to_owned())
-            .spawn(move || {
+        let mut job = JobRunner::new("pushdrag-bag-plan");
+        let started = job.start_streaming(
+            "planning every frame",
+            move |context: &JobContext<Event>| {
                 for frame in (0..frames.len()).step_by(every) {
-                    if job_cancel.load(Ordering::Relaxed) {
+                    if context.is_cancelled() {
                         return;
                     }
                     let shown = match frames.get(frame, &cloud_path) {
                         Ok(shown) => shown,
                         Err(error) => {
-                            sender.send(Event::Failed(error.to_string())).ok();
+                            context.send(Event::Failed(error.to_string()));
                             return;
                         }
                     };
@@ -158,17 +158,14 @@ impl Workbench {
                         stamp_ns: shown.stamp_ns,
                         targets,
                     };
-                    if sender.send(Event::Frame(planned)).is_err() {
+                    if !context.send(Event::Frame(planned)) {
                         return;
                     }
                 }
-                sender.send(Event::Done).ok();
-            });
-        if let Err(error) = spawned {
-            self.error(format!("error: cannot start planning the bag: {error}"));
-            return;
-        }
-        self.bag_plan = Some(BagPlan {
+            },
+        );
+        started?;
+        Ok(BagPlan {
             path: view.path.clone(),
             total,
             every,
@@ -179,40 +176,27 @@ impl Workbench {
             started: std::time::Instant::now(),
             took: None,
             counted_with: tuning,
-            cancel,
-            events,
-        });
+            job,
+        })
     }
 
-    /// Stops the whole-bag plan in progress (what it planned stays).
-    pub fn cancel_bag_plan(&mut self) {
-        if let Some(plan) = &mut self.bag_plan {
-            plan.cancel.store(true, Ordering::Relaxed);
-            plan.running = false;
-        }
+    /// Stops the plan in progress (what it planned stays).
+    pub(super) fn cancel(&mut self) {
+        self.job.cancel();
+        self.running = false;
     }
 
     /// Takes the frames the whole-bag plan finished; returns whether any arrived.
-    pub(super) fn poll_bag_plan(&mut self) -> bool {
-        let shown = self.view.as_ref().map(|v| v.path.clone());
-        let params = self.view.as_ref().map(|v| v.params.clone());
-        let Some(plan) = &mut self.bag_plan else {
-            return false;
-        };
-        if Some(&plan.path) != shown.as_ref() {
-            // Another entry is shown: the plan is for what is gone.
-            plan.cancel.store(true, Ordering::Relaxed);
-            self.bag_plan = None;
-            return true;
-        }
+    /// `params`: the view's now (a frame counted under others is planned again).
+    pub(super) fn take_planned(&mut self, params: Option<&Params>) -> bool {
+        let plan = self;
         let mut changed = false;
-        while let Ok(event) = plan.events.try_recv() {
+        while let Some(event) = plan.job.try_take() {
             changed = true;
             match event {
                 Event::Frame(mut frame) => {
                     // A threshold changed while it ran: planned again from its counts.
-                    if let Some(params) =
-                        params.as_ref().filter(|p| **p != plan.counted_with.params)
+                    if let Some(params) = params.filter(|p| **p != plan.counted_with.params)
                         && !plan.stale
                     {
                         for target in &mut frame.targets {
@@ -225,21 +209,21 @@ impl Workbench {
                     plan.error = Some(error);
                     plan.running = false;
                 }
-                Event::Done => {
-                    plan.running = false;
-                    plan.took = Some(plan.started.elapsed());
-                }
             }
+        }
+        // The job ended having planned every frame.
+        if plan.running && !plan.job.is_running() {
+            plan.running = false;
+            plan.took = Some(plan.started.elapsed());
+            changed = true;
         }
         changed
     }
 
     /// Brings the whole-bag plan in line with the view's tuning after a change: re-planned
     /// from the kept counts when they still hold, else marked stale.
-    pub(super) fn follow_tuning_in_bag_plan(&mut self) {
-        let (Some(view), Some(plan)) = (&self.view, &mut self.bag_plan) else {
-            return;
-        };
+    pub(super) fn follow_tuning(&mut self, view: &View) {
+        let plan = self;
         if plan.path != view.path {
             return;
         }

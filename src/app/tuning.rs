@@ -3,19 +3,22 @@
 //! per entry while the app runs.
 
 use super::disk::DiskJob;
-use super::retune::Redo;
-use super::viewer_log::LogParts;
-use super::workbench::Workbench;
+use super::log_parts::LogParts;
+use super::retune_job::Redo;
+use super::workbench::{Tuning, Workbench};
+use crate::formats::FileError;
 use crate::formats::session::Session;
-use crate::model::{ParamGroup, ParamKey, ParamSpec, ParamValue, Params};
+use crate::model::{ParamError, ParamGroup, ParamKey, ParamSpec, ParamValue, Params};
 use crate::perception::hsi::HsiFilter;
 use std::time::Instant;
 
-/// Parameters and HSI filter, as tuned in the panel.
-#[derive(Clone, Debug, PartialEq)]
-pub(super) struct Tuning {
-    pub(super) params: Params,
-    pub(super) hsi_filter: HsiFilter,
+/// A parameter the panel could not set.
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    #[error("nothing is open")]
+    NothingOpen,
+    #[error(transparent)]
+    Param(#[from] ParamError),
 }
 
 fn redo_for(spec: &ParamSpec) -> Redo {
@@ -67,17 +70,15 @@ impl Workbench {
 
     /// Sets a parameter from the panel and re-plans: the paths only, here; the block colours
     /// too (`min_points`) or a recount (geometry), in the background.
-    pub fn set_param(&mut self, key: ParamKey, value: ParamValue) -> Result<(), String> {
+    pub fn set_param(&mut self, key: ParamKey, value: ParamValue) -> Result<(), TuneError> {
         let started = Instant::now();
         let Some(view) = &mut self.view else {
-            return Err("nothing is open".to_owned());
+            return Err(TuneError::NothingOpen);
         };
         if view.params.value(key) == value {
             return Ok(());
         }
-        view.params
-            .set_value(key, value)
-            .map_err(|e| e.to_string())?;
+        view.params.set_value(key, value)?;
         match redo_for(key.spec()) {
             Redo::Plan => {
                 view.analysis.replan(&view.params);
@@ -166,7 +167,7 @@ impl Workbench {
             params: view.params.clone(),
             filter: view.hsi_filter.clone(),
         };
-        self.disk.send(job);
+        self.runtime.disk.send(job);
     }
 
     /// A parameter save's answer: what was saved becomes the view's saved tuning, when the
@@ -175,7 +176,7 @@ impl Workbench {
         &mut self,
         params: Params,
         filter: HsiFilter,
-        result: Result<Session, String>,
+        result: Result<Session, FileError>,
     ) {
         match result {
             Ok(saved) => {
