@@ -45,7 +45,7 @@ pub fn write_atomically_with(
         .and_then(|mut file| write(&mut file, bytes));
     if let Err(error) = written {
         std::fs::remove_file(&temporary).ok();
-        return Err(FileError::new(path, format!("cannot save: {error}")));
+        return Err(FileError::io(path, "cannot save", error));
     }
     commit(&temporary, path)
 }
@@ -67,7 +67,7 @@ pub fn commit(temporary: &Path, path: &Path) -> Result<(), FileError> {
     })();
     result.map_err(|error| {
         std::fs::remove_file(temporary).ok();
-        FileError::new(path, format!("cannot save: {error}"))
+        FileError::io(path, "cannot save", error)
     })
 }
 

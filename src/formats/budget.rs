@@ -3,7 +3,7 @@
 //! the file's size, the most its compressed parts may inflate to in all. It is set by the
 //! environment variable [`BUDGET_VARIABLE`] (bytes, or like `2GiB`), for the CLI and the app.
 
-use super::FormatError;
+use super::{FileErrorKind, FormatError};
 
 /// The environment variable that sets the budget.
 pub const BUDGET_VARIABLE: &str = "PUSHDRAG_BAG_BUDGET";
@@ -67,6 +67,7 @@ impl Budget {
             size_text(self.bytes),
             self.bytes.saturating_mul(2).max(GIB).div_ceil(MIB),
         ))
+        .of_kind(FileErrorKind::OverBudget)
     }
 }
 

@@ -15,25 +15,58 @@ pub mod session;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-/// A file that cannot be used: which one, and what is wrong with it, in one line.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+/// A file that cannot be used: which one, and what is wrong with it, in one line (`path:
+/// message`). Its [`kind`](FileError::kind) is what a caller matches on; the error beneath it
+/// (an I/O error, a TF lookup, a parser's), when there is one, is its
+/// [`source`](std::error::Error::source).
+#[derive(Debug, Clone, thiserror::Error)]
 pub struct FileError {
     pub path: PathBuf,
     pub message: String,
     pub kind: FileErrorKind,
+    /// The error beneath this one, shared so the error stays `Clone`.
+    #[source]
+    pub source: Option<Arc<dyn std::error::Error + Send + Sync>>,
 }
 
 /// What kind of failure a [`FileError`] is, for the callers that handle one kind apart.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FileErrorKind {
-    /// The file (or this frame of it) cannot be used.
+    /// The file (or this frame of it) cannot be used, for a reason no caller handles apart.
     #[default]
     Unusable,
+    /// The file cannot be opened, read, listed, locked or written (the I/O error is the
+    /// source).
+    Io,
+    /// The bytes are not what the format says: truncated, a bad header, a field out of range,
+    /// a number that is not finite, text that does not parse.
+    Malformed,
+    /// A well-formed file of a kind, encoding or layout this tool does not read, or a path
+    /// that is no regular file (a FIFO, a device, a folder where a file was wanted).
+    Unsupported,
+    /// The file needs more than its bounds allow (a size limit, the bag budget).
+    OverBudget,
+    /// Something the file or its input must hold is not there: a topic, a transform, a
+    /// companion file, a key, a target.
+    Missing,
+    /// Someone else holds or changed the file (the session lock, a save made meanwhile):
+    /// nothing was written.
+    Conflict,
     /// One frame holds no finite point to plan on (a covered lens, a blind frame): the frame
     /// is refused, while a reader of the whole file may step over it.
     NothingToPlanOn,
 }
+
+/// Two errors are equal when they say the same of the same file, whatever lies beneath.
+impl PartialEq for FileError {
+    fn eq(&self, other: &FileError) -> bool {
+        self.path == other.path && self.message == other.message && self.kind == other.kind
+    }
+}
+
+impl Eq for FileError {}
 
 impl fmt::Display for FileError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -43,17 +76,78 @@ impl fmt::Display for FileError {
 }
 
 impl FileError {
+    /// An error of no particular kind ([`FileErrorKind::Unusable`]).
     pub fn new(path: &Path, message: impl Into<String>) -> FileError {
         FileError {
             path: path.to_owned(),
             message: message.into(),
             kind: FileErrorKind::Unusable,
+            source: None,
         }
     }
 
     /// The same error, of `kind`.
     pub fn of_kind(self, kind: FileErrorKind) -> FileError {
         FileError { kind, ..self }
+    }
+
+    /// The same error, with `source` beneath it.
+    pub fn with_source(self, source: impl std::error::Error + Send + Sync + 'static) -> FileError {
+        FileError {
+            source: Some(Arc::new(source)),
+            ..self
+        }
+    }
+
+    /// `doing` failed with `error` (`cannot open`, `cannot read`, ...): the message is
+    /// `doing: error`, the I/O error its source.
+    pub fn io(path: &Path, doing: &str, error: std::io::Error) -> FileError {
+        FileError::new(path, format!("{doing}: {error}"))
+            .of_kind(FileErrorKind::Io)
+            .with_source(error)
+    }
+
+    /// The bytes are not what the format says.
+    pub fn malformed(path: &Path, message: impl Into<String>) -> FileError {
+        FileError::new(path, message).of_kind(FileErrorKind::Malformed)
+    }
+
+    /// A file (or path) of a kind this tool does not read.
+    pub fn unsupported(path: &Path, message: impl Into<String>) -> FileError {
+        FileError::new(path, message).of_kind(FileErrorKind::Unsupported)
+    }
+
+    /// The file needs more than its bounds allow.
+    pub fn over_budget(path: &Path, message: impl Into<String>) -> FileError {
+        FileError::new(path, message).of_kind(FileErrorKind::OverBudget)
+    }
+
+    /// Something that must be there is not.
+    pub fn missing(path: &Path, message: impl Into<String>) -> FileError {
+        FileError::new(path, message).of_kind(FileErrorKind::Missing)
+    }
+
+    /// Someone else holds or changed the file.
+    pub fn conflict(path: &Path, message: impl Into<String>) -> FileError {
+        FileError::new(path, message).of_kind(FileErrorKind::Conflict)
+    }
+
+    /// One frame holds nothing to plan on.
+    pub fn nothing_to_plan_on(path: &Path, message: impl Into<String>) -> FileError {
+        FileError::new(path, message).of_kind(FileErrorKind::NothingToPlanOn)
+    }
+
+    /// `error`, beneath a message `context: error` of its own kind (a TF lookup, a parser's
+    /// error): one line for the user, the typed error for a caller.
+    pub fn caused_by(
+        path: &Path,
+        kind: FileErrorKind,
+        context: impl fmt::Display,
+        error: impl std::error::Error + Send + Sync + 'static,
+    ) -> FileError {
+        FileError::new(path, format!("{context}: {error}"))
+            .of_kind(kind)
+            .with_source(error)
     }
 }
 
@@ -63,7 +157,7 @@ impl FileError {
 /// followed, so a bag part linked to a device is refused too.
 pub fn refuse_special_file(path: &Path) -> Result<(), FileError> {
     match std::fs::metadata(path) {
-        Ok(metadata) if !metadata.is_file() && !metadata.is_dir() => Err(FileError::new(
+        Ok(metadata) if !metadata.is_file() && !metadata.is_dir() => Err(FileError::unsupported(
             path,
             "is not a regular file (a FIFO, a device or a socket): nothing was read",
         )),
@@ -75,15 +169,15 @@ pub fn refuse_special_file(path: &Path) -> Result<(), FileError> {
 pub fn read_text(path: &Path, limit: u64) -> Result<String, FileError> {
     use std::io::Read;
     refuse_special_file(path)?;
-    let file = std::fs::File::open(path)
-        .map_err(|error| FileError::new(path, format!("cannot open: {error}")))?;
+    let file =
+        std::fs::File::open(path).map_err(|error| FileError::io(path, "cannot open", error))?;
     let mut text = String::new();
     let read = file
         .take(limit + 1)
         .read_to_string(&mut text)
-        .map_err(|error| FileError::new(path, format!("cannot read: {error}")))?;
+        .map_err(|error| FileError::io(path, "cannot read", error))?;
     if read as u64 > limit {
-        return Err(FileError::new(
+        return Err(FileError::over_budget(
             path,
             format!("larger than the {limit}-byte limit for this kind of file"),
         ));
@@ -96,6 +190,8 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, FileError> {
 pub struct FormatError {
     pub line: Option<usize>,
     pub message: String,
+    /// [`FileErrorKind::Malformed`] unless said otherwise; the file's error keeps it.
+    pub kind: FileErrorKind,
 }
 
 impl FormatError {
@@ -103,6 +199,7 @@ impl FormatError {
         FormatError {
             line: None,
             message: message.into(),
+            kind: FileErrorKind::Malformed,
         }
     }
 
@@ -110,12 +207,18 @@ impl FormatError {
         FormatError {
             line: Some(line),
             message: message.into(),
+            kind: FileErrorKind::Malformed,
         }
     }
 
-    /// The same error attached to a file.
+    /// The same error, of `kind`.
+    pub fn of_kind(self, kind: FileErrorKind) -> FormatError {
+        FormatError { kind, ..self }
+    }
+
+    /// The same error attached to a file, of the same kind.
     pub fn in_file(self, path: &Path) -> FileError {
-        FileError::new(path, self.to_string())
+        FileError::new(path, self.to_string()).of_kind(self.kind)
     }
 }
 
@@ -225,11 +328,11 @@ pub const CLOUD_FILE_LIMIT: u64 = 4 * 1024 * 1024 * 1024;
 pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
     use std::io::Read;
     refuse_special_file(path)?;
-    let file = std::fs::File::open(path)
-        .map_err(|error| FileError::new(path, format!("cannot open: {error}")))?;
+    let file =
+        std::fs::File::open(path).map_err(|error| FileError::io(path, "cannot open", error))?;
     let metadata = file.metadata();
     if metadata.as_ref().is_ok_and(std::fs::Metadata::is_dir) {
-        return Err(FileError::new(
+        return Err(FileError::unsupported(
             path,
             "is a folder, not a file (a ROS 2 bag folder holds metadata.yaml; a session \
              folder opens with `plan SESSION` or `view`)",
@@ -237,7 +340,7 @@ pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
     }
     let length = metadata.map(|m| m.len()).unwrap_or(0);
     if length > limit {
-        return Err(FileError::new(
+        return Err(FileError::over_budget(
             path,
             format!("{length} bytes is larger than the {limit}-byte limit"),
         ));
@@ -245,9 +348,9 @@ pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>, FileError> {
     let mut bytes = Vec::with_capacity(length as usize);
     file.take(limit + 1)
         .read_to_end(&mut bytes)
-        .map_err(|error| FileError::new(path, format!("cannot read: {error}")))?;
+        .map_err(|error| FileError::io(path, "cannot read", error))?;
     if bytes.len() as u64 > limit {
-        return Err(FileError::new(
+        return Err(FileError::over_budget(
             path,
             format!("larger than the {limit}-byte limit"),
         ));
@@ -262,13 +365,13 @@ pub fn read_cloud_bytes(path: &Path, bytes: &[u8]) -> Result<CloudFile, FileErro
         Some(Format::Pcd) => pcd::read_pcd(bytes),
         Some(Format::Ply) => ply::read_ply(bytes),
         Some(Format::Mcap) => {
-            return Err(FileError::new(
+            return Err(FileError::unsupported(
                 path,
                 "an MCAP bag holds frames, not one cloud",
             ));
         }
         None => {
-            return Err(FileError::new(
+            return Err(FileError::unsupported(
                 path,
                 "not a point cloud this tool reads (PCD, PLY or MCAP)",
             ));

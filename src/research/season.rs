@@ -17,7 +17,7 @@ pub fn find_sessions(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, FileError> {
     let mut found = Vec::new();
     for dir in dirs {
         if !dir.is_dir() {
-            return Err(FileError::new(dir, "not a folder"));
+            return Err(FileError::unsupported(dir, "not a folder"));
         }
         let mut stack = vec![dir.clone()];
         while let Some(folder) = stack.pop() {
@@ -25,7 +25,7 @@ pub fn find_sessions(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, FileError> {
                 found.push(folder.clone());
             }
             let listing = std::fs::read_dir(&folder)
-                .map_err(|e| FileError::new(&folder, format!("cannot list the folder: {e}")))?;
+                .map_err(|e| FileError::io(&folder, "cannot list the folder", e))?;
             for entry in listing.filter_map(Result::ok) {
                 let path = entry.path();
                 let hidden = entry.file_name().to_string_lossy().starts_with('.');

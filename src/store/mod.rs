@@ -28,7 +28,7 @@ pub fn session_file_of(folder_or_file: &Path) -> Result<PathBuf, FileError> {
     if folder_or_file.file_name() == Some(std::ffi::OsStr::new(SESSION_FILE)) {
         return Ok(folder_or_file.to_owned());
     }
-    Err(FileError::new(
+    Err(FileError::unsupported(
         folder_or_file,
         format!(
             "is not a session: give the session folder or its {SESSION_FILE}; nothing was \
@@ -69,13 +69,13 @@ impl SessionLock {
             .truncate(false)
             .write(true)
             .open(&path)
-            .map_err(|e| FileError::new(session_file, format!("cannot lock for writing: {e}")))?;
+            .map_err(|e| FileError::io(session_file, "cannot lock for writing", e))?;
         let started = Instant::now();
         loop {
             // Looked at before each try, not only when the lock is taken: a writer that lets go
             // just after `stop` was set must not be followed by a save nobody waits for.
             if stop.load(Ordering::Relaxed) {
-                return Err(FileError::new(
+                return Err(FileError::conflict(
                     session_file,
                     "another writer holds the session: not saved",
                 ));
@@ -86,7 +86,7 @@ impl SessionLock {
                     std::thread::sleep(Duration::from_millis(5));
                 }
                 Err(TryLockError::WouldBlock) => {
-                    return Err(FileError::new(
+                    return Err(FileError::conflict(
                         session_file,
                         format!(
                             "another writer has held the session for {} s; try again",
@@ -95,10 +95,7 @@ impl SessionLock {
                     ));
                 }
                 Err(TryLockError::Error(e)) => {
-                    return Err(FileError::new(
-                        session_file,
-                        format!("cannot lock for writing: {e}"),
-                    ));
+                    return Err(FileError::io(session_file, "cannot lock for writing", e));
                 }
             }
         }
@@ -108,7 +105,7 @@ impl SessionLock {
 /// Refuses a session file that is marked read-only (before anything is written).
 fn check_writable(session_file: &Path) -> Result<(), FileError> {
     let metadata = std::fs::metadata(session_file)
-        .map_err(|e| FileError::new(session_file, format!("cannot open: {e}")))?;
+        .map_err(|e| FileError::io(session_file, "cannot open", e))?;
     if metadata.permissions().readonly() {
         return Err(FileError::new(
             session_file,

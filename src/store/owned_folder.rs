@@ -75,14 +75,13 @@ impl OwnedFolder {
         };
         match std::fs::symlink_metadata(folder) {
             Err(error) if error.kind() == std::io::ErrorKind::NotFound => {
-                std::fs::create_dir_all(folder).map_err(|error| {
-                    FileError::new(folder, format!("cannot create the folder: {error}"))
-                })?;
+                std::fs::create_dir_all(folder)
+                    .map_err(|error| FileError::io(folder, "cannot create the folder", error))?;
                 return Ok(claimed);
             }
-            Err(error) => return Err(FileError::new(folder, format!("cannot open: {error}"))),
+            Err(error) => return Err(FileError::io(folder, "cannot open", error)),
             Ok(metadata) if !metadata.is_dir() => {
-                return Err(FileError::new(folder, "is not a folder"));
+                return Err(FileError::unsupported(folder, "is not a folder"));
             }
             Ok(_) => {}
         }
@@ -104,7 +103,7 @@ impl OwnedFolder {
                 .filter(|name| to_write.contains(name))
                 .collect();
             if !taken.is_empty() {
-                return Err(FileError::new(
+                return Err(FileError::conflict(
                     folder,
                     format!(
                         "{} not written by `{command}`: --force replaces only its own files, \
@@ -124,7 +123,7 @@ impl OwnedFolder {
                     named(&changed)
                 ));
             }
-            return Err(FileError::new(
+            return Err(FileError::conflict(
                 folder,
                 format!(
                     "holds {}: nothing was written (give a new or empty folder, or --force to \
@@ -139,7 +138,7 @@ impl OwnedFolder {
         {
             let path = folder.join(name);
             std::fs::remove_file(&path)
-                .map_err(|error| FileError::new(&path, format!("cannot replace: {error}")))?;
+                .map_err(|error| FileError::io(&path, "cannot replace", error))?;
             remove_empty_parents(folder, name);
         }
         Ok(claimed)
@@ -158,8 +157,8 @@ impl OwnedFolder {
     /// Notes that the command wrote `name` (now complete on disk).
     pub fn wrote(&mut self, name: &str) -> Result<(), FileError> {
         let path = self.folder.join(name);
-        let written = stamp_of(&path)
-            .map_err(|error| FileError::new(&path, format!("cannot read back: {error}")))?;
+        let written =
+            stamp_of(&path).map_err(|error| FileError::io(&path, "cannot read back", error))?;
         self.written.insert(name.to_owned(), written);
         Ok(())
     }
@@ -233,13 +232,12 @@ fn entries_of(folder: &Path) -> Result<Vec<String>, FileError> {
     let mut entries = Vec::new();
     let mut pending = vec![(folder.to_owned(), String::new(), 0_usize)];
     while let Some((path, prefix, depth)) = pending.pop() {
-        let listing = std::fs::read_dir(&path)
-            .map_err(|error| FileError::new(&path, format!("cannot list: {error}")))?;
+        let listing =
+            std::fs::read_dir(&path).map_err(|error| FileError::io(&path, "cannot list", error))?;
         let mut empty = true;
         for entry in listing {
             empty = false;
-            let entry =
-                entry.map_err(|error| FileError::new(&path, format!("cannot list: {error}")))?;
+            let entry = entry.map_err(|error| FileError::io(&path, "cannot list", error))?;
             let name = format!("{prefix}{}", entry.file_name().to_string_lossy());
             if name == MANIFEST {
                 continue;
@@ -251,7 +249,7 @@ fn entries_of(folder: &Path) -> Result<Vec<String>, FileError> {
                 entries.push(name);
             }
             if entries.len() + pending.len() > MOST_ENTRIES {
-                return Err(FileError::new(
+                return Err(FileError::over_budget(
                     folder,
                     format!("holds more than {MOST_ENTRIES} entries: nothing was written"),
                 ));

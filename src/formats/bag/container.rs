@@ -77,7 +77,7 @@ pub fn bag_parts(path: &Path) -> Result<Option<Vec<BagPart>>, FileError> {
         let names: Vec<String> = if listed.is_empty() {
             // A folder whose metadata lists no files: its bag files by name.
             let mut names: Vec<String> = std::fs::read_dir(path)
-                .map_err(|error| FileError::new(path, format!("cannot list: {error}")))?
+                .map_err(|error| FileError::io(path, "cannot list", error))?
                 .filter_map(|entry| entry.ok())
                 .map(|entry| entry.file_name().to_string_lossy().into_owned())
                 .filter(|name| name.ends_with(".mcap") || name.ends_with(".db3"))
@@ -88,7 +88,7 @@ pub fn bag_parts(path: &Path) -> Result<Option<Vec<BagPart>>, FileError> {
             listed
         };
         if names.is_empty() {
-            return Err(FileError::new(
+            return Err(FileError::missing(
                 &metadata,
                 "lists no bag files (relative_file_paths) and the folder holds no .mcap or .db3",
             ));
@@ -102,7 +102,7 @@ pub fn bag_parts(path: &Path) -> Result<Option<Vec<BagPart>>, FileError> {
                     .components()
                     .any(|c| matches!(c, std::path::Component::ParentDir))
             {
-                return Err(FileError::new(
+                return Err(FileError::malformed(
                     &metadata,
                     format!("`{name}` is not a file inside the bag folder"),
                 ));
@@ -112,14 +112,14 @@ pub fn bag_parts(path: &Path) -> Result<Option<Vec<BagPart>>, FileError> {
             let container = Container::detect(&part, &first_bytes(&part))
                 .filter(|c| *c != Container::Ros1)
                 .ok_or_else(|| {
-                    FileError::new(
+                    FileError::unsupported(
                         &part,
                         "listed in metadata.yaml but not an MCAP or sqlite3 file",
                     )
                 })?;
             // The same file twice would be walked (and its frames counted) twice.
             if !seen.insert(part.clone()) {
-                return Err(FileError::new(
+                return Err(FileError::malformed(
                     &metadata,
                     format!("lists `{name}` more than once"),
                 ));

@@ -104,7 +104,7 @@ pub struct Session {
 }
 
 fn error(path: &Path, message: impl Into<String>) -> FileError {
-    FileError::new(path, message)
+    FileError::malformed(path, message)
 }
 
 /// A TF frame's name under `key` (a leading `/` dropped), when given.

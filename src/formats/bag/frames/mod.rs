@@ -178,7 +178,7 @@ impl OpenBag {
         progress: &mut dyn FnMut(f32),
     ) -> Result<OpenBag, FileError> {
         let parts = bag_parts(path)?
-            .ok_or_else(|| FileError::new(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
+            .ok_or_else(|| FileError::unsupported(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
         let index = BagIndex::open(path, &parts, is_read, progress)?;
         OpenBag::from_index(index, chosen).map_err(|error| error.in_file(path))
     }

@@ -136,7 +136,7 @@ impl BagIndex {
         let total = parts.len().max(1) as f32;
         for (number, part) in parts.iter().enumerate() {
             let part_number = u16::try_from(number)
-                .map_err(|_| FileError::new(path, "more than 65535 files in one bag"))?;
+                .map_err(|_| FileError::over_budget(path, "more than 65535 files in one bag"))?;
             let mut walked = PartIndex::new(part_number, &mut meter, retain);
             let in_part = |error: FormatError| error.in_file(&part.path);
             let opened = match part.container {
@@ -151,17 +151,14 @@ impl BagIndex {
                     Opened::Sqlite(Mutex::new(reader))
                 }
                 container => {
-                    let file = File::open(&part.path).map_err(|error| {
-                        FileError::new(&part.path, format!("cannot open: {error}"))
-                    })?;
+                    let file = File::open(&part.path)
+                        .map_err(|error| FileError::io(&part.path, "cannot open", error))?;
                     let length = file
                         .metadata()
-                        .map_err(|error| {
-                            FileError::new(&part.path, format!("cannot read: {error}"))
-                        })?
+                        .map_err(|error| FileError::io(&part.path, "cannot read", error))?
                         .len();
                     if length > crate::formats::CLOUD_FILE_LIMIT {
-                        return Err(FileError::new(
+                        return Err(FileError::over_budget(
                             &part.path,
                             format!(
                                 "is {length} bytes, more than the {} a bag file may have",
@@ -337,7 +334,7 @@ impl BagIndex {
         }
         self.channels.extend(added);
         let undeclared = |local: u32| {
-            FileError::new(
+            FileError::malformed(
                 part_path,
                 format!("a message is on channel {local}, which no channel record declares"),
             )
