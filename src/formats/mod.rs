@@ -59,6 +59,19 @@ pub enum FileErrorKind {
     NothingToPlanOn,
 }
 
+impl FileError {
+    /// The same error without its path, for a reader that names the file later (its kind
+    /// and source kept).
+    pub fn into_format_error(self) -> FormatError {
+        FormatError {
+            line: None,
+            message: self.message,
+            kind: self.kind,
+            source: self.source,
+        }
+    }
+}
+
 /// Two errors are equal when they say the same of the same file, whatever lies beneath.
 impl PartialEq for FileError {
     fn eq(&self, other: &FileError) -> bool {
@@ -137,6 +150,17 @@ impl FileError {
         FileError::new(path, message).of_kind(FileErrorKind::NothingToPlanOn)
     }
 
+    /// `error` as the file's message, and beneath it, of `kind`.
+    pub fn of_error(
+        path: &Path,
+        kind: FileErrorKind,
+        error: impl std::error::Error + Send + Sync + 'static,
+    ) -> FileError {
+        FileError::new(path, error.to_string())
+            .of_kind(kind)
+            .with_source(error)
+    }
+
     /// `error`, beneath a message `context: error` of its own kind (a TF lookup, a parser's
     /// error): one line for the user, the typed error for a caller.
     pub fn caused_by(
@@ -185,14 +209,27 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, FileError> {
     Ok(text)
 }
 
-/// What is wrong inside a file, with the header line when there is one.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+/// What is wrong inside a file, with the header line when there is one, and the error
+/// beneath it (a message's, a transform's) as its source.
+#[derive(Debug, Clone, thiserror::Error)]
 pub struct FormatError {
     pub line: Option<usize>,
     pub message: String,
     /// [`FileErrorKind::Malformed`] unless said otherwise; the file's error keeps it.
     pub kind: FileErrorKind,
+    /// The error beneath this one; the file's error keeps it.
+    #[source]
+    pub source: Option<Arc<dyn std::error::Error + Send + Sync>>,
 }
+
+/// Two errors are equal when they say the same, whatever lies beneath.
+impl PartialEq for FormatError {
+    fn eq(&self, other: &FormatError) -> bool {
+        self.line == other.line && self.message == other.message && self.kind == other.kind
+    }
+}
+
+impl Eq for FormatError {}
 
 impl FormatError {
     pub fn new(message: impl Into<String>) -> FormatError {
@@ -200,14 +237,37 @@ impl FormatError {
             line: None,
             message: message.into(),
             kind: FileErrorKind::Malformed,
+            source: None,
         }
     }
 
     pub fn at_line(line: usize, message: impl Into<String>) -> FormatError {
         FormatError {
             line: Some(line),
-            message: message.into(),
-            kind: FileErrorKind::Malformed,
+            ..FormatError::new(message)
+        }
+    }
+
+    /// `error` beneath the message `context: error` (the message's topic and number, the
+    /// frame): one line for the user, the typed error for a caller.
+    pub fn caused_by(
+        context: impl fmt::Display,
+        error: impl std::error::Error + Send + Sync + 'static,
+    ) -> FormatError {
+        let message = format!("{context}: {error}");
+        FormatError {
+            source: Some(Arc::new(error)),
+            ..FormatError::new(message)
+        }
+    }
+
+    /// The same error (its kind and source kept) inside `context`: `context: error`.
+    pub fn within(self, context: impl fmt::Display) -> FormatError {
+        let message = format!("{context}: {self}");
+        FormatError {
+            line: None,
+            message,
+            ..self
         }
     }
 
@@ -216,9 +276,14 @@ impl FormatError {
         FormatError { kind, ..self }
     }
 
-    /// The same error attached to a file, of the same kind.
+    /// The same error attached to a file, of the same kind and with the same source.
     pub fn in_file(self, path: &Path) -> FileError {
-        FileError::new(path, self.to_string()).of_kind(self.kind)
+        let kind = self.kind;
+        let source = self.source.clone();
+        FileError {
+            source,
+            ..FileError::new(path, self.to_string()).of_kind(kind)
+        }
     }
 }
 

@@ -1,8 +1,8 @@
 //! The occupancy JSON of the `plan --occupancy` contract: a target box and, per layer, the
 //! names of the occupied blocks.
 
-use super::{FileError, read_text};
-use crate::model::{BlockName, Layer, TargetBox};
+use super::{FileError, FileErrorKind, read_text};
+use crate::model::{BlockName, Layer, TargetBox, TargetError, UnknownBlock};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -31,22 +31,41 @@ struct TargetJson {
     size: [f64; 3],
 }
 
+/// Why an occupancy file's text cannot be used (one line, without the file's name).
+#[derive(Debug, thiserror::Error)]
+pub enum OccupancyError {
+    /// Not JSON of the contract's shape.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// A target box that cannot be planned for.
+    #[error(transparent)]
+    Target(#[from] TargetError),
+    /// A layer key that is not 1, 2, 3 or 4.
+    #[error("occupied: layer \"{0}\" is not one of 1, 2, 3, 4")]
+    UnknownLayer(String),
+    /// A block name that is not one of the 9 of a layer.
+    #[error("occupied: layer {layer}: {source}")]
+    UnknownBlock { layer: String, source: UnknownBlock },
+}
+
 /// Parses an occupancy file's text; the error is one line without the file's name.
-pub fn parse_occupancy(text: &str) -> Result<OccupancyInput, String> {
-    let json: OccupancyJson = serde_json::from_str(text).map_err(|error| error.to_string())?;
-    let target =
-        TargetBox::new(json.target.center, json.target.size).map_err(|error| error.to_string())?;
+pub fn parse_occupancy(text: &str) -> Result<OccupancyInput, OccupancyError> {
+    let json: OccupancyJson = serde_json::from_str(text)?;
+    let target = TargetBox::new(json.target.center, json.target.size)?;
     let mut occupied = Vec::new();
     for (layer_key, names) in &json.occupied {
         let layer = layer_key
             .parse::<u8>()
             .ok()
             .and_then(Layer::from_number)
-            .ok_or_else(|| format!("occupied: layer \"{layer_key}\" is not one of 1, 2, 3, 4"))?;
+            .ok_or_else(|| OccupancyError::UnknownLayer(layer_key.clone()))?;
         for name in names {
-            let block = name
-                .parse::<BlockName>()
-                .map_err(|error| format!("occupied: layer {layer_key}: {error}"))?;
+            let block =
+                name.parse::<BlockName>()
+                    .map_err(|source| OccupancyError::UnknownBlock {
+                        layer: layer_key.clone(),
+                        source,
+                    })?;
             if !occupied.contains(&(layer, block)) {
                 occupied.push((layer, block));
             }
@@ -58,7 +77,8 @@ pub fn parse_occupancy(text: &str) -> Result<OccupancyInput, String> {
 /// Reads and parses an occupancy file.
 pub fn read_occupancy(path: &Path) -> Result<OccupancyInput, FileError> {
     let text = read_text(path, OCCUPANCY_FILE_LIMIT)?;
-    parse_occupancy(&text).map_err(|message| FileError::new(path, message))
+    parse_occupancy(&text)
+        .map_err(|error| FileError::of_error(path, FileErrorKind::Malformed, error))
 }
 
 #[cfg(test)]
@@ -116,7 +136,7 @@ mod tests {
             ),
         ];
         for (text, expected) in cases {
-            let message = parse_occupancy(&text).expect_err(&text);
+            let message = parse_occupancy(&text).expect_err(&text).to_string();
             assert!(message.contains(expected), "{text}: {message}");
             assert!(!message.contains('\n'), "{message}");
         }

@@ -7,13 +7,13 @@
 //! the RoI frame already, and the notes say so. A frame is decoded when it is asked for.
 
 use super::{CameraPose, InputFrame, OpenOptions};
-use crate::formats::FileError;
 use crate::formats::bag::frames::{DetectionMatch, tf_frame};
 use crate::formats::bag::{Channels, Detection, Frame, OpenBag};
 use crate::formats::session::Session;
+use crate::formats::{FileError, FileErrorKind};
 use crate::model::TargetBox;
 use crate::perception::extrinsics::{box_in_roi, roi_from_rep103_frame, transform_cloud_in_place};
-use crate::perception::tf::TfBuffer;
+use crate::perception::tf::{TfBuffer, TfError};
 use nalgebra::Isometry3;
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -83,15 +83,14 @@ impl Placement {
         tf: &TfBuffer,
         sensor_frame: &str,
         stamp_ns: u64,
-    ) -> Result<Isometry3<f64>, String> {
+    ) -> Result<Isometry3<f64>, TfError> {
         match self {
             Placement::Tf {
                 frame,
                 roi_from_frame,
             } => tf
                 .lookup(frame, tf_frame(sensor_frame), stamp_ns)
-                .map(|frame_from_sensor| roi_from_frame * frame_from_sensor)
-                .map_err(|error| error.to_string()),
+                .map(|frame_from_sensor| roi_from_frame * frame_from_sensor),
             Placement::Fixed(roi_from_camera) => Ok(*roi_from_camera),
             Placement::AsIs => Ok(Isometry3::identity()),
         }
@@ -199,7 +198,14 @@ fn place_frame(
         None => {
             let roi_from_sensor = placement
                 .roi_from(tf, &cloud.frame_id, stamp_ns.unwrap_or(0))
-                .map_err(fail)?;
+                .map_err(|error| {
+                    FileError::caused_by(
+                        path,
+                        FileErrorKind::Missing,
+                        format_args!("frame {index}"),
+                        error,
+                    )
+                })?;
             transform_cloud_in_place(&roi_from_sensor, &mut cloud);
             roi_from_sensor
         }

@@ -212,7 +212,10 @@ impl Input {
             ));
         };
         match bag.placement() {
-            bag::Placement::Tf { .. } => bag.placement().roi_from(&bag.bag().tf, frame, stamp_ns),
+            bag::Placement::Tf { .. } => bag
+                .placement()
+                .roi_from(&bag.bag().tf, frame, stamp_ns)
+                .map_err(|error| error.to_string()),
             bag::Placement::Fixed(_) => Err(format!(
                 "TF frame {frame}: the cloud is placed by the session's roi_from_camera, not TF"
             )),
@@ -233,6 +236,7 @@ impl Input {
             bag.placement().roi_from(tf, frame, stamp_ns)
         };
         crate::perception::executed::executed_path(&bag.bag().tf, gripper_frame, &roi_from)
+            .map_err(|error| error.to_string())
     }
 }
 

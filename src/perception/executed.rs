@@ -4,13 +4,24 @@
 //! approach and the retreat are no part of the plan; each executed point is matched to the
 //! nearest segment of the planned path and counts for that segment's stage.
 
-use crate::perception::tf::TfBuffer;
+use crate::perception::tf::{TfBuffer, TfError};
 use crate::planner::{Plan, Stage};
 use crate::roi::Roi;
 use nalgebra::{Isometry3, Point3};
 
 /// `roi_from_frame` for a TF frame at a stamp (the input's placement).
-pub type RoiFrom<'r> = dyn Fn(&TfBuffer, &str, u64) -> Result<Isometry3<f64>, String> + 'r;
+pub type RoiFrom<'r> = dyn Fn(&TfBuffer, &str, u64) -> Result<Isometry3<f64>, TfError> + 'r;
+
+/// Why there is no executed path.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ExecutedPathError {
+    /// The gripper frame has no `/tf` sample in its chain.
+    #[error("the gripper frame {gripper_frame} does not move on /tf (the TF tree has {tree})")]
+    DoesNotMove { gripper_frame: String, tree: String },
+    /// No sample of the chain could be looked up (the first lookup's error).
+    #[error(transparent)]
+    Tf(#[from] TfError),
+}
 
 /// The gripper frame's origin in the RoI frame at each `/tf` sample of its chain (stamps at
 /// which some other link of the chain cannot be looked up are left out).
@@ -18,13 +29,13 @@ pub fn executed_path(
     tf: &TfBuffer,
     gripper_frame: &str,
     roi_from: &RoiFrom<'_>,
-) -> Result<Vec<(u64, Point3<f64>)>, String> {
+) -> Result<Vec<(u64, Point3<f64>)>, ExecutedPathError> {
     let stamps = tf.sample_stamps(gripper_frame);
     if stamps.is_empty() {
-        return Err(format!(
-            "the gripper frame {gripper_frame} does not move on /tf (the TF tree has {})",
-            tf.tree_text()
-        ));
+        return Err(ExecutedPathError::DoesNotMove {
+            gripper_frame: gripper_frame.to_owned(),
+            tree: tf.tree_text(),
+        });
     }
     let mut first_error = None;
     let mut path = Vec::with_capacity(stamps.len());
@@ -39,7 +50,7 @@ pub fn executed_path(
         }
     }
     match (path.is_empty(), first_error) {
-        (true, Some(error)) => Err(error),
+        (true, Some(error)) => Err(error.into()),
         _ => Ok(path),
     }
 }

@@ -135,10 +135,35 @@ impl FilterResult {
     }
 }
 
+/// Why an HSI filter cannot be used.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum HsiError {
+    /// The TOML does not parse as `[[rule]]` tables.
+    #[error("{}", .0.message().trim())]
+    Toml(#[source] toml::de::Error),
+    /// A range outside 0..360 (hue) or 0..1 (saturation, intensity), or not finite.
+    #[error("rule `{rule}`: {what} [{low}, {high}] is not within 0..{limit}")]
+    OutOfRange {
+        rule: String,
+        what: &'static str,
+        low: f32,
+        high: f32,
+        limit: f32,
+    },
+    /// A saturation or intensity range whose low end is above its high end.
+    #[error("rule `{rule}`: {what} [{low}, {high}]: low must not exceed high")]
+    Reversed {
+        rule: String,
+        what: &'static str,
+        low: f32,
+        high: f32,
+    },
+}
+
 impl HsiFilter {
     /// A filter from TOML (`[[rule]]` tables), checked by [`HsiFilter::validate`].
-    pub fn from_toml_str(text: &str) -> Result<HsiFilter, String> {
-        let filter: HsiFilter = toml::from_str(text).map_err(|e| e.message().trim().to_owned())?;
+    pub fn from_toml_str(text: &str) -> Result<HsiFilter, HsiError> {
+        let filter: HsiFilter = toml::from_str(text).map_err(HsiError::Toml)?;
         filter.validate()?;
         Ok(filter)
     }
@@ -147,7 +172,7 @@ impl HsiFilter {
     /// intensity), and low not above high (a hue range may wrap through 0°). The one check
     /// the session parser, [`Session::set_hsi_filter`](crate::formats::session::Session) and
     /// the app's panel all use.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), HsiError> {
         for rule in &self.rules {
             for (what, range, limit) in [
                 ("hue", rule.hue, 360.0),
@@ -156,16 +181,21 @@ impl HsiFilter {
             ] {
                 let Some([low, high]) = range else { continue };
                 if !(low.is_finite() && high.is_finite() && low >= 0.0 && high <= limit) {
-                    return Err(format!(
-                        "rule `{}`: {what} [{low}, {high}] is not within 0..{limit}",
-                        rule.name
-                    ));
+                    return Err(HsiError::OutOfRange {
+                        rule: rule.name.clone(),
+                        what,
+                        low,
+                        high,
+                        limit,
+                    });
                 }
                 if what != "hue" && low > high {
-                    return Err(format!(
-                        "rule `{}`: {what} [{low}, {high}]: low must not exceed high",
-                        rule.name
-                    ));
+                    return Err(HsiError::Reversed {
+                        rule: rule.name.clone(),
+                        what,
+                        low,
+                        high,
+                    });
                 }
             }
         }

@@ -3,8 +3,8 @@
 //! line plots on a timeline named after the parameter.
 
 use super::RecordError;
-use crate::formats::FileError;
 use crate::formats::atomic::write_atomically;
+use crate::formats::{FileError, FileErrorKind};
 use crate::planner::{Stage, Strategy};
 use crate::research::{Column, GroupRow, SweepRow};
 use rerun::RecordingStream;
@@ -17,17 +17,22 @@ fn write(
     path: &Path,
     log: impl FnOnce(&RecordingStream) -> Result<(), RecordError>,
 ) -> Result<(), FileError> {
-    let failed = |message: String| FileError::new(path, message);
+    let failed = |error: RecordError| FileError::of_error(path, FileErrorKind::Unusable, error);
     let (rec, storage) = rerun::RecordingStreamBuilder::new("pushdrag")
         .memory()
-        .map_err(|e| failed(e.to_string()))?;
+        .map_err(|e| FileError::of_error(path, FileErrorKind::Unusable, e))?;
     log(&rec)
         .and_then(|()| Ok(rec.flush_blocking()?))
-        .map_err(|e| failed(e.to_string()))?;
+        .map_err(failed)?;
     drop(rec);
-    let bytes = storage
-        .drain_as_bytes()
-        .map_err(|e| failed(format!("cannot encode the recording: {e}")))?;
+    let bytes = storage.drain_as_bytes().map_err(|e| {
+        FileError::caused_by(
+            path,
+            FileErrorKind::Unusable,
+            "cannot encode the recording",
+            e,
+        )
+    })?;
     write_atomically(path, &bytes)
 }
 
@@ -92,8 +97,14 @@ pub fn write_report_chart(path: &Path, rows: &[GroupRow]) -> Result<(), FileErro
 /// `sweep/values` lists them).
 pub fn write_sweep_chart(path: &Path, key: &str, rows: &[SweepRow]) -> Result<(), FileError> {
     let whole = rows.iter().all(|r| r.value.parse::<i64>().is_ok());
-    let timeline = rerun::TimelineName::try_new(key)
-        .map_err(|e| FileError::new(path, format!("timeline `{key}`: {e}")))?;
+    let timeline = rerun::TimelineName::try_new(key).map_err(|e| {
+        FileError::caused_by(
+            path,
+            FileErrorKind::Unusable,
+            format_args!("timeline `{key}`"),
+            e,
+        )
+    })?;
     write(path, |rec| {
         let values: Vec<String> = rows
             .iter()

@@ -70,8 +70,8 @@ pub enum RecordError {
     Serialization(#[from] rerun::SerializationError),
     #[error("rerun: {0}")]
     Flush(#[from] rerun::sink::SinkFlushError),
-    #[error("the session's source: {0}")]
-    Source(String),
+    #[error("the session's source: {}", .0.message)]
+    Source(#[source] crate::formats::FormatError),
 }
 
 /// One planned target of a frame.

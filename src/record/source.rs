@@ -9,9 +9,7 @@ use rerun::RecordingStream;
 
 /// Logs `source`'s parts under [`SOURCE_ENTITY`].
 pub fn log_source(rec: &RecordingStream, source: &RecordedSource) -> Result<(), RecordError> {
-    let parts = source
-        .to_parts()
-        .map_err(|e| RecordError::Source(e.message))?;
+    let parts = source.to_parts().map_err(RecordError::Source)?;
     let mut values = rerun::AnyValues::default();
     for (name, bytes) in parts {
         values = values.with_component::<rerun::components::Blob>(

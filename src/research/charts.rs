@@ -4,8 +4,8 @@
 //! caller), atomically.
 
 use super::{Column, GroupRow, SweepRow};
-use crate::formats::FileError;
 use crate::formats::atomic::write_atomically;
+use crate::formats::{FileError, FileErrorKind};
 use crate::planner::{Stage, Strategy};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -57,39 +57,66 @@ fn register_font() {
 
 type Drawn<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
+/// Why a chart cannot be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum ChartError {
+    /// The drawing backend refused (a font, the canvas).
+    #[error("{0}")]
+    Draw(Box<dyn std::error::Error + Send + Sync>),
+    /// The PNG encoder refused.
+    #[error("{0}")]
+    Encode(#[from] image::ImageError),
+    /// The canvas holds the wrong number of pixels.
+    #[error("the canvas has the wrong size")]
+    CanvasSize,
+}
+
+impl ChartError {
+    fn draw(error: impl std::error::Error + Send + Sync + 'static) -> ChartError {
+        ChartError::Draw(Box::new(error))
+    }
+}
+
 /// Draws with `draw` on a `width` x `height` canvas and writes it to `path` as `format`.
 fn write_chart(
     path: &Path,
     format: ChartFormat,
     (width, height): (u32, u32),
-    draw: impl Fn(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
-    draw_svg: impl Fn(&DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), String>,
+    draw: impl for<'a> Fn(&DrawingArea<BitMapBackend<'a>, Shift>) -> Drawn<BitMapBackend<'a>>,
+    draw_svg: impl for<'a> Fn(&DrawingArea<SVGBackend<'a>, Shift>) -> Drawn<SVGBackend<'a>>,
 ) -> Result<(), FileError> {
     register_font();
-    let failed = |error: String| FileError::new(path, format!("cannot draw the chart: {error}"));
+    let failed = |error: ChartError| {
+        FileError::caused_by(
+            path,
+            FileErrorKind::Unusable,
+            "cannot draw the chart",
+            error,
+        )
+    };
     let bytes = match format {
         ChartFormat::Png => {
             let mut pixels = vec![0u8; width as usize * height as usize * 3];
             {
                 let root =
                     BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
-                draw(&root).map_err(failed)?;
-                root.present().map_err(|e| failed(e.to_string()))?;
+                draw(&root).map_err(|e| failed(ChartError::draw(e)))?;
+                root.present().map_err(|e| failed(ChartError::draw(e)))?;
             }
             let image = image::RgbImage::from_raw(width, height, pixels)
-                .ok_or_else(|| failed("the canvas has the wrong size".to_owned()))?;
+                .ok_or_else(|| failed(ChartError::CanvasSize))?;
             let mut png = Vec::new();
             image
                 .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-                .map_err(|e| failed(e.to_string()))?;
+                .map_err(|e| failed(ChartError::Encode(e)))?;
             png
         }
         ChartFormat::Svg => {
             let mut svg = String::new();
             {
                 let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
-                draw_svg(&root).map_err(failed)?;
-                root.present().map_err(|e| failed(e.to_string()))?;
+                draw_svg(&root).map_err(|e| failed(ChartError::draw(e)))?;
+                root.present().map_err(|e| failed(ChartError::draw(e)))?;
             }
             svg.into_bytes()
         }
@@ -109,8 +136,8 @@ pub fn write_report_chart(
         path,
         format,
         (width, 520),
-        |root| draw_report(root, rows).map_err(|e| e.to_string()),
-        |root| draw_report(root, rows).map_err(|e| e.to_string()),
+        |root| draw_report(root, rows),
+        |root| draw_report(root, rows),
     )
 }
 
@@ -238,8 +265,8 @@ pub fn write_sweep_chart(
         path,
         format,
         (1000, 560),
-        |root| draw_sweep(root, key, rows).map_err(|e| e.to_string()),
-        |root| draw_sweep(root, key, rows).map_err(|e| e.to_string()),
+        |root| draw_sweep(root, key, rows),
+        |root| draw_sweep(root, key, rows),
     )
 }
 

@@ -132,11 +132,11 @@ impl StudyTarget {
 }
 
 /// The targets of a session whose counts are known: `counted` gives them for a session with a
-/// cloud (the caller reads and analyses it).
-pub fn study_targets(
+/// cloud (the caller reads and analyses it, and says why it cannot).
+pub fn study_targets<E>(
     session: &Session,
-    counted: impl FnOnce(&Session) -> Result<Vec<(String, BlockCounts)>, String>,
-) -> Result<Vec<StudyTarget>, String> {
+    counted: impl FnOnce(&Session) -> Result<Vec<(String, BlockCounts)>, E>,
+) -> Result<Vec<StudyTarget>, E> {
     let counts: Vec<(String, BlockCounts)> = if session.cloud.is_none() {
         session
             .targets
@@ -178,7 +178,7 @@ pub fn study_targets(
 pub fn attempt_targets(
     session: &Session,
     analyses: &crate::input::AttemptAnalyses,
-) -> Result<Vec<StudyTarget>, String> {
+) -> Result<Vec<StudyTarget>, ResearchError> {
     let mut targets = Vec::new();
     for (attempt, place) in session.attempts.iter().zip(&analyses.places) {
         let Some(frame) = place.frame() else {
@@ -195,12 +195,10 @@ pub fn attempt_targets(
                     .find(|(id, _)| *id == attempt.target)
             })
             .map(|(_, planned)| planned)
-            .ok_or_else(|| {
-                format!(
-                    "attempt {}: frame {frame} has no target `{}`",
-                    attempt.name(),
-                    attempt.target
-                )
+            .ok_or_else(|| ResearchError::AttemptTargetMissing {
+                attempt: attempt.name(),
+                frame,
+                target: attempt.target.clone(),
             })?;
         targets.push(StudyTarget {
             session: session.name.clone(),
@@ -431,12 +429,13 @@ pub struct SweepRow {
     pub changed: [Tally; 3],
 }
 
-/// Plans every target with each value of a parameter (`set(params, value)`).
-pub fn sweep(
+/// Plans every target with each value of a parameter (`set(params, value)`, whose error is
+/// passed on).
+pub fn sweep<E>(
     targets: &[StudyTarget],
     values: &[String],
-    set: impl Fn(&mut Params, &str) -> Result<(), String>,
-) -> Result<Vec<SweepRow>, String> {
+    set: impl Fn(&mut Params, &str) -> Result<(), E>,
+) -> Result<Vec<SweepRow>, E> {
     let own: Vec<[Strategy; 3]> = targets
         .iter()
         .map(|t| strategies(&t.plan(&t.params)))
@@ -487,28 +486,59 @@ pub fn sweep(
         .collect()
 }
 
+/// Why a study cannot be made.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ResearchError {
+    /// A pick attempt's frame has no target of the attempt's id.
+    #[error("attempt {attempt}: frame {frame} has no target `{target}`")]
+    AttemptTargetMissing {
+        attempt: String,
+        frame: usize,
+        target: String,
+    },
+}
+
+/// Why a sweep's `KEY=FROM..TO[:STEP]` cannot be used.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SweepSpecError {
+    #[error("`{spec}` is not KEY=FROM..TO[:STEP]")]
+    NotASpec { spec: String },
+    #[error("unknown parameter `{key}`")]
+    UnknownParameter { key: String },
+    #[error("`{text}` in `{spec}` is not a number")]
+    NotANumber { text: String, spec: String },
+    #[error("`{spec}`: FROM must not exceed TO, and STEP must be > 0")]
+    EmptyRange { spec: String },
+    #[error("`{spec}` gives {count} values (at most 1000)")]
+    TooManyValues { spec: String, count: u64 },
+}
+
 /// The values of `KEY=FROM..TO[:STEP]` (whole numbers, or reals for lengths in metres).
-pub fn sweep_values(spec: &str) -> Result<(ParamKey, Vec<String>), String> {
-    let (key, range) = spec
-        .split_once('=')
-        .ok_or_else(|| format!("`{spec}` is not KEY=FROM..TO[:STEP]"))?;
+pub fn sweep_values(spec: &str) -> Result<(ParamKey, Vec<String>), SweepSpecError> {
+    let not_a_spec = || SweepSpecError::NotASpec {
+        spec: spec.to_owned(),
+    };
+    let (key, range) = spec.split_once('=').ok_or_else(not_a_spec)?;
     let key = key.trim();
     let param =
-        crate::model::ParamSpec::find(key).ok_or_else(|| format!("unknown parameter `{key}`"))?;
+        crate::model::ParamSpec::find(key).ok_or_else(|| SweepSpecError::UnknownParameter {
+            key: key.to_owned(),
+        })?;
     let key = param.key;
     let (range, step) = match range.split_once(':') {
         Some((range, step)) => (range, Some(step)),
         None => (range, None),
     };
-    let (from, to) = range
-        .split_once("..")
-        .ok_or_else(|| format!("`{spec}` is not KEY=FROM..TO[:STEP]"))?;
-    let number = |text: &str| -> Result<f64, String> {
+    let (from, to) = range.split_once("..").ok_or_else(not_a_spec)?;
+    let number = |text: &str| -> Result<f64, SweepSpecError> {
         text.trim()
             .parse::<f64>()
             .ok()
             .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("`{text}` in `{spec}` is not a number"))
+            .ok_or_else(|| SweepSpecError::NotANumber {
+                text: text.to_owned(),
+                spec: spec.to_owned(),
+            })
     };
     let (from, to) = (number(from)?, number(to)?);
     let is_count = matches!(param.kind, crate::model::ParamKind::Count { .. });
@@ -518,13 +548,16 @@ pub fn sweep_values(spec: &str) -> Result<(ParamKey, Vec<String>), String> {
         None => (to - from) / 8.0,
     };
     if step <= 0.0 || to < from {
-        return Err(format!(
-            "`{spec}`: FROM must not exceed TO, and STEP must be > 0"
-        ));
+        return Err(SweepSpecError::EmptyRange {
+            spec: spec.to_owned(),
+        });
     }
     let count = ((to - from) / step + 1e-9).floor() as u64 + 1;
     if count > 1000 {
-        return Err(format!("`{spec}` gives {count} values (at most 1000)"));
+        return Err(SweepSpecError::TooManyValues {
+            spec: spec.to_owned(),
+            count,
+        });
     }
     let values = (0..count)
         .map(|i| {

@@ -5,8 +5,8 @@
 use super::{
     Change, OrphanAttempt, StudyTarget, attempt_targets, orphan_attempts, strategies, study_targets,
 };
-use crate::formats::FileError;
 use crate::formats::session::{SESSION_FILE, Session};
+use crate::formats::{FileError, FileErrorKind};
 use crate::input::{analyse_attempt_frames, analyse_session, occupancy_targets};
 use crate::model::{BlockCounts, Params};
 use crate::perception::pipeline::PlannedTarget;
@@ -74,22 +74,21 @@ pub fn read_season(
             Some(_) => Some(analyse_session(&session, &session.params)?),
             None => None,
         };
-        let counted = |_: &Session| -> Result<Vec<(String, BlockCounts)>, String> {
-            Ok(analysis
-                .iter()
-                .flat_map(|a| &a.targets)
-                .map(|(id, planned)| (id.clone(), planned.counts))
-                .collect())
-        };
-        let study =
-            study_targets(&session, counted).map_err(|message| FileError::new(folder, message))?;
+        let counted =
+            |_: &Session| -> Result<Vec<(String, BlockCounts)>, std::convert::Infallible> {
+                Ok(analysis
+                    .iter()
+                    .flat_map(|a| &a.targets)
+                    .map(|(id, planned)| (id.clone(), planned.counts))
+                    .collect())
+            };
+        let Ok(study) = study_targets(&session, counted);
         targets.extend(study);
         // A bag's pick attempts: each found by its stamp, each frame with one analysed once.
         let mut attempted = analyse_attempt_frames(&session, &session.params)?;
-        targets.extend(
-            attempt_targets(&session, &attempted)
-                .map_err(|message| FileError::new(&session.file(), message))?,
-        );
+        targets.extend(attempt_targets(&session, &attempted).map_err(|error| {
+            FileError::of_error(&session.file(), FileErrorKind::Missing, error)
+        })?);
         orphans.extend(orphan_attempts(&session, &attempted.places));
         if let Some(apply) = recount {
             let mut params = session.params.clone();

@@ -46,7 +46,7 @@ mod reopen;
 pub use attempts::{Attempt, Pick};
 pub use outcome::{FieldChange, Outcome, OutcomeField, OutcomePatch, StageOutcome};
 
-use super::FileError;
+use super::{FileError, FileErrorKind};
 use crate::model::{BlockName, Layer, ParamKey, ParamKind, ParamValue, Params, TargetBox};
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::TargetSource;
@@ -277,8 +277,9 @@ impl Session {
                     }
                     None => text,
                 };
-                HsiFilter::from_toml_str(&text)
-                    .map_err(|e| error(file, format!("hsi_filter: {e}")))?
+                HsiFilter::from_toml_str(&text).map_err(|e| {
+                    FileError::caused_by(file, FileErrorKind::Malformed, "hsi_filter", e)
+                })?
             }
         };
         let mut targets = Vec::new();
@@ -403,7 +404,7 @@ impl Session {
         let file = self.file();
         filter
             .validate()
-            .map_err(|e| error(&file, format!("hsi_filter: {e}")))?;
+            .map_err(|e| FileError::caused_by(&file, FileErrorKind::Malformed, "hsi_filter", e))?;
         let text = toml::to_string(filter)
             .map_err(|e| error(&file, format!("hsi_filter: cannot write: {e}")))?;
         let rules: toml_edit::DocumentMut = text

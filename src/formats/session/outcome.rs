@@ -2,7 +2,7 @@
 //! who labelled it and when. Edits are field by field ([`OutcomePatch`]), so two writers that
 //! label different fields (or targets) never undo each other.
 
-use super::{FileError, Session, error, set_keeping_decor, string_of};
+use super::{FileError, FileErrorKind, Session, error, set_keeping_decor, string_of};
 use std::fmt;
 use std::path::Path;
 
@@ -133,10 +133,12 @@ impl Outcome {
     }
 
     /// Sets a field from its text; a stage field takes `success|failure|unknown` only.
-    pub fn set(&mut self, field: OutcomeField, text: &str) -> Result<(), String> {
+    pub fn set(&mut self, field: OutcomeField, text: &str) -> Result<(), OutcomeError> {
         let stage = |text: &str| {
-            StageOutcome::parse(text)
-                .ok_or_else(|| format!("{field}: `{text}` is not success, failure or unknown"))
+            StageOutcome::parse(text).ok_or_else(|| OutcomeError::NotAStage {
+                field,
+                text: text.to_owned(),
+            })
         };
         match field {
             OutcomeField::Horizontal => self.horizontal = stage(text)?,
@@ -151,6 +153,14 @@ impl Outcome {
         }
         Ok(())
     }
+}
+
+/// Why an outcome field cannot take a value.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum OutcomeError {
+    /// A stage field (or `whole`) given something other than `success|failure|unknown`.
+    #[error("{field}: `{text}` is not success, failure or unknown")]
+    NotAStage { field: OutcomeField, text: String },
 }
 
 /// The fields of one target's outcome to change; the others stay as they are in the file.
@@ -177,7 +187,7 @@ impl OutcomePatch {
     }
 
     /// Sets a field (checked as [`Outcome::set`] checks it).
-    pub fn set(&mut self, field: OutcomeField, text: &str) -> Result<(), String> {
+    pub fn set(&mut self, field: OutcomeField, text: &str) -> Result<(), OutcomeError> {
         Outcome::default().set(field, text)?;
         self.fields.retain(|(f, _)| *f != field);
         self.fields.push((field, text.to_owned()));
@@ -267,7 +277,7 @@ pub(super) fn patched(
         let before = outcome.get(*field).to_owned();
         outcome
             .set(*field, text)
-            .map_err(|message| error(file, format!("{what}: {message}")))?;
+            .map_err(|e| FileError::caused_by(file, FileErrorKind::Malformed, what, e))?;
         if before != *text {
             changes.retain(|c: &FieldChange| c.field != *field);
             changes.push(FieldChange {

@@ -7,9 +7,11 @@
 //! the frame is asked for.
 
 mod companions;
+mod depth_error;
 mod matching;
 mod opening;
 
+pub use depth_error::DepthFrameError;
 use matching::nearest;
 pub use matching::{DETECTION_TOLERANCE_NS, DetectionMatch, MATCH_WINDOW_NS};
 
@@ -19,19 +21,20 @@ use super::image::{DepthPixels, ImageMessage, decode_compressed_image, decode_im
 use super::index::{BagIndex, MessageRef};
 use super::point_cloud2::{CloudSummary, summarize_point_cloud2, summarize_point_cloud2_read};
 use super::records::ChannelInfo;
+use super::serialization::MessageError;
 use super::{Bag, Detection, Frame, ImageTopic, TopicInfo, decode_point_cloud2};
-use crate::formats::{FileError, FormatError};
+use crate::formats::{FileError, FileErrorKind, FormatError};
 use crate::perception::deproject::{DepthImage, Intrinsics};
 use crate::perception::depth_summary::{summarize, summarize_millimetres};
 use crate::perception::extrinsics::transform_cloud_in_place;
 use crate::perception::raw_frame::RawFrame;
-use crate::perception::tf::TfBuffer;
+use crate::perception::tf::{TfBuffer, TfError};
 use nalgebra::Isometry3;
 use std::path::Path;
 
 /// Where a frame's points go: `target_from_sensor` for data in the sensor frame `frame_id`
 /// at `stamp_ns`, given the bag's TF buffer (complete by the time frames are made).
-pub type Placer<'p> = dyn Fn(&TfBuffer, &str, u64) -> Result<Isometry3<f64>, String> + 'p;
+pub type Placer<'p> = dyn Fn(&TfBuffer, &str, u64) -> Result<Isometry3<f64>, TfError> + 'p;
 
 /// What a channel carries, by its type (ROS 1 `pkg/Type` or ROS 2 `pkg/msg/Type`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -247,10 +250,10 @@ impl OpenBag {
             Some(depth) => {
                 let data = self.index.read(&frame.message)?;
                 depth.raw_frame(self, frame, &data).map_err(|e| {
-                    fail(FormatError::new(format!(
-                        "{}: message {}: {e}",
-                        self.cloud_topic, frame.message_number
-                    )))
+                    fail(FormatError::caused_by(
+                        format_args!("{}: message {}", self.cloud_topic, frame.message_number),
+                        e,
+                    ))
                 })
             }
         }
@@ -299,10 +302,10 @@ impl OpenBag {
                 depth
                     .summary(frame, buffer, self.colour_topic.is_some())
                     .map_err(|e| {
-                        fail(FormatError::new(format!(
-                            "{}: message {}: {e}",
-                            self.cloud_topic, frame.message_number
-                        )))
+                        fail(FormatError::caused_by(
+                            format_args!("{}: message {}", self.cloud_topic, frame.message_number),
+                            e,
+                        ))
                     })?
             }
         };
@@ -325,12 +328,14 @@ impl OpenBag {
         let data = self
             .index
             .read(&frame.message)
-            .map_err(|error| FormatError::new(error.message))?;
+            .map_err(FileError::into_format_error)?;
         let placed = match place {
-            Some(place) => Some(
-                place(&self.tf, &frame.frame_id, frame.stamp_ns)
-                    .map_err(|error| FormatError::new(format!("frame {number}: {error}")))?,
-            ),
+            Some(place) => Some(place(&self.tf, &frame.frame_id, frame.stamp_ns).map_err(
+                |error| {
+                    FormatError::caused_by(format_args!("frame {number}"), error)
+                        .of_kind(FileErrorKind::Missing)
+                },
+            )?),
             None => None,
         };
         let mut decoded = match &self.depth {
@@ -354,9 +359,9 @@ impl OpenBag {
                     placed,
                 }
             }
-            Some(depth) => depth
-                .frame(self, frame, &data, placed)
-                .map_err(|e| FormatError::new(format!("{topic}: message {message_number}: {e}")))?,
+            Some(depth) => depth.frame(self, frame, &data, placed).map_err(|e| {
+                FormatError::caused_by(format_args!("{topic}: message {message_number}"), e)
+            })?,
         };
         (decoded.detections, decoded.detection_match) = self.detections_of(frame);
         Ok(decoded)
@@ -417,7 +422,7 @@ fn is_readable(channel: &ChannelInfo) -> bool {
 pub fn read_bag(bytes: &[u8], topic: Option<&str>) -> Result<Bag, FormatError> {
     OpenBag::from_bytes(bytes, topic)?
         .into_bag(None)
-        .map_err(|error| FormatError::new(error.message))
+        .map_err(FileError::into_format_error)
 }
 
 /// Reads the bag at `path` (a ROS 2 bag folder, an `.mcap`, a `.db3` or a ROS 1 `.bag`),
@@ -437,12 +442,15 @@ pub fn read_bag_placed(
 }
 
 /// A kept image message decoded (its pixels still borrowed).
-fn image_message<'a>(kind: Kind, cdr: bool, data: &'a [u8]) -> Result<ImageMessage<'a>, String> {
+fn image_message<'a>(
+    kind: Kind,
+    cdr: bool,
+    data: &'a [u8],
+) -> Result<ImageMessage<'a>, MessageError> {
     match kind {
         Kind::Image => decode_image(data, cdr).map(ImageMessage::Raw),
         _ => decode_compressed_image(data, cdr).map(ImageMessage::Compressed),
     }
-    .map_err(|error| error.to_string())
 }
 
 /// The parent namespace of an image topic: `/a/b/image_raw/compressedDepth` -> `/a/b`.
@@ -459,30 +467,43 @@ fn camera_namespace(topic: &str) -> &str {
 impl DepthSource {
     /// A depth message's image, the pinhole of the camera_info nearest its stamp, and the
     /// stamp.
-    fn depth_of(&self, data: &[u8]) -> Result<(DepthImage, Intrinsics, u64), String> {
+    fn depth_of(&self, data: &[u8]) -> Result<(DepthImage, Intrinsics, u64), DepthFrameError> {
         let (depth, intrinsics, stamp) = self.depth_pixels_of(data)?;
         Ok((depth.into_metres(), intrinsics, stamp))
     }
 
     /// [`Self::depth_of`] in the unit the image holds.
-    fn depth_pixels_of(&self, data: &[u8]) -> Result<(DepthPixels, Intrinsics, u64), String> {
+    fn depth_pixels_of(
+        &self,
+        data: &[u8],
+    ) -> Result<(DepthPixels, Intrinsics, u64), DepthFrameError> {
         let image = image_message(self.kind, self.cdr, data)?;
         let stamp = image.stamp_ns();
         let info_stamps: Vec<u64> = self.infos.iter().map(|info| info.stamp_ns).collect();
         let info_number = nearest(&info_stamps, stamp, MATCH_WINDOW_NS)
             .or_else(|| nearest(&info_stamps, stamp, u64::MAX))
-            .ok_or("no camera_info")?;
-        let intrinsics = self.infos[info_number]
-            .intrinsics()
-            .map_err(|e| format!("{}: message {info_number}: {e}", self.info_topic))?;
-        let depth = image.depth_pixels().map_err(|e| e.to_string())?;
+            .ok_or(DepthFrameError::NoCameraInfo)?;
+        let intrinsics =
+            self.infos[info_number]
+                .intrinsics()
+                .map_err(|source| DepthFrameError::CameraInfo {
+                    topic: self.info_topic.clone(),
+                    number: info_number,
+                    source,
+                })?;
+        let depth = image.depth_pixels()?;
         Ok((depth, intrinsics, stamp))
     }
 
     /// A depth message's points counted and bounded in its optical frame (the colour image
     /// is not read: `colour` says whether the bag has one). Millimetres are counted as they
     /// are, never turned into metres pixel by pixel.
-    fn summary(&self, frame: &FrameRef, data: &[u8], colour: bool) -> Result<CloudSummary, String> {
+    fn summary(
+        &self,
+        frame: &FrameRef,
+        data: &[u8],
+        colour: bool,
+    ) -> Result<CloudSummary, DepthFrameError> {
         let (depth, intrinsics, stamp) = self.depth_pixels_of(data)?;
         let counted = match &depth {
             DepthPixels::Millimetres {
@@ -491,8 +512,7 @@ impl DepthSource {
                 depth_mm,
             } => summarize_millimetres((*width, *height), depth_mm, &intrinsics),
             DepthPixels::Metres(depth) => summarize(depth, &intrinsics),
-        }
-        .map_err(|e| e.to_string())?;
+        }?;
         let (width, height) = depth.size();
         let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
         if colour {
@@ -513,7 +533,12 @@ impl DepthSource {
 
     /// One depth message (`data`) as read: its image, the camera_info nearest its stamp and
     /// the colour image of its stamp.
-    fn raw_frame(&self, bag: &OpenBag, frame: &FrameRef, data: &[u8]) -> Result<RawFrame, String> {
+    fn raw_frame(
+        &self,
+        bag: &OpenBag,
+        frame: &FrameRef,
+        data: &[u8],
+    ) -> Result<RawFrame, DepthFrameError> {
         let (depth, intrinsics, stamp) = self.depth_of(data)?;
         let colour_data = match &self.colour {
             Some(colour) => {
@@ -523,7 +548,7 @@ impl DepthSource {
                         at,
                         bag.index
                             .read(&colour.messages[at].1)
-                            .map_err(|error| error.message)?,
+                            .map_err(DepthFrameError::ColourRead)?,
                     )),
                     None => None,
                 }
@@ -533,8 +558,12 @@ impl DepthSource {
         let colour_image = match (&self.colour, &colour_data) {
             (Some(colour), Some((at, data))) => Some(
                 image_message(colour.kind, colour.cdr, data)
-                    .and_then(|message| message.colour().map_err(|e| e.to_string()))
-                    .map_err(|e| format!("{}: message {at}: {e}", colour.topic))?,
+                    .and_then(|message| message.colour())
+                    .map_err(|source| DepthFrameError::Colour {
+                        topic: colour.topic.clone(),
+                        number: *at,
+                        source,
+                    })?,
             ),
             _ => None,
         };
@@ -555,18 +584,16 @@ impl DepthSource {
         frame: &FrameRef,
         data: &[u8],
         placed: Option<Isometry3<f64>>,
-    ) -> Result<Frame, String> {
+    ) -> Result<Frame, DepthFrameError> {
         let raw = self.raw_frame(bag, frame, data)?;
         let (width, height, intrinsics) = match &raw {
             RawFrame::Depth {
                 depth, intrinsics, ..
             } => (depth.width, depth.height, *intrinsics),
-            RawFrame::Cloud(_) => return Err("not a depth image".to_owned()),
+            RawFrame::Cloud(_) => return Err(DepthFrameError::NotDepth),
         };
         let target_from_sensor = placed.unwrap_or_else(Isometry3::identity);
-        let cloud = raw
-            .place(Some(&target_from_sensor))
-            .map_err(|e| e.to_string())?;
+        let cloud = raw.place(Some(&target_from_sensor))?;
         let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
         if cloud.colours.is_some() {
             fields.push("rgb".to_owned());

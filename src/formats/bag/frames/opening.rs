@@ -9,7 +9,6 @@ use super::{
     Channels, FRAME_BYTES, FrameRef, HEADER_PREFIX, Kind, OpenBag, image_message, is_cdr,
     is_depth_topic, is_readable, kind_of, tf_frame,
 };
-use crate::formats::FormatError;
 use crate::formats::bag::camera_info::{CameraInfo, decode_camera_info};
 use crate::formats::bag::image::ImageMessage;
 use crate::formats::bag::index::{BagIndex, MessageRef};
@@ -19,6 +18,7 @@ use crate::formats::bag::tf_message::decode_tf_message;
 use crate::formats::bag::{
     Detection, ImageTopic, TopicInfo, decode_detection3d_array, topics_text,
 };
+use crate::formats::{FileError, FormatError};
 use crate::perception::tf::TfBuffer;
 use std::collections::BTreeMap;
 
@@ -201,7 +201,7 @@ impl OpenBag {
                 }
                 Ok(())
             })
-            .map_err(|error| FormatError::new(error.message))?;
+            .map_err(FileError::into_format_error)?;
         let frame_messages = index.messages_of(frame_key);
         let mut frames = frame_headers
             .into_iter()

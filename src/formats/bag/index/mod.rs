@@ -252,7 +252,7 @@ impl BagIndex {
         let mut index = BagIndex::empty(path, container, 0, budget);
         index
             .merge(walked, path)
-            .map_err(|error| FormatError::new(error.message))?;
+            .map_err(FileError::into_format_error)?;
         index.meter = meter;
         index.files.push(Opened::Memory(bytes));
         index.sort();

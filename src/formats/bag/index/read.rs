@@ -5,7 +5,7 @@ use super::walk::{FileSource, Memory, Source};
 use super::{BagIndex, CACHED_CHUNKS, ChunkRef, Location, MessageRef, MessageVisit, Opened};
 use crate::formats::bag::container::Container;
 use crate::formats::bag::{records, ros1};
-use crate::formats::{FileError, FormatError};
+use crate::formats::{FileError, FileErrorKind, FormatError};
 use std::borrow::Cow;
 use std::fs::File;
 use std::os::unix::fs::FileExt;
@@ -53,7 +53,9 @@ impl FileSpan<'_> {
             );
         }
         self.file.read_exact_at(bytes, offset).map_err(|error| {
-            FormatError::new(format!("byte {offset}: cannot read: {error}")).in_file(self.path)
+            FormatError::caused_by(format_args!("byte {offset}: cannot read"), error)
+                .of_kind(FileErrorKind::Io)
+                .in_file(self.path)
         })
     }
 }

@@ -137,7 +137,7 @@ pub(super) fn walk_mcap(
     progress: &mut dyn FnMut(f32),
 ) -> Result<(), FormatError> {
     let in_chunk = |error: FormatError| match chunk {
-        Some(_) => FormatError::new(format!("in a chunk: {error}")),
+        Some(_) => error.within("in a chunk"),
         None => error,
     };
     let mut position = start;
@@ -283,7 +283,7 @@ pub(super) fn walk_mcap(
                         walked,
                         &mut |_| {},
                     )
-                    .map_err(|error| FormatError::new(format!("in a chunk: {error}")))?;
+                    .map_err(|error| error.within("in a chunk"))?;
                 } else {
                     let chunk_ref = ChunkRef {
                         part: walked.part,
@@ -296,7 +296,9 @@ pub(super) fn walk_mcap(
                     walked
                         .meter
                         .charge_chunk(records_length, size)
-                        .map_err(|error| fail(&error.message))?;
+                        .map_err(|error| {
+                            in_chunk(error.within(format_args!("byte {record_start}")))
+                        })?;
                     let compressed = source.bytes(records_start, records_length, "a chunk")?;
                     let inflated = inflate(&chunk_ref, &compressed)?;
                     let number = walked.add_chunk(chunk_ref)?;
@@ -425,7 +427,7 @@ pub(super) fn walk_ros1(
                 }
                 let compression = record.required("compression")?;
                 let in_chunk = |error: FormatError| {
-                    FormatError::new(format!("in the chunk at byte {record_start}: {error}"))
+                    error.within(format_args!("in the chunk at byte {record_start}"))
                 };
                 if compression == b"none" {
                     if size != data_length {

@@ -220,13 +220,23 @@ mod tests {
         ]
     }
 
+    /// A read outside the message.
+    #[derive(Debug, PartialEq, thiserror::Error)]
+    #[error("bytes {start}..{end} are outside the message")]
+    struct OutsideMessage {
+        start: usize,
+        end: usize,
+    }
+
     /// Reads `message` as a file would be read, refusing any read outside it.
-    fn read_from(message: &[u8]) -> impl FnMut(usize, &mut [u8]) -> Result<(), String> + '_ {
+    fn read_from(
+        message: &[u8],
+    ) -> impl FnMut(usize, &mut [u8]) -> Result<(), OutsideMessage> + '_ {
         |at, bytes| {
             let end = at + bytes.len();
             let source = message
                 .get(at..end)
-                .ok_or_else(|| format!("bytes {at}..{end} are outside the message"))?;
+                .ok_or(OutsideMessage { start: at, end })?;
             bytes.copy_from_slice(source);
             Ok(())
         }
