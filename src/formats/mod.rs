@@ -21,13 +21,12 @@ use std::sync::Arc;
 /// message`). Its [`kind`](FileError::kind) is what a caller matches on; the error beneath it
 /// (an I/O error, a TF lookup, a parser's), when there is one, is its
 /// [`source`](std::error::Error::source).
-#[derive(Debug, Clone, thiserror::Error)]
+#[derive(Debug, Clone)]
 pub struct FileError {
     pub path: PathBuf,
     pub message: String,
     pub kind: FileErrorKind,
     /// The error beneath this one, shared so the error stays `Clone`.
-    #[source]
     pub source: Option<Arc<dyn std::error::Error + Send + Sync>>,
 }
 
@@ -80,6 +79,15 @@ impl PartialEq for FileError {
 }
 
 impl Eq for FileError {}
+
+/// The error beneath, as itself (not its `Arc`), for a caller to downcast.
+impl std::error::Error for FileError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source
+            .as_deref()
+            .map(|source| source as &(dyn std::error::Error + 'static))
+    }
+}
 
 impl fmt::Display for FileError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -211,14 +219,13 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, FileError> {
 
 /// What is wrong inside a file, with the header line when there is one, and the error
 /// beneath it (a message's, a transform's) as its source.
-#[derive(Debug, Clone, thiserror::Error)]
+#[derive(Debug, Clone)]
 pub struct FormatError {
     pub line: Option<usize>,
     pub message: String,
     /// [`FileErrorKind::Malformed`] unless said otherwise; the file's error keeps it.
     pub kind: FileErrorKind,
     /// The error beneath this one; the file's error keeps it.
-    #[source]
     pub source: Option<Arc<dyn std::error::Error + Send + Sync>>,
 }
 
@@ -230,6 +237,15 @@ impl PartialEq for FormatError {
 }
 
 impl Eq for FormatError {}
+
+/// The error beneath, as itself (not its `Arc`), for a caller to downcast.
+impl std::error::Error for FormatError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source
+            .as_deref()
+            .map(|source| source as &(dyn std::error::Error + 'static))
+    }
+}
 
 impl FormatError {
     pub fn new(message: impl Into<String>) -> FormatError {
