@@ -6,10 +6,13 @@
 
 pub mod charts;
 pub mod season;
+mod sweep_values;
 pub mod whatif_table;
 
+pub use sweep_values::{SweepSpecError, sweep_values};
+
 use crate::formats::session::{Outcome, Session, StageOutcome};
-use crate::model::{BlockCounts, BlockName, ParamKey, Params, TargetBox};
+use crate::model::{BlockCounts, BlockName, Params, TargetBox};
 use crate::planner::{self, Plan, Stage, Strategy};
 use crate::roi::Roi;
 
@@ -132,11 +135,11 @@ impl StudyTarget {
 }
 
 /// The targets of a session whose counts are known: `counted` gives them for a session with a
-/// cloud (the caller reads and analyses it).
-pub fn study_targets(
+/// cloud (the caller reads and analyses it, and says why it cannot).
+pub fn study_targets<E>(
     session: &Session,
-    counted: impl FnOnce(&Session) -> Result<Vec<(String, BlockCounts)>, String>,
-) -> Result<Vec<StudyTarget>, String> {
+    counted: impl FnOnce(&Session) -> Result<Vec<(String, BlockCounts)>, E>,
+) -> Result<Vec<StudyTarget>, E> {
     let counts: Vec<(String, BlockCounts)> = if session.cloud.is_none() {
         session
             .targets
@@ -178,7 +181,7 @@ pub fn study_targets(
 pub fn attempt_targets(
     session: &Session,
     analyses: &crate::input::AttemptAnalyses,
-) -> Result<Vec<StudyTarget>, String> {
+) -> Result<Vec<StudyTarget>, ResearchError> {
     let mut targets = Vec::new();
     for (attempt, place) in session.attempts.iter().zip(&analyses.places) {
         let Some(frame) = place.frame() else {
@@ -195,12 +198,10 @@ pub fn attempt_targets(
                     .find(|(id, _)| *id == attempt.target)
             })
             .map(|(_, planned)| planned)
-            .ok_or_else(|| {
-                format!(
-                    "attempt {}: frame {frame} has no target `{}`",
-                    attempt.name(),
-                    attempt.target
-                )
+            .ok_or_else(|| ResearchError::AttemptTargetMissing {
+                attempt: attempt.name(),
+                frame,
+                target: attempt.target.clone(),
             })?;
         targets.push(StudyTarget {
             session: session.name.clone(),
@@ -431,12 +432,13 @@ pub struct SweepRow {
     pub changed: [Tally; 3],
 }
 
-/// Plans every target with each value of a parameter (`set(params, value)`).
-pub fn sweep(
+/// Plans every target with each value of a parameter (`set(params, value)`, whose error is
+/// passed on).
+pub fn sweep<E>(
     targets: &[StudyTarget],
     values: &[String],
-    set: impl Fn(&mut Params, &str) -> Result<(), String>,
-) -> Result<Vec<SweepRow>, String> {
+    set: impl Fn(&mut Params, &str) -> Result<(), E>,
+) -> Result<Vec<SweepRow>, E> {
     let own: Vec<[Strategy; 3]> = targets
         .iter()
         .map(|t| strategies(&t.plan(&t.params)))
@@ -487,61 +489,22 @@ pub fn sweep(
         .collect()
 }
 
-/// The values of `KEY=FROM..TO[:STEP]` (whole numbers, or reals for lengths in metres).
-pub fn sweep_values(spec: &str) -> Result<(ParamKey, Vec<String>), String> {
-    let (key, range) = spec
-        .split_once('=')
-        .ok_or_else(|| format!("`{spec}` is not KEY=FROM..TO[:STEP]"))?;
-    let key = key.trim();
-    let param =
-        crate::model::ParamSpec::find(key).ok_or_else(|| format!("unknown parameter `{key}`"))?;
-    let key = param.key;
-    let (range, step) = match range.split_once(':') {
-        Some((range, step)) => (range, Some(step)),
-        None => (range, None),
-    };
-    let (from, to) = range
-        .split_once("..")
-        .ok_or_else(|| format!("`{spec}` is not KEY=FROM..TO[:STEP]"))?;
-    let number = |text: &str| -> Result<f64, String> {
-        text.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("`{text}` in `{spec}` is not a number"))
-    };
-    let (from, to) = (number(from)?, number(to)?);
-    let is_count = matches!(param.kind, crate::model::ParamKind::Count { .. });
-    let step = match step {
-        Some(step) => number(step)?,
-        None if is_count => 1.0,
-        None => (to - from) / 8.0,
-    };
-    if step <= 0.0 || to < from {
-        return Err(format!(
-            "`{spec}`: FROM must not exceed TO, and STEP must be > 0"
-        ));
-    }
-    let count = ((to - from) / step + 1e-9).floor() as u64 + 1;
-    if count > 1000 {
-        return Err(format!("`{spec}` gives {count} values (at most 1000)"));
-    }
-    let values = (0..count)
-        .map(|i| {
-            let value = from + step * i as f64;
-            if is_count {
-                format!("{}", value.round() as i64)
-            } else {
-                format!("{}", (value * 1e9).round() / 1e9)
-            }
-        })
-        .collect();
-    Ok((key, values))
+/// Why a study cannot be made.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ResearchError {
+    /// A pick attempt's frame has no target of the attempt's id.
+    #[error("attempt {attempt}: frame {frame} has no target `{target}`")]
+    AttemptTargetMissing {
+        attempt: String,
+        frame: usize,
+        target: String,
+    },
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::ParamKey;
 
     #[test]
     fn wilson_matches_known_intervals() {

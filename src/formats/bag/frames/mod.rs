@@ -7,9 +7,13 @@
 //! the frame is asked for.
 
 mod companions;
+mod depth;
+mod depth_error;
 mod matching;
 mod opening;
 
+use depth::{camera_namespace, image_message};
+pub use depth_error::DepthFrameError;
 use matching::StampIndex;
 pub use matching::{DETECTION_TOLERANCE_NS, DetectionMatch, MATCH_WINDOW_NS};
 
@@ -20,19 +24,20 @@ use super::image::{DepthPixels, ImageMessage};
 use super::index::{BagIndex, MessageRef};
 use super::point_cloud2::{CloudSummary, summarize_point_cloud2_read};
 use super::records::ChannelInfo;
+use super::serialization::MessageError;
 use super::{Bag, Detection, Frame, ImageTopic, TopicInfo};
-use crate::formats::{FileError, FormatError};
+use crate::formats::{FileError, FileErrorKind, FormatError};
 use crate::perception::deproject::{DepthImage, Intrinsics};
 use crate::perception::depth_summary::{summarize, summarize_millimetres};
 use crate::perception::extrinsics::transform_cloud_in_place;
 use crate::perception::raw_frame::RawFrame;
-use crate::perception::tf::TfBuffer;
+use crate::perception::tf::{TfBuffer, TfError};
 use nalgebra::Isometry3;
 use std::path::Path;
 
 /// Where a frame's points go: `target_from_sensor` for data in the sensor frame `frame_id`
 /// at `stamp_ns`, given the bag's TF buffer (complete by the time frames are made).
-pub type Placer<'p> = dyn Fn(&TfBuffer, &str, u64) -> Result<Isometry3<f64>, String> + 'p;
+pub type Placer<'p> = dyn Fn(&TfBuffer, &str, u64) -> Result<Isometry3<f64>, TfError> + 'p;
 
 /// What a channel carries, by its type (ROS 1 `pkg/Type` or ROS 2 `pkg/msg/Type`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -187,7 +192,7 @@ impl OpenBag {
         progress: &mut dyn FnMut(f32),
     ) -> Result<OpenBag, FileError> {
         let parts = bag_parts(path)?
-            .ok_or_else(|| FileError::new(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
+            .ok_or_else(|| FileError::unsupported(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
         let index = BagIndex::open(path, &parts, is_read, progress)?;
         OpenBag::from_index(index, chosen).map_err(|error| error.in_file(path))
     }
@@ -256,10 +261,10 @@ impl OpenBag {
             Some(depth) => {
                 let data = self.index.read(&frame.message)?;
                 depth.raw_frame(self, frame, &data).map_err(|e| {
-                    fail(FormatError::new(format!(
-                        "{}: message {}: {e}",
-                        self.cloud_topic, frame.message_number
-                    )))
+                    fail(FormatError::caused_by(
+                        format_args!("{}: message {}", self.cloud_topic, frame.message_number),
+                        e,
+                    ))
                 })
             }
         }
@@ -311,10 +316,10 @@ impl OpenBag {
                 depth
                     .summary(frame, buffer, self.colour_topic.is_some())
                     .map_err(|e| {
-                        fail(FormatError::new(format!(
-                            "{}: message {}: {e}",
-                            self.cloud_topic, frame.message_number
-                        )))
+                        fail(FormatError::caused_by(
+                            format_args!("{}: message {}", self.cloud_topic, frame.message_number),
+                            e,
+                        ))
                     })?
             }
         };
@@ -337,12 +342,14 @@ impl OpenBag {
         let data = self
             .index
             .read(&frame.message)
-            .map_err(|error| FormatError::new(error.message))?;
+            .map_err(FileError::into_format_error)?;
         let placed = match place {
-            Some(place) => Some(
-                place(&self.tf, &frame.frame_id, frame.stamp_ns)
-                    .map_err(|error| FormatError::new(format!("frame {number}: {error}")))?,
-            ),
+            Some(place) => Some(place(&self.tf, &frame.frame_id, frame.stamp_ns).map_err(
+                |error| {
+                    FormatError::caused_by(format_args!("frame {number}"), error)
+                        .of_kind(FileErrorKind::Missing)
+                },
+            )?),
             None => None,
         };
         let mut decoded = match &self.depth {
@@ -366,9 +373,9 @@ impl OpenBag {
                     placed,
                 }
             }
-            Some(depth) => depth
-                .frame(self, frame, &data, placed)
-                .map_err(|e| FormatError::new(format!("{topic}: message {message_number}: {e}")))?,
+            Some(depth) => depth.frame(self, frame, &data, placed).map_err(|e| {
+                FormatError::caused_by(format_args!("{topic}: message {message_number}"), e)
+            })?,
         };
         (decoded.detections, decoded.detection_match) = self.detections_of(frame);
         Ok(decoded)
@@ -429,7 +436,7 @@ fn is_readable(channel: &ChannelInfo) -> bool {
 pub fn read_bag(bytes: &[u8], topic: Option<&str>) -> Result<Bag, FormatError> {
     OpenBag::from_bytes(bytes, topic)?
         .into_bag(None)
-        .map_err(|error| FormatError::new(error.message))
+        .map_err(FileError::into_format_error)
 }
 
 /// Reads the bag at `path` (a ROS 2 bag folder, an `.mcap`, a `.db3` or a ROS 1 `.bag`),
@@ -446,147 +453,4 @@ pub fn read_bag_placed(
     place: Option<&Placer<'_>>,
 ) -> Result<Bag, FileError> {
     OpenBag::open(path, topic, &mut |_| {})?.into_bag(place)
-}
-
-/// A kept image message decoded (a ROS message's pixels still borrowed).
-fn image_message<'a>(kind: Kind, wire: &Wire, data: &'a [u8]) -> Result<ImageMessage<'a>, String> {
-    wire.image(kind == Kind::Image, data)
-        .map_err(|error| error.to_string())
-}
-
-/// The parent namespace of an image topic: `/a/b/image_raw/compressedDepth` -> `/a/b`.
-fn camera_namespace(topic: &str) -> &str {
-    let topic = topic
-        .strip_suffix("/compressedDepth")
-        .or_else(|| topic.strip_suffix("/compressed"))
-        .unwrap_or(topic);
-    topic
-        .rsplit_once('/')
-        .map_or("", |(namespace, _)| namespace)
-}
-
-impl DepthSource {
-    /// A depth message's image, the pinhole of the camera_info nearest its stamp, and the
-    /// stamp.
-    fn depth_of(&self, data: &[u8]) -> Result<(DepthImage, Intrinsics, u64), String> {
-        let (depth, intrinsics, stamp) = self.depth_pixels_of(data)?;
-        Ok((depth.into_metres(), intrinsics, stamp))
-    }
-
-    /// [`Self::depth_of`] in the unit the image holds.
-    fn depth_pixels_of(&self, data: &[u8]) -> Result<(DepthPixels, Intrinsics, u64), String> {
-        let image = image_message(self.kind, &self.wire, data)?;
-        let stamp = image.stamp_ns();
-        let info_number = (self.info_stamps)
-            .nearest(stamp, MATCH_WINDOW_NS)
-            .or_else(|| self.info_stamps.nearest(stamp, u64::MAX))
-            .ok_or("no camera_info")?;
-        let intrinsics = self.infos[info_number]
-            .intrinsics()
-            .map_err(|e| format!("{}: message {info_number}: {e}", self.info_topic))?;
-        let depth = image.depth_pixels().map_err(|e| e.to_string())?;
-        Ok((depth, intrinsics, stamp))
-    }
-
-    /// A depth message's points counted and bounded in its optical frame (the colour image
-    /// is not read: `colour` says whether the bag has one). Millimetres are counted as they
-    /// are, never turned into metres pixel by pixel.
-    fn summary(&self, frame: &FrameRef, data: &[u8], colour: bool) -> Result<CloudSummary, String> {
-        let (depth, intrinsics, stamp) = self.depth_pixels_of(data)?;
-        let counted = match &depth {
-            DepthPixels::Millimetres {
-                width,
-                height,
-                depth_mm,
-            } => summarize_millimetres((*width, *height), depth_mm, &intrinsics),
-            DepthPixels::Metres(depth) => summarize(depth, &intrinsics),
-        }
-        .map_err(|e| e.to_string())?;
-        let (width, height) = depth.size();
-        let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
-        if colour {
-            fields.push("rgb".to_owned());
-        }
-        Ok(CloudSummary {
-            width,
-            height,
-            fields,
-            points: width as usize * height as usize,
-            finite: counted.finite,
-            bounds: counted.bounds,
-            colour,
-            frame_id: frame.frame_id.clone(),
-            stamp_ns: stamp,
-        })
-    }
-
-    /// One depth message (`data`) as read: its image, the camera_info nearest its stamp and
-    /// the colour image of its stamp.
-    fn raw_frame(&self, bag: &OpenBag, frame: &FrameRef, data: &[u8]) -> Result<RawFrame, String> {
-        let (depth, intrinsics, stamp) = self.depth_of(data)?;
-        let colour_data = match &self.colour {
-            Some(colour) => match colour.stamps.nearest(stamp, MATCH_WINDOW_NS) {
-                Some(at) => Some((
-                    at,
-                    bag.index
-                        .read(&colour.messages[at].1)
-                        .map_err(|error| error.message)?,
-                )),
-                None => None,
-            },
-            None => None,
-        };
-        let colour_image = match (&self.colour, &colour_data) {
-            (Some(colour), Some((at, data))) => Some(
-                image_message(colour.kind, &colour.wire, data)
-                    .and_then(|message| message.colour().map_err(|e| e.to_string()))
-                    .map_err(|e| format!("{}: message {at}: {e}", colour.topic))?,
-            ),
-            _ => None,
-        };
-        Ok(RawFrame::Depth {
-            depth,
-            intrinsics,
-            colour: colour_image,
-            frame_id: frame.frame_id.clone(),
-            stamp_ns: stamp,
-        })
-    }
-
-    /// Deprojects one depth message (`data`) with the camera_info nearest its stamp,
-    /// coloured by the colour image of its stamp, into the frame `placed` moves it to.
-    fn frame(
-        &self,
-        bag: &OpenBag,
-        frame: &FrameRef,
-        data: &[u8],
-        placed: Option<Isometry3<f64>>,
-    ) -> Result<Frame, String> {
-        let raw = self.raw_frame(bag, frame, data)?;
-        let (width, height, intrinsics) = match &raw {
-            RawFrame::Depth {
-                depth, intrinsics, ..
-            } => (depth.width, depth.height, *intrinsics),
-            RawFrame::Cloud(_) => return Err("not a depth image".to_owned()),
-        };
-        let target_from_sensor = placed.unwrap_or_else(Isometry3::identity);
-        let cloud = raw
-            .place(Some(&target_from_sensor))
-            .map_err(|e| e.to_string())?;
-        let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
-        if cloud.colours.is_some() {
-            fields.push("rgb".to_owned());
-        }
-        Ok(Frame {
-            width,
-            height,
-            cloud,
-            fields,
-            log_time_ns: frame.log_time_ns,
-            detections: Vec::new(),
-            detection_match: DetectionMatch::NoDetections,
-            intrinsics: Some(intrinsics),
-            placed,
-        })
-    }
 }

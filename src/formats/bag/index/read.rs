@@ -6,7 +6,7 @@ use super::{BagIndex, CACHED_CHUNKS, ChunkRef, Location, MessageRef, MessageVisi
 use crate::formats::bag::container::Container;
 use crate::formats::bag::{records, ros1};
 use crate::formats::positional::read_exact_at;
-use crate::formats::{FileError, FormatError};
+use crate::formats::{FileError, FileErrorKind, FormatError};
 use std::borrow::Cow;
 use std::fs::File;
 use std::path::Path;
@@ -53,7 +53,9 @@ impl FileSpan<'_> {
             );
         }
         read_exact_at(self.file, bytes, offset).map_err(|error| {
-            FormatError::new(format!("byte {offset}: cannot read: {error}")).in_file(self.path)
+            FormatError::caused_by(format_args!("byte {offset}: cannot read"), error)
+                .of_kind(FileErrorKind::Io)
+                .in_file(self.path)
         })
     }
 }
