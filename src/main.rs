@@ -35,7 +35,7 @@ fn main() -> ExitCode {
 
 #[cfg(feature = "viewer")]
 fn view(args: cli::ViewArgs) -> Result<(), String> {
-    let start = cli::view_start_actions(&args)?;
+    let start = cli::view_start_actions(&args).map_err(|e| e.to_string())?;
     pushdrag::app::run(pushdrag::app::ViewOptions {
         path: args
             .path

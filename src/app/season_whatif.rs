@@ -158,7 +158,7 @@ impl Workbench {
         let folders: Vec<PathBuf> = self
             .entries
             .iter()
-            .filter(|entry| entry.path.is_dir() && entry.path.join("session.toml").is_file())
+            .filter(|entry| super::sessions::is_session_folder(&entry.path))
             .map(|entry| entry.path.clone())
             .collect();
         let read = Arc::new(AtomicU64::new(0));

@@ -3,7 +3,8 @@
 
 use super::workbench::Workbench;
 use crate::formats::FileError;
-use crate::formats::session::{SESSION_FILE, Session, StageOutcome};
+use crate::formats::session::{Session, StageOutcome};
+use crate::input::InputKind;
 use std::path::{Path, PathBuf};
 
 /// What a session entry is.
@@ -28,12 +29,16 @@ pub struct Entry {
 
 /// Whether a folder holds a session.
 pub(super) fn is_session_folder(path: &Path) -> bool {
-    path.join(SESSION_FILE).is_file()
+    path.is_dir() && InputKind::detect(path).is_ok_and(|kind| kind.is_session())
 }
 
 /// Whether a folder is a ROS 2 bag (its `metadata.yaml`) rather than a folder of sessions.
 pub(super) fn is_bag_folder(path: &Path) -> bool {
-    !is_session_folder(path) && path.join("metadata.yaml").is_file()
+    path.is_dir()
+        && !matches!(
+            InputKind::detect(path),
+            Ok(InputKind::Session { .. } | InputKind::Folder)
+        )
 }
 
 pub(super) fn badges_of(session: &Session) -> Vec<(String, [StageOutcome; 4])> {
@@ -58,8 +63,10 @@ pub(super) fn badges_of(session: &Session) -> Vec<(String, [StageOutcome; 4])> {
 /// The entries a path opens: a session, every session under a folder, or a cloud file or
 /// bag (a ROS 2 bag folder is one entry, not a folder of sessions).
 pub fn entries_of(path: &Path) -> Result<Vec<Entry>, FileError> {
-    if path.is_file() && path.file_name().is_some_and(|n| n == SESSION_FILE) {
-        return entries_of(path.parent().unwrap_or(Path::new(".")));
+    if path.is_file()
+        && let Ok(InputKind::Session { folder }) = InputKind::detect(path)
+    {
+        return entries_of(&folder);
     }
     if path.is_dir() && !is_bag_folder(path) {
         if is_session_folder(path) {
@@ -105,7 +112,7 @@ pub fn entries_of(path: &Path) -> Result<Vec<Entry>, FileError> {
     }
     if path.is_file() || is_bag_folder(path) {
         // A recording reopens as its session (its labels kept in a folder beside it).
-        let recording = crate::input::recording::is_recording(path);
+        let recording = crate::input::kind::is_recording(path);
         return Ok(vec![Entry {
             path: path.to_path_buf(),
             name: folder_name(path),
@@ -134,11 +141,11 @@ impl Workbench {
     /// A session folder among others is opened with its siblings listed (next and previous
     /// walk through them).
     pub fn open_path(&mut self, path: &Path) {
-        let folder = if path.file_name().is_some_and(|n| n == SESSION_FILE) {
-            path.parent().unwrap_or(Path::new("."))
-        } else {
-            path
+        let folder = match InputKind::detect(path) {
+            Ok(InputKind::Session { folder }) => folder,
+            _ => path.to_owned(),
         };
+        let folder = folder.as_path();
         let siblings = is_session_folder(folder)
             .then(|| folder.canonicalize().ok())
             .flatten()
@@ -167,7 +174,7 @@ impl Workbench {
     /// session list; a file joins it and is selected. The current view stays until the new
     /// one is ready, and stays for good when it cannot be opened.
     pub fn open_dropped(&mut self, path: &Path) {
-        let is_session_file = path.file_name().is_some_and(|n| n == SESSION_FILE);
+        let is_session_file = InputKind::detect(path).is_ok_and(|kind| kind.is_session());
         let is_folder_of_sessions = path.is_dir() && !is_bag_folder(path);
         if is_folder_of_sessions || is_session_file && self.entries.is_empty() {
             self.open_path(path);

@@ -3,7 +3,9 @@
 //! Every failure becomes one [`CliError`] line; `main` prints it after `error:` and exits 2.
 
 mod info;
+mod input_args;
 mod label;
+mod plan;
 mod plan_bag;
 mod plan_output;
 #[cfg(feature = "record")]
@@ -14,11 +16,10 @@ mod synth;
 
 use clap::{Args, Parser, Subcommand};
 use pushdrag::formats::FileError;
-use pushdrag::formats::occupancy::read_occupancy;
-use pushdrag::model::{BlockCounts, ParamError, Params, TargetBox};
-use pushdrag::perception::pipeline::{PlannedTarget, add_contacts, plan_targets};
+use pushdrag::model::{ParamError, ParamKey, ParamValue, Params};
+use pushdrag::perception::pipeline::PlannedTarget;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// pushdrag: plan and inspect push-and-drag obstacle separation for strawberry picking.
 /// Without a command, opens the desktop app (as `pushdrag view`).
@@ -67,22 +68,11 @@ pub struct ViewArgs {
 
 /// The app's first actions from `view --set K=V... [--ab]`; a bad assignment is an error.
 #[cfg(feature = "viewer")]
-pub fn view_start_actions(args: &ViewArgs) -> Result<Vec<pushdrag::app::Action>, String> {
-    let mut actions = Vec::new();
-    for assignment in &args.overrides {
-        let (name, text) = assignment
-            .split_once('=')
-            .ok_or_else(|| format!("--set {assignment}: needs KEY=VALUE"))?;
-        let key: pushdrag::model::ParamKey = name
-            .trim()
-            .parse()
-            .map_err(|e| format!("--set {assignment}: {e}"))?;
-        let value = key
-            .spec()
-            .value_from_text(text)
-            .map_err(|e| format!("--set {assignment}: {e}"))?;
-        actions.push(pushdrag::app::Action::SetParam(key, value));
-    }
+pub fn view_start_actions(args: &ViewArgs) -> Result<Vec<pushdrag::app::Action>, CliError> {
+    let mut actions: Vec<pushdrag::app::Action> = parse_overrides(&args.overrides)?
+        .into_iter()
+        .map(|(key, value)| pushdrag::app::Action::SetParam(key, value))
+        .collect();
     if args.season {
         actions.push(pushdrag::app::Action::LoadSeason);
     }
@@ -169,42 +159,14 @@ pub struct ParamArgs {
     pub overrides: Vec<String>,
 }
 
+/// `pushdrag plan`: a session (or a recording of one), an occupancy file, or a cloud or bag.
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("input").required(true).args(["session", "occupancy", "cloud"])))]
 pub struct PlanArgs {
-    /// A session folder (or its session.toml): its cloud, extrinsics, filter and targets; or
-    /// a recording of one (`record SESSION`, a bug report): planned as that session at its
-    /// saved parameters, on the frame it carries.
-    #[arg(value_name = "SESSION | OUT.rrd")]
-    pub session: Option<PathBuf>,
-    /// An occupancy JSON file: the target box and the occupied blocks per layer.
-    #[arg(long, value_name = "FILE.json")]
-    pub occupancy: Option<PathBuf>,
-    /// A point cloud (PCD, PLY: taken to be in the RoI frame already) or a robot's bag (a
-    /// ROS 2 folder, .mcap, .db3 or ROS 1 .bag: placed through its TF).
-    #[arg(long, value_name = "FILE | BAG")]
-    pub cloud: Option<PathBuf>,
-    /// With --cloud, a target box CX,CY,CZ,SX,SY,SZ in metres; with SESSION, a target id to
-    /// keep (repeatable).
-    #[arg(long = "target", value_name = "BOX | ID")]
-    pub targets: Vec<String>,
+    #[command(flatten)]
+    pub input: input_args::InputArgs,
     /// The frame of a bag to plan on (0 is the first, in stamp order).
     #[arg(long, default_value_t = 0)]
     pub frame: usize,
-    /// The PointCloud2 or depth image topic of a bag (default: its only one).
-    #[arg(long)]
-    pub topic: Option<String>,
-    /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (x forward, y left, z up).
-    #[arg(long, value_name = "FRAME", default_value = None)]
-    pub roi_frame: Option<String>,
-    /// The camera_info topic a bag's depth images are deprojected with (default: the one of
-    /// their own namespace and frame; nothing else is used unless named here). The plan's
-    /// notes say it was forced.
-    #[arg(long, value_name = "TOPIC", requires = "cloud")]
-    pub camera_info: Option<String>,
-    /// How far a bag's detections may be stamped from their frame, in milliseconds.
-    #[arg(long, value_name = "MS", default_value_t = 50)]
-    pub detection_tolerance_ms: u64,
     /// Also decide each target over N perturbed copies of its box (a detector's and a
     /// D435's errors, seeded): the share of each strategy per stage and how many points each
     /// block is from flipping (`robustness` in the JSON).
@@ -272,7 +234,7 @@ pub fn run(command: Command) -> Result<(), CliError> {
     let output = match command {
         #[cfg(feature = "viewer")]
         Command::View(_) => String::new(),
-        Command::Plan(args) => plan_command(&args)?,
+        Command::Plan(args) => plan::plan_command(&args)?,
         Command::Params(args) => {
             let params = effective_params(&args.params)?;
             match args.format {
@@ -338,9 +300,9 @@ pub fn effective_params(args: &ParamArgs) -> Result<Params, CliError> {
 
 /// `base` with each `KEY=VALUE` applied in order.
 fn apply_overrides(mut params: Params, overrides: &[String]) -> Result<Params, CliError> {
-    for assignment in overrides {
+    for (assignment, (key, value)) in overrides.iter().zip(parse_overrides(overrides)?) {
         params
-            .apply_override(assignment)
+            .set_value(key, value)
             .map_err(|error| CliError::Override {
                 assignment: assignment.clone(),
                 error,
@@ -349,198 +311,25 @@ fn apply_overrides(mut params: Params, overrides: &[String]) -> Result<Params, C
     Ok(params)
 }
 
-fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
-    if let Some(session) = &args.session {
-        return plan_session(args, session);
-    }
-    let params = effective_params(&args.params)?;
-    if let Some(cloud_path) = &args.cloud
-        && pushdrag::formats::bag::container::bag_parts(cloud_path)?.is_some()
-    {
-        return plan_bag::plan_bag(args, cloud_path, &params);
-    }
-    if args.frame_out.is_some() {
-        return Err(CliError::Text(
-            "--frame-out needs a robot's bag with TF given with --cloud".to_owned(),
-        ));
-    }
-    if args.cloud.is_some() && args.targets.is_empty() {
-        return Err(CliError::Target {
-            text: String::new(),
-            message: "--cloud needs at least one --target CX,CY,CZ,SX,SY,SZ".to_owned(),
-        });
-    }
-    let mut points_in_roi: Vec<[f32; 3]> = Vec::new();
-    let planned = match (&args.cloud, &args.occupancy) {
-        (Some(cloud_path), _) => {
-            let targets = args
-                .targets
-                .iter()
-                .map(|text| parse_target(text))
-                .collect::<Result<Vec<_>, _>>()?;
-            let cloud = pushdrag::input::read_cloud(cloud_path, args.frame, args.topic.as_deref())?;
-            pushdrag::input::check_finite_points(cloud_path, "", &cloud)?;
-            let mut planned = plan_targets(&targets, Some(&cloud.positions), None, &params);
-            add_contacts(&mut planned, &cloud.positions, None, &params);
-            points_in_roi = cloud.positions;
-            planned
-        }
-        (None, Some(occupancy)) => {
-            if args.robustness.is_some() {
-                return Err(CliError::Text(
-                    "--robustness needs a cloud: an occupancy file has its blocks only".to_owned(),
-                ));
-            }
-            let input = read_occupancy(occupancy)?;
-            let counts = BlockCounts::from_occupied(&input.occupied, params.min_points);
-            plan_targets(&[input.target], None, Some(vec![counts]), &params)
-        }
-        // clap requires one of the two.
-        (None, None) => Vec::new(),
-    };
-    if let [only] = &planned[..] {
-        // `--robustness` needs `--json`.
-        if args.robustness.is_some() {
-            let mut value = report(only, &params).to_json_value_with_id("1");
-            robustness::add_to(&mut value, args, &points_in_roi, only, &params);
-            let mut text = serde_json::to_string_pretty(&value).unwrap_or_default();
-            text.push('\n');
-            return Ok(text);
-        }
-        let only = report(only, &params);
-        return Ok(if args.json {
-            only.to_json()
-        } else {
-            only.to_text()
-        });
-    }
-    if args.json {
-        let targets: Vec<serde_json::Value> = planned
-            .iter()
-            .enumerate()
-            .map(|(index, entry)| {
-                let mut value =
-                    report(entry, &params).to_json_value_with_id(&(index + 1).to_string());
-                robustness::add_to(&mut value, args, &points_in_roi, entry, &params);
-                value
-            })
-            .collect();
-        let mut text = serde_json::to_string_pretty(&serde_json::json!({ "targets": targets }))
-            .unwrap_or_default();
-        text.push('\n');
-        return Ok(text);
-    }
-    Ok(planned
+/// Each `--set KEY=VALUE`, parsed (its value not yet checked against its range).
+pub fn parse_overrides(overrides: &[String]) -> Result<Vec<(ParamKey, ParamValue)>, CliError> {
+    overrides
         .iter()
-        .enumerate()
-        .map(|(index, entry)| {
-            format!(
-                "== target {}\n{}",
-                index + 1,
-                report(entry, &params).to_text()
-            )
+        .map(|assignment| {
+            let parsed = assignment
+                .split_once('=')
+                .ok_or_else(|| ParamError::NotKeyValue(assignment.clone()))
+                .and_then(|(name, text)| {
+                    let key: ParamKey = name.trim().parse()?;
+                    Ok((key, key.spec().value_from_text(text)?))
+                });
+            parsed.map_err(|error| CliError::Override {
+                assignment: assignment.clone(),
+                error,
+            })
         })
-        .collect::<Vec<_>>()
-        .join("\n"))
+        .collect()
 }
-
-/// Plans a session: its cloud (frame and topic for a bag), in the RoI frame through its
-/// extrinsics, filtered by its HSI filter, then its targets (or those named by --target).
-fn plan_session(args: &PlanArgs, session_path: &Path) -> Result<String, CliError> {
-    // A recording reopens as the session it was made from, its one frame already placed.
-    let recorded = if pushdrag::input::recording::is_recording(session_path) {
-        Some(pushdrag::input::recording::open_recorded_session(
-            session_path,
-        )?)
-    } else {
-        None
-    };
-    let session = match recorded.as_ref().and_then(|input| input.session.clone()) {
-        Some(session) => session,
-        None => pushdrag::formats::session::Session::load(session_path)?,
-    };
-    let session_file = match &recorded {
-        Some(_) => session_path.to_owned(),
-        None => session.file(),
-    };
-    let params = session_params(&session, &args.params)?;
-    // The session's cloud or bag, opened once: for its plan and its notes.
-    let opened = match (&recorded, &session.cloud) {
-        (None, Some(_)) => Some(pushdrag::input::session_input(session.clone())?),
-        _ => None,
-    };
-    let input = recorded.as_ref().or(opened.as_ref());
-    let analyse = |params: &Params| match input {
-        Some(input) => input.analyse(input.default_frame, &session.hsi_filter, params),
-        None => pushdrag::input::analyse_session(&session, params),
-    };
-    let notes = match opened.as_ref() {
-        Some(input) => pushdrag::input::attempts::session_plan_notes(input)?,
-        None => Vec::new(),
-    };
-    // With --robustness, the analysis itself: its kept points are what the samples count.
-    let (analysis, kept_points) = match args.robustness {
-        Some(_) if session.cloud.is_none() => {
-            return Err(FileError::new(
-                &session_file,
-                "--robustness needs a cloud: the session's targets carry their blocks only",
-            )
-            .into());
-        }
-        Some(_) => {
-            let analysis = analyse(&params)?;
-            pushdrag::input::check_filter_kept(&session_file, &analysis)?;
-            let kept = analysis.kept_positions().to_vec();
-            (analysis.targets, kept)
-        }
-        None if session.cloud.is_some() => {
-            let analysis = analyse(&params)?;
-            pushdrag::input::check_filter_kept(&session_file, &analysis)?;
-            (analysis.targets, Vec::new())
-        }
-        None => (occupancy_targets(&session, &params), Vec::new()),
-    };
-    let kept: Vec<&(String, PlannedTarget)> = analysis
-        .iter()
-        .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
-        .collect();
-    if let Some(missing) = args
-        .targets
-        .iter()
-        .find(|wanted| !analysis.iter().any(|(id, _)| id == *wanted))
-    {
-        return Err(FileError::new(&session_file, format!("no target `{missing}`")).into());
-    }
-    if args.json {
-        let targets: Vec<serde_json::Value> = kept
-            .iter()
-            .map(|(id, planned)| {
-                let mut value = report(planned, &params).to_json_value_with_id(id);
-                robustness::add_to(&mut value, args, &kept_points, planned, &params);
-                value
-            })
-            .collect();
-        let mut text = serde_json::to_string_pretty(
-            &serde_json::json!({ "session": session.name, "notes": notes, "targets": targets }),
-        )
-        .unwrap_or_default();
-        text.push('\n');
-        return Ok(text);
-    }
-    let mut text = format!("session {}: {}\n", session.name, session.description);
-    for note in &notes {
-        text.push_str(&format!("note: {note}\n"));
-    }
-    for (id, planned) in kept {
-        text.push_str(&format!(
-            "\n== target {id}\n{}",
-            report(planned, &params).to_text()
-        ));
-    }
-    Ok(text)
-}
-
-use pushdrag::input::occupancy_targets;
 
 /// A session's parameters with the command line's: a `--params` file replaces them, `--set`
 /// applies on top of either.
@@ -564,24 +353,4 @@ fn report<'a>(planned: &'a PlannedTarget, params: &'a Params) -> plan_output::Ta
         plan: &planned.plan,
         contacts: planned.contacts.as_ref(),
     }
-}
-
-/// Parses `CX,CY,CZ,SX,SY,SZ`.
-fn parse_target(text: &str) -> Result<TargetBox, CliError> {
-    let fail = |message: String| CliError::Target {
-        text: text.to_owned(),
-        message,
-    };
-    let numbers: Vec<f64> = text
-        .split(',')
-        .map(|part| part.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| fail("needs six numbers CX,CY,CZ,SX,SY,SZ in metres".to_owned()))?;
-    let [cx, cy, cz, sx, sy, sz] = numbers[..] else {
-        return Err(fail(format!(
-            "needs six numbers CX,CY,CZ,SX,SY,SZ in metres, not {}",
-            numbers.len()
-        )));
-    };
-    TargetBox::new([cx, cy, cz], [sx, sy, sz]).map_err(|error| fail(error.to_string()))
 }

@@ -2,47 +2,25 @@
 //! TF to `--roi-frame`), for the `--target` boxes or else the frame's detections; the JSON
 //! adds the frame, its stamp and notes on how the bag was placed.
 
-use super::{CliError, PlanArgs, parse_target, report};
+use super::plan::Planned;
+use super::{CliError, PlanArgs, report};
 use pushdrag::formats::FileError;
 use pushdrag::formats::bag::path_writer::{PathToWrite, write_paths};
-use pushdrag::input::{OpenOptions, open_input_with};
-use pushdrag::model::{Params, TargetBox};
-use pushdrag::perception::pipeline::{PlannedTarget, add_contacts, plan_targets};
+use pushdrag::input::{Input, PlannedFrame};
+use pushdrag::model::Params;
+use pushdrag::perception::pipeline::PlannedTarget;
 use std::path::Path;
 
-/// Plans frame `--frame` of the bag at `bag_path`.
-pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<String, CliError> {
-    let options = OpenOptions {
-        topic: args.topic.clone(),
-        roi_frame: args.roi_frame.clone(),
-        camera_info: args.camera_info.clone(),
-        detection_tolerance: Some(std::time::Duration::from_millis(
-            args.detection_tolerance_ms,
-        )),
-    };
-    let input = open_input_with(bag_path, &options)?;
-    if args.frame >= input.frames.len() {
-        return Err(FileError::new(
-            bag_path,
-            format!(
-                "no frame {} (the bag has {})",
-                args.frame,
-                input.frames.len()
-            ),
-        )
-        .into());
-    }
-    let frame = input.frame(args.frame)?;
-    let targets: Vec<(String, TargetBox)> = if args.targets.is_empty() {
-        frame.detections.clone()
-    } else {
-        args.targets
-            .iter()
-            .enumerate()
-            .map(|(index, text)| parse_target(text).map(|t| ((index + 1).to_string(), t)))
-            .collect::<Result<_, _>>()?
-    };
-    if targets.is_empty() {
+/// The plan of frame `--frame` of the bag `input`, planned already.
+pub fn plan_bag(
+    args: &PlanArgs,
+    input: &Input,
+    planned: PlannedFrame,
+    params: &Params,
+) -> Result<String, CliError> {
+    let bag_path = &input.cloud_path;
+    let frame = planned.frame.clone();
+    if planned.analysis.targets.is_empty() {
         let why = frame
             .notes
             .first()
@@ -57,11 +35,8 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
             ),
         });
     }
+    let planned = Planned::from(planned);
     let notes: Vec<&String> = input.notes.iter().chain(&frame.notes).collect();
-    let cloud = &frame.cloud_in_roi;
-    let boxes: Vec<TargetBox> = targets.iter().map(|(_, t)| *t).collect();
-    let mut planned = plan_targets(&boxes, Some(&cloud.positions), None, params);
-    add_contacts(&mut planned, &cloud.positions, None, params);
     let frame_out = match &args.frame_out {
         Some(name) => {
             let stamp_ns = frame.stamp_ns.unwrap_or(0);
@@ -77,21 +52,14 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
         None => None,
     };
     if let (Some(out), Some(mcap_path)) = (&frame_out, &args.path_mcap) {
-        write_path_mcap(mcap_path, out, &targets, &planned)?;
+        write_path_mcap(mcap_path, out, &planned.targets)?;
     }
     if args.json {
-        let reports: Vec<serde_json::Value> = targets
-            .iter()
-            .zip(&planned)
-            .map(|((id, _), planned)| {
-                let mut value = report(planned, params).to_json_value_with_id(id);
-                if let Some(out) = &frame_out {
-                    value["frame_out"] = out.json(planned);
-                }
-                super::robustness::add_to(&mut value, args, &cloud.positions, planned, params);
-                value
-            })
-            .collect();
+        let reports = planned.reports(params, &|value, target| {
+            if let Some(out) = &frame_out {
+                value["frame_out"] = out.json(target);
+            }
+        });
         let mut document = serde_json::json!({
             "frame": args.frame,
             "stamp_ns": frame.stamp_ns,
@@ -122,10 +90,10 @@ pub fn plan_bag(args: &PlanArgs, bag_path: &Path, params: &Params) -> Result<Str
     for note in &notes {
         text.push_str(&format!("note: {note}\n"));
     }
-    for ((id, _), planned) in targets.iter().zip(&planned) {
+    for (id, target) in &planned.targets {
         text.push_str(&format!(
             "\n== target {id}\n{}",
-            report(planned, params).to_text()
+            report(target, params).to_text()
         ));
     }
     Ok(text)
@@ -173,16 +141,15 @@ impl FrameOut {
 fn write_path_mcap(
     path: &Path,
     out: &FrameOut,
-    targets: &[(String, TargetBox)],
-    planned: &[PlannedTarget],
+    planned: &[(String, PlannedTarget)],
 ) -> Result<(), CliError> {
-    let topics: Vec<String> = targets
+    let topics: Vec<String> = planned
         .iter()
         .map(|(id, _)| format!("/pushdrag/target_{}/path", topic_safe(id)))
         .collect();
     let poses: Vec<Vec<(u64, [f64; 3])>> = planned
         .iter()
-        .map(|planned| {
+        .map(|(_, planned)| {
             out.waypoints(planned)
                 .into_iter()
                 .map(|(t, _, position)| {

@@ -1,57 +1,35 @@
 //! `pushdrag record`: a complete Rerun recording of an analysis, written to an `.rrd` file.
 
-use super::{CliError, ParamArgs, effective_params, parse_target, session_params};
+use super::input_args::{InputArgs, InputChoice};
+use super::{CliError, ParamArgs, effective_params, session_params};
 use clap::Args;
 use pushdrag::formats::occupancy::read_occupancy;
 use pushdrag::formats::session::{Session, SessionTarget};
 use pushdrag::formats::{FileError, FileErrorKind};
-use pushdrag::input::CloudContents;
-use pushdrag::input::{CameraPose, OpenOptions, occupancy_targets, open_input_with, session_input};
-use pushdrag::model::{BlockCounts, Cloud, Params, TargetBox};
+use pushdrag::input::{
+    CameraPose, FrameSource, Input, PlanRequest, RobustnessRequest, TargetChoice, keep_targets,
+    occupancy_file_targets, occupancy_targets, open_detected, plan_frame, session_input,
+};
+use pushdrag::model::{Cloud, Params, TargetBox};
 use pushdrag::perception::executed::largest_deviation;
 use pushdrag::perception::hsi::{FilterResult, HsiFilter};
-use pushdrag::perception::pipeline::{add_contacts, plan_targets};
-use pushdrag::perception::robustness::{ErrorModel, Robustness, robustness};
+use pushdrag::perception::pipeline::PlannedTarget;
+use pushdrag::perception::robustness::Robustness;
 use pushdrag::record::{
     BagLayout, FrameRecord, FrameTime, RecordContext, TargetRecord, log_executed_path, log_frame,
     outcome_markdown, send_bag_blueprint, send_blueprint, send_layout,
 };
+use std::borrow::Cow;
 use std::path::PathBuf;
+use std::sync::Arc;
 
+/// `pushdrag record`: a session (the recording also carries the session file and the frame as
+/// read, with its transform, so that `view OUT.rrd` and `plan OUT.rrd` reopen it), an
+/// occupancy file, or a cloud or bag (every frame of a bag, with the camera's pose).
 #[derive(Debug, Args)]
-#[command(group(clap::ArgGroup::new("input").required(true).args(["session", "occupancy", "cloud"])))]
 pub struct RecordArgs {
-    /// A session folder (or its session.toml): its cloud, filter, targets and outcomes. The
-    /// recording also carries the session file and the frame as read, with its transform, so
-    /// that `view OUT.rrd` and `plan OUT.rrd` reopen it.
-    #[arg(value_name = "SESSION")]
-    pub session: Option<PathBuf>,
-    /// An occupancy JSON file (no cloud: blocks are occupied or not).
-    #[arg(long, value_name = "FILE.json")]
-    pub occupancy: Option<PathBuf>,
-    /// A point cloud (PCD, PLY: taken to be in the RoI frame already) or a robot's bag (a
-    /// ROS 2 folder, .mcap, .db3 or ROS 1 .bag, placed through its TF). For a bag, every
-    /// frame is recorded, with its detections as targets when no --target is given, and the
-    /// camera's pose.
-    #[arg(long, value_name = "FILE | BAG")]
-    pub cloud: Option<PathBuf>,
-    /// With --cloud, a target box CX,CY,CZ,SX,SY,SZ in metres; with SESSION, a target id to
-    /// keep (repeatable).
-    #[arg(long = "target", value_name = "BOX | ID")]
-    pub targets: Vec<String>,
-    /// The PointCloud2 or depth image topic of a bag (default: its only one).
-    #[arg(long)]
-    pub topic: Option<String>,
-    /// The TF frame a bag's RoI frame is fixed to, read as REP 103 (default base_link).
-    #[arg(long, value_name = "FRAME")]
-    pub roi_frame: Option<String>,
-    /// The camera_info topic a bag's depth images are deprojected with (default: the one of
-    /// their own namespace and frame; nothing else is used unless named here).
-    #[arg(long, value_name = "TOPIC", requires = "cloud")]
-    pub camera_info: Option<String>,
-    /// How far a bag's detections may be stamped from their frame, in milliseconds.
-    #[arg(long, value_name = "MS", default_value_t = 50)]
-    pub detection_tolerance_ms: u64,
+    #[command(flatten)]
+    pub input: InputArgs,
     /// The gripper's TF frame in a bag: its path on /tf is recorded beside the plan
     /// (`arm/executed`), with each target's largest deviation per stage in its document
     /// (default: a session's `gripper_frame`).
@@ -72,73 +50,98 @@ pub struct RecordArgs {
     pub output: PathBuf,
 }
 
-/// One frame to record: its cloud and its targets' boxes with ids.
+/// One frame to record, planned: its cloud, targets, filter and camera.
 #[derive(Clone)]
-struct InputFrame {
-    cloud: Option<std::sync::Arc<Cloud>>,
-    targets: Vec<(String, TargetBox)>,
-    /// Counts given (an occupancy file, or a session's filtered cloud), else counted from
-    /// the cloud.
-    counts: Option<Vec<BlockCounts>>,
+struct RecordFrame {
+    cloud: Option<Arc<Cloud>>,
+    targets: Vec<(String, PlannedTarget)>,
+    /// Per target, its decisions over perturbed boxes (a session's frame).
+    robustness: Vec<Option<Robustness>>,
     /// What the session's HSI filter kept of `cloud` (sessions only).
     filter: Option<FilterResult>,
     /// The robot's camera, when the input placed it.
     camera: Option<CameraPose>,
+    stamp_ns: Option<u64>,
 }
 
-fn numbered(targets: Vec<TargetBox>) -> Vec<(String, TargetBox)> {
-    targets
-        .into_iter()
-        .enumerate()
-        .map(|(index, target)| ((index + 1).to_string(), target))
-        .collect()
-}
-
-/// The frames to record: listed, or a bag's, decoded one at a time as they are recorded.
+/// The frames to record: one planned already, or an input's, each planned as it is recorded.
 enum FrameFeed {
-    Listed(Vec<InputFrame>),
-    Bag {
-        input: Box<pushdrag::input::Input>,
-        /// `--target` boxes, else each frame's detections.
-        targets: Vec<(String, TargetBox)>,
+    Planned(Box<RecordFrame>),
+    /// A cloud file or bag opened alone, for the `--target` boxes (else each frame's
+    /// detections).
+    Input {
+        input: Box<Input>,
+        boxes: Vec<(String, TargetBox)>,
     },
 }
 
 impl FrameFeed {
     fn len(&self) -> usize {
         match self {
-            FrameFeed::Listed(frames) => frames.len(),
-            FrameFeed::Bag { input, .. } => input.frames.len(),
+            FrameFeed::Planned(_) => 1,
+            FrameFeed::Input { input, .. } => input.frames.len(),
         }
     }
 
-    /// Frame `index` (a bag's decoded now) and its header stamp.
-    fn frame(
-        &self,
-        index: usize,
-    ) -> Result<(std::borrow::Cow<'_, InputFrame>, Option<u64>), FileError> {
+    /// Frame `index`, planned (a bag's decoded now).
+    fn frame(&self, index: usize, params: &Params) -> Result<Cow<'_, RecordFrame>, FileError> {
+        let (input, boxes) = match self {
+            FrameFeed::Planned(frame) => return Ok(Cow::Borrowed(frame)),
+            FrameFeed::Input { input, boxes } => (input, boxes),
+        };
+        let planned = plan_frame(&PlanRequest {
+            input,
+            frame: index,
+            targets: TargetChoice::Given(boxes.clone()),
+            hsi_filter: None,
+            params,
+            keep: &[],
+            // A bag's boxes are checked as a session's are; a cloud file's recorded as typed.
+            check_targets: matches!(*input.frames, FrameSource::Bag(_)),
+            require_kept: false,
+            robustness: None,
+        })?;
+        Ok(Cow::Owned(RecordFrame {
+            cloud: Some(planned.frame.cloud_in_roi.clone()),
+            targets: planned.analysis.targets,
+            robustness: planned.robustness,
+            filter: None,
+            camera: planned.frame.camera,
+            stamp_ns: planned.frame.stamp_ns,
+        }))
+    }
+
+    /// The first frame's first target (a bag's decoded here and kept in its cache), for the
+    /// blueprint's view.
+    fn first_target(&self) -> Option<(String, nalgebra::Point3<f64>)> {
         match self {
-            FrameFeed::Listed(frames) => frames
-                .get(index)
-                .map(|frame| (std::borrow::Cow::Borrowed(frame), None))
-                .ok_or_else(|| FileError::new(std::path::Path::new(""), "no such frame")),
-            FrameFeed::Bag { input, targets } => {
-                let frame = input.frame(index)?;
-                Ok((
-                    std::borrow::Cow::Owned(InputFrame {
-                        camera: frame.camera,
-                        targets: if targets.is_empty() {
-                            frame.detections.clone()
-                        } else {
-                            targets.clone()
-                        },
-                        cloud: Some(frame.cloud_in_roi.clone()),
-                        counts: None,
-                        filter: None,
-                    }),
-                    frame.stamp_ns,
-                ))
+            FrameFeed::Planned(frame) => frame
+                .targets
+                .first()
+                .map(|(id, planned)| (id.clone(), planned.roi.target.center)),
+            FrameFeed::Input { input, boxes } => boxes
+                .first()
+                .cloned()
+                .or_else(|| input.frame(0).ok()?.detections.first().cloned())
+                .map(|(id, target)| (id, target.center)),
+        }
+    }
+
+    /// The first frame's camera.
+    fn first_camera(&self) -> Result<Option<CameraPose>, FileError> {
+        match self {
+            FrameFeed::Planned(frame) => Ok(frame.camera),
+            FrameFeed::Input { input, .. } => Ok(input.frame(0)?.camera),
+        }
+    }
+
+    /// The bag, when the frames are a bag's.
+    fn bag(&self) -> Option<&Input> {
+        match self {
+            FrameFeed::Input { input, .. } if matches!(*input.frames, FrameSource::Bag(_)) => {
+                Some(input)
             }
+            _ => None,
         }
     }
 }
@@ -146,229 +149,205 @@ impl FrameFeed {
 /// The gripper's TF frame and its path: `(stamp, position in the RoI frame)` samples.
 type ExecutedPath = (String, pushdrag::input::ExecutedPath);
 
-/// The arm's executed path in the RoI frame, with `--gripper-frame` on a bag.
-fn executed_path_of(
+/// The arm's executed path in the RoI frame: `--gripper-frame`, else a session's
+/// `gripper_frame`, on the input's bag (a session's or one given with --cloud).
+fn executed_path(
     args: &RecordArgs,
-    frames: &FrameFeed,
+    session: Option<&Session>,
+    input: Option<&Input>,
 ) -> Result<Option<ExecutedPath>, CliError> {
-    let Some(gripper_frame) = &args.gripper_frame else {
-        return Ok(None);
+    let (gripper_frame, blame) = match (&args.gripper_frame, session) {
+        (Some(frame), _) => (frame, "--gripper-frame"),
+        (
+            None,
+            Some(Session {
+                gripper_frame: Some(frame),
+                ..
+            }),
+        ) if input.is_some() => (frame, "gripper_frame"),
+        (None, _) => return Ok(None),
     };
-    let FrameFeed::Bag { input, .. } = frames else {
-        return Err(CliError::Text(
-            "--gripper-frame needs a bag given with --cloud or a session's bag".to_owned(),
-        ));
+    let Some(input) = input else {
+        return Err(match session {
+            // A session kept without a cloud has no bag to follow the gripper in.
+            Some(session) => FileError::new(
+                &session.file(),
+                "--gripper-frame: the session has no bag (its targets carry their blocks only)",
+            )
+            .into(),
+            None => CliError::Text(
+                "--gripper-frame needs a bag given with --cloud or a session's bag".to_owned(),
+            ),
+        });
+    };
+    let blamed = match (blame, session) {
+        ("gripper_frame", Some(session)) => session.file(),
+        _ => input.cloud_path.clone(),
     };
     let executed = input
         .executed_path(gripper_frame)
-        .map_err(|error| FileError::new(&input.cloud_path, format!("--gripper-frame: {error}")))?;
+        .map_err(|error| FileError::new(&blamed, format!("{blame}: {error}")))?;
     Ok(Some((gripper_frame.clone(), executed)))
 }
 
-/// A session's executed path: `--gripper-frame`, else the session's `gripper_frame`, on the
-/// session's bag.
-fn session_executed_path(
-    args: &RecordArgs,
-    session: &Session,
-    input: &pushdrag::input::Input,
-) -> Result<Option<ExecutedPath>, CliError> {
-    let (gripper_frame, blame) = match (&args.gripper_frame, &session.gripper_frame) {
-        (Some(frame), _) => (frame, (input.cloud_path.clone(), "--gripper-frame")),
-        (None, Some(frame)) => (frame, (session.file(), "gripper_frame")),
-        (None, None) => return Ok(None),
-    };
-    let executed = input
-        .executed_path(gripper_frame)
-        .map_err(|error| FileError::new(&blame.0, format!("{}: {error}", blame.1)))?;
-    Ok(Some((gripper_frame.clone(), executed)))
+/// What a recording is made of: the frames, and for a session its filter, outcomes, executed
+/// path and what reopening the recording needs.
+struct Recorded {
+    frames: FrameFeed,
+    title: String,
+    hsi_filter: HsiFilter,
+    outcomes: Vec<(String, String)>,
+    executed: Option<ExecutedPath>,
+    source: Option<pushdrag::formats::recorded::RecordedSource>,
 }
 
-fn input_frames(args: &RecordArgs, params: &Params) -> Result<FrameFeed, CliError> {
-    if args.session.is_some() {
-        return Ok(FrameFeed::Listed(Vec::new()));
-    }
-    let targets = args
-        .targets
-        .iter()
-        .map(|text| parse_target(text))
-        .collect::<Result<Vec<_>, _>>()?;
-    if let Some(path) = &args.occupancy {
-        let input = read_occupancy(path)?;
-        let counts = BlockCounts::from_occupied(&input.occupied, params.min_points);
-        return Ok(FrameFeed::Listed(vec![InputFrame {
+/// Opens the input and plans what can be planned before recording.
+fn recorded(args: &RecordArgs) -> Result<(Recorded, Params), CliError> {
+    let settings = args.input.settings()?;
+    let mut recorded = Recorded {
+        frames: FrameFeed::Planned(Box::new(RecordFrame {
             cloud: None,
-            targets: numbered(vec![input.target]),
-            counts: Some(vec![counts]),
+            targets: Vec::new(),
+            robustness: Vec::new(),
             filter: None,
             camera: None,
-        }]));
-    }
-    let Some(path) = &args.cloud else {
-        return Ok(FrameFeed::Listed(Vec::new()));
+            stamp_ns: None,
+        })),
+        title: String::new(),
+        hsi_filter: HsiFilter::default(),
+        outcomes: Vec::new(),
+        executed: None,
+        source: None,
     };
-    if pushdrag::formats::bag::container::bag_parts(path)?.is_some() {
-        let options = OpenOptions {
-            topic: args.topic.clone(),
-            roi_frame: args.roi_frame.clone(),
-            camera_info: args.camera_info.clone(),
-            detection_tolerance: Some(std::time::Duration::from_millis(
-                args.detection_tolerance_ms,
-            )),
-        };
-        return Ok(FrameFeed::Bag {
-            input: Box::new(open_input_with(path, &options)?),
-            targets: if targets.is_empty() {
-                Vec::new()
-            } else {
-                numbered(targets)
-            },
-        });
-    }
-    let cloud = match pushdrag::input::read_cloud_file(path, args.topic.as_deref())? {
-        CloudContents::Bag(bag) => bag.frame(0, None)?.cloud,
-        CloudContents::Cloud(file) => file.cloud,
+    let (path, kind) = match &settings.input {
+        InputChoice::Session { path, .. } => {
+            let session = Session::load(path)?;
+            let params = session_params(&session, &args.params)?;
+            record_session(args, &settings.keep, &session, &params, &mut recorded)?;
+            recorded.title = session.name.clone();
+            return Ok((recorded, params));
+        }
+        InputChoice::Occupancy(path) => {
+            let params = effective_params(&args.params)?;
+            let occupancy = read_occupancy(path)?;
+            let targets = occupancy_file_targets(&occupancy, &params);
+            recorded.frames = FrameFeed::Planned(Box::new(RecordFrame {
+                robustness: vec![None; targets.len()],
+                targets,
+                cloud: None,
+                filter: None,
+                camera: None,
+                stamp_ns: None,
+            }));
+            recorded.title = file_name(path);
+            recorded.executed = executed_path(args, None, None)?;
+            return Ok((recorded, params));
+        }
+        InputChoice::Cloud { path, kind } => (path, kind),
     };
-    pushdrag::input::check_finite_points(path, "", &cloud)?;
-    if targets.is_empty() {
+    let params = effective_params(&args.params)?;
+    let input = open_detected(path, kind.clone(), &settings.options)?;
+    if settings.boxes.is_empty() && !matches!(*input.frames, FrameSource::Bag(_)) {
         return Err(FileError::new(
             path,
             "a PCD or PLY cloud has no detections: give the targets with --target",
         )
         .into());
     }
-    Ok(FrameFeed::Listed(vec![InputFrame {
-        cloud: Some(std::sync::Arc::new(cloud)),
-        targets: numbered(targets),
-        counts: None,
-        filter: None,
-        camera: None,
-    }]))
+    recorded.frames = FrameFeed::Input {
+        input: Box::new(input),
+        boxes: settings.boxes,
+    };
+    recorded.title = file_name(path);
+    recorded.executed = executed_path(args, None, recorded.frames.bag())?;
+    Ok((recorded, params))
+}
+
+/// A session's frame planned (its targets, or those `keep` names), with its outcomes and
+/// executed path and, with a cloud, what reopening the recording needs.
+fn record_session(
+    args: &RecordArgs,
+    keep: &[String],
+    session: &Session,
+    params: &Params,
+    recorded: &mut Recorded,
+) -> Result<(), CliError> {
+    if session.cloud.is_none() {
+        // Kept without a cloud: the blocks as labelled, no points.
+        let targets = keep_targets(occupancy_targets(session, params), keep, &session.file())?;
+        recorded.outcomes = session_outcomes(session, &targets);
+        recorded.frames = FrameFeed::Planned(Box::new(RecordFrame {
+            robustness: vec![None; targets.len()],
+            targets,
+            cloud: None,
+            filter: None,
+            camera: None,
+            stamp_ns: None,
+        }));
+        recorded.executed = executed_path(args, Some(session), None)?;
+        return Ok(());
+    }
+    let input = session_input(session.clone())?;
+    let planned = plan_frame(&PlanRequest {
+        input: &input,
+        frame: input.default_frame,
+        targets: TargetChoice::OfInput,
+        hsi_filter: Some(&session.hsi_filter),
+        params,
+        keep,
+        check_targets: true,
+        require_kept: true,
+        robustness: (args.robustness > 0).then_some(RobustnessRequest {
+            samples: args.robustness as usize,
+            seed: args.seed,
+        }),
+    })?;
+    recorded.outcomes = session_outcomes(session, &planned.analysis.targets);
+    recorded.hsi_filter = session.hsi_filter.clone();
+    recorded.executed = executed_path(args, Some(session), Some(&input))?;
+    recorded.source = pushdrag::input::source::recorded_source(
+        &input,
+        input.default_frame,
+        params,
+        &recorded.hsi_filter,
+        &rerun::build_info().version.to_string(),
+    )?;
+    recorded.frames = FrameFeed::Planned(Box::new(RecordFrame {
+        camera: planned.frame.camera,
+        stamp_ns: None,
+        // The counts are those of the points the filter kept, as `plan SESSION` has them.
+        cloud: Some(planned.analysis.cloud_in_roi),
+        filter: Some(planned.analysis.filter),
+        targets: planned.analysis.targets,
+        robustness: planned.robustness,
+    }));
+    Ok(())
+}
+
+fn file_name(path: &std::path::Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// Writes the recording and returns the line to print.
 pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
-    let session = match &args.session {
-        Some(path) => Some(Session::load(path)?),
-        None => None,
-    };
-    let params = match &session {
-        Some(session) => session_params(session, &args.params)?,
-        None => effective_params(&args.params)?,
-    };
-    let mut frames = input_frames(args, &params)?;
-    let mut listed = |frame: InputFrame| {
-        if let FrameFeed::Listed(list) = &mut frames {
-            list.push(frame);
-        }
-    };
-    let mut hsi_filter = HsiFilter::default();
-    let mut session_executed = None;
-    let mut outcomes: Vec<(String, String)> = Vec::new();
-    // What the recording needs to be reopened (a session with a cloud).
-    let mut source = None;
-    if let Some(session) = session.as_ref().filter(|s| s.cloud.is_none()) {
-        // Kept without a cloud: the blocks as labelled, no points.
-        let planned = occupancy_targets(session, &params);
-        let kept: Vec<&(String, pushdrag::perception::pipeline::PlannedTarget)> = planned
-            .iter()
-            .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
-            .collect();
-        listed(InputFrame {
-            cloud: None,
-            targets: kept
-                .iter()
-                .map(|(id, planned)| (id.clone(), planned.roi.target))
-                .collect(),
-            counts: Some(kept.iter().map(|(_, planned)| planned.counts).collect()),
-            filter: None,
-            camera: None,
-        });
-        outcomes = session_outcomes(session, &kept);
-    } else if let Some(session) = &session {
-        let input = session_input(session.clone())?;
-        let analysis = input.analyse(input.default_frame, &session.hsi_filter, &params)?;
-        pushdrag::input::check_filter_kept(&session.file(), &analysis)?;
-        let camera = input.frame(input.default_frame)?.camera;
-        if let Some(missing) = args
-            .targets
-            .iter()
-            .find(|wanted| !analysis.targets.iter().any(|(id, _)| id == *wanted))
-        {
-            return Err(FileError::new(&session.file(), format!("no target `{missing}`")).into());
-        }
-        // The analysed targets: the session's, or the detector's when it lists none.
-        let chosen: Vec<&(String, pushdrag::perception::pipeline::PlannedTarget)> = analysis
-            .targets
-            .iter()
-            .filter(|(id, _)| args.targets.is_empty() || args.targets.contains(id))
-            .collect();
-        outcomes = session_outcomes(session, &chosen);
-        listed(InputFrame {
-            targets: chosen
-                .iter()
-                .map(|(id, planned)| (id.clone(), planned.roi.target))
-                .collect(),
-            // The counts are those of the points the filter kept, as `plan SESSION` has them.
-            counts: Some(chosen.iter().map(|(_, planned)| planned.counts).collect()),
-            cloud: Some(analysis.cloud_in_roi),
-            filter: Some(analysis.filter),
-            camera,
-        });
-        hsi_filter = session.hsi_filter.clone();
-        session_executed = session_executed_path(args, session, &input)?;
-        source = pushdrag::input::source::recorded_source(
-            &input,
-            input.default_frame,
-            &params,
-            &hsi_filter,
-            &rerun::build_info().version.to_string(),
-        )?;
-    }
-    let title = match &session {
-        Some(session) => session.name.clone(),
-        None => args
-            .occupancy
-            .as_ref()
-            .or(args.cloud.as_ref())
-            .and_then(|p| p.file_name())
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-    };
-    let executed = match session_executed {
-        Some(executed) => Some(executed),
-        None if session.is_none() => executed_path_of(args, &frames)?,
-        None => match (&session, &args.gripper_frame) {
-            // A session kept without a cloud has no bag to follow the gripper in.
-            (Some(session), Some(_)) if session.cloud.is_none() => {
-                return Err(FileError::new(
-                    &session.file(),
-                    "--gripper-frame: the session has no bag (its targets carry their blocks only)",
-                )
-                .into());
-            }
-            _ => None,
-        },
-    };
+    let (recorded, params) = recorded(args)?;
+    let Recorded {
+        frames,
+        title,
+        hsi_filter,
+        outcomes,
+        executed,
+        source,
+    } = recorded;
     let output = &args.output;
     let temporary = pushdrag::formats::atomic::temporary_beside(output);
     let failed = |error: String| FileError::new(output, error);
     let rec = rerun::RecordingStreamBuilder::new("pushdrag")
         .save(&temporary)
         .map_err(|e| failed(format!("cannot write: {e}")))?;
-    let first_target = match &frames {
-        FrameFeed::Listed(list) => list.iter().find_map(|f| {
-            f.targets
-                .first()
-                .map(|(id, target)| (id.clone(), target.center))
-        }),
-        // A bag's first frame, decoded here and kept in its cache for the loop below.
-        FrameFeed::Bag { .. } => frames.frame(0).ok().and_then(|(frame, _)| {
-            frame
-                .targets
-                .first()
-                .map(|(id, target)| (id.clone(), target.center))
-        }),
-    };
+    let first_target = frames.first_target();
     let context = RecordContext {
         title: &title,
         params: &params,
@@ -386,42 +365,37 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
             pushdrag::record::log_source(&rec, source).map_err(recording_failed)?;
         }
         let first = first_target.as_ref().map(|(id, c)| (id.as_str(), *c));
-        match &frames {
-            FrameFeed::Bag { input, .. } if multi_frame => {
-                let camera = input.frame(0)?.camera.is_some();
-                send_bag_blueprint(
-                    &rec,
-                    first,
-                    BagLayout {
-                        camera,
-                        depth: camera,
-                        series: true,
-                    },
-                )
-            }
+        if multi_frame {
+            let camera = frames.first_camera()?.is_some();
+            send_bag_blueprint(
+                &rec,
+                first,
+                BagLayout {
+                    camera,
+                    depth: camera,
+                    series: true,
+                },
+            )
+        } else {
             // One frame: the camera's views beside the 3D one when the robot's camera has a
             // pinhole (a session of a robot's bag).
-            _ => {
-                let camera = match &frames {
-                    FrameFeed::Listed(list) => list.first().and_then(|f| f.camera),
-                    FrameFeed::Bag { input, .. } => input.frame(0)?.camera,
-                }
+            let camera = frames
+                .first_camera()?
                 .is_some_and(|camera| camera.intrinsics.is_some());
-                if camera {
-                    let layout = BagLayout {
-                        camera,
-                        depth: camera,
-                        series: false,
-                    };
-                    send_layout(&rec, first, Some(layout), true)
-                } else {
-                    send_blueprint(&rec, first)
-                }
+            if camera {
+                let layout = BagLayout {
+                    camera,
+                    depth: camera,
+                    series: false,
+                };
+                send_layout(&rec, first, Some(layout), true)
+            } else {
+                send_blueprint(&rec, first)
             }
         }
         .map_err(recording_failed)?;
         for index in 0..frames.len() {
-            let (frame, stamp_ns) = match frames.frame(index) {
+            let frame = match frames.frame(index, &params) {
                 Ok(found) => found,
                 Err(error) if multi_frame && error.kind == FileErrorKind::NothingToPlanOn => {
                     skipped_frames.push(error);
@@ -429,50 +403,11 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                 }
                 Err(error) => return Err(error),
             };
-            let boxes: Vec<TargetBox> = frame.targets.iter().map(|(_, t)| *t).collect();
-            let mut planned = plan_targets(
-                &boxes,
-                frame.cloud.as_ref().map(|c| c.positions.as_slice()),
-                frame.counts.clone(),
-                &params,
-            );
-            if let Some(cloud) = &frame.cloud {
-                let kept = frame.filter.as_ref().map(|f| f.kept.as_slice());
-                add_contacts(&mut planned, &cloud.positions, kept, &params);
-            }
-            // A session's frame: each decision over perturbed boxes, on the points it counts.
-            let robustness: Vec<Option<Robustness>> = match (&frame.cloud, &frame.filter) {
-                (Some(cloud), Some(filter)) if args.robustness > 0 && !multi_frame => {
-                    let kept_points: Vec<[f32; 3]> = cloud
-                        .positions
-                        .iter()
-                        .zip(&filter.kept)
-                        .filter(|(_, kept)| **kept)
-                        .map(|(point, _)| *point)
-                        .collect();
-                    planned
-                        .iter()
-                        .map(|planned| {
-                            Some(robustness(
-                                &kept_points,
-                                &planned.roi.target,
-                                &planned.counts,
-                                &params,
-                                &ErrorModel::default(),
-                                args.robustness as usize,
-                                args.seed,
-                            ))
-                        })
-                        .collect()
-                }
-                _ => vec![None; planned.len()],
-            };
             let targets: Vec<TargetRecord<'_>> = frame
                 .targets
                 .iter()
-                .zip(&planned)
-                .zip(&robustness)
-                .map(|(((id, _), planned), robustness)| TargetRecord {
+                .zip(&frame.robustness)
+                .map(|((id, planned), robustness)| TargetRecord {
                     id,
                     roi: &planned.roi,
                     counts: &planned.counts,
@@ -494,7 +429,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
                 &FrameRecord {
                     frame: multi_frame.then_some(FrameTime {
                         index: index as i64,
-                        stamp_ns,
+                        stamp_ns: frame.stamp_ns,
                     }),
                     cloud: frame.cloud.as_deref(),
                     targets: &targets,
@@ -531,17 +466,14 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
     pushdrag::formats::atomic::commit(&temporary, output)?;
     let size = std::fs::metadata(output).map(|m| m.len()).unwrap_or(0);
     // How the bag was read, where the command line overrode it (a forced camera_info).
-    let bag_notes: String = match &frames {
-        FrameFeed::Bag { input, .. } => match input.frames.as_ref() {
-            pushdrag::input::FrameSource::Bag(bag) => bag
-                .bag()
-                .notes
-                .iter()
-                .map(|note| format!("note: {note}\n"))
-                .collect(),
-            pushdrag::input::FrameSource::Loaded(_) => String::new(),
-        },
-        FrameFeed::Listed(_) => String::new(),
+    let bag_notes: String = match frames.bag().map(|input| input.frames.as_ref()) {
+        Some(FrameSource::Bag(bag)) => bag
+            .bag()
+            .notes
+            .iter()
+            .map(|note| format!("note: {note}\n"))
+            .collect(),
+        _ => String::new(),
     };
     let skipped_notes: String = skipped_frames
         .iter()
@@ -563,7 +495,7 @@ pub fn record_command(args: &RecordArgs) -> Result<String, CliError> {
 /// The outcome labels of the chosen targets, as markdown for their decision documents.
 fn session_outcomes(
     session: &Session,
-    chosen: &[&(String, pushdrag::perception::pipeline::PlannedTarget)],
+    chosen: &[(String, PlannedTarget)],
 ) -> Vec<(String, String)> {
     chosen
         .iter()

@@ -1,43 +1,14 @@
 //! `plan --robustness N [--seed S]`: each target's decisions over perturbed copies of its box
 //! (the model of `pushdrag::perception::robustness`), as the `robustness` key of its JSON.
 
-use pushdrag::model::{BlockName, Layer, Params};
-use pushdrag::perception::pipeline::PlannedTarget;
-use pushdrag::perception::robustness::{ErrorModel, robustness};
+use pushdrag::model::{BlockName, Layer};
+use pushdrag::perception::robustness::{ErrorModel, Robustness};
 use pushdrag::planner::Stage;
 
-/// Adds `robustness` to a target's JSON `value` when `plan --robustness N` asks for it.
-pub fn add_to(
-    value: &mut serde_json::Value,
-    args: &super::PlanArgs,
-    points_in_roi: &[[f32; 3]],
-    planned: &PlannedTarget,
-    params: &Params,
-) {
-    if let Some(samples) = args.robustness {
-        value["robustness"] = robustness_json(points_in_roi, planned, params, samples, args.seed);
-    }
-}
-
-/// The `robustness` object of one target, counted on `points_in_roi` (what its blocks
-/// count: the points the filter kept).
-fn robustness_json(
-    points_in_roi: &[[f32; 3]],
-    planned: &PlannedTarget,
-    params: &Params,
-    samples: usize,
-    seed: u64,
-) -> serde_json::Value {
+/// The `robustness` object of one target's JSON (worked out by `plan_frame` on the points
+/// its blocks count: the points the filter kept).
+pub fn robustness_json(found: &Robustness) -> serde_json::Value {
     let model = ErrorModel::default();
-    let found = robustness(
-        points_in_roi,
-        &planned.roi.target,
-        &planned.counts,
-        params,
-        &model,
-        samples,
-        seed,
-    );
     let mut stages = serde_json::Map::new();
     for (stage, shares) in Stage::ALL.iter().zip(&found.stages) {
         let options: serde_json::Map<String, serde_json::Value> = shares

@@ -8,6 +8,7 @@
 
 use super::{CameraPose, InputFrame, OpenOptions};
 use crate::formats::FileError;
+use crate::formats::bag::container::BagPart;
 use crate::formats::bag::frames::{DetectionMatch, tf_frame};
 use crate::formats::bag::{Channels, Detection, Frame, OpenBag};
 use crate::formats::session::Session;
@@ -111,12 +112,13 @@ pub struct BagFrames {
 }
 
 impl BagFrames {
-    /// Opens the bag at `path` (reading its index, transforms, camera_info and detections;
+    /// Opens the bag at `path`, stored in `parts` (reading its index, transforms, camera_info and detections;
     /// the channels `options` name) and works out how `session` and `options` (the topic,
     /// RoI frame and detection tolerance) place its frames; `progress` hears the fraction of
     /// the bag walked.
     pub fn open(
         path: &Path,
+        parts: &[BagPart],
         options: &OpenOptions,
         session: Option<&Session>,
         progress: &mut dyn FnMut(f32),
@@ -125,7 +127,7 @@ impl BagFrames {
             topic: options.topic.as_deref(),
             camera_info: options.camera_info.as_deref(),
         };
-        let mut bag = OpenBag::open_with(path, &chosen, progress)?;
+        let mut bag = OpenBag::open_parts(path, parts, &chosen, progress)?;
         if let Some(tolerance) = options.detection_tolerance {
             bag.set_detection_tolerance(u64::try_from(tolerance.as_nanos()).unwrap_or(u64::MAX));
         }

@@ -7,14 +7,16 @@
 
 pub mod attempts;
 pub mod bag;
+pub mod kind;
+pub mod plan;
 pub mod recording;
 pub mod source;
 
-use crate::formats::bag::container::bag_parts;
 use crate::formats::bag::{Channels, OpenBag};
+use crate::formats::occupancy::OccupancyInput;
 use crate::formats::session::Session;
 use crate::formats::{CLOUD_FILE_LIMIT, CloudFile, FileError, read_bytes, read_cloud_bytes};
-use crate::model::{BlockCounts, Cloud, Params, TargetBox};
+use crate::model::{BlockCounts, BlockName, Cloud, Layer, Params, TargetBox};
 use crate::perception::deproject::Intrinsics;
 use crate::perception::hsi::HsiFilter;
 use crate::perception::pipeline::{
@@ -22,7 +24,11 @@ use crate::perception::pipeline::{
 };
 pub use attempts::{AttemptAnalyses, AttemptPlace, analyse_attempt_frames};
 use bag::BagFrames;
+pub use kind::InputKind;
 use nalgebra::Isometry3;
+pub use plan::{
+    PlanRequest, PlannedFrame, RobustnessRequest, TargetChoice, keep_targets, plan_frame,
+};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -46,9 +52,10 @@ pub fn read_cloud_file(path: &Path, topic: Option<&str>) -> Result<CloudContents
 
 /// [`read_cloud_file`] with a bag's channels chosen.
 pub fn read_cloud_file_with(path: &Path, chosen: &Channels) -> Result<CloudContents, FileError> {
-    if bag_parts(path)?.is_some() {
-        return Ok(CloudContents::Bag(Box::new(OpenBag::open_with(
+    if let InputKind::Bag(parts) = InputKind::detect_cloud(path)? {
+        return Ok(CloudContents::Bag(Box::new(OpenBag::open_parts(
             path,
+            &parts,
             chosen,
             &mut |_| {},
         )?)));
@@ -179,23 +186,35 @@ impl Input {
             .map_or_else(|| self.cloud_path.clone(), Session::file)
     }
 
+    /// The file the input was opened from, for a plan's problems: the session's, else the
+    /// recording, cloud or bag.
+    fn source_file(&self) -> PathBuf {
+        match (&self.recorded, &self.session) {
+            (None, Some(session)) => session.file(),
+            _ => self.cloud_path.clone(),
+        }
+    }
+
     /// Checks that given targets lie within frame `frame`'s cloud, then filters, counts and
-    /// plans it.
+    /// plans it (see [`plan_frame`]).
     pub fn analyse(
         &self,
         frame: usize,
         hsi_filter: &HsiFilter,
         params: &Params,
     ) -> Result<FrameAnalysis, FileError> {
-        let frame = self.frame(frame)?;
-        let source = self.target_source(&frame);
-        check_targets(&self.targets_file(), &frame.cloud_in_roi, &source)?;
-        Ok(FrameAnalysis::new(
-            frame.cloud_in_roi.clone(),
-            hsi_filter,
-            source,
+        let planned = plan_frame(&PlanRequest {
+            input: self,
+            frame,
+            targets: TargetChoice::OfInput,
+            hsi_filter: Some(hsi_filter),
             params,
-        ))
+            keep: &[],
+            check_targets: true,
+            require_kept: false,
+            robustness: None,
+        })?;
+        Ok(planned.analysis)
     }
 
     /// Frame `frame` in the RoI frame.
@@ -205,35 +224,55 @@ impl Input {
 
     /// `roi_from_frame` for TF frame `frame` at `stamp_ns`, as the bag's frames are placed
     /// (for a plan's waypoints in the robot's frame). The error says why there is none.
-    pub fn roi_from_tf_frame(&self, frame: &str, stamp_ns: u64) -> Result<Isometry3<f64>, String> {
+    pub fn roi_from_tf_frame(
+        &self,
+        frame: &str,
+        stamp_ns: u64,
+    ) -> Result<Isometry3<f64>, PlacementError> {
+        let frame_name = || frame.to_owned();
         let FrameSource::Bag(bag) = self.frames.as_ref() else {
-            return Err(format!(
-                "TF frame {frame} needs a bag with TF, not a single cloud"
-            ));
+            return Err(PlacementError::NotABag(frame_name()));
         };
         match bag.placement() {
-            bag::Placement::Tf { .. } => bag.placement().roi_from(&bag.bag().tf, frame, stamp_ns),
-            bag::Placement::Fixed(_) => Err(format!(
-                "TF frame {frame}: the cloud is placed by the session's roi_from_camera, not TF"
-            )),
-            bag::Placement::AsIs => Err(format!("TF frame {frame}: the bag has no TF")),
+            bag::Placement::Tf { .. } => bag
+                .placement()
+                .roi_from(&bag.bag().tf, frame, stamp_ns)
+                .map_err(PlacementError::Tf),
+            bag::Placement::Fixed(_) => Err(PlacementError::PlacedBySession(frame_name())),
+            bag::Placement::AsIs => Err(PlacementError::NoTf(frame_name())),
         }
     }
 
     /// The arm's executed path: where `gripper_frame`'s origin was in the RoI frame at each
     /// `/tf` sample, placed as the bag's frames are. The error says what is wrong (no bag,
     /// a frame that does not move, a missing link), for the caller to name its source.
-    pub fn executed_path(&self, gripper_frame: &str) -> Result<ExecutedPath, String> {
+    pub fn executed_path(&self, gripper_frame: &str) -> Result<ExecutedPath, PlacementError> {
         let FrameSource::Bag(bag) = self.frames.as_ref() else {
-            return Err(format!(
-                "the gripper frame {gripper_frame} needs a bag with /tf, not a single cloud"
-            ));
+            return Err(PlacementError::GripperNeedsBag(gripper_frame.to_owned()));
         };
         let roi_from = |tf: &crate::perception::tf::TfBuffer, frame: &str, stamp_ns: u64| {
             bag.placement().roi_from(tf, frame, stamp_ns)
         };
         crate::perception::executed::executed_path(&bag.bag().tf, gripper_frame, &roi_from)
+            .map_err(PlacementError::Tf)
     }
+}
+
+/// Why a TF frame of an input cannot be placed in its RoI frame (the caller names the file
+/// and the option or key that asked).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PlacementError {
+    #[error("TF frame {0} needs a bag with TF, not a single cloud")]
+    NotABag(String),
+    #[error("TF frame {0}: the cloud is placed by the session's roi_from_camera, not TF")]
+    PlacedBySession(String),
+    #[error("TF frame {0}: the bag has no TF")]
+    NoTf(String),
+    #[error("the gripper frame {0} needs a bag with /tf, not a single cloud")]
+    GripperNeedsBag(String),
+    /// What the transforms say is missing (a link, a stamp outside their samples).
+    #[error("{0}")]
+    Tf(String),
 }
 
 /// `(stamp, position in the RoI frame)` samples of the gripper frame's origin.
@@ -380,16 +419,20 @@ pub fn open_input(path: &Path) -> Result<Input, FileError> {
 
 /// [`open_input`] with a topic and RoI frame.
 pub fn open_input_with(path: &Path, options: &OpenOptions) -> Result<Input, FileError> {
-    let is_session = (path.is_dir() && path.join(crate::formats::session::SESSION_FILE).is_file())
-        || path
-            .file_name()
-            .is_some_and(|n| n == crate::formats::session::SESSION_FILE);
-    if is_session {
-        session_input_with(Session::load(path)?, options)
-    } else if recording::is_recording(path) {
-        recording::open_recording(path)
-    } else {
-        open_cloud(path, options, None)
+    open_detected(path, InputKind::detect(path)?, options)
+}
+
+/// Opens the input at `path` whose kind is known (see [`InputKind::detect`]): the one way
+/// every input is opened.
+pub fn open_detected(
+    path: &Path,
+    kind: InputKind,
+    options: &OpenOptions,
+) -> Result<Input, FileError> {
+    match kind {
+        InputKind::Session { .. } => session_input_with(Session::load(path)?, options),
+        InputKind::Recording => recording::open_recording(path),
+        cloud => open_cloud(path, cloud, options, None),
     }
 }
 
@@ -410,7 +453,8 @@ fn session_input_with(session: Session, options: &OpenOptions) -> Result<Input, 
         topic: options.topic.clone().or(cloud.topic.clone()),
         ..options.clone()
     };
-    let mut input = open_cloud(&cloud.path, &options, Some(&session))?;
+    let kind = InputKind::detect_cloud(&cloud.path)?;
+    let mut input = open_cloud(&cloud.path, kind, &options, Some(&session))?;
     input.default_frame = cloud.frame.min(input.frames.len().saturating_sub(1));
     input.session = Some(session);
     Ok(input)
@@ -437,19 +481,40 @@ pub fn plan_session_targets(
 
 /// The targets of a session without a cloud, planned on their occupied blocks.
 pub fn occupancy_targets(session: &Session, params: &Params) -> Vec<(String, PlannedTarget)> {
-    let boxes: Vec<TargetBox> = session.targets.iter().map(|t| t.target).collect();
-    let counts: Vec<BlockCounts> = session
+    let targets: Vec<(String, TargetBox, &[(Layer, BlockName)])> = session
         .targets
         .iter()
-        .map(|t| {
-            BlockCounts::from_occupied(t.occupied.as_deref().unwrap_or(&[]), params.min_points)
-        })
+        .map(|t| (t.id.clone(), t.target, t.occupied.as_deref().unwrap_or(&[])))
+        .collect();
+    plan_occupied(&targets, params)
+}
+
+/// The target of an occupancy file (`plan --occupancy`), as target `1`, planned on its
+/// occupied blocks.
+pub fn occupancy_file_targets(
+    occupancy: &OccupancyInput,
+    params: &Params,
+) -> Vec<(String, PlannedTarget)> {
+    plan_occupied(
+        &[("1".to_owned(), occupancy.target, &occupancy.occupied)],
+        params,
+    )
+}
+
+/// Targets planned on occupied blocks (each counted `min_points`), no cloud.
+fn plan_occupied(
+    targets: &[(String, TargetBox, &[(Layer, BlockName)])],
+    params: &Params,
+) -> Vec<(String, PlannedTarget)> {
+    let boxes: Vec<TargetBox> = targets.iter().map(|(_, target, _)| *target).collect();
+    let counts: Vec<BlockCounts> = targets
+        .iter()
+        .map(|(_, _, occupied)| BlockCounts::from_occupied(occupied, params.min_points))
         .collect();
     let planned = plan_targets(&boxes, None, Some(counts), params);
-    session
-        .targets
+    targets
         .iter()
-        .map(|t| t.id.clone())
+        .map(|(id, _, _)| id.clone())
         .zip(planned)
         .collect()
 }
@@ -457,16 +522,17 @@ pub fn occupancy_targets(session: &Session, params: &Params) -> Vec<(String, Pla
 /// Opens a cloud or bag file, through a session's extrinsics (or a bag's TF) when given.
 fn open_cloud(
     path: &Path,
+    kind: InputKind,
     options: &OpenOptions,
     session: Option<&Session>,
 ) -> Result<Input, FileError> {
     let mut notes = Vec::new();
-    let frames = if bag_parts(path)?.is_some() {
-        let bag = BagFrames::open(path, options, session, &mut |_| {})?;
+    let frames = if let InputKind::Bag(parts) = &kind {
+        let bag = BagFrames::open(path, parts, options, session, &mut |_| {})?;
         notes.push(bag.placement().note());
         notes.extend(bag.bag().notes.iter().cloned());
         FrameSource::Bag(Box::new(bag))
-    } else if recording::is_recording(path) {
+    } else if kind == InputKind::Recording {
         // Placed as the recording's input placed it (a session of it has no extrinsics).
         recording::recorded_frames(path)?
     } else {

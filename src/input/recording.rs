@@ -22,12 +22,6 @@ use std::sync::Arc;
 /// The entity a recording's source parts are logged to.
 pub const SOURCE_ENTITY: &str = "pushdrag/source";
 
-/// Whether `path` names a Rerun recording (`.rrd`).
-pub fn is_recording(path: &Path) -> bool {
-    path.extension()
-        .is_some_and(|extension| extension.eq_ignore_ascii_case("rrd"))
-}
-
 /// The session folder that keeps a recording's labels: `NAME.session` beside `NAME.rrd`.
 pub fn labels_folder(recording: &Path) -> PathBuf {
     let stem = recording

@@ -35,7 +35,7 @@ pub fn capture_frame(
                 .map_err(|e| FileError::new(cloud_path, format!("frame {number}: {e}")))?;
             (raw, Some(roi_from_sensor))
         }
-        FrameSource::Loaded(_) if super::recording::is_recording(cloud_path) => {
+        FrameSource::Loaded(_) if super::kind::is_recording(cloud_path) => {
             let recorded = super::recording::read_source(cloud_path)?;
             (recorded.frame.raw, recorded.frame.roi_from_sensor)
         }

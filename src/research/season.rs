@@ -6,7 +6,7 @@ use super::{
     Change, OrphanAttempt, StudyTarget, attempt_targets, orphan_attempts, strategies, study_targets,
 };
 use crate::formats::FileError;
-use crate::formats::session::{SESSION_FILE, Session};
+use crate::formats::session::Session;
 use crate::input::{analyse_attempt_frames, analyse_session, occupancy_targets};
 use crate::model::{BlockCounts, Params};
 use crate::perception::pipeline::PlannedTarget;
@@ -21,7 +21,7 @@ pub fn find_sessions(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, FileError> {
         }
         let mut stack = vec![dir.clone()];
         while let Some(folder) = stack.pop() {
-            if folder.join(SESSION_FILE).is_file() {
+            if crate::input::InputKind::detect(&folder).is_ok_and(|kind| kind.is_session()) {
                 found.push(folder.clone());
             }
             let listing = std::fs::read_dir(&folder)

@@ -179,7 +179,18 @@ impl OpenBag {
     ) -> Result<OpenBag, FileError> {
         let parts = bag_parts(path)?
             .ok_or_else(|| FileError::new(path, "not a bag (MCAP, sqlite3 or ROS 1)"))?;
-        let index = BagIndex::open(path, &parts, is_read, progress)?;
+        OpenBag::open_parts(path, &parts, chosen, progress)
+    }
+
+    /// [`OpenBag::open_with`] of a bag whose files are known already (its `parts`, as
+    /// [`bag_parts`] found them), so that they are not looked for again.
+    pub fn open_parts(
+        path: &Path,
+        parts: &[super::container::BagPart],
+        chosen: &Channels,
+        progress: &mut dyn FnMut(f32),
+    ) -> Result<OpenBag, FileError> {
+        let index = BagIndex::open(path, parts, is_read, progress)?;
         OpenBag::from_index(index, chosen).map_err(|error| error.in_file(path))
     }
 
