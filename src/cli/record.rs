@@ -64,6 +64,20 @@ struct RecordFrame {
     stamp_ns: Option<u64>,
 }
 
+impl RecordFrame {
+    /// Targets planned on their occupied blocks alone (no cloud).
+    fn of_blocks(targets: Vec<(String, PlannedTarget)>) -> RecordFrame {
+        RecordFrame {
+            robustness: vec![None; targets.len()],
+            targets,
+            cloud: None,
+            filter: None,
+            camera: None,
+            stamp_ns: None,
+        }
+    }
+}
+
 /// The frames to record: one planned already, or an input's, each planned as it is recorded.
 enum FrameFeed {
     Planned(Box<RecordFrame>),
@@ -139,7 +153,7 @@ impl FrameFeed {
     fn bag(&self) -> Option<&Input> {
         match self {
             FrameFeed::Input { input, .. } if matches!(*input.frames, FrameSource::Bag(_)) => {
-                Some(input)
+                Some(input.as_ref())
             }
             _ => None,
         }
@@ -205,14 +219,7 @@ struct Recorded {
 fn recorded(args: &RecordArgs) -> Result<(Recorded, Params), CliError> {
     let settings = args.input.settings()?;
     let mut recorded = Recorded {
-        frames: FrameFeed::Planned(Box::new(RecordFrame {
-            cloud: None,
-            targets: Vec::new(),
-            robustness: Vec::new(),
-            filter: None,
-            camera: None,
-            stamp_ns: None,
-        })),
+        frames: FrameFeed::Planned(Box::new(RecordFrame::of_blocks(Vec::new()))),
         title: String::new(),
         hsi_filter: HsiFilter::default(),
         outcomes: Vec::new(),
@@ -231,14 +238,7 @@ fn recorded(args: &RecordArgs) -> Result<(Recorded, Params), CliError> {
             let params = effective_params(&args.params)?;
             let occupancy = read_occupancy(path)?;
             let targets = occupancy_file_targets(&occupancy, &params);
-            recorded.frames = FrameFeed::Planned(Box::new(RecordFrame {
-                robustness: vec![None; targets.len()],
-                targets,
-                cloud: None,
-                filter: None,
-                camera: None,
-                stamp_ns: None,
-            }));
+            recorded.frames = FrameFeed::Planned(Box::new(RecordFrame::of_blocks(targets)));
             recorded.title = file_name(path);
             recorded.executed = executed_path(args, None, None)?;
             return Ok((recorded, params));
@@ -276,14 +276,7 @@ fn record_session(
         // Kept without a cloud: the blocks as labelled, no points.
         let targets = keep_targets(occupancy_targets(session, params), keep, &session.file())?;
         recorded.outcomes = session_outcomes(session, &targets);
-        recorded.frames = FrameFeed::Planned(Box::new(RecordFrame {
-            robustness: vec![None; targets.len()],
-            targets,
-            cloud: None,
-            filter: None,
-            camera: None,
-            stamp_ns: None,
-        }));
+        recorded.frames = FrameFeed::Planned(Box::new(RecordFrame::of_blocks(targets)));
         recorded.executed = executed_path(args, Some(session), None)?;
         return Ok(());
     }
