@@ -481,7 +481,7 @@ pub fn plan_session_targets(
 
 /// The targets of a session without a cloud, planned on their occupied blocks.
 pub fn occupancy_targets(session: &Session, params: &Params) -> Vec<(String, PlannedTarget)> {
-    let targets: Vec<(String, TargetBox, &[(Layer, BlockName)])> = session
+    let targets: Vec<OccupiedTarget<'_>> = session
         .targets
         .iter()
         .map(|t| (t.id.clone(), t.target, t.occupied.as_deref().unwrap_or(&[])))
@@ -501,11 +501,11 @@ pub fn occupancy_file_targets(
     )
 }
 
+/// A target's id, box and occupied blocks.
+type OccupiedTarget<'a> = (String, TargetBox, &'a [(Layer, BlockName)]);
+
 /// Targets planned on occupied blocks (each counted `min_points`), no cloud.
-fn plan_occupied(
-    targets: &[(String, TargetBox, &[(Layer, BlockName)])],
-    params: &Params,
-) -> Vec<(String, PlannedTarget)> {
+fn plan_occupied(targets: &[OccupiedTarget<'_>], params: &Params) -> Vec<(String, PlannedTarget)> {
     let boxes: Vec<TargetBox> = targets.iter().map(|(_, target, _)| *target).collect();
     let counts: Vec<BlockCounts> = targets
         .iter()
