@@ -3,8 +3,10 @@
 //! --frame N --json` prints for the same messages, flushed per line; SIGINT or SIGTERM ends it
 //! (exit 0). What went wrong with a message or a frame is a `live:` note on stderr.
 
+use super::input_args::InputArgs;
 use super::{CliError, ParamArgs, PlanArgs, effective_params};
 use clap::Args;
+use pushdrag::input::plan::{PlanRequest, TargetChoice, plan_frame};
 use pushdrag::input::{OpenOptions, bag_input};
 use pushdrag::live::dds::{Graph, domain_id};
 use pushdrag::live::{LiveFrames, LiveMessage};
@@ -76,15 +78,17 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
         ..OpenOptions::default()
     };
     let mut plan_args = PlanArgs {
-        session: None,
-        occupancy: None,
-        cloud: Some(label.clone()),
-        targets: Vec::new(),
+        input: InputArgs {
+            session: None,
+            occupancy: None,
+            cloud: Some(label.clone()),
+            targets: Vec::new(),
+            topic: None,
+            roi_frame: args.roi_frame.clone(),
+            camera_info: None,
+            detection_tolerance_ms: 50,
+        },
         frame: 0,
-        topic: None,
-        roi_frame: args.roi_frame.clone(),
-        camera_info: None,
-        detection_tolerance_ms: 50,
         robustness: None,
         seed: 1,
         frame_out: None,
@@ -132,7 +136,19 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
         let topic = ready.bag.cloud_topic.clone();
         let input = bag_input(ready.bag, &label, &options);
         plan_args.frame = ready.number;
-        let line = super::plan_bag::plan_input_frame(&plan_args, &input, 0, &label, &params, true);
+        let line = plan_frame(&PlanRequest {
+            input: &input,
+            frame: 0,
+            targets: TargetChoice::Given(Vec::new()),
+            hsi_filter: None,
+            params: &params,
+            keep: &[],
+            check_targets: true,
+            require_kept: false,
+            robustness: None,
+        })
+        .map_err(CliError::from)
+        .and_then(|planned| super::plan_bag::plan_bag(&plan_args, &input, planned, &params, true));
         match line {
             Ok(line) => {
                 planned += 1;

@@ -7,6 +7,7 @@
 //! the RoI frame already, and the notes say so. A frame is decoded when it is asked for.
 
 use super::{CameraPose, InputFrame, OpenOptions};
+use crate::formats::bag::container::BagPart;
 use crate::formats::bag::frames::{DetectionMatch, tf_frame};
 use crate::formats::bag::{Channels, Detection, Frame, OpenBag};
 use crate::formats::session::Session;
@@ -110,12 +111,13 @@ pub struct BagFrames {
 }
 
 impl BagFrames {
-    /// Opens the bag at `path` (reading its index, transforms, camera_info and detections;
+    /// Opens the bag at `path`, stored in `parts` (reading its index, transforms, camera_info and detections;
     /// the channels `options` name) and works out how `session` and `options` (the topic,
     /// RoI frame and detection tolerance) place its frames; `progress` hears the fraction of
     /// the bag walked.
     pub fn open(
         path: &Path,
+        parts: &[BagPart],
         options: &OpenOptions,
         session: Option<&Session>,
         progress: &mut dyn FnMut(f32),
@@ -124,7 +126,7 @@ impl BagFrames {
             topic: options.topic.as_deref(),
             camera_info: options.camera_info.as_deref(),
         };
-        let bag = OpenBag::open_with(path, &chosen, progress)?;
+        let bag = OpenBag::open_parts(path, parts, &chosen, progress)?;
         Ok(BagFrames::of_open_bag(bag, path, options, session))
     }
 
