@@ -15,6 +15,7 @@ pub mod extrinsics;
 pub mod hsi;
 pub mod pipeline;
 pub mod raw_frame;
+pub mod registration;
 pub mod robustness;
 pub mod synth;
 pub mod tf;

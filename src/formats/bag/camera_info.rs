@@ -2,6 +2,7 @@
 //! depth image is deprojected with.
 
 use super::serialization::{Message, MessageError};
+use crate::perception::camera_model::CameraModel;
 use crate::perception::deproject::Intrinsics;
 
 /// The parts of a camera_info this tool uses.
@@ -45,6 +46,36 @@ pub fn decode_camera_info(data: &[u8], cdr: bool) -> Result<CameraInfo, MessageE
 }
 
 impl CameraInfo {
+    /// The camera's model (its pinhole and its lens's distortion), or why it cannot be used:
+    /// an unknown model, the wrong number of coefficients, unusable intrinsics.
+    pub fn camera_model(&self) -> Result<CameraModel, MessageError> {
+        CameraModel::from_camera_info(
+            &self.distortion_model,
+            &self.distortion,
+            &self.k,
+            self.width,
+            self.height,
+        )
+        .map_err(|error| MessageError::Invalid(error.to_string()))
+    }
+
+    /// Whether two camera_infos describe the same camera (their stamps aside).
+    pub fn same_camera(&self, other: &CameraInfo) -> bool {
+        (
+            self.width,
+            self.height,
+            &self.distortion_model,
+            &self.distortion,
+            self.k,
+        ) == (
+            other.width,
+            other.height,
+            &other.distortion_model,
+            &other.distortion,
+            other.k,
+        )
+    }
+
     /// The pinhole intrinsics, or why they cannot be used: distortion with non-zero
     /// coefficients is refused (this tool does not undistort), never silently ignored.
     pub fn intrinsics(&self) -> Result<Intrinsics, MessageError> {

@@ -12,6 +12,7 @@
 
 mod ray_table;
 
+use super::deproject::Intrinsics;
 pub use ray_table::RayTable;
 use thiserror::Error;
 
@@ -34,15 +35,11 @@ pub enum Distortion {
     InverseBrownConrady { k: [f64; 3], p: [f64; 2] },
 }
 
-/// A camera: pinhole intrinsics `K` and its distortion, for images of `width` x `height`.
+/// A camera: its pinhole intrinsics `K` (for images of `width` x `height`) and its lens's
+/// distortion.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraModel {
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    pub width: u32,
-    pub height: u32,
+    pub pinhole: Intrinsics,
     pub distortion: Distortion,
 }
 
@@ -343,12 +340,14 @@ impl CameraModel {
             });
         }
         Ok(CameraModel {
-            fx,
-            fy,
-            cx,
-            cy,
-            width,
-            height,
+            pinhole: Intrinsics {
+                fx,
+                fy,
+                cx,
+                cy,
+                width,
+                height,
+            },
             distortion: Distortion::from_camera_info(name, d)?,
         })
     }
@@ -422,8 +421,9 @@ impl CameraModel {
             return false;
         };
         let widest = fisheye_theta_d(k, *widest_theta);
-        let x = (pixel[0] - self.cx) / self.fx;
-        let y = (pixel[1] - self.cy) / self.fy;
+        let Intrinsics { fx, fy, cx, cy, .. } = self.pinhole;
+        let x = (pixel[0] - cx) / fx;
+        let y = (pixel[1] - cy) / fy;
         (x * x + y * y).sqrt() >= widest
     }
 
@@ -451,16 +451,15 @@ impl CameraModel {
             return None;
         }
         let [xd, yd] = self.distort([x / z, y / z])?;
-        let pixel = [self.fx * xd + self.cx, self.fy * yd + self.cy];
+        let Intrinsics { fx, fy, cx, cy, .. } = self.pinhole;
+        let pixel = [fx * xd + cx, fy * yd + cy];
         pixel.iter().all(|c| c.is_finite()).then_some(pixel)
     }
 
     /// The ray `(x, y)` of pixel `(u, v)`.
     pub fn ray(&self, pixel: [f64; 2]) -> Option<[f64; 2]> {
-        let distorted = [
-            (pixel[0] - self.cx) / self.fx,
-            (pixel[1] - self.cy) / self.fy,
-        ];
+        let Intrinsics { fx, fy, cx, cy, .. } = self.pinhole;
+        let distorted = [(pixel[0] - cx) / fx, (pixel[1] - cy) / fy];
         self.undistort(distorted)
             .filter(|ray| ray.iter().all(|c| c.is_finite()))
     }

@@ -17,7 +17,7 @@ impl RayTable {
     /// within [`INVERSION_TOLERANCE_PX`] of its pixel, else the model is refused, naming the
     /// worst pixel.
     pub fn new(model: &CameraModel) -> Result<RayTable, CameraModelError> {
-        let (width, height) = (model.width, model.height);
+        let (width, height) = (model.pinhole.width, model.pinhole.height);
         let mut rays = Vec::with_capacity(width as usize * height as usize);
         let mut worst: Option<(u32, u32, f64)> = None;
         for v in 0..height {

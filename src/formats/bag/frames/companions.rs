@@ -18,6 +18,8 @@ pub(super) struct DepthCompanions {
     /// How the camera_info was chosen.
     info_choice: InfoChoice,
     pub(super) colour: Option<u32>,
+    /// The colour image's own camera_info (of its namespace), when the bag has one.
+    pub(super) colour_info: Option<u32>,
 }
 
 /// Why a camera_info goes with a depth channel.
@@ -107,16 +109,27 @@ impl DepthCompanions {
             })
             .map(|(&key, c)| (key, c))
             .collect();
+        // A colour image's camera_info is the one of its own namespace.
+        let own_info = |topic: &str| {
+            let wanted = format!("{}/camera_info", camera_namespace(topic));
+            infos
+                .iter()
+                .find(|(key, c)| c.topic == wanted && has_messages(*key))
+                .map(|(key, _)| *key)
+        };
         colours.sort_by_key(|(_, c)| {
             (
                 !c.topic.to_ascii_lowercase().contains("color"),
+                own_info(&c.topic).is_none(),
                 kind_of(&c.schema) != Kind::Image,
             )
         });
+        let colour = colours.first();
         Ok(DepthCompanions {
             info,
             info_choice,
-            colour: colours.first().map(|(key, _)| *key),
+            colour: colour.map(|(key, _)| *key),
+            colour_info: colour.and_then(|(_, c)| own_info(&c.topic)),
         })
     }
 
@@ -172,15 +185,16 @@ impl DepthCompanions {
         }
     }
 
-    /// The depth source, given the decoded camera_info messages and the colour images'
-    /// header stamps.
+    /// The depth source, given the decoded camera_info messages (the depth camera's and the
+    /// colour camera's) and the colour images' header stamps and frames.
     pub(super) fn source(
         &self,
         index: &BagIndex,
         channels: &BTreeMap<u32, ChannelInfo>,
         depth: u32,
         infos: Vec<CameraInfo>,
-        colour_stamps: Vec<u64>,
+        colour_headers: Vec<(u64, String)>,
+        colour_infos: Vec<CameraInfo>,
     ) -> Result<DepthSource, FormatError> {
         let channel = |key: u32| {
             channels
@@ -191,6 +205,10 @@ impl DepthCompanions {
         let colour = match self.colour {
             Some(key) => {
                 let colour_channel = channel(key)?;
+                let (colour_stamps, frame_ids): (Vec<u64>, Vec<String>) = colour_headers
+                    .into_iter()
+                    .map(|(stamp, frame_id)| (stamp, tf_frame(&frame_id).to_owned()))
+                    .unzip();
                 Some(ColourSource {
                     kind: kind_of(&colour_channel.schema),
                     cdr: is_cdr(colour_channel),
@@ -199,6 +217,12 @@ impl DepthCompanions {
                         .into_iter()
                         .zip(index.messages_of(key).iter().copied())
                         .collect(),
+                    frame_ids,
+                    info_topic: match self.colour_info {
+                        Some(info) => Some(channel(info)?.topic.clone()),
+                        None => None,
+                    },
+                    infos: colour_infos,
                 })
             }
             None => None,
@@ -209,6 +233,7 @@ impl DepthCompanions {
             info_topic: channel(self.info)?.topic.clone(),
             infos,
             colour,
+            lenses: Default::default(),
         })
     }
 }

@@ -6,10 +6,12 @@
 //! camera_info and detections, and each frame's header; a frame's points are decoded when
 //! the frame is asked for.
 
+mod cameras;
 mod companions;
 mod matching;
 mod opening;
 
+pub use cameras::{ColourUse, DepthCameras};
 use matching::nearest;
 pub use matching::{DETECTION_TOLERANCE_NS, DetectionMatch, MATCH_WINDOW_NS};
 
@@ -21,13 +23,15 @@ use super::point_cloud2::{CloudSummary, summarize_point_cloud2, summarize_point_
 use super::records::ChannelInfo;
 use super::{Bag, Detection, Frame, ImageTopic, TopicInfo, decode_point_cloud2};
 use crate::formats::{FileError, FormatError};
-use crate::perception::deproject::{DepthImage, Intrinsics};
-use crate::perception::depth_summary::{summarize, summarize_millimetres};
+use crate::perception::deproject::Intrinsics;
+use crate::perception::depth_summary::{DepthSummary, summarize, summarize_millimetres};
 use crate::perception::extrinsics::transform_cloud_in_place;
 use crate::perception::raw_frame::RawFrame;
+use crate::perception::registration::{DepthLens, deproject_lens_into};
 use crate::perception::tf::TfBuffer;
 use nalgebra::Isometry3;
 use std::path::Path;
+use std::sync::Arc;
 
 /// Where a frame's points go: `target_from_sensor` for data in the sensor frame `frame_id`
 /// at `stamp_ns`, given the bag's TF buffer (complete by the time frames are made).
@@ -98,6 +102,8 @@ struct DepthSource {
     info_topic: String,
     infos: Vec<CameraInfo>,
     colour: Option<ColourSource>,
+    /// Each distinct camera_info's lens, made once.
+    lenses: cameras::Lenses,
 }
 
 /// The colour images that colour depth frames: each message with its header stamp.
@@ -106,6 +112,11 @@ struct ColourSource {
     cdr: bool,
     topic: String,
     messages: Vec<(u64, MessageRef)>,
+    /// Each message's header frame (as TF keys it).
+    frame_ids: Vec<String>,
+    /// The colour camera's own camera_info topic and messages.
+    info_topic: Option<String>,
+    infos: Vec<CameraInfo>,
 }
 
 /// What `info` tells of one frame: its points counted, its log time and its detections.
@@ -134,8 +145,11 @@ pub struct OpenBag {
     depth: Option<DepthSource>,
     /// Each Detection3DArray message: header stamp, receive time, detections.
     detections: Vec<(u64, u64, Vec<Detection>)>,
-    /// What a reader of a plan should know about how the bag was read (a forced camera_info).
+    /// What a reader of a plan should know about how the bag was read (a forced camera_info,
+    /// how the colour was laid on the depth).
     pub notes: Vec<String>,
+    /// A depth channel's cameras: their models and how colour goes with depth.
+    pub cameras: Option<DepthCameras>,
     /// How far a detection's stamp may be from its frame's.
     detection_tolerance_ns: u64,
 }
@@ -457,43 +471,52 @@ fn camera_namespace(topic: &str) -> &str {
 }
 
 impl DepthSource {
-    /// A depth message's image, the pinhole of the camera_info nearest its stamp, and the
-    /// stamp.
-    fn depth_of(&self, data: &[u8]) -> Result<(DepthImage, Intrinsics, u64), String> {
-        let (depth, intrinsics, stamp) = self.depth_pixels_of(data)?;
-        Ok((depth.into_metres(), intrinsics, stamp))
-    }
-
-    /// [`Self::depth_of`] in the unit the image holds.
-    fn depth_pixels_of(&self, data: &[u8]) -> Result<(DepthPixels, Intrinsics, u64), String> {
+    /// A depth message's image in the unit it holds, the lens of the camera_info nearest its
+    /// stamp, and the stamp.
+    fn depth_pixels_of(&self, data: &[u8]) -> Result<(DepthPixels, Arc<DepthLens>, u64), String> {
         let image = image_message(self.kind, self.cdr, data)?;
         let stamp = image.stamp_ns();
         let info_stamps: Vec<u64> = self.infos.iter().map(|info| info.stamp_ns).collect();
         let info_number = nearest(&info_stamps, stamp, MATCH_WINDOW_NS)
             .or_else(|| nearest(&info_stamps, stamp, u64::MAX))
             .ok_or("no camera_info")?;
-        let intrinsics = self.infos[info_number]
-            .intrinsics()
+        let lens = self
+            .lenses
+            .lens(&self.infos[info_number])
             .map_err(|e| format!("{}: message {info_number}: {e}", self.info_topic))?;
         let depth = image.depth_pixels().map_err(|e| e.to_string())?;
-        Ok((depth, intrinsics, stamp))
+        Ok((depth, lens, stamp))
     }
 
     /// A depth message's points counted and bounded in its optical frame (the colour image
     /// is not read: `colour` says whether the bag has one). Millimetres are counted as they
-    /// are, never turned into metres pixel by pixel.
+    /// are, never turned into metres pixel by pixel; a lens that bends rays is deprojected
+    /// through its ray table.
     fn summary(&self, frame: &FrameRef, data: &[u8], colour: bool) -> Result<CloudSummary, String> {
-        let (depth, intrinsics, stamp) = self.depth_pixels_of(data)?;
-        let counted = match &depth {
-            DepthPixels::Millimetres {
-                width,
-                height,
-                depth_mm,
-            } => summarize_millimetres((*width, *height), depth_mm, &intrinsics),
-            DepthPixels::Metres(depth) => summarize(depth, &intrinsics),
+        let (depth, lens, stamp) = self.depth_pixels_of(data)?;
+        let (width, height) = depth.size();
+        let intrinsics = lens.model.pinhole;
+        let counted = match (&depth, &lens.rays) {
+            (_, Some(_)) => {
+                let cloud =
+                    deproject_lens_into(&depth.into_metres(), &lens, None, &Isometry3::identity())
+                        .map_err(|e| e.to_string())?;
+                Ok(DepthSummary {
+                    finite: cloud.finite_count(),
+                    bounds: cloud.bounds(),
+                })
+            }
+            (
+                DepthPixels::Millimetres {
+                    width,
+                    height,
+                    depth_mm,
+                },
+                None,
+            ) => summarize_millimetres((*width, *height), depth_mm, &intrinsics),
+            (DepthPixels::Metres(depth), None) => summarize(depth, &intrinsics),
         }
         .map_err(|e| e.to_string())?;
-        let (width, height) = depth.size();
         let mut fields: Vec<String> = ["x", "y", "z"].map(str::to_owned).to_vec();
         if colour {
             fields.push("rgb".to_owned());
@@ -511,10 +534,23 @@ impl DepthSource {
         })
     }
 
-    /// One depth message (`data`) as read: its image, the camera_info nearest its stamp and
-    /// the colour image of its stamp.
+    /// One depth message (`data`) as read: its image with the camera_info nearest its stamp
+    /// and the colour image of its stamp; or, for a lens that bends rays or a colour image
+    /// of another frame, its cloud in its optical frame, deprojected and coloured (see
+    /// [`Self::lens_cloud`]).
     fn raw_frame(&self, bag: &OpenBag, frame: &FrameRef, data: &[u8]) -> Result<RawFrame, String> {
-        let (depth, intrinsics, stamp) = self.depth_of(data)?;
+        self.read_frame(bag, frame, data).map(|(raw, _)| raw)
+    }
+
+    /// [`Self::raw_frame`], with the depth camera's pinhole.
+    fn read_frame(
+        &self,
+        bag: &OpenBag,
+        frame: &FrameRef,
+        data: &[u8],
+    ) -> Result<(RawFrame, Intrinsics), String> {
+        let (depth, lens, stamp) = self.depth_pixels_of(data)?;
+        let depth = depth.into_metres();
         let colour_data = match &self.colour {
             Some(colour) => {
                 let stamps: Vec<u64> = colour.messages.iter().map(|(stamp, _)| *stamp).collect();
@@ -531,20 +567,29 @@ impl DepthSource {
             None => None,
         };
         let colour_image = match (&self.colour, &colour_data) {
-            (Some(colour), Some((at, data))) => Some(
+            (Some(colour), Some((at, data))) => Some((
+                *at,
                 image_message(colour.kind, colour.cdr, data)
                     .and_then(|message| message.colour().map_err(|e| e.to_string()))
                     .map_err(|e| format!("{}: message {at}: {e}", colour.topic))?,
-            ),
+            )),
             _ => None,
         };
-        Ok(RawFrame::Depth {
+        let registered = colour_image
+            .as_ref()
+            .is_some_and(|(at, _)| self.registers(*at, &frame.frame_id));
+        if lens.rays.is_some() || registered {
+            let cloud = self.lens_cloud(bag, frame, stamp, &depth, &lens, colour_image)?;
+            return Ok((RawFrame::Cloud(cloud), lens.model.pinhole));
+        }
+        let raw = RawFrame::Depth {
             depth,
-            intrinsics,
-            colour: colour_image,
+            intrinsics: lens.model.pinhole,
+            colour: colour_image.map(|(_, image)| image),
             frame_id: frame.frame_id.clone(),
             stamp_ns: stamp,
-        })
+        };
+        Ok((raw, lens.model.pinhole))
     }
 
     /// Deprojects one depth message (`data`) with the camera_info nearest its stamp,
@@ -556,12 +601,10 @@ impl DepthSource {
         data: &[u8],
         placed: Option<Isometry3<f64>>,
     ) -> Result<Frame, String> {
-        let raw = self.raw_frame(bag, frame, data)?;
-        let (width, height, intrinsics) = match &raw {
-            RawFrame::Depth {
-                depth, intrinsics, ..
-            } => (depth.width, depth.height, *intrinsics),
-            RawFrame::Cloud(_) => return Err("not a depth image".to_owned()),
+        let (raw, intrinsics) = self.read_frame(bag, frame, data)?;
+        let (width, height) = match &raw {
+            RawFrame::Depth { depth, .. } => (depth.width, depth.height),
+            RawFrame::Cloud(cloud) => cloud.organized.unwrap_or((cloud.len() as u32, 1)),
         };
         let target_from_sensor = placed.unwrap_or_else(Isometry3::identity);
         let cloud = raw

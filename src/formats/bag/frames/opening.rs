@@ -29,6 +29,7 @@ enum Purpose {
     FrameHeader,
     ColourHeader,
     CameraInfo,
+    ColourCameraInfo,
     Detections,
     /// The first message of an image channel, for its encoding and size.
     FirstImage(u32),
@@ -38,6 +39,7 @@ enum Purpose {
 #[derive(Default)]
 struct Read {
     infos: Vec<(usize, CameraInfo)>,
+    colour_infos: Vec<(usize, CameraInfo)>,
     detections: Vec<(usize, u64, Vec<Detection>)>,
     first_images: BTreeMap<u32, ImageTopic>,
 }
@@ -123,6 +125,9 @@ impl OpenBag {
             if let Some(colour) = companions.colour {
                 want(colour, Purpose::ColourHeader, Some(HEADER_PREFIX), false);
             }
+            if let Some(colour_info) = companions.colour_info {
+                want(colour_info, Purpose::ColourCameraInfo, None, false);
+            }
         }
         if let Some(key) = detection_key {
             want(key, Purpose::Detections, None, false);
@@ -137,7 +142,7 @@ impl OpenBag {
             .as_ref()
             .and_then(|c| c.colour)
             .map_or(0, |key| index.messages_of(key).len());
-        let mut colour_stamps: Vec<u64> = vec![0; colour_count];
+        let mut colour_headers: Vec<(u64, String)> = vec![(0, String::new()); colour_count];
         index
             .visit_in_place_order(&wanted, &mut |at, bytes| {
                 let (purpose, number) = purposes[at];
@@ -149,6 +154,10 @@ impl OpenBag {
                         .and_then(|c| c.colour)
                         .unwrap_or(frame_key),
                     Purpose::CameraInfo => companions.as_ref().map_or(frame_key, |c| c.info),
+                    Purpose::ColourCameraInfo => companions
+                        .as_ref()
+                        .and_then(|c| c.colour_info)
+                        .unwrap_or(frame_key),
                     Purpose::Detections => detection_key.unwrap_or(frame_key),
                 };
                 let channel = channel_of(channel_key)?;
@@ -182,13 +191,19 @@ impl OpenBag {
                             Some(decode_header(bytes, cdr).map_err(|e| fail(&e))?);
                     }
                     Purpose::ColourHeader => {
-                        colour_stamps[number] = decode_header(bytes, cdr).map_err(|e| fail(&e))?.0;
+                        colour_headers[number] = decode_header(bytes, cdr).map_err(|e| fail(&e))?;
                     }
                     Purpose::CameraInfo => {
                         let info = decode_camera_info(bytes, cdr).map_err(|e| {
                             FormatError::new(format!("{}: message {number}: {e}", channel.topic))
                         })?;
                         read.infos.push((number, info));
+                    }
+                    Purpose::ColourCameraInfo => {
+                        let info = decode_camera_info(bytes, cdr).map_err(|e| {
+                            FormatError::new(format!("{}: message {number}: {e}", channel.topic))
+                        })?;
+                        read.colour_infos.push((number, info));
                     }
                     Purpose::Detections => {
                         let (stamp, found) =
@@ -232,6 +247,7 @@ impl OpenBag {
             })
             .collect();
         read.infos.sort_by_key(|(number, _)| *number);
+        read.colour_infos.sort_by_key(|(number, _)| *number);
         read.detections.sort_by_key(|(number, _, _)| *number);
         let mut notes = Vec::new();
         let depth = match companions {
@@ -243,16 +259,24 @@ impl OpenBag {
                 {
                     notes.push(note);
                 }
-                Some(companions.source(
-                    &index,
-                    &channels,
-                    frame_key,
-                    read.infos.into_iter().map(|(_, info)| info).collect(),
-                    colour_stamps,
-                )?)
+                Some(
+                    companions.source(
+                        &index,
+                        &channels,
+                        frame_key,
+                        read.infos.into_iter().map(|(_, info)| info).collect(),
+                        colour_headers,
+                        read.colour_infos
+                            .into_iter()
+                            .map(|(_, info)| info)
+                            .collect(),
+                    )?,
+                )
             }
             None => None,
         };
+        let cameras = depth.as_ref().map(|source| source.cameras(&frames));
+        notes.extend(cameras.as_ref().and_then(|c| c.colour.note()));
         let detection_messages = detection_key.map_or(&[][..], |key| index.messages_of(key));
         let detections = read
             .detections
@@ -279,6 +303,7 @@ impl OpenBag {
             depth,
             detections,
             notes,
+            cameras,
             detection_tolerance_ns: super::DETECTION_TOLERANCE_NS,
             index,
         })

@@ -1,0 +1,242 @@
+//! The cameras of a depth channel's frames: each distinct camera_info's lens worked out once
+//! (its ray table, when its distortion bends rays) and reused for every frame, and how the
+//! colour stream goes with the depth: laid pixel for pixel when it is of the depth image's own
+//! frame (aligned), else registered through TF with the colour camera's own camera_info.
+
+use super::MATCH_WINDOW_NS;
+use crate::formats::bag::camera_info::CameraInfo;
+use crate::model::Cloud;
+use crate::perception::camera_model::{CameraModel, Distortion};
+use crate::perception::deproject::{ColourImage, DepthImage};
+use crate::perception::registration::{
+    ColourCamera, DepthLens, deproject_lens_into, register_colours,
+};
+use nalgebra::Isometry3;
+use std::sync::{Arc, Mutex};
+
+/// The lenses made so far, one per distinct camera_info.
+#[derive(Default)]
+pub(super) struct Lenses {
+    made: Mutex<Vec<(CameraInfo, Arc<DepthLens>)>>,
+}
+
+impl Lenses {
+    /// The lens of `info`: made once for each distinct camera_info, then reused.
+    pub(super) fn lens(&self, info: &CameraInfo) -> Result<Arc<DepthLens>, String> {
+        let mut made = self.made.lock().map_err(|_| "a lens maker stopped")?;
+        if let Some((_, lens)) = made.iter().find(|(known, _)| known.same_camera(info)) {
+            return Ok(lens.clone());
+        }
+        let lens = Arc::new(lens_of(info)?);
+        made.push((info.clone(), lens.clone()));
+        Ok(lens)
+    }
+}
+
+/// A camera_info's model: all-zero coefficients are a pinhole as they always were (whatever
+/// the model's name, but for the fisheye model, whose zero coefficients still bend rays);
+/// else its model, refused when it is unknown or cannot be inverted over the image.
+pub(super) fn model_of(info: &CameraInfo) -> Result<CameraModel, String> {
+    let fisheye = matches!(
+        info.distortion_model
+            .trim()
+            .to_ascii_lowercase()
+            .replace([' ', '-'], "_")
+            .as_str(),
+        "equidistant" | "fisheye" | "kannala_brandt" | "kannala_brandt4"
+    );
+    if info.distortion.iter().all(|&c| c == 0.0) && !fisheye {
+        let pinhole = info.intrinsics().map_err(|e| e.to_string())?;
+        return Ok(CameraModel {
+            pinhole,
+            distortion: Distortion::None,
+        });
+    }
+    info.camera_model().map_err(|e| e.to_string())
+}
+
+fn lens_of(info: &CameraInfo) -> Result<DepthLens, String> {
+    DepthLens::new(model_of(info)?).map_err(|e| e.to_string())
+}
+
+/// How the colour stream goes with the depth frames.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ColourUse {
+    /// No colour: the reason.
+    None { why: String },
+    /// The colour image is of the depth image's own frame: laid pixel for pixel.
+    Aligned { topic: String },
+    /// The colour image is of another frame: each depth point projected into it.
+    Registered {
+        topic: String,
+        info_topic: String,
+        colour_frame: String,
+        depth_frame: String,
+    },
+}
+
+impl ColourUse {
+    /// What a plan's notes say (none for an aligned stream, as before).
+    pub fn note(&self) -> Option<String> {
+        match self {
+            ColourUse::None { why } => Some(format!("no colour: {why}")),
+            ColourUse::Aligned { .. } => None,
+            ColourUse::Registered {
+                topic,
+                info_topic,
+                colour_frame,
+                depth_frame,
+            } => Some(format!(
+                "colour from {topic} registered onto the depth image: each point moved by TF \
+                 {depth_frame} -> {colour_frame} and projected with {info_topic}, nearest pixel"
+            )),
+        }
+    }
+
+    /// `aligned`, `registered` or `none`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ColourUse::None { .. } => "none",
+            ColourUse::Aligned { .. } => "aligned",
+            ColourUse::Registered { .. } => "registered",
+        }
+    }
+
+    /// The colour stream used, if any.
+    pub fn topic(&self) -> Option<&str> {
+        match self {
+            ColourUse::None { .. } => None,
+            ColourUse::Aligned { topic } | ColourUse::Registered { topic, .. } => Some(topic),
+        }
+    }
+}
+
+/// What `info` tells of a depth channel's cameras.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DepthCameras {
+    /// The depth camera's distortion model (`none` for a pinhole), of its first camera_info.
+    pub depth_model: String,
+    /// The colour camera's model, when its camera_info was read.
+    pub colour_model: Option<String>,
+    pub colour: ColourUse,
+}
+
+/// The name `info` gives a camera_info's model.
+pub(super) fn model_name(info: &CameraInfo) -> String {
+    match model_of(info) {
+        Ok(model) => model.distortion.name().to_owned(),
+        Err(_) => format!("{} (not usable)", info.distortion_model),
+    }
+}
+
+impl super::DepthSource {
+    /// Whether colour message `at` is of another frame than the depth image's `depth_frame`
+    /// (an empty frame is taken as the depth's own) and so is registered.
+    pub(super) fn registers(&self, at: usize, depth_frame: &str) -> bool {
+        let Some(colour) = &self.colour else {
+            return false;
+        };
+        let colour_frame = colour.frame_ids.get(at).map_or("", String::as_str);
+        !colour_frame.is_empty() && !depth_frame.is_empty() && colour_frame != depth_frame
+    }
+
+    /// How colour goes with the depth frames `frames`, as their first messages show.
+    pub(super) fn cameras(&self, frames: &[super::FrameRef]) -> DepthCameras {
+        let depth_model = self
+            .infos
+            .first()
+            .map_or_else(|| "none".to_owned(), model_name);
+        let Some(colour) = &self.colour else {
+            return DepthCameras {
+                depth_model,
+                colour_model: None,
+                colour: ColourUse::None {
+                    why: "the bag has no colour image topic".to_owned(),
+                },
+            };
+        };
+        let colour_model = colour.infos.first().map(model_name);
+        let depth_frame = frames.first().map_or("", |f| f.frame_id.as_str());
+        let colour_frame = colour.frame_ids.first().map_or("", String::as_str);
+        let use_of = if !self.registers(0, depth_frame) {
+            ColourUse::Aligned {
+                topic: colour.topic.clone(),
+            }
+        } else {
+            match (&colour.info_topic, colour.infos.is_empty()) {
+                (Some(info_topic), false) => ColourUse::Registered {
+                    topic: colour.topic.clone(),
+                    info_topic: info_topic.clone(),
+                    colour_frame: colour_frame.to_owned(),
+                    depth_frame: depth_frame.to_owned(),
+                },
+                _ => ColourUse::None {
+                    why: format!(
+                        "{} is of frame {colour_frame}, not the depth image's {depth_frame}, and \
+                         has no camera_info of its own ({}/camera_info) to register it with",
+                        colour.topic,
+                        super::camera_namespace(&colour.topic)
+                    ),
+                },
+            }
+        };
+        DepthCameras {
+            depth_model,
+            colour_model,
+            colour: use_of,
+        }
+    }
+
+    /// A depth image's cloud in its optical frame, through `lens`, coloured by
+    /// `colour_image` (message `at` of the colour topic): laid pixel for pixel when it is of
+    /// the depth's own frame, else registered (moved by TF into the colour camera's optical
+    /// frame at the frame's stamp and projected with the colour camera_info nearest it); no
+    /// colour when the colour camera has no camera_info.
+    pub(super) fn lens_cloud(
+        &self,
+        bag: &super::OpenBag,
+        frame: &super::FrameRef,
+        stamp: u64,
+        depth: &DepthImage,
+        lens: &DepthLens,
+        colour_image: Option<(usize, ColourImage)>,
+    ) -> Result<Cloud, String> {
+        let (aligned, to_register) = match colour_image {
+            Some((at, image)) if self.registers(at, &frame.frame_id) => (None, Some((at, image))),
+            Some((_, image)) => (Some(image), None),
+            None => (None, None),
+        };
+        let mut cloud = deproject_lens_into(depth, lens, aligned, &Isometry3::identity())
+            .map_err(|e| e.to_string())?;
+        cloud.frame_id = frame.frame_id.clone();
+        cloud.timestamp_ns = Some(stamp);
+        if let (Some((at, image)), Some(colour)) = (to_register, &self.colour) {
+            let stamps: Vec<u64> = colour.infos.iter().map(|info| info.stamp_ns).collect();
+            let Some(info_number) = super::nearest(&stamps, stamp, MATCH_WINDOW_NS)
+                .or_else(|| super::nearest(&stamps, stamp, u64::MAX))
+            else {
+                return Ok(cloud);
+            };
+            let info_topic = colour.info_topic.as_deref().unwrap_or("");
+            let colour_model = model_of(&colour.infos[info_number])
+                .map_err(|e| format!("{info_topic}: message {info_number}: {e}"))?;
+            let colour_frame = colour.frame_ids.get(at).map_or("", String::as_str);
+            let colour_from_depth = bag
+                .tf
+                .lookup(colour_frame, &frame.frame_id, stamp)
+                .map_err(|e| {
+                    format!("cannot register {} onto the depth image: {e}", colour.topic)
+                })?;
+            let (colours, _) = register_colours(
+                &cloud,
+                &ColourCamera {
+                    model: &colour_model,
+                    image: &image,
+                    colour_from_depth: &colour_from_depth,
+                },
+            );
+            cloud.colours = Some(colours);
+        }
+        Ok(cloud)
+    }
+}
