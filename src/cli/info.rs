@@ -36,6 +36,20 @@ struct CloudInfo {
     images: Option<Vec<ImageJson>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     tf: Option<TfJson>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cameras: Option<CamerasJson>,
+}
+
+/// A depth bag's cameras: each one's distortion model, and how colour goes with depth.
+#[derive(Serialize)]
+struct CamerasJson {
+    depth_model: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    colour_model: Option<String>,
+    /// `aligned`, `registered` or `none`.
+    colour: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    colour_topic: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -108,6 +122,7 @@ fn describe(path: &Path, chosen: &Channels) -> Result<CloudInfo, FileError> {
         frames: None,
         images: None,
         tf: None,
+        cameras: None,
     })
 }
 
@@ -249,7 +264,14 @@ fn describe_bag(bag: OpenBag) -> Result<CloudInfo, FileError> {
             })
             .collect(),
     });
+    let cameras = bag.cameras.as_ref().map(|cameras| CamerasJson {
+        depth_model: cameras.depth_model.clone(),
+        colour_model: cameras.colour_model.clone(),
+        colour: cameras.colour.as_str(),
+        colour_topic: cameras.colour.topic().map(str::to_owned),
+    });
     Ok(CloudInfo {
+        cameras,
         format: match bag.container() {
             Container::Mcap => Format::Mcap.as_str(),
             other => other.as_str(),
@@ -370,6 +392,21 @@ pub fn info(path: &Path, chosen: &Channels, json: bool) -> Result<String, FileEr
         if !dynamic.is_empty() {
             let _ = writeln!(text, "            moving on /tf: {}", dynamic.join(", "));
         }
+    }
+    if let Some(cameras) = &info.cameras {
+        let _ = writeln!(text, "  cameras:  depth {}", cameras.depth_model);
+        let colour_model = cameras
+            .colour_model
+            .as_ref()
+            .map_or_else(String::new, |model| format!(", colour camera {model}"));
+        let _ = match &cameras.colour_topic {
+            Some(topic) => writeln!(
+                text,
+                "            colour {} from {topic}{colour_model}",
+                cameras.colour
+            ),
+            None => writeln!(text, "            colour none"),
+        };
     }
     if let Some(frames) = &info.frames {
         let _ = writeln!(text, "  frames:   {}", frames.len());

@@ -48,6 +48,19 @@ pub struct SynthArgs {
     /// With --image-bag: move the camera by DX,DY,DZ metres in the RoI frame.
     #[arg(long, requires = "image_bag", value_name = "DX,DY,DZ", value_parser = parse_shift, allow_hyphen_values = true)]
     pub camera_shift: Option<[f64; 3]>,
+    /// With --image-bag: both lenses distorted by this model (plumb_bob,
+    /// rational_polynomial, equidistant, "Brown Conrady", "Inverse Brown Conrady"), written
+    /// in camera_info and rendered through.
+    #[arg(long, requires = "image_bag", value_name = "MODEL")]
+    pub distortion: Option<String>,
+    /// With --image-bag: the colour camera's own image size (unaligned: the depth image on
+    /// its own camera_info and optical frame), e.g. 640x360.
+    #[arg(long, requires = "image_bag", value_name = "WxH", value_parser = parse_size)]
+    pub colour_size: Option<(u32, u32)>,
+    /// With --image-bag: the colour camera's optical frame in the depth camera's, as
+    /// X,Y,Z metres and optionally ROLL,PITCH,YAW radians (unaligned, as --colour-size).
+    #[arg(long, requires = "image_bag", value_name = "X,Y,Z[,R,P,Y]", value_parser = parse_pose, allow_hyphen_values = true)]
+    pub colour_pose: Option<[f64; 6]>,
     /// Replace the files an earlier `synth` wrote in `--out`, even where they were changed
     /// since (labelled); files it did not write are kept, and one in the way is refused.
     #[arg(long)]
@@ -83,6 +96,57 @@ fn parse_shift(text: &str) -> Result<[f64; 3], String> {
         return Err("each shift must be finite and at most 0.1 m".to_owned());
     }
     Ok(shift)
+}
+
+/// `WxH`, each from 64 to 4096, at most as many pixels as a ray table is made for.
+fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (width, height) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| "needs WIDTHxHEIGHT, e.g. 640x360".to_owned())?;
+    let parse = |part: &str| {
+        part.trim()
+            .parse::<u32>()
+            .map_err(|e| format!("{part}: {e}"))
+            .and_then(|n| {
+                (64..=4096)
+                    .contains(&n)
+                    .then_some(n)
+                    .ok_or_else(|| format!("{n}: each side must be 64 to 4096 pixels"))
+            })
+    };
+    let size = (parse(width)?, parse(height)?);
+    if u64::from(size.0) * u64::from(size.1) > pushdrag::perception::camera_model::MOST_PIXELS {
+        return Err(format!(
+            "at most {} pixels",
+            pushdrag::perception::camera_model::MOST_PIXELS
+        ));
+    }
+    Ok(size)
+}
+
+/// `X,Y,Z` metres (each at most 0.1) and optionally `ROLL,PITCH,YAW` radians (each at most
+/// 0.3).
+fn parse_pose(text: &str) -> Result<[f64; 6], String> {
+    let numbers: Vec<f64> = text
+        .split(',')
+        .map(|part| {
+            part.trim()
+                .parse::<f64>()
+                .map_err(|e| format!("{part}: {e}"))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut pose = [0.0; 6];
+    match numbers.len() {
+        3 | 6 => pose[..numbers.len()].copy_from_slice(&numbers),
+        _ => return Err("needs X,Y,Z or X,Y,Z,ROLL,PITCH,YAW".to_owned()),
+    }
+    if pose[..3].iter().any(|v| !v.is_finite() || v.abs() > 0.1) {
+        return Err("each of X, Y, Z must be finite and at most 0.1 m".to_owned());
+    }
+    if pose[3..].iter().any(|v| !v.is_finite() || v.abs() > 0.3) {
+        return Err("each angle must be finite and at most 0.3 rad".to_owned());
+    }
+    Ok(pose)
 }
 
 /// The magic of a labels file: "PDLB", then the point count (u32 LE), the LZF size (u32 LE)
@@ -284,7 +348,8 @@ fn write_image_bag(
     use pushdrag::formats::bag::image_writer::{
         metadata_yaml, write_mcap, write_ros1, write_sqlite,
     };
-    use pushdrag::formats::bag::realsense::{RecordingOptions, record_scene};
+    use pushdrag::formats::bag::realsense::{RecordingOptions, record_scene_with};
+    use pushdrag::perception::synth::Rig;
     let options = RecordingOptions {
         frames: frames.max(1),
         seed: args.seed,
@@ -294,7 +359,20 @@ fn write_image_bag(
         camera_shift: args.camera_shift.unwrap_or([0.0; 3]),
         gripper: args.gripper,
     };
-    let recording = record_scene(scene, &options);
+    let depth_from_colour = args.colour_pose.map(|[x, y, z, roll, pitch, yaw]| {
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(x, y, z),
+            nalgebra::UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+        )
+    });
+    let rig = Rig::new(
+        args.distortion.as_deref(),
+        args.colour_size,
+        depth_from_colour,
+    )
+    .map_err(|e| FileError::new(&args.out, format!("--distortion: {e}")))?;
+    let recording = record_scene_with(scene, &options, &rig)
+        .map_err(|e| FileError::new(&args.out, format!("cannot record the scene: {e}")))?;
     let truth_path = args.out.join("truth.json");
     let mut truth = serde_json::to_string_pretty(&recording.truth).unwrap_or_default();
     truth.push('\n');

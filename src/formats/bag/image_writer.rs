@@ -84,6 +84,23 @@ pub fn encode_camera_info(
     intrinsics: &Intrinsics,
     cdr: bool,
 ) -> Vec<u8> {
+    encode_camera_info_with_lens(
+        stamp_ns,
+        frame_id,
+        intrinsics,
+        ("plumb_bob", &[0.0; 5]),
+        cdr,
+    )
+}
+
+/// A `sensor_msgs/CameraInfo` with its lens: `distortion_model` and `d` as `lens` gives them.
+pub fn encode_camera_info_with_lens(
+    stamp_ns: u64,
+    frame_id: &str,
+    intrinsics: &Intrinsics,
+    (distortion_model, d): (&str, &[f64]),
+    cdr: bool,
+) -> Vec<u8> {
     let Intrinsics {
         fx,
         fy,
@@ -96,10 +113,10 @@ pub fn encode_camera_info(
     out.header(stamp_ns, frame_id);
     out.u32(height);
     out.u32(width);
-    out.string("plumb_bob");
-    out.u32(5);
-    for _ in 0..5 {
-        out.f64(0.0);
+    out.string(distortion_model);
+    out.u32(d.len() as u32);
+    for &coefficient in d {
+        out.f64(coefficient);
     }
     for value in [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0] {
         out.f64(value);

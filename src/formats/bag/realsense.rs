@@ -9,12 +9,13 @@
 use super::detection3d::{Detection, encode_detection3d_array};
 use super::image_writer::{
     CAMERA_INFO, COMPRESSED_IMAGE, DETECTION3D_ARRAY, IMAGE, MessageToWrite, TF_MESSAGE,
-    encode_camera_info, encode_compressed_image, encode_image, encode_png16, encode_tf_message,
+    encode_camera_info_with_lens, encode_compressed_image, encode_image, encode_png16,
+    encode_tf_message,
 };
 use super::tf_message::StampedTransform;
 use crate::model::{BlockName, Layer, Params};
 use crate::perception::extrinsics::roi_from_rep103_frame;
-use crate::perception::synth::{Decision, Scene, intrinsics, render};
+use crate::perception::synth::{Decision, Rig, Scene, render, render_colour, render_through};
 use crate::planner;
 use crate::roi::{Roi, count_points_for_targets};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
@@ -93,6 +94,8 @@ pub struct Recording {
 }
 
 const OPTICAL_FRAME: &str = "camera_color_optical_frame";
+/// The depth camera's optical frame of an unaligned recording.
+const DEPTH_OPTICAL_FRAME: &str = "camera_depth_optical_frame";
 const FIRST_STAMP_NS: u64 = 1_765_000_000_000_000_000;
 const FRAME_PERIOD_NS: u64 = 33_333_333;
 
@@ -114,7 +117,7 @@ struct Topics {
 }
 
 impl Topics {
-    fn new(options: &RecordingOptions) -> Topics {
+    fn new(options: &RecordingOptions, aligned: bool) -> Topics {
         let root = if options.ros1 {
             "/camera"
         } else {
@@ -128,8 +131,16 @@ impl Topics {
         Topics {
             colour: format!("{root}/color/image_raw{colour_suffix}"),
             colour_info: format!("{root}/color/camera_info"),
-            depth: format!("{root}/aligned_depth_to_color/image_raw{depth_suffix}"),
-            depth_info: format!("{root}/aligned_depth_to_color/camera_info"),
+            depth: if aligned {
+                format!("{root}/aligned_depth_to_color/image_raw{depth_suffix}")
+            } else {
+                format!("{root}/depth/image_rect_raw{depth_suffix}")
+            },
+            depth_info: if aligned {
+                format!("{root}/aligned_depth_to_color/camera_info")
+            } else {
+                format!("{root}/depth/camera_info")
+            },
         }
     }
 }
@@ -168,9 +179,37 @@ pub fn scene_detections(scene: &Scene) -> Vec<Detection> {
 
 /// Records `scene` as `options` say.
 pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
-    let topics = Topics::new(options);
+    // The aligned pinhole rig has no lens to refuse.
+    record_scene_with(scene, options, &Rig::aligned()).unwrap_or_else(|_| Recording {
+        messages: Vec::new(),
+        truth: serde_json::Value::Null,
+    })
+}
+
+/// [`record_scene`] with the cameras of `rig`: an unaligned rig writes the depth camera's
+/// own image, camera_info and optical frame (`camera_depth_optical_frame`, on
+/// `/tf_static`) and the colour image rendered through the colour camera; a lens writes its
+/// distortion in camera_info and the images are rendered through it. Refused when a lens
+/// cannot be inverted over its image.
+pub fn record_scene_with(
+    scene: &Scene,
+    options: &RecordingOptions,
+    rig: &Rig,
+) -> Result<Recording, String> {
+    let topics = Topics::new(options, rig.is_aligned());
     let cdr = !options.ros1;
-    let pinhole = intrinsics();
+    let pinhole = rig.depth.model.pinhole;
+    let depth_frame = if rig.is_aligned() {
+        OPTICAL_FRAME
+    } else {
+        DEPTH_OPTICAL_FRAME
+    };
+    let colour_rays = if rig.is_aligned() {
+        None
+    } else {
+        rig.colour.rays()?
+    };
+    let lens_rays = rig.depth.rays()?;
     let base_from_roi = roi_from_rep103_frame().inverse();
     let params = Params::default();
     let rois: Vec<Roi> = scene
@@ -202,6 +241,15 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
         child: OPTICAL_FRAME.to_owned(),
         parent_from_child: link_from_optical(),
     }];
+    if let Some(depth_from_colour) = rig.depth_from_colour {
+        statics[0].parent_from_child = link_from_optical() * depth_from_colour;
+        statics.push(StampedTransform {
+            stamp_ns: FIRST_STAMP_NS,
+            parent: "camera_link".to_owned(),
+            child: DEPTH_OPTICAL_FRAME.to_owned(),
+            parent_from_child: link_from_optical(),
+        });
+    }
     if !options.moving {
         statics.push(camera_link_at(0, FIRST_STAMP_NS));
     }
@@ -218,7 +266,12 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
         let roi_from_camera = roi_from_camera_at(index);
         let mut posed = scene.clone();
         posed.roi_from_camera = roi_from_camera;
-        let rendered = render(&posed, options.seed + u64::from(index));
+        let rendered = match &lens_rays {
+            Some(rays) => render_through(&posed, options.seed + u64::from(index), &|u, v| {
+                rays[v * pinhole.width as usize + u]
+            }),
+            None => render(&posed, options.seed + u64::from(index)),
+        };
         let cloud = &rendered.cloud_in_camera;
         let depth_mm: Vec<u16> = cloud
             .positions
@@ -236,6 +289,20 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
             None => vec![128; cloud.len() * 3],
         };
         let (width, height) = (pinhole.width, pinhole.height);
+        let (rgb, colour_width, colour_height) = match rig.depth_from_colour {
+            Some(depth_from_colour) => {
+                let image = render_colour(
+                    &posed,
+                    &rig.colour,
+                    colour_rays.as_deref(),
+                    &(roi_from_camera * depth_from_colour),
+                    options.seed + u64::from(index),
+                );
+                let rgb: Vec<u8> = image.rgb.iter().flatten().copied().collect();
+                (rgb, image.width, image.height)
+            }
+            None => (rgb, width, height),
+        };
         if options.moving {
             for offset in [stamp - 1_000_000, stamp + 1_000_000] {
                 messages.push(MessageToWrite {
@@ -255,13 +322,13 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
                     stamp,
                     OPTICAL_FRAME,
                     "rgb8; jpeg compressed bgr8",
-                    &jpeg(width, height, &rgb),
+                    &jpeg(colour_width, colour_height, &rgb),
                     cdr,
                 ),
                 COMPRESSED_IMAGE,
                 encode_compressed_image(
                     stamp,
-                    OPTICAL_FRAME,
+                    depth_frame,
                     "16UC1; compressedDepth png",
                     &depth,
                     cdr,
@@ -274,17 +341,17 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
                 encode_image(
                     stamp,
                     OPTICAL_FRAME,
-                    width,
-                    height,
+                    colour_width,
+                    colour_height,
                     "rgb8",
-                    width * 3,
+                    colour_width * 3,
                     &rgb,
                     cdr,
                 ),
                 IMAGE,
                 encode_image(
                     stamp,
-                    OPTICAL_FRAME,
+                    depth_frame,
                     width,
                     height,
                     "16UC1",
@@ -294,12 +361,28 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
                 ),
             )
         };
-        let info = encode_camera_info(stamp, OPTICAL_FRAME, &pinhole, cdr);
+        let info_of = |camera: &crate::perception::synth::SynthCamera, frame: &str| {
+            encode_camera_info_with_lens(
+                stamp,
+                frame,
+                &camera.model.pinhole,
+                (&camera.distortion_model, &camera.coefficients),
+                cdr,
+            )
+        };
         for (topic, schema, data) in [
             (&topics.colour, colour_schema, colour_data),
-            (&topics.colour_info, CAMERA_INFO, info.clone()),
+            (
+                &topics.colour_info,
+                CAMERA_INFO,
+                info_of(&rig.colour, OPTICAL_FRAME),
+            ),
             (&topics.depth, depth_schema, depth_data),
-            (&topics.depth_info, CAMERA_INFO, info),
+            (
+                &topics.depth_info,
+                CAMERA_INFO,
+                info_of(&rig.depth, depth_frame),
+            ),
         ] {
             messages.push(MessageToWrite {
                 topic: topic.clone(),
@@ -323,7 +406,7 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
                         center: [center.x, center.y, center.z],
                         orientation: [turn.i, turn.j, turn.k, turn.w],
                         size: [target.size.x, target.size.y, target.size.z],
-                        frame_id: OPTICAL_FRAME.to_owned(),
+                        frame_id: depth_frame.to_owned(),
                     }
                 })
                 .collect();
@@ -331,7 +414,7 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
                 topic: "/detections".to_owned(),
                 schema: DETECTION3D_ARRAY,
                 time_ns: stamp,
-                data: encode_detection3d_array(&detections, stamp, OPTICAL_FRAME),
+                data: encode_detection3d_array(&detections, stamp, depth_frame),
             });
         }
         // The truth: the written millimetres deprojected in f64 and moved by the pose.
@@ -345,11 +428,17 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
                     (pixel / width as usize) as f64,
                 );
                 let z = f64::from(d) / 1000.0;
-                let point = nalgebra::Point3::new(
-                    (u - pinhole.cx) * z / pinhole.fx,
-                    (v - pinhole.cy) * z / pinhole.fy,
-                    z,
-                );
+                let point = match &lens_rays {
+                    Some(rays) => {
+                        let [x, y] = rays[pixel];
+                        nalgebra::Point3::new(x * z, y * z, z)
+                    }
+                    None => nalgebra::Point3::new(
+                        (u - pinhole.cx) * z / pinhole.fx,
+                        (v - pinhole.cy) * z / pinhole.fy,
+                        z,
+                    ),
+                };
                 let in_roi = roi_from_camera * point;
                 [in_roi.x as f32, in_roi.y as f32, in_roi.z as f32]
             })
@@ -438,5 +527,9 @@ pub fn record_scene(scene: &Scene, options: &RecordingOptions) -> Recording {
             "largest_deviation_mm": [0.0, GRIPPER_STRAY * 1000.0, 0.0],
         });
     }
-    Recording { messages, truth }
+    if !rig.is_aligned() || rig.depth.coefficients.iter().any(|&c| c != 0.0) {
+        truth["distortion"] = rig.depth.distortion_model.clone().into();
+        truth["aligned"] = rig.is_aligned().into();
+    }
+    Ok(Recording { messages, truth })
 }

@@ -11,10 +11,12 @@ use crate::model::{BlockName, Cloud, Layer, Params, TargetBox};
 use crate::perception::extrinsics::roi_from_camera_pose;
 use crate::planner::{DragStrategy, HorizontalStrategy, VerticalStrategy};
 
+mod rig;
 mod scenario;
 
 use crate::roi::Roi;
 use nalgebra::{Isometry3, Point3, Vector3};
+pub use rig::{RIG_DISTORTIONS, Rig, SynthCamera, depth_rays, render_colour};
 pub use scenario::{Decision, Scenario};
 
 pub const WIDTH: usize = 848;
@@ -450,6 +452,21 @@ fn intersect(shape: &Shape, origin: &Point3<f64>, direction: &Vector3<f64>) -> O
 
 /// Renders a scene with a seed: ray casting, noise, flying pixels.
 pub fn render(scene: &Scene, seed: u64) -> Rendered {
+    render_through(scene, seed, &|u, v| {
+        [
+            (u as f64 - CENTER_U) / FOCAL_PX,
+            (v as f64 - CENTER_V) / FOCAL_PX,
+        ]
+    })
+}
+
+/// [`render`] through a lens: `ray_of(u, v)` is pixel `(u, v)`'s ray `(x, y)` (NaN where the
+/// lens sees nothing), for an image of [`WIDTH`] x [`HEIGHT`].
+pub fn render_through(
+    scene: &Scene,
+    seed: u64,
+    ray_of: &dyn Fn(usize, usize) -> [f64; 2],
+) -> Rendered {
     let mut random = Random::new(seed);
     let camera_in_roi = scene.roi_from_camera.translation.vector;
     let origin = Point3::from(camera_in_roi);
@@ -459,11 +476,11 @@ pub fn render(scene: &Scene, seed: u64) -> Rendered {
     // Pass 1: the nearest surface of every pixel, its camera depth and colour.
     for v in 0..HEIGHT {
         for u in 0..WIDTH {
-            let ray_in_camera = Vector3::new(
-                (u as f64 - CENTER_U) / FOCAL_PX,
-                (v as f64 - CENTER_V) / FOCAL_PX,
-                1.0,
-            );
+            let [ray_x, ray_y] = ray_of(u, v);
+            if !(ray_x.is_finite() && ray_y.is_finite()) {
+                continue;
+            }
+            let ray_in_camera = Vector3::new(ray_x, ray_y, 1.0);
             let direction = (scene.roi_from_camera.rotation * ray_in_camera).normalize();
             let hit = scene
                 .objects
@@ -526,12 +543,8 @@ pub fn render(scene: &Scene, seed: u64) -> Rendered {
             }
             let sigma = 0.0006 * (z / 0.3).powi(2);
             let z = z + sigma * random.normal();
-            let (u, v) = ((index % WIDTH) as f64, (index / WIDTH) as f64);
-            [
-                ((u - CENTER_U) / FOCAL_PX * z) as f32,
-                ((v - CENTER_V) / FOCAL_PX * z) as f32,
-                z as f32,
-            ]
+            let [ray_x, ray_y] = ray_of(index % WIDTH, index / WIDTH);
+            [(ray_x * z) as f32, (ray_y * z) as f32, z as f32]
         })
         .collect();
     Rendered {

@@ -129,6 +129,17 @@ pub(super) fn model_name(info: &CameraInfo) -> String {
     }
 }
 
+impl super::OpenBag {
+    /// Whether the depth frames are coloured (aligned or registered).
+    pub(super) fn has_colour(&self) -> bool {
+        self.colour_topic.is_some()
+            && self
+                .cameras
+                .as_ref()
+                .is_none_or(|c| !matches!(c.colour, ColourUse::None { .. }))
+    }
+}
+
 impl super::DepthSource {
     /// Whether colour message `at` is of another frame than the depth image's `depth_frame`
     /// (an empty frame is taken as the depth's own) and so is registered.

@@ -311,7 +311,7 @@ impl OpenBag {
             Some(depth) => {
                 self.index.read_into(&frame.message, buffer)?;
                 depth
-                    .summary(frame, buffer, self.colour_topic.is_some())
+                    .summary(frame, buffer, self.has_colour())
                     .map_err(|e| {
                         fail(FormatError::new(format!(
                             "{}: message {}: {e}",
