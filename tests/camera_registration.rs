@@ -123,7 +123,7 @@ fn the_filter_on_a_registered_bag_plans_as_the_truth_says() {
     let info: Value = serde_json::from_slice(&pushdrag_stdout(&["info", &aligned_bag, "--json"]))
         .expect("info JSON");
     assert_eq!(info["cameras"]["colour"], "aligned");
-    assert_eq!(info["cameras"]["depth_model"], "none");
+    assert_eq!(info["cameras"]["depth_model"], "pinhole");
 }
 
 /// Every registered point takes the colour of the colour pixel it projects to (through the

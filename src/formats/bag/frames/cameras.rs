@@ -114,16 +114,17 @@ impl ColourUse {
 /// What `info` tells of a depth channel's cameras.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DepthCameras {
-    /// The depth camera's distortion model (`none` for a pinhole), of its first camera_info.
+    /// The depth camera's distortion model (`pinhole` without one), of its first camera_info.
     pub depth_model: String,
     /// The colour camera's model, when its camera_info was read.
     pub colour_model: Option<String>,
     pub colour: ColourUse,
 }
 
-/// The name `info` gives a camera_info's model.
+/// The name `info` gives a camera_info's model (`pinhole` when it has no distortion).
 pub(super) fn model_name(info: &CameraInfo) -> String {
     match model_of(info) {
+        Ok(model) if model.distortion == Distortion::None => "pinhole".to_owned(),
         Ok(model) => model.distortion.name().to_owned(),
         Err(_) => format!("{} (not usable)", info.distortion_model),
     }
@@ -156,7 +157,7 @@ impl super::DepthSource {
         let depth_model = self
             .infos
             .first()
-            .map_or_else(|| "none".to_owned(), model_name);
+            .map_or_else(|| "unknown".to_owned(), model_name);
         let Some(colour) = &self.colour else {
             return DepthCameras {
                 depth_model,
