@@ -55,33 +55,24 @@ pub fn deproject_lens_into(
     };
     check((depth.width, depth.height), &lens.model.pinhole)?;
     let rotation = target_from_camera.rotation.to_rotation_matrix();
-    let r = rotation.matrix().map(|value| value as f32);
-    let t = target_from_camera
-        .translation
-        .vector
-        .map(|value| value as f32);
-    let positions = depth
-        .depth_m
-        .iter()
-        .zip(&rays.rays)
-        .map(|(&z, &[x, y])| {
-            if z > 0.0 && z.is_finite() && x.is_finite() {
-                // The ray (x, y, 1) turned, scaled by z, then moved.
-                let turned = [
-                    r[(0, 0)] * x + r[(0, 1)] * y + r[(0, 2)],
-                    r[(1, 0)] * x + r[(1, 1)] * y + r[(1, 2)],
-                    r[(2, 0)] * x + r[(2, 1)] * y + r[(2, 2)],
-                ];
-                [
-                    turned[0] * z + t.x,
-                    turned[1] * z + t.y,
-                    turned[2] * z + t.z,
-                ]
-            } else {
-                [f32::NAN; 3]
-            }
-        })
-        .collect();
+    // Plain numbers for the loop: R row-major and t.
+    let m = rotation.matrix();
+    let r: [[f32; 3]; 3] = [0, 1, 2].map(|row| [0, 1, 2].map(|column| m[(row, column)] as f32));
+    let v = target_from_camera.translation.vector;
+    let t = [v.x as f32, v.y as f32, v.z as f32];
+    let mut positions = Vec::with_capacity(depth.depth_m.len());
+    positions.extend(depth.depth_m.iter().zip(&rays.rays).map(|(&z, &[x, y])| {
+        if z > 0.0 && z.is_finite() && x.is_finite() {
+            // The ray (x, y, 1) turned, scaled by z, then moved.
+            [
+                (r[0][0] * x + r[0][1] * y + r[0][2]) * z + t[0],
+                (r[1][0] * x + r[1][1] * y + r[1][2]) * z + t[1],
+                (r[2][0] * x + r[2][1] * y + r[2][2]) * z + t[2],
+            ]
+        } else {
+            [f32::NAN; 3]
+        }
+    }));
     let colours = colour
         .filter(|c| (c.width, c.height) == (depth.width, depth.height))
         .map(|c| c.rgb);
@@ -105,8 +96,10 @@ pub fn register_colours(
     let image = colour.image;
     let (width, height) = (i64::from(image.width), i64::from(image.height));
     let rotation = colour.colour_from_depth.rotation.to_rotation_matrix();
-    let r = rotation.matrix();
-    let t = colour.colour_from_depth.translation.vector;
+    let m = rotation.matrix();
+    let r: [[f64; 3]; 3] = [0, 1, 2].map(|row| [0, 1, 2].map(|column| m[(row, column)]));
+    let v = colour.colour_from_depth.translation.vector;
+    let t = [v.x, v.y, v.z];
     let pinhole = colour.model.pinhole;
     let plain = colour.model.distortion == Distortion::None;
     let mut seen = 0usize;
@@ -119,9 +112,9 @@ pub fn register_colours(
             }
             let [x, y, z] = p.map(f64::from);
             let in_colour = [
-                r[(0, 0)] * x + r[(0, 1)] * y + r[(0, 2)] * z + t.x,
-                r[(1, 0)] * x + r[(1, 1)] * y + r[(1, 2)] * z + t.y,
-                r[(2, 0)] * x + r[(2, 1)] * y + r[(2, 2)] * z + t.z,
+                r[0][0] * x + r[0][1] * y + r[0][2] * z + t[0],
+                r[1][0] * x + r[1][1] * y + r[1][2] * z + t[1],
+                r[2][0] * x + r[2][1] * y + r[2][2] * z + t[2],
             ];
             let pixel = if plain {
                 // A pinhole's projection written out: the common case, kept cheap.
