@@ -33,6 +33,10 @@ pub enum DepthFrameError {
         number: usize,
         source: MessageError,
     },
+    /// The camera_info's lens cannot be used, or the colour cannot be registered through it
+    /// (the topic, the message and why).
+    #[error("{0}")]
+    Lens(String),
     /// The frame is a point cloud where a depth image was wanted.
     #[error("not a depth image")]
     NotDepth,

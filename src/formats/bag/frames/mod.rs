@@ -6,12 +6,15 @@
 //! camera_info and detections, and each frame's header; a frame's points are decoded when
 //! the frame is asked for.
 
+mod cameras;
 mod companions;
 mod depth;
 mod depth_error;
+mod depth_source;
 mod matching;
 mod opening;
 
+pub use cameras::{ColourUse, DepthCameras};
 use depth::{camera_namespace, image_message};
 pub use depth_error::DepthFrameError;
 use matching::StampIndex;
@@ -20,15 +23,13 @@ pub use matching::{DETECTION_TOLERANCE_NS, DetectionMatch, MATCH_WINDOW_NS};
 use super::camera_info::CameraInfo;
 use super::container::{Container, bag_parts};
 use super::foxglove::{FoxgloveSchema, Wire, is_foxglove};
-use super::image::{DepthPixels, ImageMessage};
+use super::image::ImageMessage;
 use super::index::{BagIndex, MessageRef};
 use super::point_cloud2::{CloudSummary, summarize_point_cloud2_read};
 use super::records::ChannelInfo;
 use super::serialization::MessageError;
 use super::{Bag, Detection, Frame, ImageTopic, TopicInfo};
 use crate::formats::{FileError, FileErrorKind, FormatError};
-use crate::perception::deproject::{DepthImage, Intrinsics};
-use crate::perception::depth_summary::{summarize, summarize_millimetres};
 use crate::perception::extrinsics::transform_cloud_in_place;
 use crate::perception::raw_frame::RawFrame;
 use crate::perception::tf::{TfBuffer, TfError};
@@ -110,6 +111,8 @@ struct DepthSource {
     infos: Vec<CameraInfo>,
     info_stamps: StampIndex,
     colour: Option<ColourSource>,
+    /// Each distinct camera_info's lens, made once.
+    lenses: cameras::Lenses,
 }
 
 /// The colour images that colour depth frames: each message with its header stamp.
@@ -119,6 +122,11 @@ struct ColourSource {
     topic: String,
     messages: Vec<(u64, MessageRef)>,
     stamps: StampIndex,
+    /// Each message's header frame (as TF keys it).
+    frame_ids: Vec<String>,
+    /// The colour camera's own camera_info topic and messages.
+    info_topic: Option<String>,
+    infos: Vec<CameraInfo>,
 }
 
 /// What `info` tells of one frame: its points counted, its log time and its detections.
@@ -148,8 +156,11 @@ pub struct OpenBag {
     /// Each Detection3DArray message: header stamp, receive time, detections.
     detections: Vec<(u64, u64, Vec<Detection>)>,
     detection_stamps: StampIndex,
-    /// What a reader of a plan should know about how the bag was read (a forced camera_info).
+    /// What a reader of a plan should know about how the bag was read (a forced camera_info,
+    /// how the colour was laid on the depth).
     pub notes: Vec<String>,
+    /// A depth channel's cameras: their models and how colour goes with depth.
+    pub cameras: Option<DepthCameras>,
     /// How far a detection's stamp may be from its frame's.
     detection_tolerance_ns: u64,
 }
@@ -325,7 +336,7 @@ impl OpenBag {
             Some(depth) => {
                 self.index.read_into(&frame.message, buffer)?;
                 depth
-                    .summary(frame, buffer, self.colour_topic.is_some())
+                    .summary(frame, buffer, self.has_colour())
                     .map_err(|e| {
                         fail(FormatError::caused_by(
                             format_args!("{}: message {}", self.cloud_topic, frame.message_number),

@@ -29,6 +29,7 @@ enum Purpose {
     FrameHeader,
     ColourHeader,
     CameraInfo,
+    ColourCameraInfo,
     Detections,
     /// The first message of an image channel, for its encoding and size.
     FirstImage(u32),
@@ -38,6 +39,7 @@ enum Purpose {
 #[derive(Default)]
 struct Read {
     infos: Vec<(usize, CameraInfo)>,
+    colour_infos: Vec<(usize, CameraInfo)>,
     detections: Vec<(usize, u64, Vec<Detection>)>,
     first_images: BTreeMap<u32, ImageTopic>,
 }
@@ -153,6 +155,9 @@ impl OpenBag {
             if let Some(colour) = companions.colour {
                 want(colour, Purpose::ColourHeader, header_bytes(colour), false);
             }
+            if let Some(colour_info) = companions.colour_info {
+                want(colour_info, Purpose::ColourCameraInfo, None, false);
+            }
         }
         if let Some(key) = detection_key {
             want(key, Purpose::Detections, None, false);
@@ -167,7 +172,7 @@ impl OpenBag {
             .as_ref()
             .and_then(|c| c.colour)
             .map_or(0, |key| index.messages_of(key).len());
-        let mut colour_stamps: Vec<u64> = vec![0; colour_count];
+        let mut colour_headers: Vec<(u64, String)> = vec![(0, String::new()); colour_count];
         index
             .visit_in_place_order(&wanted, &mut |at, bytes| {
                 let (purpose, number) = purposes[at];
@@ -179,6 +184,10 @@ impl OpenBag {
                         .and_then(|c| c.colour)
                         .unwrap_or(frame_key),
                     Purpose::CameraInfo => companions.as_ref().map_or(frame_key, |c| c.info),
+                    Purpose::ColourCameraInfo => companions
+                        .as_ref()
+                        .and_then(|c| c.colour_info)
+                        .unwrap_or(frame_key),
                     Purpose::Detections => detection_key.unwrap_or(frame_key),
                 };
                 let channel = channel_of(channel_key)?;
@@ -217,13 +226,19 @@ impl OpenBag {
                             Some(wire_of()?.header(bytes).map_err(|e| fail(&e))?);
                     }
                     Purpose::ColourHeader => {
-                        colour_stamps[number] = wire_of()?.header(bytes).map_err(|e| fail(&e))?.0;
+                        colour_headers[number] = wire_of()?.header(bytes).map_err(|e| fail(&e))?;
                     }
                     Purpose::CameraInfo => {
                         let info = wire_of()?.camera_info(bytes).map_err(|e| {
                             FormatError::new(format!("{}: message {number}: {e}", channel.topic))
                         })?;
                         read.infos.push((number, info));
+                    }
+                    Purpose::ColourCameraInfo => {
+                        let info = wire_of()?.camera_info(bytes).map_err(|e| {
+                            FormatError::new(format!("{}: message {number}: {e}", channel.topic))
+                        })?;
+                        read.colour_infos.push((number, info));
                     }
                     Purpose::Detections => {
                         let (stamp, found) =
@@ -268,6 +283,7 @@ impl OpenBag {
             })
             .collect();
         read.infos.sort_by_key(|(number, _)| *number);
+        read.colour_infos.sort_by_key(|(number, _)| *number);
         read.detections.sort_by_key(|(number, _, _)| *number);
         let mut notes = Vec::new();
         let depth = match companions {
@@ -279,16 +295,24 @@ impl OpenBag {
                 {
                     notes.push(note);
                 }
-                Some(companions.source(
-                    &index,
-                    &channels,
-                    frame_key,
-                    read.infos.into_iter().map(|(_, info)| info).collect(),
-                    colour_stamps,
-                )?)
+                Some(
+                    companions.source(
+                        &index,
+                        &channels,
+                        frame_key,
+                        read.infos.into_iter().map(|(_, info)| info).collect(),
+                        colour_headers,
+                        read.colour_infos
+                            .into_iter()
+                            .map(|(_, info)| info)
+                            .collect(),
+                    )?,
+                )
             }
             None => None,
         };
+        let cameras = depth.as_ref().map(|source| source.cameras(&frames));
+        notes.extend(cameras.as_ref().and_then(|c| c.colour.note()));
         let detection_messages = detection_key.map_or(&[][..], |key| index.messages_of(key));
         let detections: Vec<(u64, u64, Vec<Detection>)> = read
             .detections
@@ -316,6 +340,7 @@ impl OpenBag {
             detection_stamps: StampIndex::new(detections.iter().map(|(stamp, _, _)| *stamp)),
             detections,
             notes,
+            cameras,
             detection_tolerance_ns: super::DETECTION_TOLERANCE_NS,
             index,
         })
