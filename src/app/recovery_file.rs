@@ -124,7 +124,7 @@ fn parse(text: &str) -> Option<Result<Vec<RecoveredLabel>, String>> {
                 return bad(&format!("`{key}` is not an outcome field of text"));
             };
             if let Err(error) = patch.set(field, text) {
-                return bad(&error);
+                return bad(&error.to_string());
             }
         }
         // In the order the fields are written (the table's own order is by key).

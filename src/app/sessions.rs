@@ -5,7 +5,7 @@ use super::entry::badges_of;
 pub use super::entry::{Entry, EntryKind};
 use super::workbench::Workbench;
 use crate::formats::FileError;
-use crate::formats::session::{SESSION_FILE, Session, StageOutcome};
+use crate::formats::session::Session;
 use crate::input::InputKind;
 use std::path::{Path, PathBuf};
 
