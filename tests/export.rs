@@ -23,6 +23,21 @@ use std::path::{Path, PathBuf};
 /// recording (another container, distortion, unaligned depth) is one line here.
 const GENERATED: &[(&str, &[&str])] = &[
     (
+        "single-registered-plumb-bob",
+        &[
+            "--scenario",
+            "fig4a-single-push",
+            "--image-bag",
+            "mcap",
+            "--colour-pose",
+            "0.015,-0.001,0.002,0.01,-0.015,0.008",
+            "--colour-size",
+            "640x360",
+            "--distortion",
+            "plumb_bob",
+        ],
+    ),
+    (
         "drag-mcap",
         &["--scenario", "fig8a-drag", "--image-bag", "mcap"],
     ),

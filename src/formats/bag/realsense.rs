@@ -15,7 +15,9 @@ use super::image_writer::{
 use super::tf_message::StampedTransform;
 use crate::model::{BlockName, Layer, Params};
 use crate::perception::extrinsics::roi_from_rep103_frame;
-use crate::perception::synth::{Decision, Rig, Scene, render, render_colour, render_through};
+use crate::perception::synth::{
+    Decision, Rig, RigError, Scene, render, render_colour, render_through,
+};
 use crate::planner;
 use crate::roi::{Roi, count_points_for_targets};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
@@ -195,7 +197,7 @@ pub fn record_scene_with(
     scene: &Scene,
     options: &RecordingOptions,
     rig: &Rig,
-) -> Result<Recording, String> {
+) -> Result<Recording, RigError> {
     let topics = Topics::new(options, rig.is_aligned());
     let cdr = !options.ros1;
     let pinhole = rig.depth.model.pinhole;

@@ -16,7 +16,7 @@ mod scenario;
 
 use crate::roi::Roi;
 use nalgebra::{Isometry3, Point3, Vector3};
-pub use rig::{RIG_DISTORTIONS, Rig, SynthCamera, depth_rays, render_colour};
+pub use rig::{RIG_DISTORTIONS, Rig, RigError, SynthCamera, depth_rays, render_colour};
 pub use scenario::{Decision, Scenario};
 
 pub const WIDTH: usize = 848;

@@ -19,14 +19,27 @@ pub struct SynthCamera {
     pub coefficients: Vec<f64>,
 }
 
+/// Why a rig cannot be made or written: a distortion it has no coefficients for, or a lens
+/// the reader would refuse.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RigError {
+    #[error("unknown distortion `{name}` (known: {known})")]
+    UnknownDistortion { name: String, known: String },
+    #[error(transparent)]
+    Lens(#[from] crate::perception::camera_model::CameraModelError),
+}
+
 impl SynthCamera {
-    fn new(pinhole: Intrinsics, name: &str, coefficients: &[f64]) -> Result<SynthCamera, String> {
+    fn new(
+        pinhole: Intrinsics,
+        name: &str,
+        coefficients: &[f64],
+    ) -> Result<SynthCamera, RigError> {
         let k = [
             pinhole.fx, 0.0, pinhole.cx, 0.0, pinhole.fy, pinhole.cy, 0.0, 0.0, 1.0,
         ];
         let model =
-            CameraModel::from_camera_info(name, coefficients, &k, pinhole.width, pinhole.height)
-                .map_err(|e| e.to_string())?;
+            CameraModel::from_camera_info(name, coefficients, &k, pinhole.width, pinhole.height)?;
         Ok(SynthCamera {
             model,
             distortion_model: name.to_owned(),
@@ -36,12 +49,12 @@ impl SynthCamera {
 
     /// Every pixel's ray `(x, y)`, row-major (NaN where the lens sees nothing); `None` for a
     /// pinhole, whose rays follow from `K`.
-    pub fn rays(&self) -> Result<Option<Vec<[f64; 2]>>, String> {
+    pub fn rays(&self) -> Result<Option<Vec<[f64; 2]>>, RigError> {
         if self.model.distortion == crate::perception::camera_model::Distortion::None {
             return Ok(None);
         }
         // Checked like any camera_info's: a rig the reader would refuse is not written.
-        RayTable::new(&self.model).map_err(|e| e.to_string())?;
+        RayTable::new(&self.model)?;
         let Intrinsics { width, height, .. } = self.model.pinhole;
         Ok(Some(
             (0..height)
@@ -134,7 +147,7 @@ impl Rig {
         distortion: Option<&str>,
         colour_size: Option<(u32, u32)>,
         depth_from_colour: Option<Isometry3<f64>>,
-    ) -> Result<Rig, String> {
+    ) -> Result<Rig, RigError> {
         let coefficients = match distortion {
             None => None,
             Some(name) => Some(
@@ -147,7 +160,10 @@ impl Rig {
                     })
                     .ok_or_else(|| {
                         let names: Vec<&str> = RIG_DISTORTIONS.iter().map(|(n, _, _)| *n).collect();
-                        format!("unknown distortion `{name}` (known: {})", names.join(", "))
+                        RigError::UnknownDistortion {
+                            name: name.to_owned(),
+                            known: names.join(", "),
+                        }
                     })?,
             ),
         };
@@ -252,7 +268,7 @@ pub fn render_colour(
 }
 
 /// Every depth pixel's ray through `rig`'s depth lens (the pinhole's when it has none).
-pub fn depth_rays(rig: &Rig) -> Result<Vec<[f64; 2]>, String> {
+pub fn depth_rays(rig: &Rig) -> Result<Vec<[f64; 2]>, RigError> {
     Ok(match rig.depth.rays()? {
         Some(rays) => rays,
         None => (0..HEIGHT)
