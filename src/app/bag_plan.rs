@@ -7,9 +7,9 @@
 
 use super::jobs::{JobContext, JobRunner, StartError};
 use super::view::{Tuning, View};
+use crate::input::{FrameRequest, analyse_frame};
 use crate::input::{FrameSource, TargetRule};
 use crate::model::{BlockCounts, ParamGroup, ParamKey, Params};
-use crate::perception::pipeline::FrameAnalysis;
 use crate::planner::{self, Plan, Strategy};
 use crate::roi::Roi;
 use std::path::PathBuf;
@@ -120,6 +120,10 @@ impl BagPlan {
         };
         let rule = TargetRule::of(view.session.as_ref());
         let cloud_path = view.cloud_path.clone();
+        let targets_file = view.session.as_ref().map_or_else(
+            || view.cloud_path.clone(),
+            crate::formats::session::Session::file,
+        );
         let job_tuning = tuning.clone();
         let mut job = JobRunner::new("pushdrag-bag-plan");
         let started = job.start_streaming(
@@ -136,13 +140,20 @@ impl BagPlan {
                             return;
                         }
                     };
-                    let source = rule.source(&shown);
-                    let analysis = FrameAnalysis::new(
-                        shown.cloud_in_roi.clone(),
-                        &job_tuning.hsi_filter,
-                        source,
-                        &job_tuning.params,
-                    );
+                    let analysed = analyse_frame(&FrameRequest {
+                        frame: &shown,
+                        source: rule.source(&shown),
+                        targets_file: rule.has_session_targets().then_some(targets_file.as_path()),
+                        hsi_filter: &job_tuning.hsi_filter,
+                        params: &job_tuning.params,
+                    });
+                    let analysis = match analysed {
+                        Ok(analysis) => analysis,
+                        Err(error) => {
+                            context.send(Event::Failed(error.to_string()));
+                            return;
+                        }
+                    };
                     let targets = analysis
                         .targets
                         .into_iter()

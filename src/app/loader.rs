@@ -10,6 +10,7 @@ use super::load_job::{AnalysedFrame, LoadResult, Loaded, LoadedEntry, load_entry
 use super::log_parts::whole_cloud;
 use super::workbench::{Tuning, View, Workbench};
 use crate::formats::session::Session;
+use crate::input::{FrameRequest, analyse_frame};
 use crate::perception::pipeline::FrameAnalysis;
 use crate::record::CloudFacts;
 use std::time::{Duration, Instant};
@@ -56,16 +57,20 @@ impl Workbench {
             hsi_filter: view.hsi_filter.clone(),
         };
         let path = view.path.clone();
+        let targets_file = view.session.as_ref().map_or_else(
+            || view.cloud_path.clone(),
+            crate::formats::session::Session::file,
+        );
         self.start_load_job(format!("decoding frame {frame}"), move |progress| {
             let shown = frames.get(frame, &cloud_path)?;
             progress.say(format!("analysing frame {frame}"));
-            let source = rule.source(&shown);
-            let analysis = FrameAnalysis::new(
-                shown.cloud_in_roi.clone(),
-                &tuning.hsi_filter,
-                source,
-                &tuning.params,
-            );
+            let analysis = analyse_frame(&FrameRequest {
+                frame: &shown,
+                source: rule.source(&shown),
+                targets_file: rule.has_session_targets().then_some(targets_file.as_path()),
+                hsi_filter: &tuning.hsi_filter,
+                params: &tuning.params,
+            })?;
             let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
             Ok(Loaded::Frame(Box::new(AnalysedFrame {
                 path,

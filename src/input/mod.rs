@@ -28,7 +28,8 @@ use bag::BagFrames;
 pub use kind::InputKind;
 use nalgebra::Isometry3;
 pub use plan::{
-    PlanRequest, PlannedFrame, RobustnessRequest, TargetChoice, keep_targets, plan_frame,
+    FrameRequest, PlanRequest, PlannedFrame, RobustnessRequest, TargetChoice, analyse_frame,
+    keep_targets, plan_frame,
 };
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -334,6 +335,12 @@ impl TargetRule {
                 .filter(|session| !session.targets.is_empty())
                 .map(Session::target_source),
         }
+    }
+
+    /// Whether the session's own targets go with every frame (else each frame's detections
+    /// or the detector).
+    pub fn has_session_targets(&self) -> bool {
+        self.session_targets.is_some()
     }
 
     /// Frame `frame`'s targets: the session's, else its detections, else the detector.

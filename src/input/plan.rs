@@ -66,6 +66,8 @@ pub struct PlannedFrame {
 pub fn plan_frame(request: &PlanRequest<'_>) -> Result<PlannedFrame, FileError> {
     let input = request.input;
     let frame = input.frame(request.frame)?;
+    let detections_only =
+        matches!(&request.targets, TargetChoice::Given(boxes) if boxes.is_empty());
     let source = match &request.targets {
         TargetChoice::OfInput => input.target_source(&frame),
         TargetChoice::Given(boxes) if boxes.is_empty() => {
@@ -73,17 +75,18 @@ pub fn plan_frame(request: &PlanRequest<'_>) -> Result<PlannedFrame, FileError> 
         }
         TargetChoice::Given(boxes) => TargetSource::Given(boxes.clone()),
     };
-    if request.check_targets {
-        check_targets(&input.targets_file(), &frame.cloud_in_roi, &source)?;
-    }
     let every_point = HsiFilter { rules: Vec::new() };
     let hsi_filter = request.hsi_filter.unwrap_or(&every_point);
-    let mut analysis = FrameAnalysis::new(
-        frame.cloud_in_roi.clone(),
-        hsi_filter,
+    let targets_file = input.targets_file();
+    let mut analysis = analyse_frame(&FrameRequest {
+        frame: &frame,
         source,
-        request.params,
-    );
+        // Boxes typed for the frame and an input's own targets are checked; the frame's
+        // detections are planned wherever the detector put them.
+        targets_file: (request.check_targets && !detections_only).then_some(targets_file.as_path()),
+        hsi_filter,
+        params: request.params,
+    })?;
     if request.require_kept {
         check_filter_kept(&input.source_file(), &analysis)?;
     }
@@ -112,6 +115,33 @@ pub fn plan_frame(request: &PlanRequest<'_>) -> Result<PlannedFrame, FileError> 
         analysis,
         robustness,
     })
+}
+
+/// One frame already decoded, to be planned for `source`'s targets: what the app's
+/// frame-by-frame jobs (another frame of a bag, every frame of a bag) hand to
+/// [`analyse_frame`], the part of [`plan_frame`] they share.
+pub struct FrameRequest<'a> {
+    pub frame: &'a InputFrame,
+    pub source: TargetSource,
+    /// Given targets are checked to lie within the frame's cloud, refused against this file
+    /// (the session's, else the cloud's or bag's); `None`: planned as given.
+    pub targets_file: Option<&'a Path>,
+    pub hsi_filter: &'a HsiFilter,
+    pub params: &'a Params,
+}
+
+/// The frame's targets checked (when asked), its cloud filtered, counted and planned with
+/// contacts.
+pub fn analyse_frame(request: &FrameRequest<'_>) -> Result<FrameAnalysis, FileError> {
+    if let Some(file) = request.targets_file {
+        check_targets(file, &request.frame.cloud_in_roi, &request.source)?;
+    }
+    Ok(FrameAnalysis::new(
+        request.frame.cloud_in_roi.clone(),
+        request.hsi_filter,
+        request.source.clone(),
+        request.params,
+    ))
 }
 
 /// The planned targets whose ids `keep` names, in their order (all when it is empty); an id

@@ -142,16 +142,26 @@ pub fn deproject_into(
             }
         }));
     }
+    Ok(organized_cloud(depth, positions, colour))
+}
+
+/// The cloud of `depth`'s grid from its deprojected `positions`, coloured by `colour` when it
+/// is an image of the same size (aligned to the depth).
+pub fn organized_cloud(
+    depth: &DepthImage,
+    positions: Vec<[f32; 3]>,
+    colour: Option<ColourImage>,
+) -> Cloud {
     let colours = colour
         .filter(|c| (c.width, c.height) == (depth.width, depth.height))
         .map(|c| c.rgb);
-    Ok(Cloud {
+    Cloud {
         positions,
         colours,
         organized: Some((depth.width, depth.height)),
         frame_id: String::new(),
         timestamp_ns: None,
-    })
+    }
 }
 
 #[cfg(test)]

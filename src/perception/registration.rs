@@ -6,7 +6,9 @@
 //! camera, has no colour. The cloud keeps the depth image's grid.
 
 use super::camera_model::{CameraModel, Distortion, RayTable};
-use super::deproject::{ColourImage, DeprojectError, DepthImage, check, deproject_into};
+use super::deproject::{
+    ColourImage, DeprojectError, DepthImage, check, deproject_into, organized_cloud,
+};
 use crate::model::Cloud;
 use nalgebra::Isometry3;
 
@@ -73,16 +75,7 @@ pub fn deproject_lens_into(
             [f32::NAN; 3]
         }
     }));
-    let colours = colour
-        .filter(|c| (c.width, c.height) == (depth.width, depth.height))
-        .map(|c| c.rgb);
-    Ok(Cloud {
-        positions,
-        colours,
-        organized: Some((depth.width, depth.height)),
-        frame_id: String::new(),
-        timestamp_ns: None,
-    })
+    Ok(organized_cloud(depth, positions, colour))
 }
 
 /// The colour of every point of `cloud_in_depth` (organized, in the depth optical frame) as

@@ -30,11 +30,7 @@ pub enum RigError {
 }
 
 impl SynthCamera {
-    fn new(
-        pinhole: Intrinsics,
-        name: &str,
-        coefficients: &[f64],
-    ) -> Result<SynthCamera, RigError> {
+    fn new(pinhole: Intrinsics, name: &str, coefficients: &[f64]) -> Result<SynthCamera, RigError> {
         let k = [
             pinhole.fx, 0.0, pinhole.cx, 0.0, pinhole.fy, pinhole.cy, 0.0, 0.0, 1.0,
         ];
