@@ -11,7 +11,6 @@ use super::log_parts::whole_cloud;
 use super::workbench::{Tuning, View, Workbench};
 use crate::formats::session::Session;
 use crate::input::{FrameRequest, analyse_frame};
-use crate::perception::pipeline::FrameAnalysis;
 use crate::record::CloudFacts;
 use std::time::{Duration, Instant};
 
