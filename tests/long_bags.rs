@@ -140,15 +140,12 @@ fn a_damaged_frame_fails_only_when_it_is_asked_for() {
     std::fs::write(&path, &bytes).expect("writes");
     let bag = path.to_string_lossy().into_owned();
     let plan = |frame: &str| {
+        // A box on the frame's wall (a typed box outside the cloud is refused).
+        let index: u32 = frame.parse().expect("a frame number");
+        let wall = f64::from(0.5 + 0.001 * index as f32);
+        let target = format!("0,0,{wall},0.03,0.03,0.03");
         pushdrag(&[
-            "plan",
-            "--cloud",
-            &bag,
-            "--frame",
-            frame,
-            "--target",
-            "0,0,0.45,0.03,0.03,0.03",
-            "--json",
+            "plan", "--cloud", &bag, "--frame", frame, "--target", &target, "--json",
         ])
     };
     for frame in ["0", "2"] {
