@@ -183,28 +183,7 @@ fn assert_pcd_plans_as_truth(pcd: &Path, truth: &Value, frame: usize) {
         "plan", "--cloud", &pcd_text, "--target", &target, "--json",
     ]))
     .expect("plan prints JSON");
-    let expected = &truth["frames"][frame];
-    for layer in plan["layers"].as_array().expect("layers") {
-        for block in layer["blocks"].as_array().expect("blocks") {
-            let key = format!(
-                "{}:{}",
-                layer["layer"],
-                block["name"].as_str().unwrap_or("")
-            );
-            let want = expected["counts"][&key].as_i64().expect("a truth count");
-            let got = block["count"].as_i64().expect("a count");
-            assert!(
-                (got - want).abs() <= 2,
-                "{pcd_text}: block {key} has {got} points, truth {want}"
-            );
-        }
-    }
-    for stage in ["horizontal", "vertical", "drag"] {
-        assert_eq!(
-            plan["stages"][stage]["strategy"], expected["stages"][stage],
-            "{pcd_text}: {stage}"
-        );
-    }
+    common::truth::assert_counts_and_stages(&plan, &truth["frames"][frame], &pcd_text);
 }
 
 #[test]

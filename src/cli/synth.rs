@@ -80,15 +80,19 @@ fn files_to_write(args: &SynthArgs) -> Vec<&'static str> {
     names
 }
 
-fn parse_shift(text: &str) -> Result<[f64; 3], String> {
-    let numbers: Vec<f64> = text
-        .split(',')
+/// `A,B,C...` as numbers, each named when it is not one.
+fn comma_numbers(text: &str) -> Result<Vec<f64>, String> {
+    text.split(',')
         .map(|part| {
             part.trim()
                 .parse::<f64>()
                 .map_err(|e| format!("{part}: {e}"))
         })
-        .collect::<Result<_, _>>()?;
+        .collect()
+}
+
+fn parse_shift(text: &str) -> Result<[f64; 3], String> {
+    let numbers = comma_numbers(text)?;
     let shift: [f64; 3] = numbers
         .try_into()
         .map_err(|_| "needs three numbers DX,DY,DZ in metres".to_owned())?;
@@ -127,14 +131,7 @@ fn parse_size(text: &str) -> Result<(u32, u32), String> {
 /// `X,Y,Z` metres (each at most 0.1) and optionally `ROLL,PITCH,YAW` radians (each at most
 /// 0.3).
 fn parse_pose(text: &str) -> Result<[f64; 6], String> {
-    let numbers: Vec<f64> = text
-        .split(',')
-        .map(|part| {
-            part.trim()
-                .parse::<f64>()
-                .map_err(|e| format!("{part}: {e}"))
-        })
-        .collect::<Result<_, _>>()?;
+    let numbers = comma_numbers(text)?;
     let mut pose = [0.0; 6];
     match numbers.len() {
         3 | 6 => pose[..numbers.len()].copy_from_slice(&numbers),

@@ -55,27 +55,33 @@ pub fn check_bag_against_truth(bag: &Path, truth: &Value, with_target: bool) -> 
             distance <= 0.001,
             "{place}: centre {found_center:?} is {distance} m from {center:?}"
         );
-        for layer in found["layers"].as_array().expect("layers") {
-            for block in layer["blocks"].as_array().expect("blocks") {
-                let key = format!(
-                    "{}:{}",
-                    layer["layer"],
-                    block["name"].as_str().unwrap_or("")
-                );
-                let want = expected["counts"][&key].as_i64().expect("a truth count");
-                let got = block["count"].as_i64().expect("a count");
-                assert!(
-                    (got - want).abs() <= 2,
-                    "{place}: block {key} has {got} points, truth {want}"
-                );
-            }
-        }
-        for stage in ["horizontal", "vertical", "drag"] {
-            assert_eq!(
-                found["stages"][stage]["strategy"], expected["stages"][stage],
-                "{place}: {stage}"
+        assert_counts_and_stages(found, expected, &place);
+    }
+    frames.len()
+}
+
+/// A target's plan (`found`, one target of `plan --json`) against a truth frame (`expected`):
+/// every block count within 2 points, the three strategies equal; `place` names it.
+pub fn assert_counts_and_stages(found: &Value, expected: &Value, place: &str) {
+    for layer in found["layers"].as_array().expect("layers") {
+        for block in layer["blocks"].as_array().expect("blocks") {
+            let key = format!(
+                "{}:{}",
+                layer["layer"],
+                block["name"].as_str().unwrap_or("")
+            );
+            let want = expected["counts"][&key].as_i64().expect("a truth count");
+            let got = block["count"].as_i64().expect("a count");
+            assert!(
+                (got - want).abs() <= 2,
+                "{place}: block {key} has {got} points, truth {want}"
             );
         }
     }
-    frames.len()
+    for stage in ["horizontal", "vertical", "drag"] {
+        assert_eq!(
+            found["stages"][stage]["strategy"], expected["stages"][stage],
+            "{place}: {stage}"
+        );
+    }
 }
