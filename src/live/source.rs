@@ -23,8 +23,12 @@ pub const HELD_BUDGET: usize = 512 * 1024 * 1024;
 /// How long a frame waits for its companions at most.
 pub const SETTLE_NS: u64 = 300_000_000;
 
+/// A caller that has not asked for a frame for this long was busy planning: the frames that
+/// became ready meanwhile are a backlog (the loop asks every few milliseconds when idle).
+pub const BEHIND_NS: u64 = 10_000_000;
+
 /// A topic that has never sent a message is waited for only this long after it was found.
-const SILENT_TOPIC_NS: u64 = 1_000_000_000;
+pub const SILENT_TOPIC_NS: u64 = 1_000_000_000;
 
 /// Frames waiting for their companions at most; an older one is dropped when a newer arrives.
 const WAITING_FRAMES: usize = 4;
@@ -90,6 +94,8 @@ pub struct LiveFrames {
     frames_seen: usize,
     /// The topic the frames come from, once a frame has shown which one the rules choose.
     frame_topic: Option<String>,
+    /// When [`LiveFrames::next_ready`] was last called.
+    last_asked_ns: Option<u64>,
     pub counts: Counts,
     /// What the operator should hear about (a refused message, a frame that failed).
     notes: Vec<String>,
@@ -222,22 +228,28 @@ impl LiveFrames {
         }
     }
 
-    /// Whether topic `topic` (of `kind`) is still to deliver what frame `stamp_ns` needs.
+    /// Whether a topic is still to deliver what the waiting frame needs: a colour image or
+    /// detections near its stamp, a `/tf` sample after it, or anything at all from a topic
+    /// found but silent so far (a `camera_info`, `/tf_static`: a transient-local reader's
+    /// history comes some time after it matched, while best-effort images flow at once).
     fn still_awaited(&self, waiting: &Waiting, now_ns: u64) -> bool {
         let stamp_ns = waiting.message.stamp_ns;
         self.topics.iter().any(|(name, topic)| {
             if *name == waiting.topic || is_frame_candidate(topic.kind, name) {
                 return false;
             }
+            if topic.held.is_empty() {
+                return is_silent_in_grace(topic, now_ns);
+            }
             let window = match topic.kind {
                 MessageKind::Image | MessageKind::CompressedImage => MATCH_WINDOW_NS,
                 MessageKind::Detections => DETECTION_TOLERANCE_NS,
                 MessageKind::Tf if name == "/tf" => 0,
-                _ => return false,
+                // Taken whole, whenever it came.
+                MessageKind::Tf | MessageKind::CameraInfo | MessageKind::PointCloud2 => {
+                    return false;
+                }
             };
-            if topic.held.is_empty() {
-                return now_ns.saturating_sub(topic.found_ns) < SILENT_TOPIC_NS;
-            }
             if topic.kind == MessageKind::Tf {
                 // A /tf sample after the stamp, so the transform is interpolated, not refused.
                 return !tf_reaches(&topic.held, stamp_ns);
@@ -249,12 +261,37 @@ impl LiveFrames {
         })
     }
 
-    /// The newest frame ready at `now_ns` (waiting ones older than it are dropped), or none.
+    /// Whether a companion topic was found only just now and has sent nothing yet: a frame
+    /// waits for it past the settle time (only while the graph is being joined).
+    fn awaits_a_silent_topic(&self, waiting: &Waiting, now_ns: u64) -> bool {
+        self.topics.iter().any(|(name, topic)| {
+            *name != waiting.topic
+                && !is_frame_candidate(topic.kind, name)
+                && topic.held.is_empty()
+                && is_silent_in_grace(topic, now_ns)
+        })
+    }
+
+    /// The next frame to plan at `now_ns`, or none. When the caller was away (planning)
+    /// longer than [`BEHIND_NS`] since it last asked, the frames that became ready meanwhile
+    /// are a backlog: the newest wins and the older ones are dropped. Frames that became
+    /// ready together while it kept asking (one late companion completing several) are each
+    /// handed out, oldest first. Waiting frames older than the one handed out are dropped.
     pub fn next_ready(&mut self, now_ns: u64) -> Option<ReadyFrame> {
-        let ready_at = self.waiting.iter().rposition(|waiting| {
-            now_ns.saturating_sub(waiting.message.received_ns) >= SETTLE_NS
-                || !self.still_awaited(waiting, now_ns)
-        })?;
+        let behind = self
+            .last_asked_ns
+            .is_none_or(|asked_ns| now_ns.saturating_sub(asked_ns) > BEHIND_NS);
+        self.last_asked_ns = Some(now_ns);
+        let is_ready = |waiting: &Waiting| {
+            let settled = now_ns.saturating_sub(waiting.message.received_ns) >= SETTLE_NS
+                && !self.awaits_a_silent_topic(waiting, now_ns);
+            settled || !self.still_awaited(waiting, now_ns)
+        };
+        let ready_at = if behind {
+            self.waiting.iter().rposition(is_ready)
+        } else {
+            self.waiting.iter().position(is_ready)
+        }?;
         let older = ready_at;
         for _ in 0..older {
             self.waiting.pop_front();
@@ -314,6 +351,11 @@ impl LiveFrames {
         }
         Ok(Some(bag))
     }
+}
+
+/// Whether `topic` was found less than [`SILENT_TOPIC_NS`] ago (it holds nothing yet).
+fn is_silent_in_grace(topic: &Topic, now_ns: u64) -> bool {
+    now_ns.saturating_sub(topic.found_ns) < SILENT_TOPIC_NS
 }
 
 /// Whether the `/tf` samples reach past `stamp_ns` (a TFMessage's first transform stamp).

@@ -1,6 +1,6 @@
 //! The live names and the frame source, fed messages the tests make.
 
-use super::source::{HELD_BUDGET, MESSAGE_LIMIT, SETTLE_NS};
+use super::source::{HELD_BUDGET, MESSAGE_LIMIT, SETTLE_NS, SILENT_TOPIC_NS};
 use super::*;
 use crate::formats::bag::OpenBag;
 use crate::formats::bag::image_writer::{
@@ -87,10 +87,22 @@ fn a_frame_waits_for_its_colour_image_until_the_settle_time() {
     for message in camera_messages(5_000_000_000) {
         frames.push(message);
     }
-    // The colour topic is known and has sent nothing yet: the frame waits for it...
+    // The colour topic is known and has sent nothing yet: the frame waits for it, past the
+    // settle time while the topic was found only just now (the graph is being joined)...
     assert!(frames.next_ready(5_000_000_000).is_none());
-    // ...but not past the settle time.
-    assert!(frames.next_ready(5_000_000_000 + SETTLE_NS).is_some());
+    assert!(frames.next_ready(5_000_000_000 + SETTLE_NS).is_none());
+    // ...but not once the topic has been silent for longer.
+    assert!(frames.next_ready(5_000_000_000 + SILENT_TOPIC_NS).is_some());
+}
+
+#[test]
+fn a_colour_topic_silent_since_long_ago_is_not_waited_for() {
+    let mut frames = LiveFrames::new();
+    frames.found_topic(COLOUR, IMAGE, 1_000_000_000);
+    for message in camera_messages(5_000_000_000) {
+        frames.push(message);
+    }
+    assert!(frames.next_ready(5_000_000_000).is_some());
 }
 
 #[test]
