@@ -1,20 +1,22 @@
-//! `pushdrag live`: a running ROS 2 robot's frames planned as they arrive. With
-//! `--json-lines`, no window: one line per planned frame, the document `plan --cloud BAG
-//! --frame N --json` prints for the same messages, flushed per line; SIGINT or SIGTERM ends it
-//! (exit 0). What went wrong with a message or a frame is a `live:` note on stderr.
+//! `pushdrag live`: a running ROS 2 robot's frames planned as they arrive, through the
+//! library's [`LiveSession`]. With `--json-lines`, no window: one line per planned frame, the
+//! document `plan --cloud BAG --frame N --json` prints for the same messages, flushed per
+//! line; SIGINT or SIGTERM ends it (exit 0), after saving the last `--buffer` seconds as a
+//! ROS 2 bag when `--save-on-exit DIR` was given. What went wrong with a message or a frame is
+//! a `live:` note on stderr; `--status-every S` adds a `live: status {json}` line every S s.
 
 use super::input_args::InputArgs;
 use super::{CliError, ParamArgs, PlanArgs, effective_params};
 use clap::Args;
 use pushdrag::input::plan::{PlanRequest, TargetChoice, plan_frame};
 use pushdrag::input::{OpenOptions, bag_input};
-use pushdrag::live::dds::{Graph, domain_id};
-use pushdrag::live::{LiveFrames, LiveMessage};
+use pushdrag::live::dds::domain_id;
+use pushdrag::live::{LiveSession, LiveSettings};
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 /// `pushdrag live`: where the robot is and how to show its frames.
 #[derive(Debug, Args)]
@@ -28,6 +30,19 @@ pub struct LiveArgs {
     /// The TF frame the RoI frame is fixed to, read as REP 103 (default base_link).
     #[arg(long, value_name = "FRAME")]
     pub roi_frame: Option<String>,
+    /// How many seconds of messages the buffer keeps (saved by --save-on-exit).
+    #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
+    pub buffer: f64,
+    /// The most the buffer holds, in MiB.
+    #[arg(long, value_name = "MB", default_value_t = 1024)]
+    pub buffer_budget: usize,
+    /// At SIGINT or SIGTERM, save the buffer as a ROS 2 bag folder DIR (which must not exist).
+    #[arg(long, value_name = "DIR")]
+    pub save_on_exit: Option<PathBuf>,
+    /// Print the status (topics, rates, latency, buffer) as one `live: status {json}` line on
+    /// stderr every SECONDS.
+    #[arg(long, value_name = "SECONDS")]
+    pub status_every: Option<f64>,
     /// No window: print each planned frame as one line of JSON (the `plan --json` document).
     #[arg(long)]
     pub json_lines: bool,
@@ -35,14 +50,11 @@ pub struct LiveArgs {
     pub params: ParamArgs,
 }
 
-/// How often discovery is asked for new topics.
-const DISCOVERY_EVERY: Duration = Duration::from_millis(100);
-
 /// How long the loop sleeps when nothing arrived.
 const IDLE: Duration = Duration::from_millis(2);
 
-/// The most messages taken from one topic per turn.
-const TAKE_PER_TOPIC: usize = 16;
+/// The longest buffer: a day.
+const MOST_BUFFER_SECONDS: f64 = 86_400.0;
 
 fn now_ns() -> u64 {
     SystemTime::now()
@@ -56,6 +68,39 @@ fn note(text: &str) {
     eprintln!("live: {text}");
 }
 
+/// A number of seconds given for `flag`, within (0, most].
+fn seconds(flag: &str, value: f64, most: f64) -> Result<Duration, CliError> {
+    if value.is_finite() && value > 0.0 && value <= most {
+        Ok(Duration::from_secs_f64(value))
+    } else {
+        Err(CliError::Text(format!(
+            "{flag} {value}: give a number of seconds above 0, at most {most}"
+        )))
+    }
+}
+
+/// The settings the arguments give.
+fn settings_of(args: &LiveArgs) -> Result<LiveSettings, CliError> {
+    let buffer = seconds("--buffer", args.buffer, MOST_BUFFER_SECONDS)?;
+    let budget = args
+        .buffer_budget
+        .checked_mul(1024 * 1024)
+        .filter(|bytes| *bytes > 0)
+        .ok_or_else(|| {
+            CliError::Text(format!(
+                "--buffer-budget {}: give a number of MiB above 0 that fits in memory",
+                args.buffer_budget
+            ))
+        })?;
+    Ok(LiveSettings {
+        domain: domain_id(args.domain).map_err(|e| CliError::Text(e.to_string()))?,
+        namespace: args.namespace.clone(),
+        roi_frame: args.roi_frame.clone(),
+        buffer,
+        buffer_budget_bytes: budget,
+    })
+}
+
 /// Runs `pushdrag live` until SIGINT or SIGTERM.
 pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
     if !args.json_lines {
@@ -64,16 +109,27 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
         ));
     }
     let params = effective_params(&args.params)?;
-    let domain = domain_id(args.domain).map_err(|e| CliError::Text(e.to_string()))?;
+    let settings = settings_of(args)?;
+    let status_every = args
+        .status_every
+        .map(|every| seconds("--status-every", every, MOST_BUFFER_SECONDS))
+        .transpose()?;
+    if let Some(dir) = &args.save_on_exit
+        && dir.exists()
+    {
+        return Err(CliError::Text(format!(
+            "--save-on-exit {}: already exists; a bag is saved only into a new folder",
+            dir.display()
+        )));
+    }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
         .map_err(|e| CliError::Text(format!("live: cannot catch SIGINT/SIGTERM: {e}")))?;
-    let mut graph = Graph::join(domain, args.namespace.as_deref())
-        .map_err(|e| CliError::Text(e.to_string()))?;
-    let label = PathBuf::from(format!("ros2:{domain}"));
+    let mut session = LiveSession::join(&settings).map_err(|e| CliError::Text(e.to_string()))?;
+    let label = PathBuf::from(format!("ros2:{}", settings.domain));
     let options = OpenOptions {
-        roi_frame: args.roi_frame.clone(),
+        roi_frame: settings.roi_frame.clone(),
         detection_tolerance: Some(Duration::from_millis(50)),
         ..OpenOptions::default()
     };
@@ -84,7 +140,7 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
             cloud: Some(label.clone()),
             targets: Vec::new(),
             topic: None,
-            roi_frame: args.roi_frame.clone(),
+            roi_frame: settings.roi_frame.clone(),
             camera_info: None,
             detection_tolerance_ms: 50,
         },
@@ -99,36 +155,22 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
         },
         json: true,
     };
-    let mut frames = LiveFrames::new();
-    let mut arrived: Vec<LiveMessage> = Vec::new();
-    let mut notes: Vec<String> = Vec::new();
     let mut planned = 0u64;
-    let mut last_discovery: Option<Instant> = None;
+    let mut next_status_ns = status_every.map(|_| now_ns());
     let mut stdout = std::io::stdout().lock();
     while !stop.load(Ordering::SeqCst) {
-        if last_discovery.is_none_or(|at| at.elapsed() >= DISCOVERY_EVERY) {
-            last_discovery = Some(Instant::now());
-            match graph.discover() {
-                Ok(found) => {
-                    for topic in found {
-                        frames.found_topic(&topic.topic, &topic.schema, now_ns());
-                    }
-                }
-                Err(error) => note(&error.to_string()),
-            }
+        let turn = session.turn(now_ns());
+        for text in &turn.notes {
+            note(text);
         }
-        graph.take(TAKE_PER_TOPIC, now_ns(), &mut arrived, &mut notes);
-        let idle = arrived.is_empty();
-        for message in arrived.drain(..) {
-            frames.push(message);
+        if let (Some(every), Some(due)) = (status_every, next_status_ns)
+            && now_ns() >= due
+        {
+            print_status(&session);
+            next_status_ns = Some(due + u64::try_from(every.as_nanos()).unwrap_or(u64::MAX));
         }
-        let ready = frames.next_ready(now_ns());
-        notes.extend(frames.take_notes());
-        for text in notes.drain(..) {
-            note(&text);
-        }
-        let Some(ready) = ready else {
-            if idle {
+        let Some(ready) = turn.ready else {
+            if turn.idle {
                 std::thread::sleep(IDLE);
             }
             continue;
@@ -153,6 +195,7 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
             Ok(line) => {
                 planned += 1;
                 let written = write!(stdout, "{line}").and_then(|()| stdout.flush());
+                session.mark_planned(ready.received_ns, now_ns());
                 match written {
                     Ok(()) => {}
                     // A reader that stopped (`| head`) ends live, as it ends any command.
@@ -173,10 +216,37 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
             }
         }
     }
-    let counts = frames.counts;
+    if status_every.is_some() {
+        print_status(&session);
+    }
+    let status = session.status(now_ns());
     note(&format!(
         "{planned} frames planned, {} dropped (planning behind), {} messages received, {} refused",
-        counts.dropped, counts.messages, counts.refused
+        status.dropped, status.received, status.refused
     ));
+    if let Some(dir) = &args.save_on_exit {
+        let saved = session
+            .ring()
+            .save_rosbag2(0, dir)
+            .map_err(|e| CliError::Text(e.to_string()))?;
+        note(&format!(
+            "saved the last {:.1} s ({} messages on {} topics, {} bytes) as a ROS 2 bag at {}",
+            saved
+                .span
+                .map_or(0.0, |(first, last)| (last - first) as f64 / 1e9),
+            saved.messages,
+            saved.topics,
+            saved.bytes,
+            dir.display()
+        ));
+    }
     Ok(String::new())
+}
+
+/// One `live: status {json}` line on stderr.
+fn print_status(session: &LiveSession) {
+    match serde_json::to_string(&session.status(now_ns())) {
+        Ok(json) => note(&format!("status {json}")),
+        Err(error) => note(&format!("status cannot be written: {error}")),
+    }
 }

@@ -7,7 +7,7 @@
 //! here. No writer is ever made on a robot's topic. `ROS_LOCALHOST_ONLY=1` keeps RTPS on the
 //! loopback (vendor/rustdds's patch).
 
-use super::{LiveMessage, MessageKind, in_namespace, ros_topic_name, ros_type_name};
+use super::{LiveMessage, MessageKind, TopicQos, in_namespace, ros_topic_name, ros_type_name};
 use rustdds::no_key::{Decode, DefaultDecoder, DeserializerAdapter, SimpleDataReader};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
@@ -15,6 +15,7 @@ use rustdds::{
     RepresentationIdentifier, Subscriber, TopicKind,
 };
 use std::collections::BTreeSet;
+use std::sync::Arc;
 
 /// The highest domain id whose ports fit in UDP's (7400 + 250 x id + 11).
 pub const MAX_DOMAIN_ID: u16 = 232;
@@ -52,7 +53,7 @@ pub fn domain_id(given: Option<u16>) -> Result<u16, DdsError> {
 }
 
 /// A payload as it came: the encapsulation header, then the serialized message.
-pub struct RawPayload(pub Vec<u8>);
+pub struct RawPayload(pub Arc<[u8]>);
 
 /// Keeps a payload's bytes (little or big endian CDR), decoding nothing.
 pub struct RawCdr;
@@ -68,10 +69,14 @@ impl Decode<RawPayload> for RawDecoder {
         input_bytes: &[u8],
         encoding: RepresentationIdentifier,
     ) -> Result<RawPayload, Self::Error> {
-        let mut bytes = Vec::with_capacity(input_bytes.len() + 4);
-        bytes.extend_from_slice(&encoding.to_bytes());
-        bytes.extend_from_slice(&[0, 0]);
-        bytes.extend_from_slice(input_bytes);
+        let header = encoding.to_bytes();
+        // One allocation of the exact length (a chain of slices is of known length).
+        let bytes: Arc<[u8]> = header
+            .iter()
+            .chain(&[0, 0])
+            .chain(input_bytes)
+            .copied()
+            .collect();
         Ok(RawPayload(bytes))
     }
 }
@@ -97,34 +102,34 @@ impl DefaultDecoder<RawPayload> for RawCdr {
     const DECODER: RawDecoder = RawDecoder;
 }
 
-/// The QoS a reader of `topic` asks for: what the robot's publishers offer.
-pub fn reader_qos(topic: &str, kind: MessageKind) -> QosPolicies {
-    let reliable = Reliability::Reliable {
-        max_blocking_time: rustdds::Duration::from_millis(100),
+/// The QoS a reader asks for: `qos`, what the robot's publishers offer.
+pub fn reader_qos(qos: TopicQos) -> QosPolicies {
+    let reliability = if qos.reliable {
+        Reliability::Reliable {
+            max_blocking_time: rustdds::Duration::from_millis(100),
+        }
+    } else {
+        Reliability::BestEffort
     };
-    match (topic, kind) {
-        ("/tf_static", _) => QosPolicyBuilder::new()
-            .reliability(reliable)
-            .durability(Durability::TransientLocal)
-            .history(History::KeepLast { depth: 100 })
-            .build(),
-        (_, MessageKind::Tf) => QosPolicyBuilder::new()
-            .reliability(reliable)
-            .durability(Durability::Volatile)
-            .history(History::KeepLast { depth: 100 })
-            .build(),
-        _ => QosPolicyBuilder::new()
-            .reliability(Reliability::BestEffort)
-            .durability(Durability::Volatile)
-            .history(History::KeepLast { depth: 5 })
-            .build(),
-    }
+    let durability = if qos.transient_local {
+        Durability::TransientLocal
+    } else {
+        Durability::Volatile
+    };
+    QosPolicyBuilder::new()
+        .reliability(reliability)
+        .durability(durability)
+        .history(History::KeepLast {
+            depth: i32::try_from(qos.depth).unwrap_or(i32::MAX),
+        })
+        .build()
 }
 
 /// A reader of one ROS 2 topic.
 struct TopicReader {
     topic: String,
     schema: String,
+    qos: TopicQos,
     reader: SimpleDataReader<RawPayload, RawCdr>,
 }
 
@@ -142,6 +147,8 @@ pub struct Graph {
     namespace: Option<String>,
     readers: Vec<TopicReader>,
     found: BTreeSet<String>,
+    /// Every ROS 2 topic discovery has found, read or not (`ros2 topic list -t`).
+    graph_topics: BTreeSet<FoundTopic>,
 }
 
 impl Graph {
@@ -165,7 +172,14 @@ impl Graph {
             namespace: namespace.map(str::to_owned),
             readers: Vec::new(),
             found: BTreeSet::new(),
+            graph_topics: BTreeSet::new(),
         })
+    }
+
+    /// Every ROS 2 topic of the graph discovery has found so far, with its type, whether
+    /// frames use it or not.
+    pub fn graph_topics(&self) -> &BTreeSet<FoundTopic> {
+        &self.graph_topics
     }
 
     /// The topics discovery has found since the last call that frames are made of, each now
@@ -194,7 +208,8 @@ impl Graph {
                 topic: topic.clone(),
                 message: error,
             };
-            let qos = reader_qos(&topic, kind);
+            let topic_qos = TopicQos::of(&topic, kind);
+            let qos = reader_qos(topic_qos);
             let dds_topic_handle = self
                 .participant
                 .create_topic(
@@ -211,6 +226,7 @@ impl Graph {
             self.readers.push(TopicReader {
                 topic: topic.clone(),
                 schema: schema.clone(),
+                qos: topic_qos,
                 reader,
             });
             new.push(FoundTopic { topic, schema });
@@ -235,6 +251,7 @@ impl Graph {
                         schema: reader.schema.clone(),
                         data: change.into_value().0,
                         received_ns,
+                        qos: reader.qos,
                     }),
                     Ok(None) => break,
                     Err(error) => {

@@ -1,24 +1,75 @@
 //! Live: a running ROS 2 robot's messages, read from its DDS graph (feature `live`, module
 //! `dds`: RTPS over UDP, ROS 2's names and QoS, read-only), made into frames exactly as a
-//! bag's ([`source`]) and planned one by one.
+//! bag's ([`source`]), held for the last minute in a byte-bounded [`ring`] that is saved as a
+//! ROS 2 bag, counted for the operator ([`status`]), all of it driven by one
+//! [`session::LiveSession`] that the CLI and the app share.
 
 #[cfg(feature = "live")]
 pub mod dds;
+pub mod ring;
+mod ring_writer;
+#[cfg(feature = "live")]
+pub mod session;
 pub mod source;
+pub mod status;
 
+pub use ring::{MessageRing, SaveError, SavedBag};
+#[cfg(feature = "live")]
+pub use session::{LiveSession, LiveSettings, Turn};
 pub use source::{Counts, LiveFrames, ReadyFrame};
+pub use status::{LatencySummary, LiveStatus, TopicStatus};
 
-/// One message as it came off the graph: its ROS 2 topic and type, and its CDR bytes with
-/// their 4-byte encapsulation header, as a ROS 2 bag would hold them.
+use std::sync::Arc;
+
+/// One message as it came off the graph: its ROS 2 topic and type, its CDR bytes with their
+/// 4-byte encapsulation header, as a ROS 2 bag would hold them (shared, not copied, by the
+/// frame source and the ring), and the QoS it was read with.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LiveMessage {
     /// `/camera/camera/color/image_raw`.
     pub topic: String,
     /// `sensor_msgs/msg/Image`.
     pub schema: String,
-    pub data: Vec<u8>,
+    pub data: Arc<[u8]>,
     /// When it arrived, in nanoseconds since the Unix epoch.
     pub received_ns: u64,
+    pub qos: TopicQos,
+}
+
+/// The QoS of a topic, as a ROS 2 publisher offers it and a rosbag2 `metadata.yaml` notes it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TopicQos {
+    /// Reliable (else best effort).
+    pub reliable: bool,
+    /// Transient local (a late joiner gets the last `depth` messages), else volatile.
+    pub transient_local: bool,
+    /// Keep last `depth`.
+    pub depth: u32,
+}
+
+impl TopicQos {
+    /// What ROS 2's publishers of `topic` offer: `/tf_static` reliable and transient local
+    /// (depth 100, as tf2's static broadcaster), `/tf` reliable (100), sensor data best effort
+    /// (depth 5, ROS 2's sensor data profile).
+    pub fn of(topic: &str, kind: MessageKind) -> TopicQos {
+        match (topic, kind) {
+            ("/tf_static", _) => TopicQos {
+                reliable: true,
+                transient_local: true,
+                depth: 100,
+            },
+            (_, MessageKind::Tf) => TopicQos {
+                reliable: true,
+                transient_local: false,
+                depth: 100,
+            },
+            _ => TopicQos {
+                reliable: false,
+                transient_local: false,
+                depth: 5,
+            },
+        }
+    }
 }
 
 /// The message types a frame is made of.

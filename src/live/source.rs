@@ -172,7 +172,7 @@ impl LiveFrames {
         let held = Held {
             stamp_ns,
             received_ns: message.received_ns,
-            data: message.data.into(),
+            data: message.data,
         };
         let is_frame = is_frame_candidate(kind, &message.topic)
             && self

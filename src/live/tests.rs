@@ -29,11 +29,20 @@ fn depth_image(stamp_ns: u64) -> Vec<u8> {
 }
 
 fn message(topic: &str, schema: &str, data: Vec<u8>, received_ns: u64) -> LiveMessage {
+    let qos = MessageKind::of(schema).map_or(
+        TopicQos {
+            reliable: false,
+            transient_local: false,
+            depth: 5,
+        },
+        |kind| TopicQos::of(topic, kind),
+    );
     LiveMessage {
         topic: topic.to_owned(),
         schema: schema.to_owned(),
-        data,
+        data: data.into(),
         received_ns,
+        qos,
     }
 }
 
@@ -69,7 +78,7 @@ fn a_live_frame_is_the_frame_a_bag_of_the_same_messages_gives() {
                 CAMERA_INFO
             },
             time_ns: m.received_ns,
-            data: m.data.clone(),
+            data: m.data.to_vec(),
         })
         .collect();
     let recorded = OpenBag::from_bytes(&write_mcap(&bag).expect("a bag"), None).expect("opens");
