@@ -9,6 +9,7 @@
 use super::{LiveMessage, MessageKind};
 use crate::formats::FormatError;
 use crate::formats::bag::OpenBag;
+use crate::formats::bag::camera_info::decode_camera_info;
 use crate::formats::bag::frames::{DETECTION_TOLERANCE_NS, MATCH_WINDOW_NS};
 use crate::formats::bag::serialization::decode_header;
 use std::collections::{BTreeMap, VecDeque};
@@ -93,6 +94,8 @@ pub struct LiveFrames {
     pub counts: Counts,
     /// What the operator should hear about (a refused message, a frame that failed).
     notes: Vec<String>,
+    /// Each camera_info topic's calibration as last received, in words.
+    calibrations: BTreeMap<String, String>,
 }
 
 /// Whether a topic's messages are frame candidates (depth images, PointCloud2).
@@ -168,6 +171,11 @@ impl LiveFrames {
                 }
             }
         };
+        if kind == MessageKind::CameraInfo
+            && !self.calibration_checked(&message.topic, &message.data)
+        {
+            return;
+        }
         self.found_topic(&message.topic, &message.schema, message.received_ns);
         let held = Held {
             stamp_ns,
@@ -190,6 +198,40 @@ impl LiveFrames {
             });
         }
         self.hold(&message.topic, kind, held);
+    }
+
+    /// Whether a camera_info can be used; one that changes the topic's calibration is named
+    /// (frames from then on are made with the camera_info nearest their stamp).
+    fn calibration_checked(&mut self, topic: &str, data: &[u8]) -> bool {
+        let info = match decode_camera_info(data, true) {
+            Ok(info) => info,
+            Err(error) => {
+                self.refuse(topic, format!("malformed camera_info: {error}"));
+                return false;
+            }
+        };
+        let now = format!(
+            "{}x{} fx {} fy {} cx {} cy {} {} {:?} in {}",
+            info.width,
+            info.height,
+            info.k[0],
+            info.k[4],
+            info.k[2],
+            info.k[5],
+            info.distortion_model,
+            info.distortion,
+            info.frame_id
+        );
+        if let Some(before) = self.calibrations.get(topic)
+            && *before != now
+        {
+            self.notes.push(format!(
+                "{topic}: the camera_info changed mid-stream ({before} -> {now}); each frame is \
+                 made with the camera_info nearest its stamp"
+            ));
+        }
+        self.calibrations.insert(topic.to_owned(), now);
+        true
     }
 
     fn refuse(&mut self, topic: &str, why: String) {
@@ -296,6 +338,17 @@ impl LiveFrames {
                 continue;
             }
             if is_frame_candidate(topic.kind, name) {
+                continue;
+            }
+            if topic.kind == MessageKind::CameraInfo {
+                // The calibration in effect: the camera_info nearest the frame (the newest of
+                // equals), not whichever the ring still holds first.
+                let nearest = topic
+                    .held
+                    .iter()
+                    .rev()
+                    .min_by_key(|held| held.stamp_ns.abs_diff(stamp_ns));
+                messages.extend(nearest.map(|h| (name.as_str(), h)));
                 continue;
             }
             let near = |held: &&Held| match topic.kind {

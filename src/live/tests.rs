@@ -216,3 +216,50 @@ fn a_namespace_holds_its_own_topics_and_tf() {
     assert!(in_namespace("/tf_static", Some("/robot1")));
     assert!(in_namespace("/anything", None));
 }
+
+#[test]
+fn a_camera_info_that_changes_mid_stream_is_named_and_the_new_one_used() {
+    let mut frames = LiveFrames::new();
+    for message in camera_messages(1_000_000_000) {
+        frames.push(message);
+    }
+    let first = frames.next_ready(1_000_000_000).expect("the first frame");
+    let intrinsics_of = |ready: &ReadyFrame| {
+        ready
+            .bag
+            .frame(0, None)
+            .expect("decodes")
+            .intrinsics
+            .expect("intrinsics")
+    };
+    assert_eq!(intrinsics_of(&first).fx, 6.0);
+    assert!(frames.take_notes().is_empty());
+    // The driver recalibrated: fx 6 -> 7.
+    let recalibrated = Intrinsics {
+        fx: 7.0,
+        ..intrinsics()
+    };
+    frames.push(message(
+        DEPTH_INFO,
+        CAMERA_INFO,
+        encode_camera_info(2_000_000_000, "cam", &recalibrated, true),
+        2_000_000_000,
+    ));
+    frames.push(message(
+        DEPTH,
+        IMAGE,
+        depth_image(2_000_000_000),
+        2_000_000_000,
+    ));
+    let notes = frames.take_notes();
+    assert!(
+        notes.len() == 1
+            && notes[0].starts_with(&format!(
+                "{DEPTH_INFO}: the camera_info changed mid-stream (8x6 fx 6 "
+            ))
+            && notes[0].contains("-> 8x6 fx 7 "),
+        "{notes:?}"
+    );
+    let second = frames.next_ready(2_000_000_000).expect("the second frame");
+    assert_eq!(intrinsics_of(&second).fx, 7.0, "the camera_info in effect");
+}

@@ -8,6 +8,7 @@ Run only inside the private network namespace of tests/live/netns.sh.
 """
 
 import argparse
+import hashlib
 import sys
 import time
 from dataclasses import dataclass
@@ -215,9 +216,19 @@ def checked_sample(kind, raw):
     again = sample.serialize(use_version_2=False)
     if padded(again) != padded(raw):
         raise SystemExit(f"peer: the {kind.__name__} IDL does not round-trip a bag message")
-    # Send the bag's own bytes, not a re-serialization (the same, checked above).
-    sample.serialize = lambda **_: raw
+    # Send the bag's own bytes, not a re-serialization (the same, checked above), framed as
+    # ROS 2's Cyclone DDS (rmw_cyclonedds) and Fast DDS send them: padded to 4 bytes with the
+    # padding's count in the encapsulation options (DDS-XTypes 1.3 7.6.3.1.2). The Python
+    # binding would pad without saying so, and the reader could not tell the bytes apart.
+    framed = framed_payload(raw)
+    sample.serialize = lambda **_: framed
     return sample
+
+
+def framed_payload(raw):
+    """The payload padded to 4 bytes, its encapsulation options naming the padding."""
+    pad = -len(raw) % 4
+    return raw[:2] + bytes([raw[2], (raw[3] & ~0b11) | pad]) + raw[4:] + b"\0" * pad
 
 
 def wait_matched(writers, names, seconds):
@@ -238,6 +249,12 @@ def main():
                         help="publish /tf_static before any reader joins (a late joiner)")
     parser.add_argument("--hostile", action="store_true",
                         help="between the frames, send malformed messages on the depth topic")
+    parser.add_argument("--loop", type=int, default=1,
+                        help="replay the bag this many times, one after the other")
+    parser.add_argument("--change-info", action="store_true",
+                        help="in the first pass, the second frame's depth camera_info at half size")
+    parser.add_argument("--flood", type=int, default=0,
+                        help="after the replay, this many colour images as fast as they go")
     parser.add_argument("--wait", type=float, default=30.0)
     args = parser.parse_args()
 
@@ -274,30 +291,65 @@ def main():
     time.sleep(0.5)
 
     depth_topic = next((t for t, _, _, _, _ in samples if "depth" in t and "camera_info" not in t), None)
-    start = time.monotonic()
+    info_topic = depth_topic.rsplit("/", 1)[0] + "/camera_info" if depth_topic else None
     first = samples[0][2] if samples else 0
+    period = (samples[-1][2] - first + 33_333_333) if samples else 0
+    start = time.monotonic()
     sent_depth = 0
-    for topic, kind, stamp, raw, sample in samples:
-        due = start + (stamp - first) / 1e9 / args.rate
-        pause = due - time.monotonic()
-        if pause > 0:
-            time.sleep(pause)
-        if args.hostile and topic == depth_topic and sent_depth > 0:
-            # Cyclone only sends bytes its type accepts, so the hostile images are well-formed
-            # CDR that lie: one with its pixels cut short, one claiming 100000 x 100000 pixels.
-            cut = kind.deserialize(raw)
-            cut.data = cut.data[:64]
-            writers[topic].write(cut)
-            time.sleep(2.0)
-            huge = kind.deserialize(raw)
-            huge.width, huge.height, huge.step = 100000, 100000, 200000
-            writers[topic].write(huge)
-            print("peer: hostile messages sent", flush=True)
-            time.sleep(2.0)
+    sent = {}
+
+    def send(topic, kind, sample, raw):
         writers[topic].write(sample)
-        if topic == depth_topic:
-            sent_depth += 1
-    print(f"peer: replayed {len(samples)} messages ({sent_depth} frames)", flush=True)
+        count, digest, size, _ = sent.get(topic, (0, hashlib.sha256(), 0, kind))
+        digest.update(raw)
+        sent[topic] = (count + 1, digest, size + len(raw), kind)
+
+    for lap in range(args.loop):
+        frames_this_lap = 0
+        for topic, kind, stamp, raw, sample in samples:
+            due = start + (lap * period + stamp - first) / 1e9 / args.rate
+            pause = due - time.monotonic()
+            if pause > 0:
+                time.sleep(pause)
+            if args.hostile and topic == depth_topic and sent_depth > 0 and lap == 0:
+                # Cyclone only sends bytes its type accepts, so the hostile images are well-formed
+                # CDR that lie: one with its pixels cut short, one claiming 100000 x 100000 pixels.
+                cut = kind.deserialize(raw)
+                cut.data = cut.data[:64]
+                writers[topic].write(cut)
+                time.sleep(2.0)
+                huge = kind.deserialize(raw)
+                huge.width, huge.height, huge.step = 100000, 100000, 200000
+                writers[topic].write(huge)
+                print("peer: hostile messages sent", flush=True)
+                time.sleep(2.0)
+            if args.change_info and lap == 0 and topic == info_topic and frames_this_lap == 1:
+                # The calibration of a camera switched to half resolution, mid-stream.
+                half = kind.deserialize(raw)
+                half.width, half.height = half.width // 2, half.height // 2
+                half.k = [v / 2 if i in (0, 2, 4, 5) else v for i, v in enumerate(half.k)]
+                raw = half.serialize(use_version_2=False)
+                framed = framed_payload(raw)
+                half.serialize = lambda **_: framed
+                sample = half
+                print("peer: camera_info changed", flush=True)
+            send(topic, kind, sample, raw)
+            if topic == depth_topic:
+                sent_depth += 1
+                frames_this_lap += 1
+    if args.flood:
+        colour = next((s for s in samples if "color" in s[0] and "camera_info" not in s[0]), None)
+        if colour is not None:
+            topic, kind, _, raw, sample = colour
+            for _ in range(args.flood):
+                send(topic, kind, sample, raw)
+            print(f"peer: flooded {args.flood} messages of {len(raw)} bytes", flush=True)
+    total = sum(count for count, _, _, _ in sent.values())
+    for topic in sorted(sent):
+        count, digest, size, kind = sent[topic]
+        typename = next(name for name, k in TYPES.items() if k is kind)
+        print(f"peer: sent {topic} {typename} {count} {size} {digest.hexdigest()}", flush=True)
+    print(f"peer: replayed {total} messages ({sent_depth} frames)", flush=True)
     time.sleep(1.0)
     return 0
 
