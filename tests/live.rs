@@ -497,3 +497,38 @@ fn a_domain_out_of_range_or_a_bad_ros_domain_id_is_refused_before_joining() {
 fn live_without_json_lines_says_what_to_give() {
     common::bounded::run_bounded(&["live", "--domain", "3"], &[]).assert_refused(&["--json-lines"]);
 }
+
+#[test]
+fn a_save_folder_that_exists_or_a_bad_buffer_is_refused_before_joining() {
+    let existing = common::scratch("live_save_exists");
+    let existing = existing.to_string_lossy();
+    common::bounded::run_bounded(
+        &[
+            "live",
+            "--domain",
+            "3",
+            "--json-lines",
+            "--save-on-exit",
+            &existing,
+        ],
+        &[],
+    )
+    .assert_refused(&["--save-on-exit", "already exists"]);
+    common::bounded::run_bounded(
+        &["live", "--domain", "3", "--json-lines", "--buffer", "0"],
+        &[],
+    )
+    .assert_refused(&["--buffer 0", "above 0"]);
+    common::bounded::run_bounded(
+        &[
+            "live",
+            "--domain",
+            "3",
+            "--json-lines",
+            "--buffer-budget",
+            "0",
+        ],
+        &[],
+    )
+    .assert_refused(&["--buffer-budget 0"]);
+}
