@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use pushdrag::perception::camera_model::CameraModel;
 use pushdrag::perception::deproject::{ColourImage, DepthImage, deproject_into};
 use pushdrag::perception::registration::{
-    ColourCamera, DepthLens, deproject_lens_into, register_colours,
+    ColourCamera, ColourLens, DepthLens, deproject_lens_into, register_colours,
 };
 use std::hint::black_box;
 
@@ -104,9 +104,10 @@ fn registration(c: &mut Criterion) {
         ),
     ] {
         let model_name = if name == "pinhole" { "plumb_bob" } else { name };
-        let colour_model = model(model_name, &d, width, height, 910.0);
+        // Made once per camera_info, as a bag's reader does.
+        let colour_lens = ColourLens::new(model(model_name, &d, width, height, 910.0));
         let camera = ColourCamera {
-            model: &colour_model,
+            lens: &colour_lens,
             image: &image,
             colour_from_depth: &colour_from_depth,
         };

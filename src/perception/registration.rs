@@ -5,7 +5,9 @@
 //! nearest colour pixel. A point that lands outside the colour image, or behind the colour
 //! camera, has no colour. The cloud keeps the depth image's grid.
 
-use super::camera_model::{CameraModel, Distortion, RayTable};
+use super::camera_model::{
+    CameraModel, Distortion, ProjectionSeeds, RayTable, Seeded, brown_conrady, radial_tangential,
+};
 use super::deproject::{
     ColourImage, DeprojectError, DepthImage, check, deproject_into, organized_cloud,
 };
@@ -32,14 +34,33 @@ impl DepthLens {
     }
 }
 
+/// A colour camera as depth is registered onto it: its model, and for a lens whose projection
+/// has to be solved (`Inverse Brown Conrady`) the table that seeds the solution. Made once per
+/// camera_info and reused for every frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColourLens {
+    pub model: CameraModel,
+    pub seeds: Option<ProjectionSeeds>,
+}
+
+impl ColourLens {
+    /// The lens of `model`, with its projection's seeds when it needs them.
+    pub fn new(model: CameraModel) -> ColourLens {
+        ColourLens {
+            seeds: ProjectionSeeds::new(&model),
+            model,
+        }
+    }
+}
+
 /// The colour that goes with a depth point that no colour pixel sees.
 pub const NO_COLOUR: [u8; 3] = [0, 0, 0];
 
-/// The colour camera a depth image is registered to: its model, its image and where it is
+/// The colour camera a depth image is registered to: its lens, its image and where it is
 /// (`colour_from_depth` maps points in the depth optical frame into the colour one).
 #[derive(Clone, Copy, Debug)]
 pub struct ColourCamera<'a> {
-    pub model: &'a CameraModel,
+    pub lens: &'a ColourLens,
     pub image: &'a ColourImage,
     pub colour_from_depth: &'a Isometry3<f64>,
 }
@@ -63,18 +84,24 @@ pub fn deproject_lens_into(
     let v = target_from_camera.translation.vector;
     let t = [v.x as f32, v.y as f32, v.z as f32];
     let mut positions = Vec::with_capacity(depth.depth_m.len());
-    positions.extend(depth.depth_m.iter().zip(&rays.rays).map(|(&z, &[x, y])| {
-        if z > 0.0 && z.is_finite() && x.is_finite() {
+    // One pass over three contiguous arrays with no branch: the compiler vectorizes it.
+    positions.extend(
+        (depth.depth_m.iter().zip(&rays.x).zip(&rays.y)).map(|((&z, &x), &y)| {
+            // No return (0, NaN, infinite) is a NaN depth, which makes every coordinate NaN,
+            // as does a pixel without a ray (its x and y are NaN).
+            let z = if z > 0.0 && z < f32::INFINITY {
+                z
+            } else {
+                f32::NAN
+            };
             // The ray (x, y, 1) turned, scaled by z, then moved.
             [
                 (r[0][0] * x + r[0][1] * y + r[0][2]) * z + t[0],
                 (r[1][0] * x + r[1][1] * y + r[1][2]) * z + t[1],
                 (r[2][0] * x + r[2][1] * y + r[2][2]) * z + t[2],
             ]
-        } else {
-            [f32::NAN; 3]
-        }
-    }));
+        }),
+    );
     Ok(organized_cloud(depth, positions, colour))
 }
 
@@ -86,55 +113,88 @@ pub fn register_colours(
     cloud_in_depth: &Cloud,
     colour: &ColourCamera<'_>,
 ) -> (Vec<[u8; 3]>, usize) {
+    let model = &colour.lens.model;
+    // Each model's distortion written out for its own loop (`[NaN; 2]` where it has none).
+    let exact = |ray: [f64; 2]| model.distort(ray).unwrap_or([f64::NAN; 2]);
+    match (&model.distortion, &colour.lens.seeds) {
+        (Distortion::None, _) => colour_through(cloud_in_depth, colour, |ray| ray),
+        (
+            Distortion::RadialTangential {
+                k,
+                p,
+                rational: false,
+            },
+            _,
+        ) => {
+            let k = [k[0], k[1], k[2]];
+            colour_through(cloud_in_depth, colour, |ray| brown_conrady(&k, p, ray))
+        }
+        (
+            Distortion::RadialTangential {
+                k,
+                p,
+                rational: true,
+            },
+            _,
+        ) => colour_through(cloud_in_depth, colour, |ray| {
+            radial_tangential(k, p, ray).unwrap_or([f64::NAN; 2])
+        }),
+        (Distortion::InverseBrownConrady { .. }, Some(seeds)) => {
+            colour_through(cloud_in_depth, colour, |ray| match seeds.distorted(ray) {
+                Seeded::Point(point) => point,
+                Seeded::Outside => [f64::NAN; 2],
+                Seeded::Unknown => exact(ray),
+            })
+        }
+        _ => colour_through(cloud_in_depth, colour, exact),
+    }
+}
+
+/// [`register_colours`] through `distort`, the colour lens's map from a ray to its distorted
+/// normalized point.
+fn colour_through(
+    cloud_in_depth: &Cloud,
+    colour: &ColourCamera<'_>,
+    distort: impl Fn([f64; 2]) -> [f64; 2],
+) -> (Vec<[u8; 3]>, usize) {
     let image = colour.image;
-    let (width, height) = (i64::from(image.width), i64::from(image.height));
+    let (width, height) = (f64::from(image.width), f64::from(image.height));
+    let row_length = image.width as usize;
     let rotation = colour.colour_from_depth.rotation.to_rotation_matrix();
     let m = rotation.matrix();
     let r: [[f64; 3]; 3] = [0, 1, 2].map(|row| [0, 1, 2].map(|column| m[(row, column)]));
     let v = colour.colour_from_depth.translation.vector;
     let t = [v.x, v.y, v.z];
-    let pinhole = colour.model.pinhole;
-    let plain = colour.model.distortion == Distortion::None;
+    let pinhole = colour.lens.model.pinhole;
+    // The nearest pixel to u is floor(u + 1/2): the half is folded into the centre.
+    let (cx, cy) = (pinhole.cx + 0.5, pinhole.cy + 0.5);
     let mut seen = 0usize;
     let colours = cloud_in_depth
         .positions
         .iter()
         .map(|p| {
-            if !p.iter().all(|v| v.is_finite()) {
-                return NO_COLOUR;
-            }
             let [x, y, z] = p.map(f64::from);
             let in_colour = [
                 r[0][0] * x + r[0][1] * y + r[0][2] * z + t[0],
                 r[1][0] * x + r[1][1] * y + r[1][2] * z + t[1],
                 r[2][0] * x + r[2][1] * y + r[2][2] * z + t[2],
             ];
-            let pixel = if plain {
-                // A pinhole's projection written out: the common case, kept cheap.
-                (in_colour[2] > 0.0).then(|| {
-                    [
-                        pinhole.fx * in_colour[0] / in_colour[2] + pinhole.cx,
-                        pinhole.fy * in_colour[1] / in_colour[2] + pinhole.cy,
-                    ]
-                })
+            // Behind the camera, or no depth (NaN): a NaN ray, which lands on no pixel.
+            let inverse_z = if in_colour[2] > 0.0 {
+                1.0 / in_colour[2]
             } else {
-                colour.model.project(in_colour)
+                f64::NAN
             };
-            let Some([u, v]) = pixel else {
-                return NO_COLOUR;
-            };
-            let (column, row) = (u.round(), v.round());
-            if !(column >= 0.0 && row >= 0.0 && column < width as f64 && row < height as f64) {
-                return NO_COLOUR;
-            }
-            let at = row as usize * image.width as usize + column as usize;
-            match image.rgb.get(at) {
-                Some(rgb) => {
+            let [xd, yd] = distort([in_colour[0] * inverse_z, in_colour[1] * inverse_z]);
+            let (column, row) = (pinhole.fx * xd + cx, pinhole.fy * yd + cy);
+            // NaN fails every comparison; past the checks, truncation is the floor.
+            if column >= 0.0 && row >= 0.0 && column < width && row < height {
+                if let Some(rgb) = image.rgb.get(row as usize * row_length + column as usize) {
                     seen += 1;
-                    *rgb
+                    return *rgb;
                 }
-                None => NO_COLOUR,
             }
+            NO_COLOUR
         })
         .collect();
     (colours, seen)
@@ -229,7 +289,7 @@ mod tests {
         let (colours, seen) = register_colours(
             &cloud,
             &ColourCamera {
-                model: &colour_model,
+                lens: &ColourLens::new(colour_model),
                 image: &image,
                 colour_from_depth: &identity,
             },
@@ -239,5 +299,139 @@ mod tests {
             vec![[1, 0, 0], [8, 0, 0], NO_COLOUR, NO_COLOUR, NO_COLOUR]
         );
         assert_eq!(seen, 2);
+    }
+
+    /// Each point's colour as the model's own projection picks it: the nearest pixel, none
+    /// outside or behind.
+    fn colours_by_projecting(
+        cloud: &Cloud,
+        model: &CameraModel,
+        image: &ColourImage,
+        colour_from_depth: &Isometry3<f64>,
+    ) -> Vec<[u8; 3]> {
+        (cloud.positions.iter())
+            .map(|p| {
+                let point = nalgebra::Point3::new(p[0], p[1], p[2]).cast::<f64>();
+                let in_colour = colour_from_depth * point;
+                let Some([u, v]) = model.project([in_colour.x, in_colour.y, in_colour.z]) else {
+                    return NO_COLOUR;
+                };
+                let (column, row) = ((u + 0.5).floor(), (v + 0.5).floor());
+                if column < 0.0 || row < 0.0 || column >= 160.0 || row >= 120.0 {
+                    return NO_COLOUR;
+                }
+                image.rgb[row as usize * 160 + column as usize]
+            })
+            .collect()
+    }
+
+    /// Every model's own loop (the Inverse Brown Conrady one seeded by its table) colours
+    /// every point as the model's projection does, over a cloud that reaches well past the
+    /// colour image on every side, with points behind the camera and without depth.
+    #[test]
+    fn every_lens_registers_as_its_projection_picks() {
+        let k = [150.0, 0.0, 79.3, 0.0, 151.0, 60.2, 0.0, 0.0, 1.0];
+        let image = ColourImage {
+            width: 160,
+            height: 120,
+            rgb: (0..160u32 * 120)
+                .map(|i| [(i % 256) as u8, (i / 256) as u8, 7])
+                .collect(),
+        };
+        let mut positions: Vec<[f32; 3]> = (0..200u32 * 150)
+            .map(|i| {
+                let (column, row) = (f64::from(i % 200), f64::from(i / 200));
+                let z = 0.3 + 0.002 * f64::from(i % 37);
+                // Rays from -0.9 to 0.9 across, -0.7 to 0.7 down: the image sees about +-0.53.
+                let x = (column / 199.0 * 1.8 - 0.9) * z;
+                let y = (row / 149.0 * 1.4 - 0.7) * z;
+                [x as f32, y as f32, z as f32]
+            })
+            .collect();
+        positions.extend([[0.0, 0.0, -0.5], [f32::NAN; 3], [0.1, 0.1, 0.0]]);
+        let cloud = Cloud {
+            organized: Some((positions.len() as u32, 1)),
+            positions,
+            colours: None,
+            frame_id: String::new(),
+            timestamp_ns: None,
+        };
+        let colour_from_depth = Isometry3::from_parts(
+            nalgebra::Translation3::new(-0.015, 0.002, 0.001),
+            nalgebra::UnitQuaternion::from_euler_angles(0.01, -0.02, 0.005),
+        );
+        for (name, d) in [
+            ("plumb_bob", vec![0.0; 5]),
+            ("plumb_bob", vec![0.11, -0.22, 0.0012, -0.0009, 0.09]),
+            (
+                "rational_polynomial",
+                vec![0.4, -0.1, 0.0005, -0.0003, 0.01, 0.7, -0.05, 0.02],
+            ),
+            ("equidistant", vec![-0.01, 0.02, -0.01, 0.002]),
+            (
+                "Inverse Brown Conrady",
+                vec![-0.055, 0.065, -0.0009, 0.0004, -0.021],
+            ),
+        ] {
+            let model = CameraModel::from_camera_info(name, &d, &k, 160, 120).expect("model");
+            let lens = ColourLens::new(model);
+            assert_eq!(lens.seeds.is_some(), name == "Inverse Brown Conrady");
+            let (colours, seen) = register_colours(
+                &cloud,
+                &ColourCamera {
+                    lens: &lens,
+                    image: &image,
+                    colour_from_depth: &colour_from_depth,
+                },
+            );
+            let expected = colours_by_projecting(&cloud, &model, &image, &colour_from_depth);
+            let differing = (colours.iter().zip(&expected))
+                .filter(|(ours, theirs)| ours != theirs)
+                .count();
+            assert_eq!(differing, 0, "{name} {d:?}");
+            // No pixel of the image is black: every point with a pixel is counted.
+            let coloured = expected.iter().filter(|c| **c != NO_COLOUR).count();
+            assert_eq!(seen, coloured, "{name}");
+            assert!(
+                coloured > 5_000 && coloured < cloud.len() - 5_000,
+                "{name}: {coloured} coloured"
+            );
+        }
+    }
+
+    #[test]
+    fn no_return_and_pixels_without_a_ray_are_nan_points() {
+        // A fisheye wide enough that the image's corners see nothing.
+        let k = [12.0, 0.0, 19.5, 0.0, 12.0, 14.5, 0.0, 0.0, 1.0];
+        let wide =
+            CameraModel::from_camera_info("equidistant", &[0.0; 4], &k, 40, 30).expect("model");
+        let lens = DepthLens::new(wide).expect("lens");
+        let rays = lens.rays.as_ref().expect("a ray table");
+        assert!(rays.ray(0, 0).expect("a pixel")[0].is_nan());
+        let mut depth_m = vec![0.5f32; 1200];
+        depth_m[21] = 0.0;
+        depth_m[22] = f32::NAN;
+        depth_m[23] = f32::INFINITY;
+        depth_m[24] = -0.5;
+        let depth = DepthImage {
+            width: 40,
+            height: 30,
+            depth_m,
+        };
+        let pose = Isometry3::translation(0.1, 0.2, 0.3);
+        let cloud = deproject_lens_into(&depth, &lens, None, &pose).expect("ok");
+        for (index, p) in cloud.positions.iter().enumerate() {
+            let no_ray = rays
+                .ray(index as u32 % 40, index as u32 / 40)
+                .expect("pixel")[0]
+                .is_nan();
+            let no_return = (21..=24).contains(&index);
+            assert_eq!(
+                p.iter().all(|c| c.is_nan()),
+                no_ray || no_return,
+                "{index}: {p:?}"
+            );
+            assert!(p.iter().all(|c| c.is_nan()) || p.iter().all(|c| c.is_finite()));
+        }
     }
 }

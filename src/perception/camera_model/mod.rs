@@ -10,9 +10,11 @@
 //! iteration where the formula runs from ray to pixel, as `cv::undistortPoints` does, then
 //! refined by Newton steps; [`RayTable`] does that once per camera and checks every pixel.
 
+mod projection_seeds;
 mod ray_table;
 
 use super::deproject::Intrinsics;
+pub use projection_seeds::{ProjectionSeeds, Seeded};
 pub use ray_table::RayTable;
 use thiserror::Error;
 
@@ -195,7 +197,8 @@ impl Distortion {
 
 /// The radial-tangential formula of OpenCV: `(x, y)` to its distorted point, or `None` where
 /// the rational denominator vanishes.
-fn radial_tangential(k: &[f64; 6], p: &[f64; 2], [x, y]: [f64; 2]) -> Option<[f64; 2]> {
+#[inline]
+pub(crate) fn radial_tangential(k: &[f64; 6], p: &[f64; 2], [x, y]: [f64; 2]) -> Option<[f64; 2]> {
     let r2 = x * x + y * y;
     let (numerator, denominator) = radial_terms(k, r2);
     if denominator.abs() < 1e-12 {
@@ -206,8 +209,20 @@ fn radial_tangential(k: &[f64; 6], p: &[f64; 2], [x, y]: [f64; 2]) -> Option<[f6
     Some([x * radial + delta_x, y * radial + delta_y])
 }
 
+/// The Brown-Conrady formula of OpenCV without the rational denominator (radial k1 k2 k3,
+/// tangential p1 p2): `(x, y)` to its distorted point. The same as [`radial_tangential`] with
+/// k4 = k5 = k6 = 0, to the last bit.
+#[inline]
+pub(crate) fn brown_conrady(k: &[f64; 3], p: &[f64; 2], [x, y]: [f64; 2]) -> [f64; 2] {
+    let r2 = x * x + y * y;
+    let radial = 1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[2]));
+    let [delta_x, delta_y] = tangential(p, [x, y], r2);
+    [x * radial + delta_x, y * radial + delta_y]
+}
+
 /// The radial factor's numerator `1 + k1 r^2 + k2 r^4 + k3 r^6` and denominator
 /// `1 + k4 r^2 + k5 r^4 + k6 r^6` at `r2` = r^2.
+#[inline]
 fn radial_terms(k: &[f64; 6], r2: f64) -> (f64, f64) {
     (
         1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[2])),
@@ -216,6 +231,7 @@ fn radial_terms(k: &[f64; 6], r2: f64) -> (f64, f64) {
 }
 
 /// The tangential shift `(2 p1 x y + p2 (r^2 + 2 x^2), p1 (r^2 + 2 y^2) + 2 p2 x y)`.
+#[inline]
 fn tangential(p: &[f64; 2], [x, y]: [f64; 2], r2: f64) -> [f64; 2] {
     [
         2.0 * p[0] * x * y + p[1] * (r2 + 2.0 * x * x),
@@ -352,8 +368,9 @@ impl CameraModel {
         })
     }
 
-    /// The distorted normalized point of a ray (`None` where the model cannot map it).
-    fn distort(&self, ray: [f64; 2]) -> Option<[f64; 2]> {
+    /// The distorted normalized point of a ray (`None` where the model cannot map it): the
+    /// pixel is `(fx xd + cx, fy yd + cy)`.
+    pub fn distort(&self, ray: [f64; 2]) -> Option<[f64; 2]> {
         match &self.distortion {
             Distortion::None => Some(ray),
             Distortion::RadialTangential { k, p, .. } => radial_tangential(k, p, ray),

@@ -1,15 +1,18 @@
 //! A camera's ray table: every pixel's ray worked out once per camera_info and checked by
-//! projecting it back.
+//! projecting it back, kept as two contiguous arrays (the rays' `x` and `y`) so a frame's
+//! deprojection reads them in a loop the compiler vectorizes.
 
 use super::{CameraModel, CameraModelError, INVERSION_TOLERANCE_PX};
 
 /// Every pixel's ray of one camera, worked out once and reused for every frame: row-major,
-/// `(x, y)` per pixel.
+/// the rays' `x` in one array and their `y` in another (NaN in both where a pixel has no
+/// ray).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RayTable {
     pub width: u32,
     pub height: u32,
-    pub rays: Vec<[f32; 2]>,
+    pub x: Vec<f32>,
+    pub y: Vec<f32>,
 }
 
 impl RayTable {
@@ -18,32 +21,37 @@ impl RayTable {
     /// worst pixel.
     pub fn new(model: &CameraModel) -> Result<RayTable, CameraModelError> {
         let (width, height) = (model.pinhole.width, model.pinhole.height);
-        let mut rays = Vec::with_capacity(width as usize * height as usize);
+        let pixels = width as usize * height as usize;
+        let (mut x, mut y) = (Vec::with_capacity(pixels), Vec::with_capacity(pixels));
+        let mut push_ray = |ray: [f32; 2]| {
+            x.push(ray[0]);
+            y.push(ray[1]);
+        };
         let mut worst: Option<(u32, u32, f64)> = None;
         for v in 0..height {
             for u in 0..width {
                 let pixel = [f64::from(u), f64::from(v)];
                 if model.beyond_view(pixel) {
                     // A fisheye's corners past its image circle: no ray, no point.
-                    rays.push([f32::NAN, f32::NAN]);
+                    push_ray([f32::NAN, f32::NAN]);
                     continue;
                 }
                 let error_px = match model.ray(pixel) {
                     // A ray on a folded branch of the model (where the distortion turns
                     // back) reprojects well but is not what the lens saw.
                     Some(ray) if !model.unfolded_at(ray) => {
-                        rays.push([f32::NAN, f32::NAN]);
+                        push_ray([f32::NAN, f32::NAN]);
                         f64::INFINITY
                     }
                     Some(ray) => {
-                        rays.push([ray[0] as f32, ray[1] as f32]);
+                        push_ray([ray[0] as f32, ray[1] as f32]);
                         match model.project([ray[0], ray[1], 1.0]) {
                             Some(back) => (back[0] - pixel[0]).hypot(back[1] - pixel[1]),
                             None => f64::INFINITY,
                         }
                     }
                     None => {
-                        rays.push([f32::NAN, f32::NAN]);
+                        push_ray([f32::NAN, f32::NAN]);
                         f64::INFINITY
                     }
                 };
@@ -70,7 +78,8 @@ impl RayTable {
         Ok(RayTable {
             width,
             height,
-            rays,
+            x,
+            y,
         })
     }
 
@@ -79,8 +88,17 @@ impl RayTable {
         if u >= self.width || v >= self.height {
             return None;
         }
-        self.rays
-            .get(v as usize * self.width as usize + u as usize)
-            .copied()
+        let at = v as usize * self.width as usize + u as usize;
+        Some([*self.x.get(at)?, *self.y.get(at)?])
+    }
+
+    /// How many pixels (and rays) the table has.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Whether the table has no pixels (never, for a table [`RayTable::new`] made).
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
     }
 }

@@ -52,7 +52,7 @@ fn every_model_round_trips_over_the_whole_image() {
     ] {
         let model = d435_like(name, &d);
         let table = RayTable::new(&model).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!(table.rays.len(), 848 * 480);
+        assert_eq!(table.len(), 848 * 480);
         for (u, v) in [(0, 0), (847, 479), (424, 240), (10, 470)] {
             let ray = table.ray(u, v).expect("inside");
             let back = model
@@ -117,4 +117,48 @@ fn unknown_models_bad_counts_and_bad_intrinsics_are_refused() {
     bad[0] = 0.0;
     assert!(CameraModel::from_camera_info("plumb_bob", &[], &bad, 848, 480).is_err());
     assert!(CameraModel::from_camera_info("plumb_bob", &[], &k, 100_000, 100_000).is_err());
+}
+
+#[test]
+fn seeded_projection_of_inverse_brown_conrady_is_the_iterations_answer() {
+    let model = d435_like(
+        "Inverse Brown Conrady",
+        &[-0.055, 0.065, -0.0009, 0.0004, -0.021],
+    );
+    let seeds = ProjectionSeeds::new(&model).expect("seeds for this model");
+    assert!(!seeds.is_empty() && seeds.len() < MOST_PIXELS as usize);
+    assert!(ProjectionSeeds::new(&d435_like("plumb_bob", &[0.1, 0.0, 0.0, 0.0, 0.0])).is_none());
+    let (mut points, mut outside) = (0, 0);
+    // Rays across twice the image's view: about +-0.69 across, +-0.39 down.
+    for row in 0..=300 {
+        for column in 0..=400 {
+            let ray = [
+                -1.4 + 2.8 * f64::from(column) / 400.0,
+                -0.8 + 1.6 * f64::from(row) / 300.0,
+            ];
+            let exact = model.distort(ray).expect("the iteration converges");
+            let pixel = [615.0 * exact[0] + 424.0, 615.0 * exact[1] + 240.0];
+            let in_image =
+                pixel[0] >= -0.5 && pixel[0] < 847.5 && pixel[1] >= -0.5 && pixel[1] < 479.5;
+            match seeds.distorted(ray) {
+                Seeded::Point(point) => {
+                    points += 1;
+                    assert!(
+                        (point[0] - exact[0]).abs() < 1e-9 && (point[1] - exact[1]).abs() < 1e-9,
+                        "{ray:?}: {point:?} against {exact:?}"
+                    );
+                }
+                Seeded::Outside => {
+                    outside += 1;
+                    assert!(!in_image, "{ray:?} lands on {pixel:?}, inside the image");
+                }
+                Seeded::Unknown => assert!(!in_image, "{ray:?}: no answer inside the image"),
+            }
+        }
+    }
+    assert!(
+        points > 20_000 && outside > 20_000,
+        "{points} points, {outside} outside"
+    );
+    assert_eq!(seeds.distorted([f64::NAN, 0.0]), Seeded::Unknown);
 }

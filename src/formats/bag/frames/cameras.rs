@@ -9,15 +9,17 @@ use crate::model::Cloud;
 use crate::perception::camera_model::{CameraModel, Distortion};
 use crate::perception::deproject::{ColourImage, DepthImage};
 use crate::perception::registration::{
-    ColourCamera, DepthLens, deproject_lens_into, register_colours,
+    ColourCamera, ColourLens, DepthLens, deproject_lens_into, register_colours,
 };
 use nalgebra::Isometry3;
 use std::sync::{Arc, Mutex};
 
-/// The lenses made so far, one per distinct camera_info.
+/// The lenses made so far, one per distinct camera_info: the depth camera's and the colour
+/// camera's.
 #[derive(Default)]
 pub(super) struct Lenses {
     made: Mutex<Vec<(CameraInfo, Arc<DepthLens>)>>,
+    colour_made: Mutex<Vec<(CameraInfo, Arc<ColourLens>)>>,
 }
 
 impl Lenses {
@@ -28,6 +30,18 @@ impl Lenses {
             return Ok(lens.clone());
         }
         let lens = Arc::new(lens_of(info)?);
+        made.push((info.clone(), lens.clone()));
+        Ok(lens)
+    }
+
+    /// The colour lens of `info` (a colour camera's camera_info), made once for each distinct
+    /// camera_info, then reused.
+    pub(super) fn colour_lens(&self, info: &CameraInfo) -> Result<Arc<ColourLens>, String> {
+        let mut made = (self.colour_made.lock()).map_err(|_| "a lens maker stopped")?;
+        if let Some((_, lens)) = made.iter().find(|(known, _)| known.same_camera(info)) {
+            return Ok(lens.clone());
+        }
+        let lens = Arc::new(ColourLens::new(model_of(info)?));
         made.push((info.clone(), lens.clone()));
         Ok(lens)
     }
@@ -230,7 +244,8 @@ impl super::DepthSource {
                 return Ok(cloud);
             };
             let info_topic = colour.info_topic.as_deref().unwrap_or("");
-            let colour_model = model_of(&colour.infos[info_number])
+            let colour_lens = (self.lenses)
+                .colour_lens(&colour.infos[info_number])
                 .map_err(|e| format!("{info_topic}: message {info_number}: {e}"))?;
             let colour_frame = colour.frame_ids.get(at).map_or("", String::as_str);
             let colour_from_depth = bag
@@ -242,7 +257,7 @@ impl super::DepthSource {
             let (colours, _) = register_colours(
                 &cloud,
                 &ColourCamera {
-                    model: &colour_model,
+                    lens: &colour_lens,
                     image: &image,
                     colour_from_depth: &colour_from_depth,
                 },
