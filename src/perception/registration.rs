@@ -188,11 +188,14 @@ fn colour_through(
             let [xd, yd] = distort([in_colour[0] * inverse_z, in_colour[1] * inverse_z]);
             let (column, row) = (pinhole.fx * xd + cx, pinhole.fy * yd + cy);
             // NaN fails every comparison; past the checks, truncation is the floor.
-            if column >= 0.0 && row >= 0.0 && column < width && row < height {
-                if let Some(rgb) = image.rgb.get(row as usize * row_length + column as usize) {
-                    seen += 1;
-                    return *rgb;
-                }
+            if column >= 0.0
+                && row >= 0.0
+                && column < width
+                && row < height
+                && let Some(rgb) = image.rgb.get(row as usize * row_length + column as usize)
+            {
+                seen += 1;
+                return *rgb;
             }
             NO_COLOUR
         })
