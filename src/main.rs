@@ -36,7 +36,13 @@ fn main() -> ExitCode {
 #[cfg(feature = "viewer")]
 fn view(args: cli::ViewArgs) -> Result<(), String> {
     let start = cli::view_start_actions(&args).map_err(|e| e.to_string())?;
+    #[cfg(feature = "live")]
+    let live = cli::view::live_settings(&args).map_err(|e| e.to_string())?;
     pushdrag::app::run(pushdrag::app::ViewOptions {
+        #[cfg(feature = "live")]
+        live,
+        #[cfg(feature = "live")]
+        pause_after: args.pause_after,
         path: args
             .path
             .unwrap_or_else(pushdrag::app::default_sessions_folder),

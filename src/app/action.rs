@@ -73,6 +73,16 @@ pub enum Action {
     LoadSeason,
     /// Work out how robust the shown target's decision is (in the background).
     CheckRobustness,
+    /// Pause the live view on the frames its buffer holds (scrubbed and tuned as a bag).
+    #[cfg(feature = "live")]
+    PauseLive,
+    /// Show the live frames again.
+    #[cfg(feature = "live")]
+    BackToLive,
+    /// Save the live buffer's last `seconds` as a ROS 2 bag folder, and a bug report of the
+    /// frame shown.
+    #[cfg(feature = "live")]
+    SaveLive { seconds: f64, folder: PathBuf },
 }
 
 impl Workbench {
@@ -108,6 +118,8 @@ impl Workbench {
         let follow_ups = std::mem::take(&mut self.runtime.follow_ups);
         if follow_ups.tuned {
             self.follow_tuning_in_bag_plan();
+            #[cfg(feature = "live")]
+            self.follow_tuning_in_live();
         }
         if follow_ups.plans_logged && self.ab.is_some() {
             self.log_ab_or_say();
@@ -116,6 +128,14 @@ impl Workbench {
     }
 
     fn apply_action(&mut self, action: Action) {
+        // Another input opened: the live frames no longer replace the view.
+        #[cfg(feature = "live")]
+        if matches!(action, Action::OpenPath(_) | Action::OpenDropped(_))
+            || matches!(action, Action::Select(_) | Action::Next | Action::Previous)
+                && !self.entries.is_empty()
+        {
+            self.leave_live();
+        }
         match action {
             Action::OpenPath(path) => self.open_path(&path),
             Action::OpenDropped(path) => self.open_dropped(&path),
@@ -158,6 +178,12 @@ impl Workbench {
             Action::SwapAbShown => self.swap_ab_shown(),
             Action::LoadSeason => self.load_season(),
             Action::CheckRobustness => self.check_robustness(),
+            #[cfg(feature = "live")]
+            Action::PauseLive => self.pause_live(),
+            #[cfg(feature = "live")]
+            Action::BackToLive => self.back_to_live(),
+            #[cfg(feature = "live")]
+            Action::SaveLive { seconds, folder } => self.save_live(seconds, folder),
         }
     }
 }

@@ -97,6 +97,10 @@ impl Workbench {
         changed |= self.poll_season();
         changed |= self.poll_robustness();
         changed |= self.poll_disk();
+        #[cfg(feature = "live")]
+        {
+            changed |= self.poll_live();
+        }
         changed |= self.flush_outcome_if_due(Instant::now());
         self.follow_up();
         changed

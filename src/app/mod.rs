@@ -8,10 +8,10 @@
 // The files form layers (`tests/architecture.rs` fails on an import cycle among them),
 // lowest first: the jobs and the types the workbench holds, none of which imports it
 // (`jobs`, `entry`, `view`, `draft`, `recovery_file`, `disk`, `log_parts`, `load_job`,
-// `retune_job`, `runtime`, `ab`, `bag_plan`, `robustness_check`, `season_state`); the
-// `workbench`; the
-// files implementing its actions (`background`, `bug_report`, `labels`, `loader`, `recovery`,
-// `retune`, `season_whatif`, `sessions`, `tuning`, `viewer_log`); `action`; the window.
+// `retune_job`, `live_job`, `runtime`, `ab`, `bag_plan`, `robustness_check`, `season_state`);
+// the `workbench`; the files implementing its actions (`background`, `bug_report`, `labels`,
+// `live`, `loader`, `recovery`, `retune`, `season_whatif`, `sessions`, `tuning`,
+// `viewer_log`); `action`; the window.
 pub mod ab;
 pub mod action;
 mod background;
@@ -22,6 +22,10 @@ mod draft;
 mod entry;
 mod jobs;
 mod labels;
+#[cfg(feature = "live")]
+pub mod live;
+#[cfg(feature = "live")]
+pub mod live_job;
 mod load_job;
 mod loader;
 mod log_parts;

@@ -22,6 +22,12 @@ pub struct ViewOptions {
     pub plan_every: Option<usize>,
     /// Applied once the first entry is shown (`view --set K=V --ab`).
     pub start: Vec<super::action::Action>,
+    /// A live ROS 2 graph to show instead of `path` (`view ros2:N`).
+    #[cfg(feature = "live")]
+    pub live: Option<crate::live::LiveSettings>,
+    /// Live: pause once this many frames were shown (the screenshot is of the paused buffer).
+    #[cfg(feature = "live")]
+    pub pause_after: Option<u64>,
 }
 
 /// A window that could not be opened, or a screenshot that could not be taken.
@@ -62,6 +68,10 @@ const FRAMES_BEFORE_SCREENSHOT: u32 = 20;
 /// Give up on the screenshot after this long.
 const SCREENSHOT_TIMEOUT: Duration = Duration::from_secs(240);
 
+/// How often the window looks for live frames while a live source runs.
+#[cfg(feature = "live")]
+const LIVE_POLL: Duration = Duration::from_millis(10);
+
 /// How often the shown session's labels are read again (another writer may have saved).
 const LABELS_CHECK: Duration = Duration::from_secs(2);
 
@@ -78,12 +88,21 @@ struct PushdragApp {
     plan_every: Option<usize>,
     /// `--set` and `--ab`, until the first entry is shown.
     start: Vec<super::action::Action>,
+    /// Live: pause once this many frames were shown, then `None`.
+    #[cfg(feature = "live")]
+    pause_after: Option<u64>,
 }
 
 /// Opens the window and runs until it is closed (or the screenshot is saved).
 pub fn run(options: ViewOptions) -> Result<(), AppError> {
     // A path that cannot be opened is said at once, before any window.
-    super::entries_of(&options.path)?;
+    #[cfg(feature = "live")]
+    let is_live = options.live.is_some();
+    #[cfg(not(feature = "live"))]
+    let is_live = false;
+    if !is_live {
+        super::entries_of(&options.path)?;
+    }
     let main_thread_token = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
     let runtime = rerun::external::tokio::runtime::Runtime::new()
         .map_err(|e| AppError::Window(format!("cannot start the async runtime: {e}")))?;
@@ -128,6 +147,12 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
                 repaint.request_repaint();
             });
             let mut workbench = Workbench::new(feed);
+            #[cfg(feature = "live")]
+            match options.live {
+                Some(settings) => workbench.start_live(super::live::LiveSource::ros2(settings)),
+                None => workbench.open_path(&options.path),
+            }
+            #[cfg(not(feature = "live"))]
             workbench.open_path(&options.path);
             let plan_every = options.plan_every;
             let start = options.start;
@@ -146,6 +171,8 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
                 labels_checked: Instant::now(),
                 plan_every,
                 start,
+                #[cfg(feature = "live")]
+                pause_after: options.pause_after,
             }))
         }),
     )
@@ -156,6 +183,39 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
 }
 
 impl PushdragApp {
+    /// Live: the screenshot waits for a frame shown with the graph's status (with
+    /// `--pause-after`, for the paused buffer shown).
+    fn live_ready_for_screenshot(&self) -> bool {
+        #[cfg(feature = "live")]
+        {
+            self.pause_after.is_none()
+                && self.workbench.live.as_ref().is_none_or(|live| {
+                    live.status.is_some()
+                        && live.shown > 0
+                        && live.showing != super::live::Showing::Pausing
+                })
+        }
+        #[cfg(not(feature = "live"))]
+        true
+    }
+
+    /// Live: `--pause-after N` pauses once N frames were shown.
+    #[cfg(feature = "live")]
+    fn pause_when_due(&mut self) {
+        let Some(after) = self.pause_after else {
+            return;
+        };
+        if self
+            .workbench
+            .live
+            .as_ref()
+            .is_none_or(|live| live.shown >= after || !live.is_running())
+        {
+            self.pause_after = None;
+            self.workbench.apply(Action::PauseLive);
+        }
+    }
+
     fn send_viewer_commands(&mut self) {
         use rerun::external::re_log_types::{TimeReal, TimelineName};
         use rerun::external::re_sdk_types::blueprint::components::{LoopMode, PlayState};
@@ -270,6 +330,7 @@ impl PushdragApp {
                 .is_none_or(|plan| !plan.running);
         let has_data = self.workbench.loading().is_none()
             && bag_planned
+            && self.live_ready_for_screenshot()
             && self.start.is_empty()
             && !self.workbench.is_retuning()
             && !self.workbench.season_busy()
@@ -372,6 +433,11 @@ impl eframe::App for PushdragApp {
             self.workbench.apply(Action::ReloadLabels);
         }
         ctx.request_repaint_after(LABELS_CHECK);
+        // Live frames are taken as they come (the job does not wake the window).
+        #[cfg(feature = "live")]
+        if self.workbench.live.as_ref().is_some_and(|live| live.is_running()) {
+            ctx.request_repaint_after(LIVE_POLL);
+        }
         if self.workbench.loading().is_some()
             || self.workbench.disk_busy()
             || self.workbench.season_busy()
@@ -411,6 +477,8 @@ impl eframe::App for PushdragApp {
             self.plan_every = None;
             self.workbench.apply(Action::PlanBag { every });
         }
+        #[cfg(feature = "live")]
+        self.pause_when_due();
         self.screenshot_step(ui);
         egui::Panel::left("pushdrag-panel")
             .resizable(true)

@@ -42,6 +42,9 @@ pub struct Workbench {
     pub season: super::season_state::SeasonWhatIf,
     /// The panel's robustness check of the shown target.
     pub(super) robustness: super::robustness_check::RobustnessCheck,
+    /// The live source, when one is shown (`view ros2:N`).
+    #[cfg(feature = "live")]
+    pub live: Option<super::live::LiveView>,
     /// The viewer's feed and recording, the background jobs, the disk worker.
     pub(super) runtime: Runtime,
 }
@@ -70,6 +73,8 @@ impl Workbench {
             ab_cache: None,
             season: Default::default(),
             robustness: Default::default(),
+            #[cfg(feature = "live")]
+            live: None,
             runtime: Runtime::new(feed),
         }
     }

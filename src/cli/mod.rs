@@ -18,6 +18,8 @@ mod record;
 pub mod research;
 mod robustness;
 mod synth;
+#[cfg(all(feature = "viewer", feature = "live"))]
+pub mod view;
 
 use clap::{Args, Parser, Subcommand};
 use pushdrag::formats::FileError;
@@ -45,7 +47,9 @@ pub struct Cli {
 pub struct ViewArgs {
     /// A session folder, a folder of sessions, a cloud file or bag (PCD, PLY, MCAP, ...), or a
     /// recording of a session (`record SESSION`, a bug report: reopened as that session, its
-    /// labels kept in `NAME.session/` beside it); default: the bundled `sessions/` folder.
+    /// labels kept in `NAME.session/` beside it), or `ros2:[N]` (with the feature `live`: a
+    /// running ROS 2 robot's graph on domain N, default ROS_DOMAIN_ID, else 0, shown live);
+    /// default: the bundled `sessions/` folder.
     #[arg(value_name = "PATH")]
     pub path: Option<PathBuf>,
     /// Save a screenshot of the whole window once the data is shown, then exit.
@@ -69,6 +73,23 @@ pub struct ViewArgs {
     /// screenshot waits for its table).
     #[arg(long)]
     pub season: bool,
+    /// With `ros2:[N]`: read only the topics under this namespace (and /tf, /tf_static).
+    #[cfg(feature = "live")]
+    #[arg(long, value_name = "NS")]
+    pub namespace: Option<String>,
+    /// With `ros2:[N]`: the TF frame the RoI frame is fixed to (default base_link).
+    #[cfg(feature = "live")]
+    #[arg(long, value_name = "FRAME")]
+    pub roi_frame: Option<String>,
+    /// With `ros2:[N]`: how many seconds of the robot's messages the buffer keeps (default 60).
+    #[cfg(feature = "live")]
+    #[arg(long, value_name = "SECONDS")]
+    pub buffer: Option<f64>,
+    /// With `ros2:[N]` and `--screenshot`: pause once this many live frames were shown, and
+    /// take the screenshot of the paused buffer.
+    #[cfg(feature = "live")]
+    #[arg(long, value_name = "FRAMES", value_parser = clap::value_parser!(u64).range(1..))]
+    pub pause_after: Option<u64>,
 }
 
 /// The app's first actions from `view --set K=V... [--ab]`; a bad assignment is an error.

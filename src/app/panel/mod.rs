@@ -6,6 +6,8 @@ mod ab;
 mod bag;
 mod decision;
 mod labels;
+#[cfg(feature = "live")]
+mod live;
 mod parameters;
 mod season;
 mod sessions;
@@ -19,12 +21,30 @@ use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, channel};
 
 /// What the panel keeps between frames.
-#[derive(Default)]
 pub struct PanelState {
     /// A path typed into the open field.
     typed_path: String,
     /// A file dialog's answer, when one is open.
     dialog: Option<Receiver<Option<PathBuf>>>,
+    /// Live: how many seconds "save the last N seconds" saves.
+    #[cfg(feature = "live")]
+    save_seconds: f64,
+    /// Live: the save dialog's answer (the folder the bag goes into), when one is open.
+    #[cfg(feature = "live")]
+    save_dialog: Option<Receiver<Option<PathBuf>>>,
+}
+
+impl Default for PanelState {
+    fn default() -> PanelState {
+        PanelState {
+            typed_path: String::new(),
+            dialog: None,
+            #[cfg(feature = "live")]
+            save_seconds: live::SAVE_SECONDS,
+            #[cfg(feature = "live")]
+            save_dialog: None,
+        }
+    }
 }
 
 pub(super) const PARAM_GROUPS: [ParamGroup; 7] = [
@@ -81,6 +101,8 @@ pub fn panel_ui(ui: &mut egui::Ui, workbench: &Workbench, state: &mut PanelState
     egui::ScrollArea::vertical()
         .auto_shrink([false, false])
         .show(ui, |ui| {
+            #[cfg(feature = "live")]
+            live::live_ui(ui, workbench, state, &mut actions);
             sessions::sessions_ui(ui, workbench, state, &mut actions);
             sessions::targets_ui(ui, workbench, &mut actions);
             bag::bag_ui(ui, workbench, &mut actions);
