@@ -40,11 +40,9 @@ struct BagMessage {
 
 /// The messages of a rosbag2 sqlite3 file, in log-time order.
 fn sqlite_messages(db3: &Path) -> Vec<BagMessage> {
-    let connection = rusqlite::Connection::open_with_flags(
-        db3,
-        rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY,
-    )
-    .expect("the bag opens");
+    let connection =
+        rusqlite::Connection::open_with_flags(db3, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+            .expect("the bag opens");
     let mut statement = connection
         .prepare(
             "SELECT topics.name, topics.type, messages.timestamp, messages.data FROM messages \
@@ -121,6 +119,9 @@ fn shifted(message: &BagMessage, shift_ns: u64) -> Vec<u8> {
     data
 }
 
+/// Every message a stream sent: its topic and bytes.
+type Sent = Arc<Mutex<Vec<(String, Vec<u8>)>>>;
+
 /// A live stream of a bag's messages, played over and over (each round's stamps moved on by
 /// the bag's length), taken in by the library's frame source and ring as a graph's messages
 /// are; it sends frames only as far as the test allows (`frames_allowed`).
@@ -138,7 +139,7 @@ struct BagStream {
     latencies_ns: Vec<u64>,
     topics: Vec<(String, String, u64, u64)>,
     /// Every message sent, by topic: count and bytes (what a saved bag must hold).
-    sent: Arc<Mutex<Vec<(String, Vec<u8>)>>>,
+    sent: Sent,
 }
 
 impl BagStream {
@@ -336,10 +337,7 @@ fn shown_number(workbench: &Workbench) -> Option<usize> {
 }
 
 /// Starts the live view on `messages`; the frames the stream may send, and what it sent.
-fn start(
-    workbench: &mut Workbench,
-    messages: Vec<BagMessage>,
-) -> (Arc<AtomicUsize>, Arc<Mutex<Vec<(String, Vec<u8>)>>>) {
+fn start(workbench: &mut Workbench, messages: Vec<BagMessage>) -> (Arc<AtomicUsize>, Sent) {
     let allowed = Arc::new(AtomicUsize::new(0));
     let stream = BagStream::new(messages, allowed.clone());
     let sent = stream.sent.clone();
@@ -413,14 +411,20 @@ fn live_round(bag: &Path, messages: Vec<BagMessage>, frames_in_bag: usize, test:
     );
 
     // Live frames keep arriving into the ring while paused; the view stays.
-    let received_before = workbench.live.as_ref().and_then(|l| l.status.as_ref()).map_or(0, |s| s.received);
+    let received_before = workbench
+        .live
+        .as_ref()
+        .and_then(|l| l.status.as_ref())
+        .map_or(0, |s| s.received);
     allowed.store(frames_in_bag + 1, Ordering::SeqCst);
     assert!(
-        workbench.wait_for_live(PATIENCE, |w| w
-            .live
-            .as_ref()
-            .is_some_and(|l| l.counted.while_paused >= 1
-                && l.status.as_ref().is_some_and(|s| s.received > received_before))),
+        workbench.wait_for_live(PATIENCE, |w| w.live.as_ref().is_some_and(|l| l
+            .counted
+            .while_paused
+            >= 1
+            && l.status
+                .as_ref()
+                .is_some_and(|s| s.received > received_before))),
         "a frame arrived while paused"
     );
     assert_eq!(
@@ -459,7 +463,10 @@ fn live_round(bag: &Path, messages: Vec<BagMessage>, frames_in_bag: usize, test:
     show_frame(&mut workbench, &allowed, next);
     let view = workbench.view.as_ref().expect("live again");
     assert_eq!(view.frames.len(), 1, "a live frame");
-    assert_eq!(view.params.value(ParamKey::MinPoints), ParamValue::Count(100_000));
+    assert_eq!(
+        view.params.value(ParamKey::MinPoints),
+        ParamValue::Count(100_000)
+    );
     assert_eq!(
         decisions(&workbench),
         bag_decisions(bag, (next - 1) % frames_in_bag, &tuned),
@@ -532,10 +539,11 @@ fn a_live_source_that_cannot_be_joined_says_why_and_leaves_the_view() {
         open: Box::new(|| Err("no interface to join on".to_owned())),
         options: OpenOptions::default(),
     });
-    assert!(workbench.wait_for_live(PATIENCE, |w| w
-        .live
-        .as_ref()
-        .is_some_and(|l| l.failed.is_some() && !l.is_running())));
+    assert!(workbench.wait_for_live(PATIENCE, |w| {
+        w.live
+            .as_ref()
+            .is_some_and(|l| l.failed.is_some() && !l.is_running())
+    }));
     assert!(workbench.view.is_none());
     assert!(
         workbench

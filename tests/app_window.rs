@@ -147,3 +147,60 @@ fn a_robot_bag_shows_the_camera_view_with_the_blocks_over_its_image() {
         "the occupied blocks' edges over the image ({occupied_edges} pixels)"
     );
 }
+
+/// Live: `pushdrag view ros2:N --pause-after 4 --screenshot` in the private loopback-only
+/// namespace (tests/live/netns.sh, root) while the Cyclone DDS peer replays the shipped robot
+/// bag over and over; the screenshot is of the paused buffer with the live panel beside it.
+/// Needs root, xvfb-run, a Vulkan driver and `PUSHDRAG_LIVE_PYTHON` (a python with cyclonedds
+/// and rosbags).
+#[cfg(feature = "live")]
+#[test]
+#[ignore = "needs root, xvfb-run, a Vulkan driver and PUSHDRAG_LIVE_PYTHON"]
+fn the_live_panel_shows_the_graph_the_decision_and_the_paused_buffer() {
+    let folder = match std::env::var_os("PUSHDRAG_SCREENSHOTS") {
+        Some(folder) => {
+            std::fs::create_dir_all(&folder).expect("the screenshot folder");
+            PathBuf::from(folder)
+        }
+        None => common::scratch("app-window-live"),
+    };
+    let python = std::env::var("PUSHDRAG_LIVE_PYTHON")
+        .expect("set PUSHDRAG_LIVE_PYTHON to a python with cyclonedds and rosbags");
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let bag = here.join("sessions/robot-fig4a-single-push/bag");
+    let out = folder.join("live-paused.png");
+    let domain = "57";
+    // The peer replays the bag again and again (each run a publisher that comes and goes)
+    // until the window has taken its screenshot.
+    let script = format!(
+        "({python:?} {peer:?} --bag {bag:?} --domain {domain} --rate 0.2 --hostile > {log:?} 2>&1; \
+         while true; do {python:?} {peer:?} --bag {bag:?} --domain {domain} --rate 0.3 \
+         >> {log:?} 2>&1; sleep 0.2; done) & peer=$!; \
+         xvfb-run -a -s '-screen 0 {WIDTH}x{HEIGHT}x24' {pushdrag:?} view ros2:{domain} \
+         --pause-after 4 --screenshot {out:?} --window-size {WIDTH}x{HEIGHT}; status=$?; \
+         kill $peer; pkill -P $peer; exit $status",
+        peer = here.join("tests/live/peer.py"),
+        log = folder.join("live-peer.log"),
+        pushdrag = env!("CARGO_BIN_EXE_pushdrag"),
+    );
+    let output = Command::new("timeout")
+        .arg("300")
+        .arg(here.join("tests/live/netns.sh"))
+        .args(["bash", "-c", &script])
+        .output()
+        .expect("the namespace wrapper runs");
+    assert!(
+        output.status.success(),
+        "{}\n{}",
+        output.status,
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let image = image::open(&out).expect("a PNG").to_rgba8();
+    assert_eq!(image.dimensions(), (WIDTH, HEIGHT));
+    // The paused frame's blocks in the panel's grids and the 3D view.
+    let panel = ((0, PANEL_WIDTH - 10), (0, HEIGHT));
+    let text = count(&image, panel.0, panel.1, |[r, g, b, _]| {
+        u16::from(r) + u16::from(g) + u16::from(b) > 500
+    });
+    assert!(text > 2_000, "the panel's text ({text} bright pixels)");
+}

@@ -82,7 +82,10 @@ pub enum Action {
     /// Save the live buffer's last `seconds` as a ROS 2 bag folder, and a bug report of the
     /// frame shown.
     #[cfg(feature = "live")]
-    SaveLive { seconds: f64, folder: PathBuf },
+    SaveLive {
+        seconds: f64,
+        folder: PathBuf,
+    },
 }
 
 impl Workbench {

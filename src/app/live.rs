@@ -3,189 +3,29 @@
 //! decision), the newest winning when the window is behind; pause (the ring's snapshot opened
 //! as a bag of many frames, scrubbed and tuned like any bag while live frames keep arriving
 //! into the ring), back to live, and the last seconds saved as a ROS 2 bag with a bug report of
-//! the frame shown. Tuning while live applies to the next live frames too.
+//! the frame shown. Tuning while live applies to the next live frames too. The state is in
+//! `live_state`.
 
 use super::jobs::JobRunner;
 use super::live_job::{
-    Counted, LiveEvent, LiveFrame, LiveJob, LiveRequest, OpenFeed, Snapshot, now_ns,
-    run_live_job,
+    Counted, LiveEvent, LiveFrame, LiveJob, LiveRequest, Snapshot, now_ns, run_live_job,
 };
+use super::live_state::PausedBag;
+pub use super::live_state::{LOG_LINES, LiveSource, LiveView, RATE_WINDOW, Showing, ShownFrame};
 use super::log_parts::whole_cloud;
 use super::retune_job::Redo;
 use super::workbench::{Tuning, Update, View, Workbench};
 use crate::formats::bag::OpenBag;
-use crate::input::{FrameSource, OpenOptions, bag_input};
-use crate::live::{LiveSettings, LiveStatus};
+use crate::input::bag_input;
 use crate::model::Params;
 use crate::perception::hsi::HsiFilter;
-use crate::perception::pipeline::FrameAnalysis;
-use crate::record::{CloudFacts, PreparedLog};
+use crate::record::CloudFacts;
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc::{Sender, channel};
+use std::sync::mpsc::channel;
 use std::time::{Duration, Instant};
-
-/// The most lines the live log keeps (the oldest go first).
-pub const LOG_LINES: usize = 200;
-
-/// The window the rate of shown frames is measured over.
-pub const RATE_WINDOW: Duration = Duration::from_secs(2);
-
-/// A live source to start: where its frames come from and how they are placed.
-pub struct LiveSource {
-    /// What the source is called in the panel and in the frames' notes (`ros2:0`).
-    pub label: String,
-    /// Opens the feed, on the job's own thread.
-    pub open: OpenFeed,
-    pub options: OpenOptions,
-}
-
-impl LiveSource {
-    /// A running ROS 2 graph, joined over DDS with `settings`.
-    pub fn ros2(settings: LiveSettings) -> LiveSource {
-        let options = OpenOptions {
-            roi_frame: settings.roi_frame.clone(),
-            detection_tolerance: Some(Duration::from_millis(50)),
-            ..OpenOptions::default()
-        };
-        let label = match &settings.namespace {
-            Some(namespace) => format!("ros2:{} {namespace}", settings.domain),
-            None => format!("ros2:{}", settings.domain),
-        };
-        LiveSource {
-            label,
-            open: Box::new(move || {
-                crate::live::LiveSession::join(&settings)
-                    .map(|session| Box::new(session) as Box<dyn super::live_job::LiveFeed>)
-                    .map_err(|e| e.to_string())
-            }),
-            options,
-        }
-    }
-}
-
-/// What the view shows of the live source.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Showing {
-    /// Each planned frame, as it arrives.
-    Live,
-    /// Paused: the ring's snapshot asked for, not shown yet.
-    Pausing,
-    /// Paused on the ring's snapshot (a bag of `frames` frames over `span`, arrival times).
-    Paused {
-        frames: usize,
-        span: Option<(u64, u64)>,
-    },
-    /// Something else was opened: live frames go into the ring only.
-    Elsewhere,
-}
-
-/// The live frame shown last.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ShownFrame {
-    pub number: usize,
-    pub stamp_ns: u64,
-    pub received_ns: u64,
-    /// From its depth message's arrival to its analysis installed and handed to the viewer.
-    pub latency: Duration,
-}
-
-/// A snapshot being opened as a bag (in the background).
-struct PausedBag {
-    frames: Arc<FrameSource>,
-    frame: usize,
-    camera: Option<crate::input::CameraPose>,
-    analysis: FrameAnalysis,
-    cloud: PreparedLog,
-    tuning: Tuning,
-    span: Option<(u64, u64)>,
-}
-
-/// The live source and what the panel shows of it.
-pub struct LiveView {
-    pub label: String,
-    pub showing: Showing,
-    /// The feed's status as last handed over.
-    pub status: Option<LiveStatus>,
-    /// What the job counted beyond it (frames not planned: the window behind, paused).
-    pub counted: Counted,
-    /// Frames planned and taken by the window but not shown: a newer one came in the same
-    /// poll, or the tuning had changed since they were planned.
-    pub skipped: u64,
-    pub shown: u64,
-    pub last_shown: Option<ShownFrame>,
-    /// When the frames of the last [`RATE_WINDOW`] were shown.
-    shown_at: VecDeque<Instant>,
-    /// The notes of the feed and the job, the newest last ([`LOG_LINES`] at most).
-    pub log: VecDeque<String>,
-    /// Why the source could not be joined, once it failed.
-    pub failed: Option<String>,
-    /// The bag folder saved last.
-    pub saved: Option<PathBuf>,
-    /// A save asked for and not answered yet.
-    pub saving: Option<PathBuf>,
-    /// How many snapshots were opened (each paused view is an input of its own).
-    pauses: u64,
-    /// The path the live frames' views are known by.
-    path: PathBuf,
-    options: OpenOptions,
-    /// The tuning the job plans with (the view's, sent on every change).
-    tuning: Tuning,
-    job: JobRunner<LiveEvent>,
-    requests: Sender<LiveRequest>,
-    in_flight: Arc<AtomicUsize>,
-    opening: JobRunner<Result<PausedBag, String>>,
-}
-
-impl LiveView {
-    /// Whether the live job runs (it ends when the source could not be joined).
-    pub fn is_running(&self) -> bool {
-        self.job.is_running()
-    }
-
-    /// How many frames a second were shown over the last [`RATE_WINDOW`] (none before two).
-    pub fn shown_rate_hz(&self) -> Option<f64> {
-        let (first, last) = (self.shown_at.front()?, self.shown_at.back()?);
-        let seconds = last.duration_since(*first).as_secs_f64();
-        (self.shown_at.len() >= 2 && seconds > 0.0)
-            .then(|| (self.shown_at.len() - 1) as f64 / seconds)
-    }
-
-    fn count_shown(&mut self, at: Instant) {
-        self.shown_at.push_back(at);
-        while self
-            .shown_at
-            .front()
-            .is_some_and(|first| at.duration_since(*first) > RATE_WINDOW)
-        {
-            self.shown_at.pop_front();
-        }
-    }
-
-    /// Whether the view shows the live frames.
-    pub fn is_live(&self) -> bool {
-        self.showing == Showing::Live
-    }
-
-    /// The path of the paused view of snapshot `pause`.
-    fn paused_path(&self, pause: u64) -> PathBuf {
-        PathBuf::from(format!("{} paused {pause}", self.label))
-    }
-
-    fn note(&mut self, text: String) {
-        if self.log.len() >= LOG_LINES {
-            self.log.pop_front();
-        }
-        self.log.push_back(text);
-    }
-
-    fn ask(&self, request: LiveRequest) {
-        // A job that ended has nobody to ask: nothing to do.
-        let _ = self.requests.send(request);
-    }
-}
 
 impl Workbench {
     /// Starts showing a live source: its frames planned in the background under the tuning
@@ -214,9 +54,11 @@ impl Workbench {
             in_flight: in_flight.clone(),
         };
         let mut runner = JobRunner::new("pushdrag-live");
-        if let Err(error) = runner.start_streaming(format!("joining {}", source.label), move |context| {
-            run_live_job(job, context)
-        }) {
+        if let Err(error) = runner
+            .start_streaming(format!("joining {}", source.label), move |context| {
+                run_live_job(job, context)
+            })
+        {
             self.error(format!("error: {error}"));
             return;
         }
@@ -372,7 +214,10 @@ impl Workbench {
                 match result {
                     Ok(_) => {
                         live.saved = Some(folder.clone());
-                        self.info(format!("saved the live buffer as a ROS 2 bag: {}", folder.display()));
+                        self.info(format!(
+                            "saved the live buffer as a ROS 2 bag: {}",
+                            folder.display()
+                        ));
                     }
                     Err(why) => self.error(format!("error: {}: {why}", folder.display())),
                 }
@@ -488,26 +333,32 @@ impl Workbench {
                 hsi_filter: view.hsi_filter.clone(),
             },
         );
-        let started = live.opening.start("opening the live buffer", move |context| {
-            context.say("opening the live buffer");
-            let bag = OpenBag::from_bytes(&snapshot.bytes, None).map_err(|e| e.message)?;
-            let input = bag_input(bag, &label, &options);
-            let frame = input.frames.len().checked_sub(1).ok_or("the buffer holds no frame")?;
-            let shown = input.frame(frame).map_err(|e| e.message)?;
-            let analysis = input
-                .analyse(frame, &tuning.hsi_filter, &tuning.params)
-                .map_err(|e| e.message)?;
-            let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
-            Ok(PausedBag {
-                frames: input.frames,
-                frame,
-                camera: shown.camera,
-                analysis,
-                cloud,
-                tuning,
-                span: snapshot.span,
-            })
-        });
+        let started = live
+            .opening
+            .start("opening the live buffer", move |context| {
+                context.say("opening the live buffer");
+                let bag = OpenBag::from_bytes(&snapshot.bytes, None).map_err(|e| e.message)?;
+                let input = bag_input(bag, &label, &options);
+                let frame = input
+                    .frames
+                    .len()
+                    .checked_sub(1)
+                    .ok_or("the buffer holds no frame")?;
+                let shown = input.frame(frame).map_err(|e| e.message)?;
+                let analysis = input
+                    .analyse(frame, &tuning.hsi_filter, &tuning.params)
+                    .map_err(|e| e.message)?;
+                let cloud = whole_cloud(&analysis, &tuning.params, shown.camera.as_ref());
+                Ok(PausedBag {
+                    frames: input.frames,
+                    frame,
+                    camera: shown.camera,
+                    analysis,
+                    cloud,
+                    tuning,
+                    span: snapshot.span,
+                })
+            });
         if let Err(error) = started {
             live.showing = Showing::Live;
             live.ask(LiveRequest::Showing(true));
@@ -549,7 +400,8 @@ impl Workbench {
                 0,
             ),
         };
-        let tuned_meanwhile = params != paused.tuning.params || hsi_filter != paused.tuning.hsi_filter;
+        let tuned_meanwhile =
+            params != paused.tuning.params || hsi_filter != paused.tuning.hsi_filter;
         self.view = Some(View {
             entry: 0,
             path: path.clone(),

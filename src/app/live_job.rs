@@ -313,7 +313,11 @@ mod tests {
     fn live_job_the_last_seconds_start_back_from_the_newest_message() {
         let span = Some((1_000_000_000, 11_000_000_000));
         assert_eq!(since_of(span, Some(4.0)), 7_000_000_000);
-        assert_eq!(since_of(span, Some(60.0)), 1_000_000_000, "no earlier than held");
+        assert_eq!(
+            since_of(span, Some(60.0)),
+            1_000_000_000,
+            "no earlier than held"
+        );
         assert_eq!(since_of(span, None), 0);
         assert_eq!(since_of(None, Some(4.0)), 0);
         assert_eq!(since_of(span, Some(f64::NAN)), 0);

@@ -8,7 +8,7 @@
 // The files form layers (`tests/architecture.rs` fails on an import cycle among them),
 // lowest first: the jobs and the types the workbench holds, none of which imports it
 // (`jobs`, `entry`, `view`, `draft`, `recovery_file`, `disk`, `log_parts`, `load_job`,
-// `retune_job`, `live_job`, `runtime`, `ab`, `bag_plan`, `robustness_check`, `season_state`);
+// `retune_job`, `live_job`, `live_state`, `runtime`, `ab`, `bag_plan`, `robustness_check`, `season_state`);
 // the `workbench`; the files implementing its actions (`background`, `bug_report`, `labels`,
 // `live`, `loader`, `recovery`, `retune`, `season_whatif`, `sessions`, `tuning`,
 // `viewer_log`); `action`; the window.
@@ -26,6 +26,8 @@ mod labels;
 pub mod live;
 #[cfg(feature = "live")]
 pub mod live_job;
+#[cfg(feature = "live")]
+mod live_state;
 mod load_job;
 mod loader;
 mod log_parts;

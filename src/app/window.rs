@@ -185,17 +185,18 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
 impl PushdragApp {
     /// Live: the screenshot waits for a frame shown with the graph's status (with
     /// `--pause-after`, for the paused buffer shown).
+    #[cfg(feature = "live")]
     fn live_ready_for_screenshot(&self) -> bool {
-        #[cfg(feature = "live")]
-        {
-            self.pause_after.is_none()
-                && self.workbench.live.as_ref().is_none_or(|live| {
-                    live.status.is_some()
-                        && live.shown > 0
-                        && live.showing != super::live::Showing::Pausing
-                })
-        }
-        #[cfg(not(feature = "live"))]
+        self.pause_after.is_none()
+            && self.workbench.live.as_ref().is_none_or(|live| {
+                live.status.is_some()
+                    && live.shown > 0
+                    && live.showing != super::live::Showing::Pausing
+            })
+    }
+
+    #[cfg(not(feature = "live"))]
+    fn live_ready_for_screenshot(&self) -> bool {
         true
     }
 
@@ -435,7 +436,12 @@ impl eframe::App for PushdragApp {
         ctx.request_repaint_after(LABELS_CHECK);
         // Live frames are taken as they come (the job does not wake the window).
         #[cfg(feature = "live")]
-        if self.workbench.live.as_ref().is_some_and(|live| live.is_running()) {
+        if self
+            .workbench
+            .live
+            .as_ref()
+            .is_some_and(|live| live.is_running())
+        {
             ctx.request_repaint_after(LIVE_POLL);
         }
         if self.workbench.loading().is_some()

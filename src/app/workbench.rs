@@ -44,7 +44,7 @@ pub struct Workbench {
     pub(super) robustness: super::robustness_check::RobustnessCheck,
     /// The live source, when one is shown (`view ros2:N`).
     #[cfg(feature = "live")]
-    pub live: Option<super::live::LiveView>,
+    pub live: Option<super::live_state::LiveView>,
     /// The viewer's feed and recording, the background jobs, the disk worker.
     pub(super) runtime: Runtime,
 }

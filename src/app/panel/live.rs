@@ -206,7 +206,7 @@ fn camera_ui(ui: &mut egui::Ui, live: &LiveView) {
         }
     }
     for missing in &status.missing {
-        ui.colored_label(CHANGED, missing);
+        ui.colored_label(CHANGED, missing.as_str());
     }
 }
 
