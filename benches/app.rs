@@ -8,7 +8,8 @@
 //! While another writer holds the session's lock for 5 s (the very `flock` a second pushdrag
 //! process takes), the panel keeps labelling and reading the labels again: the longest
 //! stretch the UI thread spends in one frame's work (its actions applied, then `poll`; goal
-//! under 16 ms) is what that case reports.
+//! under 16 ms) is what that case reports. Every block's label is shown throughout (the
+//! `L` key), and the labels' switch itself is timed on the UI thread.
 
 mod common;
 
@@ -102,6 +103,9 @@ fn workbench() -> (Workbench, viewer_channel::Receiver) {
     std::fs::write(folder.join("session.toml"), session).expect("the session written");
     workbench.apply(Action::OpenPath(folder));
     assert!(workbench.wait_for_load(Duration::from_secs(300)), "opened");
+    // Measured with every label shown (the occupied blocks' are always logged; the free
+    // ones' too, their showing a switch).
+    workbench.apply(Action::ShowAllBlockLabels(true));
     (workbench, receiver)
 }
 
@@ -279,6 +283,22 @@ fn latency(c: &mut Criterion) {
             });
         });
     }
+    // The labels' switch (the `L` key): on the UI thread, a static component per target.
+    group.bench_function("every block's label shown or hidden: UI thread", |b| {
+        b.iter_custom(|iterations| {
+            let mut ui = Duration::ZERO;
+            for _ in 0..iterations {
+                changes += 1;
+                let started = Instant::now();
+                workbench.apply(Action::ShowAllBlockLabels(changes.is_multiple_of(2)));
+                ui += started.elapsed();
+                workbench.flush_viewer();
+                receiver.drain();
+            }
+            workbench.apply(Action::ShowAllBlockLabels(true));
+            ui
+        });
+    });
     let mut blocks: Vec<Duration> = Vec::new();
     let geometry = |workbench: &mut Workbench, i: u64| {
         let margin = if i.is_multiple_of(2) { 0.006 } else { 0.005 };

@@ -17,15 +17,21 @@ const HEIGHT: u32 = 900;
 const PANEL_WIDTH: u32 = 390;
 
 fn screenshot(session: &str, folder: &Path) -> image::RgbaImage {
-    let out = folder.join(format!("{session}.png"));
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("sessions")
         .join(session);
+    screenshot_of(&path, session, &[], folder)
+}
+
+/// `pushdrag view PATH ARGS... --screenshot FOLDER/NAME.png`, read back.
+fn screenshot_of(path: &Path, name: &str, args: &[&str], folder: &Path) -> image::RgbaImage {
+    let out = folder.join(format!("{name}.png"));
     let output = Command::new("xvfb-run")
         .args(["-a", "-s", &format!("-screen 0 {WIDTH}x{HEIGHT}x24")])
         .arg(env!("CARGO_BIN_EXE_pushdrag"))
         .arg("view")
-        .arg(&path)
+        .arg(path)
+        .args(args)
         .arg("--screenshot")
         .arg(&out)
         .args(["--window-size", &format!("{WIDTH}x{HEIGHT}")])
@@ -33,11 +39,33 @@ fn screenshot(session: &str, folder: &Path) -> image::RgbaImage {
         .expect("xvfb-run runs (apt install xvfb)");
     assert!(
         output.status.success(),
-        "{session}: {}\n{}",
+        "{name}: {}\n{}",
         output.status,
         String::from_utf8_lossy(&output.stderr)
     );
     image::open(&out).expect("a PNG").to_rgba8()
+}
+
+/// The folder the pictures go into: `PUSHDRAG_SCREENSHOTS`, else a scratch folder.
+fn pictures(test: &str) -> PathBuf {
+    match std::env::var_os("PUSHDRAG_SCREENSHOTS") {
+        Some(folder) => {
+            std::fs::create_dir_all(&folder).expect("the screenshot folder");
+            PathBuf::from(folder)
+        }
+        None => common::scratch(test),
+    }
+}
+
+/// An occupied block's outline in 3D or over the camera's image: amber to red
+/// (`record::labels::occupied_outline`), drawn bright.
+fn is_occupied_outline([r, g, b, _]: [u8; 4]) -> bool {
+    r > 200 && b < 110 && u16::from(r) > u16::from(g) + 40
+}
+
+/// The labels' near-white text.
+fn is_label_text([r, g, b, _]: [u8; 4]) -> bool {
+    r > 215 && g > 215 && b > 215
 }
 
 /// Pixels of `image` in the rectangle that satisfy `test`.
@@ -61,17 +89,17 @@ fn is_block_red([r, g, b, _]: [u8; 4]) -> bool {
 #[test]
 #[ignore = "needs xvfb-run and a Vulkan driver: .ci/run runs it"]
 fn the_window_shows_the_panel_and_the_occupied_blocks() {
-    let folder = match std::env::var_os("PUSHDRAG_SCREENSHOTS") {
-        Some(folder) => {
-            std::fs::create_dir_all(&folder).expect("the screenshot folder");
-            PathBuf::from(folder)
-        }
-        None => common::scratch("app-window"),
-    };
+    let folder = pictures("app-window");
     let free = screenshot("isolated-berry", &folder);
     let view_area = ((PANEL_WIDTH + 30, 1100), (60, 650));
-    let red_without_obstacles = count(&free, view_area.0, view_area.1, is_block_red);
-    for session in ["fig8a-drag", "fig4a-single-push", "fig8b-zigzag"] {
+    let outlines_without_obstacles = count(&free, view_area.0, view_area.1, is_occupied_outline);
+    let text_without_obstacles = count(&free, view_area.0, view_area.1, is_label_text);
+    for session in [
+        "fig8a-drag",
+        "fig4a-single-push",
+        "fig8b-zigzag",
+        "dense-cluster",
+    ] {
         let image = screenshot(session, &folder);
         assert_eq!(image.dimensions(), (WIDTH, HEIGHT), "{session}");
         // The panel: a dark background with text on it, and its 3x3 grids' occupied cells.
@@ -96,29 +124,29 @@ fn the_window_shows_the_panel_and_the_occupied_blocks() {
             grid_cells > 1_000,
             "{session}: occupied grid cells ({grid_cells})"
         );
-        // The 3D view: the occupied blocks add much red to the fruit's.
-        let red = count(&image, view_area.0, view_area.1, is_block_red);
+        // The 3D view: the occupied blocks' outlines, and their labels' near-white text.
+        let outlines = count(&image, view_area.0, view_area.1, is_occupied_outline);
         assert!(
-            red > 10_000 && red > 3 * red_without_obstacles,
-            "{session}: {red} red pixels in the 3D view, {red_without_obstacles} without \
-             obstacles"
+            outlines > 1_500 && outlines > 3 * outlines_without_obstacles,
+            "{session}: {outlines} outline pixels in the 3D view, {outlines_without_obstacles} \
+             without obstacles"
+        );
+        let text = count(&image, view_area.0, view_area.1, is_label_text);
+        assert!(
+            text > 150 + text_without_obstacles,
+            "{session}: {text} near-white label pixels in the 3D view, \
+             {text_without_obstacles} without obstacles"
         );
     }
 }
 
 /// A robot's bag: beside the 3D view, the camera's view shows the image the robot saw (black
 /// where the synthetic scene has nothing, the table light, the berry green) with the blocks
-/// projected onto it, the occupied ones in red.
+/// projected onto it, the occupied ones outlined amber to red.
 #[test]
 #[ignore = "needs xvfb-run and a Vulkan driver: .ci/run runs it"]
 fn a_robot_bag_shows_the_camera_view_with_the_blocks_over_its_image() {
-    let folder = match std::env::var_os("PUSHDRAG_SCREENSHOTS") {
-        Some(folder) => {
-            std::fs::create_dir_all(&folder).expect("the screenshot folder");
-            PathBuf::from(folder)
-        }
-        None => common::scratch("app-window-camera"),
-    };
+    let folder = pictures("app-window-camera");
     let image = screenshot("robot-fig4a-single-push", &folder);
     // The viewer's columns share its width 2 : 1.6 : 1 (3D, camera, decision).
     let viewer = WIDTH - PANEL_WIDTH;
@@ -135,7 +163,7 @@ fn a_robot_bag_shows_the_camera_view_with_the_blocks_over_its_image() {
     let berry = count(&image, camera, rows, |[r, g, b, _]| {
         g > 100 && u16::from(g) * 2 > u16::from(r) * 3 && u16::from(g) * 2 > u16::from(b) * 3
     });
-    let occupied_edges = count(&image, camera, rows, is_block_red);
+    let occupied_edges = count(&image, camera, rows, is_occupied_outline);
     assert!(
         black > area / 2,
         "the image's empty background fills the camera view ({black} of {area})"
@@ -145,5 +173,52 @@ fn a_robot_bag_shows_the_camera_view_with_the_blocks_over_its_image() {
     assert!(
         occupied_edges > 80,
         "the occupied blocks' edges over the image ({occupied_edges} pixels)"
+    );
+}
+
+/// The failures: `--failures` on a season with labelled failures shows the filtered list
+/// (the failed picks' red glyphs in the panel) and the first failure.
+#[test]
+#[ignore = "needs xvfb-run and a Vulkan driver: .ci/run runs it"]
+fn the_failure_list_shows_the_failed_picks() {
+    let folder = pictures("app-window-failures");
+    let season = common::scratch("app-window-failure-season");
+    for (name, label) in [
+        (
+            "dense-cluster",
+            "[targets.outcome]\nhorizontal = \"failure\"\nwhole = \"failure\"\ncause_tag = \"blocked\"\n",
+        ),
+        (
+            "fig4a-single-push",
+            "[targets.outcome]\nhorizontal = \"success\"\nvertical = \"success\"\ndrag = \"success\"\nwhole = \"success\"\n",
+        ),
+        (
+            "fig8a-drag",
+            "[targets.outcome]\ndrag = \"failure\"\nwhole = \"failure\"\ncause_tag = \"leaf-captured\"\n",
+        ),
+        ("isolated-berry", ""),
+    ] {
+        let from = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("sessions")
+            .join(name);
+        let to = season.join(name);
+        std::fs::create_dir_all(&to).expect("a folder");
+        for file in std::fs::read_dir(&from).expect("a shipped session") {
+            let file = file.expect("an entry").path();
+            std::fs::copy(&file, to.join(file.file_name().expect("a name"))).expect("copied");
+        }
+        let toml = to.join("session.toml");
+        let text = std::fs::read_to_string(&toml).expect("read") + "\n" + label;
+        std::fs::write(&toml, text).expect("labelled");
+    }
+    let image = screenshot_of(&season, "failure-list", &["--failures"], &folder);
+    assert_eq!(image.dimensions(), (WIDTH, HEIGHT));
+    // The list's part of the panel: the failed picks' red glyphs.
+    let failure_red = count(&image, (0, PANEL_WIDTH - 10), (0, 400), |[r, g, b, _]| {
+        r > 200 && g < 120 && b < 120
+    });
+    assert!(
+        failure_red > 60,
+        "the failed picks' glyphs in the list ({failure_red} red pixels)"
     );
 }

@@ -73,6 +73,14 @@ pub enum Action {
     LoadSeason,
     /// Work out how robust the shown target's decision is (in the background).
     CheckRobustness,
+    /// Sort and filter the session list.
+    SetListOrder(super::navigation::ListOrder),
+    /// Go to the next (`true`) or previous failure of the list, a bag's attempts included.
+    StepFailure(bool),
+    /// Label every block in the 3D view, or only the occupied ones.
+    ShowAllBlockLabels(bool),
+    /// Show or hide the keys' help overlay.
+    ToggleHelp,
 }
 
 impl Workbench {
@@ -158,6 +166,10 @@ impl Workbench {
             Action::SwapAbShown => self.swap_ab_shown(),
             Action::LoadSeason => self.load_season(),
             Action::CheckRobustness => self.check_robustness(),
+            Action::SetListOrder(order) => self.set_list_order(order),
+            Action::StepFailure(forward) => self.go_to_failure(forward),
+            Action::ShowAllBlockLabels(shown) => self.show_all_block_labels(shown),
+            Action::ToggleHelp => self.help_shown = !self.help_shown,
         }
     }
 }

@@ -202,6 +202,8 @@ impl Workbench {
             }
             None => None,
         };
+        // A jump to a failure: its target selected before the recording frames it.
+        self.after_view_installed();
         self.log_new_recording_or_say(&loaded.cloud);
     }
 
@@ -239,6 +241,7 @@ impl Workbench {
         self.last_update = None;
         self.playback.from = 0.0;
         self.say_if_nothing_kept();
+        self.after_view_installed();
         self.log_new_recording_or_say(&analysed.cloud);
         if tuned_meanwhile {
             self.start_retune(super::retune_job::Redo::Filter, Instant::now());

@@ -10,8 +10,9 @@
 // (`jobs`, `entry`, `view`, `draft`, `recovery_file`, `disk`, `log_parts`, `load_job`,
 // `retune_job`, `runtime`, `ab`, `bag_plan`, `robustness_check`, `season_state`); the
 // `workbench`; the
-// files implementing its actions (`background`, `bug_report`, `labels`, `loader`, `recovery`,
-// `retune`, `season_whatif`, `sessions`, `tuning`, `viewer_log`); `action`; the window.
+// files implementing its actions (`background`, `bug_report`, `labels`, `loader`,
+// `navigation`, `recovery`, `retune`, `season_whatif`, `sessions`, `tuning`, `viewer_log`);
+// `action`; `keys` (what a key asks); the window.
 pub mod ab;
 pub mod action;
 mod background;
@@ -21,10 +22,12 @@ mod disk;
 mod draft;
 mod entry;
 mod jobs;
+pub mod keys;
 mod labels;
 mod load_job;
 mod loader;
 mod log_parts;
+pub mod navigation;
 #[cfg(feature = "viewer")]
 mod panel;
 mod recovery;
@@ -45,6 +48,7 @@ pub mod workbench;
 
 pub use action::Action;
 pub use draft::SAVE_PAUSE;
+pub use entry::{Badge, PickSummary};
 pub use jobs::Progress as Loading;
 pub use recovery_file::{
     Exit, MARKER as RECOVERY_MARKER, RecoveredLabel, RecoveryOffer, recovery_path,

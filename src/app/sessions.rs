@@ -1,7 +1,6 @@
 //! The session list: which entries a path opens (a session, every session under a folder, a
 //! cloud file), their outcome badges, and moving through them.
 
-use super::entry::badges_of;
 pub use super::entry::{Entry, EntryKind};
 use super::workbench::Workbench;
 use crate::formats::FileError;
@@ -34,13 +33,12 @@ pub fn entries_of(path: &Path) -> Result<Vec<Entry>, FileError> {
     if path.is_dir() && !is_bag_folder(path) {
         if is_session_folder(path) {
             let session = Session::load(path)?;
-            return Ok(vec![Entry {
-                path: path.to_path_buf(),
-                name: session.name.clone(),
-                kind: EntryKind::Session,
-                badges: badges_of(&session),
-                problem: None,
-            }]);
+            return Ok(vec![Entry::new(
+                path.to_path_buf(),
+                session.name.clone(),
+                EntryKind::Session,
+                Some(&session),
+            )]);
         }
         let listing = std::fs::read_dir(path)
             .map_err(|e| FileError::new(path, format!("cannot list the folder: {e}")))?;
@@ -53,17 +51,24 @@ pub fn entries_of(path: &Path) -> Result<Vec<Entry>, FileError> {
         let mut entries = Vec::new();
         for folder in folders {
             // A broken session is listed with its name only; opening it says what is wrong.
-            let (name, badges, problem) = match Session::load(&folder) {
-                Ok(session) => (session.name.clone(), badges_of(&session), None),
-                Err(error) => (folder_name(&folder), Vec::new(), Some(error.to_string())),
+            let entry = match Session::load(&folder) {
+                Ok(session) => Entry::new(
+                    folder,
+                    session.name.clone(),
+                    EntryKind::Session,
+                    Some(&session),
+                ),
+                Err(error) => Entry {
+                    problem: Some(error.to_string()),
+                    ..Entry::new(
+                        folder.clone(),
+                        folder_name(&folder),
+                        EntryKind::Session,
+                        None,
+                    )
+                },
             };
-            entries.push(Entry {
-                path: folder,
-                name,
-                kind: EntryKind::Session,
-                badges,
-                problem,
-            });
+            entries.push(entry);
         }
         if entries.is_empty() {
             return Err(FileError::new(
@@ -76,17 +81,16 @@ pub fn entries_of(path: &Path) -> Result<Vec<Entry>, FileError> {
     if path.is_file() || is_bag_folder(path) {
         // A recording reopens as its session (its labels kept in a folder beside it).
         let recording = crate::input::kind::is_recording(path);
-        return Ok(vec![Entry {
-            path: path.to_path_buf(),
-            name: folder_name(path),
-            kind: if recording {
+        return Ok(vec![Entry::new(
+            path.to_path_buf(),
+            folder_name(path),
+            if recording {
                 EntryKind::Session
             } else {
                 EntryKind::Cloud
             },
-            badges: Vec::new(),
-            problem: None,
-        }]);
+            None,
+        )]);
     }
     Err(FileError::new(path, "no such file or folder"))
 }
@@ -168,22 +172,21 @@ impl Workbench {
         };
         self.flush_outcome();
         self.current = Some(index);
+        self.pending_target = None;
         self.start_load(index, entry, None);
     }
 
+    /// The next entry of the list as shown (sorted and filtered), from the current one.
     pub fn next(&mut self) {
-        if let Some(current) = self.current
-            && current + 1 < self.entries.len()
-        {
-            self.select(current + 1);
+        if let Some(index) = self.neighbour_entry(true) {
+            self.select(index);
         }
     }
 
+    /// The previous entry of the list as shown.
     pub fn previous(&mut self) {
-        if let Some(current) = self.current
-            && current > 0
-        {
-            self.select(current - 1);
+        if let Some(index) = self.neighbour_entry(false) {
+            self.select(index);
         }
     }
 }

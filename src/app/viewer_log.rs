@@ -48,6 +48,9 @@ impl Workbench {
         rec.log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
         view.sample_times = vec![Vec::new(); view.analysis.targets.len()];
         log_view(&rec, view, LogParts::ALL, Some(cloud))?;
+        for id in view.analysis.target_ids() {
+            record::labels::log_free_labels_shown(&rec, id, self.all_block_labels)?;
+        }
         // Handed to the viewer without waiting for it: the UI thread does not block.
         rec.flush_async()?;
         self.runtime.rec = Some(rec);
@@ -91,6 +94,23 @@ impl Workbench {
     pub fn flush_viewer(&self) {
         if let Some(rec) = &self.runtime.rec {
             let _ = rec.flush_blocking();
+        }
+    }
+
+    /// Labels every block in the 3D view (`true`), or only the occupied ones.
+    pub fn show_all_block_labels(&mut self, shown: bool) {
+        self.all_block_labels = shown;
+        let (Some(view), Some(rec)) = (&self.view, &self.runtime.rec) else {
+            return;
+        };
+        let result = view
+            .analysis
+            .target_ids()
+            .into_iter()
+            .try_for_each(|id| record::labels::log_free_labels_shown(rec, id, shown))
+            .and_then(|()| Ok(rec.flush_async()?));
+        if let Err(error) = result {
+            self.error(format!("error: the viewer: {error}"));
         }
     }
 

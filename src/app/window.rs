@@ -78,6 +78,8 @@ struct PushdragApp {
     plan_every: Option<usize>,
     /// `--set` and `--ab`, until the first entry is shown.
     start: Vec<super::action::Action>,
+    /// What the keys pressed ask for, taken from the raw input before the frame.
+    key_actions: Vec<Action>,
 }
 
 /// Opens the window and runs until it is closed (or the screenshot is saved).
@@ -146,6 +148,7 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
                 labels_checked: Instant::now(),
                 plan_every,
                 start,
+                key_actions: Vec::new(),
             }))
         }),
     )
@@ -346,9 +349,12 @@ fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), AppE
 }
 
 impl eframe::App for PushdragApp {
-    /// In screenshot mode the pointer is kept out of the window (Xvfb parks it in the
-    /// middle, where it would raise a hover tooltip over the 3D view).
-    fn raw_input_hook(&mut self, _ctx: &egui::Context, raw_input: &mut egui::RawInput) {
+    /// The keys pushdrag answers are taken before the viewer sees them. In screenshot mode
+    /// the pointer is kept out of the window (Xvfb parks it in the middle, where it would
+    /// raise a hover tooltip over the 3D view).
+    fn raw_input_hook(&mut self, ctx: &egui::Context, raw_input: &mut egui::RawInput) {
+        let asked = panel::take_key_actions(ctx, raw_input, &self.workbench);
+        self.key_actions.extend(asked);
         if self.screenshot.is_some() {
             raw_input
                 .events
@@ -411,6 +417,8 @@ impl eframe::App for PushdragApp {
             self.plan_every = None;
             self.workbench.apply(Action::PlanBag { every });
         }
+        let key_actions = std::mem::take(&mut self.key_actions);
+        self.workbench.apply_all(key_actions);
         self.screenshot_step(ui);
         egui::Panel::left("pushdrag-panel")
             .resizable(true)

@@ -42,6 +42,14 @@ pub struct Workbench {
     pub season: super::season_state::SeasonWhatIf,
     /// The panel's robustness check of the shown target.
     pub(super) robustness: super::robustness_check::RobustnessCheck,
+    /// The session list's order and filter (next, previous and the failures follow it).
+    pub list: super::navigation::ListOrder,
+    /// The target to select once the load under way is shown (a jump to a failure).
+    pub(super) pending_target: Option<String>,
+    /// Every block labelled in the 3D view, not only the occupied ones.
+    pub all_block_labels: bool,
+    /// The keys' help overlay is shown.
+    pub help_shown: bool,
     /// The viewer's feed and recording, the background jobs, the disk worker.
     pub(super) runtime: Runtime,
 }
@@ -70,6 +78,10 @@ impl Workbench {
             ab_cache: None,
             season: Default::default(),
             robustness: Default::default(),
+            list: Default::default(),
+            pending_target: None,
+            all_block_labels: false,
+            help_shown: false,
             runtime: Runtime::new(feed),
         }
     }
@@ -160,8 +172,10 @@ impl Workbench {
         let Some(view) = &self.view else { return };
         let Some(session) = &view.session else { return };
         let badges = badges_of(session);
+        let picks = super::entry::picks_of(session);
         if let Some(entry) = self.entries.get_mut(view.entry) {
             entry.badges = badges;
+            entry.picks = picks;
         }
     }
 }

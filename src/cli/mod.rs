@@ -69,6 +69,10 @@ pub struct ViewArgs {
     /// screenshot waits for its table).
     #[arg(long)]
     pub season: bool,
+    /// Start on the failures: the list shows only sessions with a pick labelled a failure,
+    /// and the first failure is shown (as the panel's filter and the F key do).
+    #[arg(long)]
+    pub failures: bool,
 }
 
 /// The app's first actions from `view --set K=V... [--ab]`; a bad assignment is an error.
@@ -80,6 +84,18 @@ pub fn view_start_actions(args: &ViewArgs) -> Result<Vec<pushdrag::app::Action>,
         .collect();
     if args.season {
         actions.push(pushdrag::app::Action::LoadSeason);
+    }
+    if args.failures {
+        actions.push(pushdrag::app::Action::SetListOrder(
+            pushdrag::app::navigation::ListOrder {
+                filter: pushdrag::app::navigation::ListFilter {
+                    outcome: Some(pushdrag::formats::session::StageOutcome::Failure),
+                    cause_tag: None,
+                },
+                ..Default::default()
+            },
+        ));
+        actions.push(pushdrag::app::Action::StepFailure(true));
     }
     if args.ab {
         actions.push(pushdrag::app::Action::SetAb(Some(

@@ -1,11 +1,12 @@
 //! What the robot's camera saw, with the analysis drawn over it: on `camera/image` (under
 //! the camera's pinhole) the colour image the frame was coloured by (rebuilt from the
 //! organized cloud, one pixel a point), and on `camera/image/targets/{id}` the 36 blocks
-//! (occupied ones in their fill colour), the fruit box and the planned path, each projected
-//! through the pinhole. Edges behind or at the camera are left out, and the rest are clipped
+//! (occupied ones outlined amber to red), the fruit box and the planned path on top, each
+//! projected through the pinhole, and the occupied blocks' and the fruit's labels
+//! (near-white, a coloured marker beside them). Edges behind or at the camera are left out, and the rest are clipped
 //! to the image, so the view frames the image.
 
-use super::{FrameTime, RecordError, TargetRecord, colour, occupied_colour, set_frame_time};
+use super::{FrameTime, RecordError, TargetRecord, colour, set_frame_time};
 use crate::input::CameraPose;
 use crate::model::{Cloud, Params};
 use crate::perception::deproject::Intrinsics;
@@ -194,8 +195,7 @@ pub fn log_camera_view(
             let count = target.counts.get(block.layer, block.name);
             let edges = box_edges(&camera_from_roi, pinhole, &block.min, &block.max);
             if count >= params.min_points {
-                let fill = occupied_colour(count, params.min_points);
-                let shade = colour([fill[0], fill[1], fill[2]]);
+                let shade = colour(super::labels::occupied_outline(count, params.min_points));
                 occupied.extend(edges.into_iter().map(|edge| (edge, shade)));
             } else {
                 free.extend(edges);
@@ -203,14 +203,17 @@ pub fn log_camera_view(
         }
         rec.log(
             format!("{base}/blocks"),
-            &rerun::LineStrips2D::new(free).with_colors([colour([170, 170, 170])]),
+            &rerun::LineStrips2D::new(free)
+                .with_colors([colour([170, 170, 170])])
+                .with_draw_order(10.0),
         )?;
         let (edges, colours): (Vec<_>, Vec<_>) = occupied.into_iter().unzip();
         rec.log(
             format!("{base}/occupied"),
             &rerun::LineStrips2D::new(edges)
                 .with_colors(colours)
-                .with_radii([1.5]),
+                .with_radii([1.5])
+                .with_draw_order(20.0),
         )?;
         let fruit = target.roi.target;
         rec.log(
@@ -222,7 +225,8 @@ pub fn log_camera_view(
                 &fruit.max(),
             ))
             .with_colors([colour([220, 30, 50])])
-            .with_radii([1.5]),
+            .with_radii([1.5])
+            .with_draw_order(25.0),
         )?;
         let projected: Vec<Option<[f32; 2]>> = target
             .plan
@@ -239,10 +243,21 @@ pub fn log_camera_view(
             .collect();
         rec.log(
             format!("{base}/path"),
+            // Over the blocks: the path is what is being debugged.
             &rerun::LineStrips2D::new(path)
                 .with_colors([colour([40, 120, 255])])
-                .with_radii([2.0]),
+                .with_radii([2.0])
+                .with_draw_order(30.0),
         )?;
+        let in_image = |pixel: [f32; 2]| {
+            (0.0..pinhole.width as f32).contains(&pixel[0])
+                && (0.0..pinhole.height as f32).contains(&pixel[1])
+        };
+        let (text, markers) = super::labels::camera_labels(target, params, |point_in_roi| {
+            project(&camera_from_roi, pinhole, point_in_roi).filter(|&pixel| in_image(pixel))
+        });
+        rec.log(format!("{base}/labels"), &text)?;
+        rec.log(format!("{base}/labels/markers"), &markers)?;
     }
     Ok(())
 }

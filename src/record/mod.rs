@@ -7,8 +7,11 @@
 //!   `cloud/filtered`: the points the HSI filter dropped (left out of the default view);
 //! - `targets/{id}/fruit`: the target as an ellipsoid; `targets/{id}/fruit/box`: its box;
 //! - `targets/{id}/roi/layer{1..4}/{name}`: the 36 blocks (`Boxes3D`): free blocks a faint
-//!   wireframe, occupied ones solid, shaded by count relative to `min_points`, labelled
-//!   `L_F 37`;
+//!   wireframe, occupied ones a clear outline, amber to red by count relative to
+//!   `min_points`, named `L_F 37` (the label itself drawn by `labels`);
+//!   `targets/{id}/roi/occupied_fill`: the occupied blocks' light fill, one batch;
+//! - `targets/{id}/labels/{occupied,free,fruit}`: the labels, near-white with a coloured
+//!   marker (free blocks' hidden unless asked for; see [`labels`]);
 //! - `targets/{id}/plan/stage{1,2,3}`: each stage's path (`LineStrips3D`, the paper's paths 1,
 //!   2, 3); `targets/{id}/plan/stage1/direction` and `.../stage3/direction`: `D` as an arrow;
 //! - `targets/{id}/gripper`: the gripper mesh, posed by a `Transform3D` on the `pick` timeline
@@ -31,6 +34,7 @@ pub mod charts;
 mod document;
 mod ghost;
 mod gripper;
+pub mod labels;
 mod prepared;
 pub mod series;
 mod source;
@@ -208,7 +212,8 @@ pub(crate) fn block_entities(
             rerun::Ellipsoids3D::from_centers_and_half_sizes([point(fruit.center)], [half_size])
                 .with_colors([rgba(FRUIT)])
                 .with_fill_mode(rerun::FillMode::Solid)
-                .with_labels([format!("target {}", target.id)])
+                // Its label is `labels/fruit`: near-white, not red on red.
+                .with_show_labels(false)
                 .as_serialized_batches(),
         ),
         (
@@ -219,21 +224,30 @@ pub(crate) fn block_entities(
                 .as_serialized_batches(),
         ),
     ];
+    // The occupied blocks' light fill, one batch per target: drawn over by nothing, it
+    // leaves the fruit, the fingers and the path visible through it.
+    let mut fill_centres = Vec::new();
+    let mut fill_half_sizes = Vec::new();
+    let mut fill_colours = Vec::new();
     for block in target.roi.blocks() {
         let count = target.counts.get(block.layer, block.name);
         let occupied = count >= params.min_points;
         let center = block.center();
         let half_size = (block.max - block.min) / 2.0;
-        let boxes = rerun::Boxes3D::from_centers_and_half_sizes(
-            [point(center)],
-            [[half_size.x as f32, half_size.y as f32, half_size.z as f32]],
-        )
-        .with_labels([format!("{} {count}", block.name)])
-        .with_show_labels(occupied);
+        let half_size = [half_size.x as f32, half_size.y as f32, half_size.z as f32];
+        let boxes = rerun::Boxes3D::from_centers_and_half_sizes([point(center)], [half_size])
+            .with_labels([labels::block_label(block.name, count)])
+            // The labels are drawn by `labels/*`, legibly.
+            .with_show_labels(false);
         let boxes = if occupied {
+            let [r, g, b] = labels::occupied_outline(count, params.min_points);
+            fill_centres.push(point(center));
+            fill_half_sizes.push(half_size);
+            fill_colours.push(rgba([r, g, b, labels::OCCUPIED_FILL_ALPHA]));
             boxes
-                .with_colors([rgba(occupied_colour(count, params.min_points))])
-                .with_fill_mode(rerun::FillMode::Solid)
+                .with_colors([colour([r, g, b])])
+                .with_fill_mode(rerun::FillMode::MajorWireframe)
+                .with_radii([0.0005])
         } else {
             boxes
                 .with_colors([rgba(FREE_BLOCK)])
@@ -245,6 +259,15 @@ pub(crate) fn block_entities(
             boxes.as_serialized_batches(),
         ));
     }
+    entities.push((
+        format!("{base}/roi/occupied_fill"),
+        rerun::Boxes3D::from_centers_and_half_sizes(fill_centres, fill_half_sizes)
+            .with_colors(fill_colours)
+            .with_fill_mode(rerun::FillMode::Solid)
+            .with_show_labels(false)
+            .as_serialized_batches(),
+    ));
+    entities.extend(labels::label_entities(target, params));
     entities
 }
 
@@ -504,6 +527,9 @@ pub fn log_frame(
     let facts = frame.cloud.map(CloudFacts::of);
     for target in frame.targets {
         log_blocks(rec, frame.frame, target, context.params)?;
+        // As the app opens: the free blocks' labels hidden (the viewer's selection panel
+        // turns them on: `targets/{id}/labels/free`, Show labels).
+        labels::log_free_labels_shown(rec, target.id, false)?;
         log_plan(rec, frame.frame, target, context.params)?;
         if let Some(cloud) = frame.cloud {
             log_contacts(rec, frame.frame, cloud, target)?;

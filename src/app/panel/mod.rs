@@ -3,10 +3,13 @@
 //! [`Workbench`].
 
 mod ab;
+mod badges;
 mod bag;
 mod decision;
+mod keyboard;
 mod labels;
 mod parameters;
+pub(crate) use keyboard::take_key_actions;
 mod season;
 mod sessions;
 
@@ -58,19 +61,11 @@ pub(super) fn outcome_colour(outcome: StageOutcome) -> Color32 {
     }
 }
 
-pub(super) fn outcome_letter(outcome: StageOutcome) -> &'static str {
-    match outcome {
-        StageOutcome::Success => "✔",
-        StageOutcome::Failure => "✖",
-        StageOutcome::Unknown => "?",
-    }
-}
-
 /// Draws the whole panel.
 #[must_use]
 pub fn panel_ui(ui: &mut egui::Ui, workbench: &Workbench, state: &mut PanelState) -> Vec<Action> {
     let mut actions = Vec::new();
-    keyboard(ui, &mut actions);
+    keyboard::help_ui(ui.ctx(), workbench, &mut actions);
     poll_dialog(state, &mut actions);
     ui.add_space(4.0);
     ui.horizontal(|ui| {
@@ -94,28 +89,6 @@ pub fn panel_ui(ui: &mut egui::Ui, workbench: &Workbench, state: &mut PanelState
             labels::report_ui(ui, workbench, &mut actions);
         });
     actions
-}
-
-fn keyboard(ui: &egui::Ui, actions: &mut Vec<Action>) {
-    if ui.ctx().egui_wants_keyboard_input() {
-        return;
-    }
-    let (next, previous, swap) = ui.input(|i| {
-        (
-            i.key_pressed(egui::Key::PageDown),
-            i.key_pressed(egui::Key::PageUp),
-            i.key_pressed(egui::Key::B),
-        )
-    });
-    if swap {
-        actions.push(Action::SwapAbShown);
-    }
-    if next {
-        actions.push(Action::Next);
-    }
-    if previous {
-        actions.push(Action::Previous);
-    }
 }
 
 fn status_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {

@@ -1,12 +1,13 @@
 //! The session list with outcome badges, opening paths, and the targets and frames of the
 //! shown input.
 
-use super::{ERROR, PanelState, outcome_colour, outcome_letter};
+use super::{ERROR, PanelState};
 use crate::app::action::Action;
+use crate::app::navigation::{ListFilter, ListOrder, ListSort, cause_tags};
 use crate::app::sessions::EntryKind;
 use crate::app::workbench::Workbench;
 use crate::formats::session::StageOutcome;
-use rerun::external::egui::{self, Color32, RichText};
+use rerun::external::egui::{self, RichText};
 use std::path::PathBuf;
 
 pub(super) fn sessions_ui(
@@ -19,10 +20,10 @@ pub(super) fn sessions_ui(
         .default_open(true)
         .show(ui, |ui| {
             ui.horizontal(|ui| {
-                if ui.button("⏶ previous").on_hover_text("Page Up").clicked() {
+                if ui.button("⏶ previous").on_hover_text("P or Page Up").clicked() {
                     actions.push(Action::Previous);
                 }
-                if ui.button("next ⏷").on_hover_text("Page Down").clicked() {
+                if ui.button("next ⏷").on_hover_text("N or Page Down").clicked() {
                     actions.push(Action::Next);
                 }
                 if ui
@@ -51,12 +52,27 @@ pub(super) fn sessions_ui(
                     actions.push(Action::OpenDropped(PathBuf::from(state.typed_path.trim())));
                 }
             });
+            list_order_ui(ui, workbench, actions);
             let mut chosen = None;
+            let shown = workbench.shown_entries();
+            if shown.len() < workbench.entries.len() {
+                ui.label(
+                    RichText::new(format!(
+                        "{} of {} sessions shown",
+                        shown.len(),
+                        workbench.entries.len()
+                    ))
+                    .weak(),
+                );
+            }
             egui::Grid::new("sessions-grid")
                 .striped(true)
                 .num_columns(2)
                 .show(ui, |ui| {
-                    for (index, entry) in workbench.entries.iter().enumerate() {
+                    for (index, entry) in shown
+                        .iter()
+                        .filter_map(|&i| workbench.entries.get(i).map(|e| (i, e)))
+                    {
                         let selected = workbench.current == Some(index);
                         let unsaved = workbench.has_unsaved_tuning(index);
                         let mut name = RichText::new(if unsaved {
@@ -85,11 +101,7 @@ pub(super) fn sessions_ui(
                         if response.clicked() {
                             chosen = Some(index);
                         }
-                        ui.horizontal(|ui| {
-                            for (id, outcomes) in &entry.badges {
-                                badge_ui(ui, id, outcomes);
-                            }
-                        });
+                        ui.horizontal(|ui| super::badges::entry_badges_ui(ui, entry));
                         ui.end_row();
                     }
                 });
@@ -99,30 +111,76 @@ pub(super) fn sessions_ui(
         });
 }
 
-/// A target's outcome badge: its id and one coloured mark per stage and the whole pick.
-fn badge_ui(ui: &mut egui::Ui, id: &str, outcomes: &[StageOutcome; 4]) {
-    let mut job = egui::text::LayoutJob::default();
-    let format = |colour: Color32| egui::TextFormat {
-        color: colour,
-        font_id: egui::FontId::monospace(12.0),
-        ..Default::default()
-    };
-    job.append(&format!("{id}:"), 0.0, format(Color32::from_gray(170)));
-    for (index, outcome) in outcomes.iter().enumerate() {
-        let mark = if index == 3 {
-            format!("|{}", outcome_letter(*outcome))
-        } else {
-            outcome_letter(*outcome).to_owned()
+/// The list's sort and filter, and the jumps from failure to failure.
+fn list_order_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {
+    let order = &workbench.list;
+    let mut chosen: ListOrder = order.clone();
+    ui.horizontal_wrapped(|ui| {
+        ui.label("sort");
+        egui::ComboBox::from_id_salt("list-sort")
+            .selected_text(order.sort.as_str())
+            .show_ui(ui, |ui| {
+                for sort in ListSort::ALL {
+                    ui.selectable_value(&mut chosen.sort, sort, sort.as_str());
+                }
+            });
+        ui.label("show");
+        let outcome_text = |outcome: Option<StageOutcome>| match outcome {
+            None => "every outcome",
+            Some(StageOutcome::Failure) => "failures",
+            Some(StageOutcome::Success) => "successes",
+            Some(StageOutcome::Unknown) => "unlabelled",
         };
-        job.append(&mark, 0.0, format(outcome_colour(*outcome)));
+        egui::ComboBox::from_id_salt("list-outcome")
+            .selected_text(outcome_text(order.filter.outcome))
+            .show_ui(ui, |ui| {
+                for outcome in [
+                    None,
+                    Some(StageOutcome::Failure),
+                    Some(StageOutcome::Success),
+                    Some(StageOutcome::Unknown),
+                ] {
+                    ui.selectable_value(&mut chosen.filter.outcome, outcome, outcome_text(outcome));
+                }
+            });
+        let tags = cause_tags(&workbench.entries);
+        if !tags.is_empty() || order.filter.cause_tag.is_some() {
+            egui::ComboBox::from_id_salt("list-cause")
+                .selected_text(order.filter.cause_tag.as_deref().unwrap_or("any cause"))
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut chosen.filter.cause_tag, None, "any cause");
+                    for tag in tags {
+                        let text = tag.clone();
+                        ui.selectable_value(&mut chosen.filter.cause_tag, Some(tag), text);
+                    }
+                });
+        }
+        if chosen.filter != ListFilter::default() && ui.small_button("✕ all").clicked() {
+            chosen.filter = ListFilter::default();
+        }
+    });
+    if chosen != *order {
+        actions.push(Action::SetListOrder(chosen));
     }
-    ui.label(job).on_hover_text(format!(
-        "target {id}: stage 1 {}, stage 2 {}, stage 3 {}, whole pick {}",
-        outcomes[0].as_str(),
-        outcomes[1].as_str(),
-        outcomes[2].as_str(),
-        outcomes[3].as_str()
-    ));
+    ui.horizontal(|ui| {
+        if ui
+            .button("⏮ failure")
+            .on_hover_text(
+                "the previous failure of the list shown, a bag's attempts included (Shift+F)",
+            )
+            .clicked()
+        {
+            actions.push(Action::StepFailure(false));
+        }
+        if ui
+            .button("failure ⏭")
+            .on_hover_text("the next failure of the list shown, a bag's attempts included (F)")
+            .clicked()
+        {
+            actions.push(Action::StepFailure(true));
+        }
+        ui.label(RichText::new("? keys").weak());
+    });
 }
 
 pub(super) fn targets_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<Action>) {
@@ -148,6 +206,14 @@ pub(super) fn targets_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut
             }
             if view.analysis.targets.is_empty() {
                 ui.label("no target in this frame");
+            }
+            let mut all_labels = workbench.all_block_labels;
+            if ui
+                .checkbox(&mut all_labels, "label every block in 3D")
+                .on_hover_text("L: the free blocks' counts too, not only the occupied ones'")
+                .changed()
+            {
+                actions.push(Action::ShowAllBlockLabels(all_labels));
             }
             for (index, (id, target)) in view.analysis.targets.iter().enumerate() {
                 let plan = &target.plan;
