@@ -104,27 +104,57 @@ fn check_case(name: &str) {
 /// Checks one target of a decoded recording against its plan JSON: 36 block entities with
 /// the plan's occupancy, the stage paths, the gripper's poses and the decision document.
 fn check_target(chunks: &BTreeMap<String, Vec<Chunk>>, id: &str, plan: &Value) {
-    // 36 block entities, solid exactly where the plan says occupied.
+    // 36 block entities, each an outline (the fruit and the path stay visible through
+    // them), named with its count; the occupied ones, exactly where the plan says, are in the
+    // light fill's batch and labelled near-white, the free ones' labels hidden.
     let blocks: Vec<&String> = chunks
         .keys()
         .filter(|p| p.starts_with(&format!("targets/{id}/roi/layer")))
         .collect();
     assert_eq!(blocks.len(), 36, "{blocks:?}");
+    let mut occupied_labels = Vec::new();
     for layer in Layer::ALL {
         for (index, block) in BlockName::ALL.into_iter().enumerate() {
             let path = format!("targets/{id}/roi/layer{}/{block}", layer.number());
             let fill: Vec<Vec<rerun::components::FillMode>> =
                 values(&chunks[&path], rerun::Boxes3D::descriptor_fill_mode());
-            let occupied = plan["layers"][layer.index()]["blocks"][index]["occupied"] == true;
-            let solid = fill.last().and_then(|f| f.first()).copied()
-                == Some(rerun::components::FillMode::Solid);
-            assert_eq!(solid, occupied, "{path}");
+            assert_eq!(
+                fill.last().and_then(|f| f.first()).copied(),
+                Some(rerun::components::FillMode::MajorWireframe),
+                "{path}"
+            );
             let labels: Vec<Vec<rerun::components::Text>> =
                 values(&chunks[&path], rerun::Boxes3D::descriptor_labels());
             let count = plan["layers"][layer.index()]["blocks"][index]["count"].clone();
             assert_eq!(labels[0][0].as_str(), format!("{block} {count}"));
+            if plan["layers"][layer.index()]["blocks"][index]["occupied"] == true {
+                occupied_labels.push(format!("{block} {count}"));
+            }
         }
     }
+    let filled: Vec<Vec<rerun::components::HalfSize3D>> = values(
+        &chunks[&format!("targets/{id}/roi/occupied_fill")],
+        rerun::Boxes3D::descriptor_half_sizes(),
+    );
+    assert_eq!(filled.last().map_or(0, Vec::len), occupied_labels.len());
+    let labelled: Vec<Vec<rerun::components::Text>> = values(
+        &chunks[&format!("targets/{id}/labels/occupied")],
+        rerun::Points3D::descriptor_labels(),
+    );
+    let labelled: Vec<&str> = labelled
+        .last()
+        .map(|texts| texts.iter().map(|t| t.as_str()).collect())
+        .unwrap_or_default();
+    assert_eq!(labelled, occupied_labels);
+    let shown: Vec<Vec<rerun::components::ShowLabels>> = values(
+        &chunks[&format!("targets/{id}/labels/free")],
+        rerun::Points3D::descriptor_show_labels(),
+    );
+    assert_eq!(
+        shown.last().and_then(|s| s.first()).map(|s| s.0.0),
+        Some(false),
+        "the free blocks' labels hidden"
+    );
 
     // The three stage paths are the plan's polyline, cut at the stage changes.
     let waypoints = plan["waypoints"].as_array().expect("waypoints");
