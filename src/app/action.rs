@@ -86,6 +86,14 @@ pub enum Action {
         seconds: f64,
         folder: PathBuf,
     },
+    /// Sort and filter the session list.
+    SetListOrder(super::navigation::ListOrder),
+    /// Go to the next (`true`) or previous failure of the list, a bag's attempts included.
+    StepFailure(bool),
+    /// Label every block in the 3D view, or only the occupied ones.
+    ShowAllBlockLabels(bool),
+    /// Show or hide the keys' help overlay.
+    ToggleHelp,
 }
 
 impl Workbench {
@@ -187,6 +195,10 @@ impl Workbench {
             Action::BackToLive => self.back_to_live(),
             #[cfg(feature = "live")]
             Action::SaveLive { seconds, folder } => self.save_live(seconds, folder),
+            Action::SetListOrder(order) => self.set_list_order(order),
+            Action::StepFailure(forward) => self.go_to_failure(forward),
+            Action::ShowAllBlockLabels(shown) => self.show_all_block_labels(shown),
+            Action::ToggleHelp => self.help_shown = !self.help_shown,
         }
     }
 }

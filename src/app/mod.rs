@@ -8,10 +8,11 @@
 // The files form layers (`tests/architecture.rs` fails on an import cycle among them),
 // lowest first: the jobs and the types the workbench holds, none of which imports it
 // (`jobs`, `entry`, `view`, `draft`, `recovery_file`, `disk`, `log_parts`, `load_job`,
-// `retune_job`, `live_job`, `live_state`, `runtime`, `ab`, `bag_plan`, `robustness_check`, `season_state`);
-// the `workbench`; the files implementing its actions (`background`, `bug_report`, `labels`,
-// `live`, `loader`, `recovery`, `retune`, `season_whatif`, `sessions`, `tuning`,
-// `viewer_log`); `action`; the window.
+// `retune_job`, `live_job`, `live_state`, `runtime`, `ab`, `bag_plan`, `robustness_check`,
+// `season_state`); the `workbench`; the files implementing its actions (`background`,
+// `bug_report`, `labels`, `live`, `loader`, `navigation`, `recovery`, `retune`,
+// `season_whatif`, `sessions`, `tuning`, `viewer_log`); `action`; `keys` (what a key asks);
+// the window.
 pub mod ab;
 pub mod action;
 mod background;
@@ -21,6 +22,7 @@ mod disk;
 mod draft;
 mod entry;
 mod jobs;
+pub mod keys;
 mod labels;
 #[cfg(feature = "live")]
 pub mod live;
@@ -31,6 +33,7 @@ mod live_state;
 mod load_job;
 mod loader;
 mod log_parts;
+pub mod navigation;
 #[cfg(feature = "viewer")]
 mod panel;
 mod recovery;
@@ -51,6 +54,7 @@ pub mod workbench;
 
 pub use action::Action;
 pub use draft::SAVE_PAUSE;
+pub use entry::{Badge, PickSummary};
 pub use jobs::Progress as Loading;
 pub use recovery_file::{
     Exit, MARKER as RECOVERY_MARKER, RecoveredLabel, RecoveryOffer, recovery_path,

@@ -45,6 +45,14 @@ pub struct Workbench {
     /// The live source, when one is shown (`view ros2:N`).
     #[cfg(feature = "live")]
     pub live: Option<super::live_state::LiveView>,
+    /// The session list's order and filter (next, previous and the failures follow it).
+    pub list: super::navigation::ListOrder,
+    /// The target to select once the load under way is shown (a jump to a failure).
+    pub(super) pending_target: Option<String>,
+    /// Every block labelled in the 3D view, not only the occupied ones.
+    pub all_block_labels: bool,
+    /// The keys' help overlay is shown.
+    pub help_shown: bool,
     /// The viewer's feed and recording, the background jobs, the disk worker.
     pub(super) runtime: Runtime,
 }
@@ -75,6 +83,10 @@ impl Workbench {
             robustness: Default::default(),
             #[cfg(feature = "live")]
             live: None,
+            list: Default::default(),
+            pending_target: None,
+            all_block_labels: false,
+            help_shown: false,
             runtime: Runtime::new(feed),
         }
     }
@@ -165,8 +177,10 @@ impl Workbench {
         let Some(view) = &self.view else { return };
         let Some(session) = &view.session else { return };
         let badges = badges_of(session);
+        let picks = super::entry::picks_of(session);
         if let Some(entry) = self.entries.get_mut(view.entry) {
             entry.badges = badges;
+            entry.picks = picks;
         }
     }
 }
