@@ -7,7 +7,7 @@ mod common;
 
 use pushdrag::formats::bag::OpenBag;
 use pushdrag::input::{Input, OpenOptions, bag_input};
-use pushdrag::live::{LiveFrames, LiveMessage};
+use pushdrag::live::{LiveFrames, LiveMessage, MessageKind, TopicQos};
 use std::path::{Path, PathBuf};
 
 /// Every message of an MCAP, as the graph would have sent them (arrival = log time).
@@ -17,16 +17,23 @@ fn messages_of(mcap_path: &Path) -> Vec<LiveMessage> {
         .expect("an MCAP")
         .map(|message| {
             let message = message.expect("a message");
+            let topic = message.channel.topic.clone();
+            let schema = message
+                .channel
+                .schema
+                .as_ref()
+                .map(|schema| schema.name.clone())
+                .unwrap_or_default();
+            let qos = TopicQos::of(
+                &topic,
+                MessageKind::of(&schema).unwrap_or(MessageKind::Image),
+            );
             LiveMessage {
-                topic: message.channel.topic.clone(),
-                schema: message
-                    .channel
-                    .schema
-                    .as_ref()
-                    .map(|schema| schema.name.clone())
-                    .unwrap_or_default(),
-                data: message.data.into_owned(),
+                topic,
+                schema,
+                data: message.data.into_owned().into(),
                 received_ns: message.log_time,
+                qos,
             }
         })
         .collect()
