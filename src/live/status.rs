@@ -136,18 +136,6 @@ fn percentile(sorted: &[f64], fraction: f64) -> Option<f64> {
     sorted.get(rank.max(1) - 1).copied()
 }
 
-/// The camera namespace of an image topic: `/camera/depth/image_raw/compressedDepth` ->
-/// `/camera/depth`, where its camera_info is.
-fn camera_namespace(topic: &str) -> &str {
-    let topic = topic
-        .strip_suffix("/compressedDepth")
-        .or_else(|| topic.strip_suffix("/compressed"))
-        .unwrap_or(topic);
-    topic
-        .rsplit_once('/')
-        .map_or("", |(namespace, _)| namespace)
-}
-
 /// The topics of one of the kinds `wanted`.
 fn of_kind<'t>(
     topics: &'t BTreeMap<String, TopicCounter>,
@@ -190,7 +178,8 @@ pub(super) fn missing(
         return missing;
     };
     if kind_of(&depth).is_some_and(|k| images.contains(&k)) {
-        let namespace = camera_namespace(&depth);
+        // Where its camera_info is, by the bag's own rule.
+        let namespace = crate::formats::bag::frames::camera_namespace(&depth);
         let info = format!("{namespace}/camera_info");
         match topics.get(&info) {
             None => missing.push(format!(

@@ -12,7 +12,7 @@ pub(super) fn image_message<'a>(
 }
 
 /// The parent namespace of an image topic: `/a/b/image_raw/compressedDepth` -> `/a/b`.
-pub(super) fn camera_namespace(topic: &str) -> &str {
+pub(crate) fn camera_namespace(topic: &str) -> &str {
     let topic = topic
         .strip_suffix("/compressedDepth")
         .or_else(|| topic.strip_suffix("/compressed"))

@@ -15,7 +15,8 @@ mod matching;
 mod opening;
 
 pub use cameras::{ColourUse, DepthCameras};
-use depth::{camera_namespace, image_message};
+pub(crate) use depth::camera_namespace;
+use depth::image_message;
 pub use depth_error::DepthFrameError;
 use matching::StampIndex;
 pub use matching::{DETECTION_TOLERANCE_NS, DetectionMatch, MATCH_WINDOW_NS};
