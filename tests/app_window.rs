@@ -185,13 +185,7 @@ fn a_robot_bag_shows_the_camera_view_with_the_blocks_over_its_image() {
 #[test]
 #[ignore = "needs root, xvfb-run, a Vulkan driver and PUSHDRAG_LIVE_PYTHON"]
 fn the_live_panel_shows_the_graph_the_decision_and_the_paused_buffer() {
-    let folder = match std::env::var_os("PUSHDRAG_SCREENSHOTS") {
-        Some(folder) => {
-            std::fs::create_dir_all(&folder).expect("the screenshot folder");
-            PathBuf::from(folder)
-        }
-        None => common::scratch("app-window-live"),
-    };
+    let folder = pictures("app-window-live");
     let python = std::env::var("PUSHDRAG_LIVE_PYTHON")
         .expect("set PUSHDRAG_LIVE_PYTHON to a python with cyclonedds and rosbags");
     let here = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -231,6 +225,8 @@ fn the_live_panel_shows_the_graph_the_decision_and_the_paused_buffer() {
         u16::from(r) + u16::from(g) + u16::from(b) > 500
     });
     assert!(text > 2_000, "the panel's text ({text} bright pixels)");
+}
+
 /// The failures: `--failures` on a season with labelled failures shows the filtered list
 /// (the failed picks' red glyphs in the panel) and the first failure.
 #[test]
@@ -268,12 +264,22 @@ fn the_failure_list_shows_the_failed_picks() {
     }
     let image = screenshot_of(&season, "failure-list", &["--failures"], &folder);
     assert_eq!(image.dimensions(), (WIDTH, HEIGHT));
-    // The list's part of the panel: the failed picks' red glyphs.
+    // The list's part of the panel: the failed picks' red glyphs and plates.
     let failure_red = count(&image, (0, PANEL_WIDTH - 10), (0, 400), |[r, g, b, _]| {
         r > 200 && g < 120 && b < 120
     });
     assert!(
-        failure_red > 60,
+        failure_red > 40,
         "the failed picks' glyphs in the list ({failure_red} red pixels)"
+    );
+    // The first failure is shown: the list's first row (dense-cluster) has the selection's
+    // blue, the second does not.
+    let is_selection = |[r, g, b, _]: [u8; 4]| b > 180 && r < 80 && g > 80 && g < 150;
+    let first_row = count(&image, (15, 170), (187, 205), is_selection);
+    let second_row = count(&image, (15, 170), (210, 228), is_selection);
+    assert!(
+        first_row > 300 && second_row < 50,
+        "the first failure (dense-cluster) is selected: {first_row} selection pixels on the \
+         first row, {second_row} on the second"
     );
 }

@@ -10,7 +10,7 @@ mod common;
 use pushdrag::app::Action;
 use pushdrag::app::Badge;
 use pushdrag::app::keys::{Key, KeyPress, actions_for};
-use pushdrag::app::navigation::{ListFilter, ListOrder, ListSort};
+use pushdrag::app::list_order::{ListFilter, ListOrder, ListSort};
 use pushdrag::app::workbench::Workbench;
 use pushdrag::formats::session::{Pick, StageOutcome};
 use pushdrag::planner::Stage;
@@ -538,4 +538,34 @@ fn occupied_blocks_are_labelled_near_white_and_free_ones_on_request() {
             .is_empty(),
         "only the switch is logged, not the blocks"
     );
+}
+
+/// `view --failures` starts at the list's first failure, also when the session opened
+/// first is itself that failure (stepping to the "next" one would skip it).
+#[test]
+fn the_first_failure_is_the_first_in_the_list_even_when_it_is_shown() {
+    let folder = sessions_with(
+        "operator-first-failure",
+        &[
+            (
+                "dense-cluster",
+                "[targets.outcome]\nwhole = \"failure\"\ncause_tag = \"blocked\"\n",
+            ),
+            ("fig4a-single-push", ""),
+            (
+                "fig8a-drag",
+                "[targets.outcome]\ndrag = \"failure\"\nwhole = \"failure\"\n",
+            ),
+        ],
+    );
+    let mut workbench = quiet_workbench();
+    workbench.apply(Action::OpenPath(folder));
+    loaded(&mut workbench);
+    assert_eq!(shown(&workbench), at("dense-cluster", 0, "1"));
+    workbench.apply(Action::StepFailure(true));
+    loaded(&mut workbench);
+    assert_eq!(shown(&workbench), at("fig8a-drag", 0, "1"));
+    workbench.apply(Action::FirstFailure);
+    loaded(&mut workbench);
+    assert_eq!(shown(&workbench), at("dense-cluster", 0, "1"));
 }

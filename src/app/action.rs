@@ -87,9 +87,11 @@ pub enum Action {
         folder: PathBuf,
     },
     /// Sort and filter the session list.
-    SetListOrder(super::navigation::ListOrder),
+    SetListOrder(super::list_order::ListOrder),
     /// Go to the next (`true`) or previous failure of the list, a bag's attempts included.
     StepFailure(bool),
+    /// Go to the list's first failure (where `view --failures` starts).
+    FirstFailure,
     /// Label every block in the 3D view, or only the occupied ones.
     ShowAllBlockLabels(bool),
     /// Show or hide the keys' help overlay.
@@ -197,6 +199,7 @@ impl Workbench {
             Action::SaveLive { seconds, folder } => self.save_live(seconds, folder),
             Action::SetListOrder(order) => self.set_list_order(order),
             Action::StepFailure(forward) => self.go_to_failure(forward),
+            Action::FirstFailure => self.go_to_first_failure(),
             Action::ShowAllBlockLabels(shown) => self.show_all_block_labels(shown),
             Action::ToggleHelp => self.help_shown = !self.help_shown,
         }

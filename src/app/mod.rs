@@ -8,7 +8,7 @@
 // The files form layers (`tests/architecture.rs` fails on an import cycle among them),
 // lowest first: the jobs and the types the workbench holds, none of which imports it
 // (`jobs`, `entry`, `view`, `draft`, `recovery_file`, `disk`, `log_parts`, `load_job`,
-// `retune_job`, `live_job`, `live_state`, `runtime`, `ab`, `bag_plan`, `robustness_check`,
+// `retune_job`, `live_job`, `live_state`, `list_order`, `runtime`, `ab`, `bag_plan`, `robustness_check`,
 // `season_state`); the `workbench`; the files implementing its actions (`background`,
 // `bug_report`, `labels`, `live`, `loader`, `navigation`, `recovery`, `retune`,
 // `season_whatif`, `sessions`, `tuning`, `viewer_log`); `action`; `keys` (what a key asks);
@@ -24,6 +24,7 @@ mod entry;
 mod jobs;
 pub mod keys;
 mod labels;
+pub mod list_order;
 #[cfg(feature = "live")]
 pub mod live;
 #[cfg(feature = "live")]

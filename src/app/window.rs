@@ -124,6 +124,12 @@ pub fn run(options: ViewOptions) -> Result<(), AppError> {
         "pushdrag",
         native_options,
         Box::new(move |cc| {
+            if !persist {
+                // Nor the panel's size or sections as an earlier session left them: eframe
+                // has already loaded its saved egui state.
+                cc.egui_ctx
+                    .memory_mut(|memory| *memory = egui::Memory::default());
+            }
             re_viewer::customize_eframe_and_setup_renderer(cc)?;
             let startup_options = re_viewer::StartupOptions {
                 persist_state: persist,
@@ -282,6 +288,7 @@ impl PushdragApp {
     /// Screenshot mode: once the viewer holds the data and has drawn it a few times, ask for
     /// a screenshot; save it when it arrives and close the window.
     fn screenshot_step(&mut self, ui: &mut egui::Ui) {
+        let live_ready = self.live_ready_for_screenshot();
         let Some(plan) = &mut self.screenshot else {
             return;
         };
@@ -334,7 +341,7 @@ impl PushdragApp {
                 .is_none_or(|plan| !plan.running);
         let has_data = self.workbench.loading().is_none()
             && bag_planned
-            && self.live_ready_for_screenshot()
+            && live_ready
             && self.start.is_empty()
             && !self.workbench.is_retuning()
             && !self.workbench.season_busy()
@@ -498,6 +505,8 @@ impl eframe::App for PushdragApp {
             .resizable(true)
             .default_size(400.0)
             .min_size(300.0)
+            // Long lines wrap or are cut rather than widen the panel over the viewer.
+            .max_size(640.0)
             .show(ui, |ui| {
                 let actions = panel::panel_ui(ui, &self.workbench, &mut self.panel);
                 self.workbench.apply_all(actions);
@@ -507,7 +516,14 @@ impl eframe::App for PushdragApp {
     }
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        self.viewer.save(storage);
+        if self.screenshot.is_none() {
+            self.viewer.save(storage);
+        }
+    }
+
+    /// A screenshot run leaves the saved egui state (panel sizes, open sections) as it was.
+    fn persist_egui_memory(&self) -> bool {
+        self.screenshot.is_none()
     }
 
     /// Nothing typed is lost on closing the window: saved, or kept in a recovery file beside

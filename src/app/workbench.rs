@@ -46,7 +46,7 @@ pub struct Workbench {
     #[cfg(feature = "live")]
     pub live: Option<super::live_state::LiveView>,
     /// The session list's order and filter (next, previous and the failures follow it).
-    pub list: super::navigation::ListOrder,
+    pub list: super::list_order::ListOrder,
     /// The target to select once the load under way is shown (a jump to a failure).
     pub(super) pending_target: Option<String>,
     /// Every block labelled in the 3D view, not only the occupied ones.

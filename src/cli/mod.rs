@@ -108,15 +108,15 @@ pub fn view_start_actions(args: &ViewArgs) -> Result<Vec<pushdrag::app::Action>,
     }
     if args.failures {
         actions.push(pushdrag::app::Action::SetListOrder(
-            pushdrag::app::navigation::ListOrder {
-                filter: pushdrag::app::navigation::ListFilter {
+            pushdrag::app::list_order::ListOrder {
+                filter: pushdrag::app::list_order::ListFilter {
                     outcome: Some(pushdrag::formats::session::StageOutcome::Failure),
                     cause_tag: None,
                 },
                 ..Default::default()
             },
         ));
-        actions.push(pushdrag::app::Action::StepFailure(true));
+        actions.push(pushdrag::app::Action::FirstFailure);
     }
     if args.ab {
         actions.push(pushdrag::app::Action::SetAb(Some(

@@ -11,6 +11,8 @@ mod ring_writer;
 #[cfg(feature = "live")]
 pub mod session;
 pub mod source;
+// Its counters are the session's (feature `live`); its status types are shared with the app.
+#[cfg_attr(not(feature = "live"), allow(dead_code))]
 pub mod status;
 
 pub use ring::{MessageRing, SaveError, SavedBag};

@@ -253,9 +253,14 @@ pub fn log_camera_view(
             (0.0..pinhole.width as f32).contains(&pixel[0])
                 && (0.0..pinhole.height as f32).contains(&pixel[1])
         };
-        let (text, markers) = super::labels::camera_labels(target, params, |point_in_roi| {
-            project(&camera_from_roi, pinhole, point_in_roi).filter(|&pixel| in_image(pixel))
-        });
+        let (text, markers) = super::labels::camera_labels(
+            target,
+            params,
+            [pinhole.width as f32, pinhole.height as f32],
+            |point_in_roi| {
+                project(&camera_from_roi, pinhole, point_in_roi).filter(|&pixel| in_image(pixel))
+            },
+        );
         rec.log(format!("{base}/labels"), &text)?;
         rec.log(format!("{base}/labels/markers"), &markers)?;
     }

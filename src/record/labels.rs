@@ -145,38 +145,54 @@ pub fn log_free_labels_shown(
     Ok(())
 }
 
-/// The camera view's labels of a target: each occupied block's label at its centre's
-/// pixel, near-white, with a marker in its outline colour (those behind the camera or off
-/// the image left out), and the fruit's.
+/// The camera view's labels of a target: the fruit's just above its top (so the berry itself
+/// stays visible), then each occupied block's hanging from its bottom face (so what it holds
+/// stays visible), the fullest first, near-white
+/// with a marker in its outline colour. Blocks one behind the other project close together:
+/// a label that would sit on one already placed is left out (its count is in the 3D view and
+/// the panel's grid), as are those behind the camera or off the image.
 pub(super) fn camera_labels(
     target: &TargetRecord<'_>,
     params: &Params,
+    image_size: [f32; 2],
     pixel_of: impl Fn(&nalgebra::Point3<f64>) -> Option<[f32; 2]>,
 ) -> (rerun::Points2D, rerun::Points2D) {
+    // A label's plate covers about a fifth of the image's width and a tenth of its height
+    // at the view's usual size.
+    let apart = |a: [f32; 2], b: [f32; 2]| {
+        (a[0] - b[0]).abs() >= image_size[0] * 0.2 || (a[1] - b[1]).abs() >= image_size[1] * 0.1
+    };
     let mut at: Vec<[f32; 2]> = Vec::new();
     let mut texts: Vec<String> = Vec::new();
     let mut markers: Vec<rerun::Color> = Vec::new();
     let mut add = |centre: &nalgebra::Point3<f64>, text: String, marker: [u8; 3]| {
-        if let Some(pixel) = pixel_of(centre) {
+        if let Some(pixel) = pixel_of(centre)
+            && at.iter().all(|&placed| apart(placed, pixel))
+        {
             at.push(pixel);
             texts.push(text);
             markers.push(rgb(marker));
         }
     };
-    add(
-        &target.roi.target.center,
-        format!("target {}", target.id),
-        FRUIT_MARKER,
-    );
-    for block in target.roi.blocks() {
-        let count = target.counts.get(block.layer, block.name);
-        if count >= params.min_points {
-            add(
-                &block.center(),
-                block_label(block.name, count),
-                occupied_outline(count, params.min_points),
-            );
-        }
+    // The text hangs below its anchor: the anchor goes a fruit's height above the fruit's top.
+    let fruit_box = target.roi.target;
+    let above_fruit = fruit_box.center + nalgebra::Vector3::new(0.0, 0.0, fruit_box.size.z * 1.5);
+    add(&above_fruit, format!("target {}", target.id), FRUIT_MARKER);
+    let mut occupied: Vec<_> = target
+        .roi
+        .blocks()
+        .map(|block| (target.counts.get(block.layer, block.name), block))
+        .filter(|(count, _)| *count >= params.min_points)
+        .collect();
+    occupied.sort_by_key(|(count, _)| std::cmp::Reverse(*count));
+    for (count, block) in occupied {
+        // The text hangs from the block's bottom face, below what the block holds.
+        let centre = block.center();
+        add(
+            &nalgebra::Point3::new(centre.x, centre.y, block.min.z),
+            block_label(block.name, count),
+            occupied_outline(count, params.min_points),
+        );
     }
     let text = rerun::Points2D::new(at.iter().copied())
         .with_colors([rgb(LABEL_TEXT)])

@@ -22,6 +22,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 
 
 @final
@@ -259,7 +260,10 @@ def main():
     args = parser.parse_args()
 
     participant = DomainParticipant(args.domain)
-    with AnyReader([__import__("pathlib").Path(args.bag)]) as reader:
+    # A sqlite3 bag written before rosbag2 kept message definitions (the shipped sessions')
+    # is read with ROS 2 Humble's standard types.
+    typestore = get_typestore(Stores.ROS2_HUMBLE)
+    with AnyReader([__import__("pathlib").Path(args.bag)], default_typestore=typestore) as reader:
         connections = [c for c in reader.connections if c.msgtype in TYPES]
         writers = {}
         for connection in connections:

@@ -145,9 +145,14 @@ fn figures_ui(ui: &mut egui::Ui, live: &LiveView) {
             ui.end_row();
             ui.label("frames");
             ui.label(format!(
-                "{} planned, {} dropped, {} not planned (window behind), {} skipped",
+                "{} planned · {} dropped · {} behind · {} skipped",
                 status.planned, status.dropped, live.counted.behind, live.skipped
-            ));
+            ))
+            .on_hover_text(
+                "planned: frames the planner ran on; dropped: frames a newer one replaced \
+                 before planning (newest wins); behind: planned frames not shown because the \
+                 window was behind; skipped: planned under a tuning that has changed since",
+            );
             ui.end_row();
             ui.label("messages");
             let refused = format!("{} refused", status.refused);
@@ -206,7 +211,7 @@ fn camera_ui(ui: &mut egui::Ui, live: &LiveView) {
         }
     }
     for missing in &status.missing {
-        ui.colored_label(CHANGED, missing.as_str());
+        ui.add(egui::Label::new(RichText::new(missing.as_str()).color(CHANGED)).wrap());
     }
 }
 
@@ -216,26 +221,30 @@ fn topics_ui(ui: &mut egui::Ui, live: &LiveView) {
         .id_salt("live-topics")
         .default_open(true)
         .show(ui, |ui| {
-            egui::Grid::new("live-topics-grid")
-                .num_columns(3)
-                .striped(true)
-                .show(ui, |ui| {
-                    for topic in &status.topics {
-                        ui.label(RichText::new(&topic.topic).monospace())
-                            .on_hover_text(format!(
-                                "{} messages, {:.1} MiB",
-                                topic.messages,
-                                megabytes(usize::try_from(topic.bytes).unwrap_or(usize::MAX))
-                            ));
-                        ui.label(RichText::new(&topic.schema).monospace().weak());
-                        ui.label(
-                            topic
-                                .rate_hz
-                                .map_or_else(|| "–".to_owned(), |hz| format!("{hz:.1} Hz")),
-                        );
-                        ui.end_row();
-                    }
+            // Like `ros2 topic hz` and `ros2 topic list -t`: the rate and the name, the type
+            // under it; long names are cut to the panel's width (whole on hover).
+            for topic in &status.topics {
+                let rate = topic
+                    .rate_hz
+                    .map_or_else(|| "–".to_owned(), |hz| format!("{hz:.1} Hz"));
+                ui.horizontal(|ui| {
+                    ui.add_sized([56.0, 14.0], egui::Label::new(rate));
+                    ui.add(egui::Label::new(RichText::new(&topic.topic).monospace()).truncate())
+                        .on_hover_text(format!(
+                            "{}\n{}\n{} messages, {:.1} MiB",
+                            topic.topic,
+                            topic.schema,
+                            topic.messages,
+                            megabytes(usize::try_from(topic.bytes).unwrap_or(usize::MAX))
+                        ));
                 });
+                ui.horizontal(|ui| {
+                    ui.add_space(62.0);
+                    ui.add(
+                        egui::Label::new(RichText::new(&topic.schema).small().weak()).truncate(),
+                    );
+                });
+            }
         });
 }
 
@@ -247,14 +256,16 @@ fn log_ui(ui: &mut egui::Ui, live: &LiveView) {
         .id_salt("live-log")
         .default_open(true)
         .show(ui, |ui| {
+            let width = ui.available_width();
             egui::ScrollArea::vertical()
                 .max_height(120.0)
+                .max_width(width)
                 .id_salt("live-log-lines")
                 .stick_to_bottom(true)
                 .show(ui, |ui| {
                     let skip = live.log.len().saturating_sub(LOG_SHOWN);
                     for line in live.log.iter().skip(skip) {
-                        ui.label(RichText::new(line).small());
+                        ui.add(egui::Label::new(RichText::new(line).small()).wrap());
                     }
                 });
         });

@@ -3,7 +3,7 @@
 
 use super::{ERROR, PanelState};
 use crate::app::action::Action;
-use crate::app::navigation::{ListFilter, ListOrder, ListSort, cause_tags};
+use crate::app::list_order::{ListFilter, ListOrder, ListSort, cause_tags};
 use crate::app::sessions::EntryKind;
 use crate::app::workbench::Workbench;
 use crate::formats::session::StageOutcome;
