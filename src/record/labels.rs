@@ -8,7 +8,8 @@
 //!   ([`log_free_labels_shown`], a static `ShowLabels` the app's toggle sets);
 //! - `targets/{id}/labels/fruit`: `target 1`, with a dot in the fruit's colour.
 //!
-//! In the camera view the same, projected: `camera/image/targets/{id}/labels`.
+//! In the camera view the same, projected (`camera/image/targets/{id}/labels`), placed off
+//! the fruit and the blocks' contents and de-cluttered.
 
 use super::{RecordError, TargetRecord, point};
 use crate::model::Params;
