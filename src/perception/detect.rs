@@ -64,10 +64,24 @@ pub struct DetectedBerry {
 }
 
 fn is_ripe(params: &DetectParams, rgb: [u8; 3]) -> bool {
-    let colour = hsi_from_rgb(rgb);
-    (colour.hue >= params.hue_low || colour.hue <= params.hue_high)
-        && colour.saturation >= params.min_saturation
-        && colour.intensity >= params.min_intensity
+    // Intensity and saturation first, computed as `hsi_from_rgb` computes them: they are
+    // cheap, and most pixels (the dark background, the grey table) fail one, so the hue's
+    // arccos is computed only for the saturated bright ones.
+    let [r, g, b] = rgb.map(|c| f32::from(c) / 255.0);
+    let intensity = (r + g + b) / 3.0;
+    if intensity < params.min_intensity {
+        return false;
+    }
+    let saturation = if intensity > 0.0 {
+        1.0 - r.min(g).min(b) / intensity
+    } else {
+        0.0
+    };
+    if saturation < params.min_saturation {
+        return false;
+    }
+    let hue = hsi_from_rgb(rgb).hue;
+    hue >= params.hue_low || hue <= params.hue_high
 }
 
 /// The ripe berries of a coloured cloud (none without colour), in a stable order.
@@ -174,6 +188,26 @@ pub fn detect_ripe(cloud: &Cloud, params: &DetectParams) -> Vec<DetectedBerry> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The short cut agrees with the HSI definition on every colour (a lattice of steps of 3,
+    /// with each channel's extremes).
+    #[test]
+    fn ripeness_is_the_hsi_rule_on_every_colour() {
+        let params = DetectParams::default();
+        let levels: Vec<u8> = (0..=255).step_by(3).chain([254, 255]).collect();
+        for &r in &levels {
+            for &g in &levels {
+                for &b in &levels {
+                    let colour = hsi_from_rgb([r, g, b]);
+                    let by_definition = (colour.hue >= params.hue_low
+                        || colour.hue <= params.hue_high)
+                        && colour.saturation >= params.min_saturation
+                        && colour.intensity >= params.min_intensity;
+                    assert_eq!(is_ripe(&params, [r, g, b]), by_definition, "{r} {g} {b}");
+                }
+            }
+        }
+    }
 
     /// A berry-sized blob of `count` points around `center`, on a 2 mm lattice.
     fn blob(center: [f32; 3], colour: [u8; 3], side: usize) -> (Vec<[f32; 3]>, Vec<[u8; 3]>) {
