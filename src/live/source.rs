@@ -28,11 +28,8 @@ pub const SETTLE_NS: u64 = 300_000_000;
 /// became ready meanwhile are a backlog (the loop asks every few milliseconds when idle).
 pub const BEHIND_NS: u64 = 10_000_000;
 
-/// A topic that has never sent a message is waited for only this long after it was found: a
-/// transient-local reader's history (`/tf_static`) comes after a reliable handshake, which on
-/// a busy 2-core machine took more than a second. Only the first frames after joining (or
-/// after a new topic appears) wait this long.
-pub const SILENT_TOPIC_NS: u64 = 3_000_000_000;
+/// A topic that has never sent a message is waited for only this long after it was found.
+pub const SILENT_TOPIC_NS: u64 = 1_000_000_000;
 
 /// Frames waiting for their companions at most; an older one is dropped when a newer arrives.
 const WAITING_FRAMES: usize = 4;
