@@ -7,7 +7,10 @@
 //! here. No writer is ever made on a robot's topic. `ROS_LOCALHOST_ONLY=1` keeps RTPS on the
 //! loopback (vendor/rustdds's patch).
 
-use super::{LiveMessage, MessageKind, TopicQos, in_namespace, ros_topic_name, ros_type_name};
+use super::{
+    LiveMessage, MessageKind, TopicQos, dds_topic_name, dds_type_name, in_namespace,
+    ros_topic_name, ros_type_name,
+};
 use rustdds::no_key::{Decode, DefaultDecoder, DeserializerAdapter, SimpleDataReader};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
@@ -133,6 +136,9 @@ struct TopicReader {
     reader: SimpleDataReader<RawPayload, RawCdr>,
 }
 
+/// The ROS 2 type of `/tf` and `/tf_static`.
+const TF_SCHEMA: &str = "tf2_msgs/msg/TFMessage";
+
 /// A topic the graph has, as discovery found it.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub struct FoundTopic {
@@ -166,14 +172,56 @@ impl Graph {
                 domain,
                 message: error.to_string(),
             })?;
-        Ok(Graph {
+        let mut graph = Graph {
             participant,
             subscriber,
             namespace: namespace.map(str::to_owned),
             readers: Vec::new(),
             found: BTreeSet::new(),
             graph_topics: BTreeSet::new(),
-        })
+        };
+        // The transforms' readers before any writer is found: RustDDS matches a reader made
+        // later with writers it already knows only through a notification that can reach
+        // its event loop before the reader does, and then never; a reliable reader that is
+        // not matched never answers the writer's heartbeats, so a late joiner never got
+        // `/tf_static`'s transient-local history (seen on the wire: Cyclone's heartbeats for
+        // it unanswered for 9 s). A reader made first is matched as each writer is found.
+        for topic in ["/tf_static", "/tf"] {
+            graph.read(topic, TF_SCHEMA, &dds_topic_name(topic))?;
+        }
+        Ok(graph)
+    }
+
+    /// A reader of `topic` (ROS 2 name and type; DDS name `dds_topic`) with the QoS its
+    /// publishers use.
+    fn read(&mut self, topic: &str, schema: &str, dds_topic: &str) -> Result<(), DdsError> {
+        let (Some(kind), Some(dds_type)) = (MessageKind::of(schema), dds_type_name(schema)) else {
+            return Ok(());
+        };
+        if !self.found.insert(dds_topic.to_owned()) {
+            return Ok(());
+        }
+        let fail = |error: String| DdsError::Subscribe {
+            topic: topic.to_owned(),
+            message: error,
+        };
+        let topic_qos = TopicQos::of(topic, kind);
+        let qos = reader_qos(topic_qos);
+        let dds_topic_handle = self
+            .participant
+            .create_topic(dds_topic.to_owned(), dds_type, &qos, TopicKind::NoKey)
+            .map_err(|e| fail(e.to_string()))?;
+        let reader = self
+            .subscriber
+            .create_simple_datareader_no_key::<RawPayload, RawCdr>(&dds_topic_handle, Some(qos))
+            .map_err(|e| fail(e.to_string()))?;
+        self.readers.push(TopicReader {
+            topic: topic.to_owned(),
+            schema: schema.to_owned(),
+            qos: topic_qos,
+            reader,
+        });
+        Ok(())
     }
 
     /// Every ROS 2 topic of the graph discovery has found so far, with its type, whether
@@ -186,50 +234,33 @@ impl Graph {
     /// with a reader.
     pub fn discover(&mut self) -> Result<Vec<FoundTopic>, DdsError> {
         let mut new = Vec::new();
-        for discovered in self.participant.discovered_topics() {
-            let dds_topic = discovered.topic_name().clone();
-            if self.found.contains(&dds_topic) {
-                continue;
-            }
-            self.found.insert(dds_topic.clone());
-            let (Some(topic), Some(schema)) = (
-                ros_topic_name(&dds_topic),
-                ros_type_name(discovered.type_name()),
-            ) else {
-                continue;
-            };
-            let Some(kind) = MessageKind::of(&schema) else {
+        let discovered: Vec<(String, String)> = self
+            .participant
+            .discovered_topics()
+            .into_iter()
+            .map(|d| (d.topic_name().clone(), d.type_name().clone()))
+            .collect();
+        for (dds_topic, dds_type) in discovered {
+            let (Some(topic), Some(schema)) =
+                (ros_topic_name(&dds_topic), ros_type_name(&dds_type))
+            else {
                 continue;
             };
-            if !in_namespace(&topic, self.namespace.as_deref()) {
-                continue;
-            }
-            let fail = |error: String| DdsError::Subscribe {
-                topic: topic.clone(),
-                message: error,
-            };
-            let topic_qos = TopicQos::of(&topic, kind);
-            let qos = reader_qos(topic_qos);
-            let dds_topic_handle = self
-                .participant
-                .create_topic(
-                    dds_topic.clone(),
-                    discovered.type_name().clone(),
-                    &qos,
-                    TopicKind::NoKey,
-                )
-                .map_err(|e| fail(e.to_string()))?;
-            let reader = self
-                .subscriber
-                .create_simple_datareader_no_key::<RawPayload, RawCdr>(&dds_topic_handle, Some(qos))
-                .map_err(|e| fail(e.to_string()))?;
-            self.readers.push(TopicReader {
+            // `ros2 topic list -t`: every ROS 2 topic of the graph, read or not.
+            let found = FoundTopic {
                 topic: topic.clone(),
                 schema: schema.clone(),
-                qos: topic_qos,
-                reader,
-            });
-            new.push(FoundTopic { topic, schema });
+            };
+            let first_time = self.graph_topics.insert(found.clone());
+            if MessageKind::of(&schema).is_none()
+                || !in_namespace(&topic, self.namespace.as_deref())
+            {
+                continue;
+            }
+            self.read(&topic, &schema, &dds_topic)?;
+            if first_time {
+                new.push(found);
+            }
         }
         Ok(new)
     }
