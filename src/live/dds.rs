@@ -153,7 +153,8 @@ pub struct Graph {
     namespace: Option<String>,
     readers: Vec<TopicReader>,
     found: BTreeSet<String>,
-    /// Every ROS 2 topic discovery has found, read or not (`ros2 topic list -t`).
+    /// Every ROS 2 topic in the namespace discovery has found, read or not
+    /// (`ros2 topic list -t`).
     graph_topics: BTreeSet<FoundTopic>,
 }
 
@@ -246,15 +247,16 @@ impl Graph {
             else {
                 continue;
             };
-            // `ros2 topic list -t`: every ROS 2 topic of the graph, read or not.
+            if !in_namespace(&topic, self.namespace.as_deref()) {
+                continue;
+            }
+            // `ros2 topic list -t` (in the namespace): every ROS 2 topic, read or not.
             let found = FoundTopic {
                 topic: topic.clone(),
                 schema: schema.clone(),
             };
             let first_time = self.graph_topics.insert(found.clone());
-            if MessageKind::of(&schema).is_none()
-                || !in_namespace(&topic, self.namespace.as_deref())
-            {
+            if MessageKind::of(&schema).is_none() {
                 continue;
             }
             self.read(&topic, &schema, &dds_topic)?;
