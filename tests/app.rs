@@ -80,15 +80,7 @@ fn take(workbench: &Workbench, logged: &Arc<Mutex<Vec<String>>>) -> Vec<String> 
 fn copy_sessions(test: &str, names: &[&str]) -> PathBuf {
     let folder = common::scratch(test);
     for name in names {
-        let from = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("sessions")
-            .join(name);
-        let to = folder.join(name);
-        std::fs::create_dir_all(&to).expect("folder");
-        for file in std::fs::read_dir(&from).expect("a shipped session") {
-            let file = file.expect("an entry").path();
-            std::fs::copy(&file, to.join(file.file_name().expect("a name"))).expect("copied");
-        }
+        common::copy_session(name, &folder);
     }
     folder
 }

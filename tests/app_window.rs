@@ -249,15 +249,7 @@ fn the_failure_list_shows_the_failed_picks() {
         ),
         ("isolated-berry", ""),
     ] {
-        let from = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("sessions")
-            .join(name);
-        let to = season.join(name);
-        std::fs::create_dir_all(&to).expect("a folder");
-        for file in std::fs::read_dir(&from).expect("a shipped session") {
-            let file = file.expect("an entry").path();
-            std::fs::copy(&file, to.join(file.file_name().expect("a name"))).expect("copied");
-        }
+        let to = common::copy_session(name, &season);
         let toml = to.join("session.toml");
         let text = std::fs::read_to_string(&toml).expect("read") + "\n" + label;
         std::fs::write(&toml, text).expect("labelled");

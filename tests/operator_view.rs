@@ -24,15 +24,7 @@ use std::time::Duration;
 fn sessions_with(test: &str, sessions: &[(&str, &str)]) -> PathBuf {
     let folder = common::scratch(test);
     for (name, extra) in sessions {
-        let from = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("sessions")
-            .join(name);
-        let to = folder.join(name);
-        std::fs::create_dir_all(&to).expect("folder");
-        for file in std::fs::read_dir(&from).expect("a shipped session") {
-            let file = file.expect("an entry").path();
-            std::fs::copy(&file, to.join(file.file_name().expect("a name"))).expect("copied");
-        }
+        let to = common::copy_session(name, &folder);
         let toml = to.join("session.toml");
         let mut text = std::fs::read_to_string(&toml).expect("a session file");
         text.push('\n');

@@ -306,6 +306,15 @@ impl Workbench {
         });
     }
 
+    /// A pause that could not be made: back to live, and the error said.
+    fn pause_failed(&mut self, why: &str) {
+        let Some(live) = &mut self.live else { return };
+        live.showing = Showing::Live;
+        live.ask(LiveRequest::Showing(true));
+        let text = format!("error: {}: cannot pause: {why}", live.label);
+        self.error(text);
+    }
+
     /// Opens the ring's snapshot as a bag, in the background: its last frame analysed under
     /// the tuning of now.
     fn open_snapshot(&mut self, result: Result<Snapshot, String>) {
@@ -315,13 +324,7 @@ impl Workbench {
         }
         let snapshot = match result {
             Ok(snapshot) => snapshot,
-            Err(why) => {
-                live.showing = Showing::Live;
-                live.ask(LiveRequest::Showing(true));
-                let text = format!("error: {}: cannot pause: {why}", live.label);
-                self.error(text);
-                return;
-            }
+            Err(why) => return self.pause_failed(&why),
         };
         live.pauses += 1;
         let label = live.paused_path(live.pauses);
@@ -374,13 +377,7 @@ impl Workbench {
         }
         let paused = match opened {
             Ok(paused) => paused,
-            Err(why) => {
-                live.showing = Showing::Live;
-                live.ask(LiveRequest::Showing(true));
-                let text = format!("error: {}: cannot pause: {why}", live.label);
-                self.error(text);
-                return;
-            }
+            Err(why) => return self.pause_failed(&why),
         };
         live.showing = Showing::Paused {
             frames: paused.frames.len(),

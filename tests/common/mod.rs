@@ -47,6 +47,20 @@ pub fn scratch(test: &str) -> PathBuf {
     folder
 }
 
+/// Copies the shipped session `name` (its files) into `folder/name`; the copy's path.
+pub fn copy_session(name: &str, folder: &Path) -> PathBuf {
+    let from = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("sessions")
+        .join(name);
+    let to = folder.join(name);
+    std::fs::create_dir_all(&to).expect("folder");
+    for file in std::fs::read_dir(&from).expect("a shipped session") {
+        let file = file.expect("an entry").path();
+        std::fs::copy(&file, to.join(file.file_name().expect("a name"))).expect("copied");
+    }
+    to
+}
+
 /// The shipped session folders of `sessions/`, sorted.
 pub fn shipped_sessions() -> Vec<PathBuf> {
     let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
