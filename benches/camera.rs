@@ -1,7 +1,8 @@
 //! Camera geometry on one 848 x 480 depth frame (407,040 pixels), on one core: deprojection
 //! through today's pinhole path, through a pinhole lens (the same path), and through a
 //! distorted lens's ray table (goal: within 1.2x of the pinhole); and registration of the
-//! frame's points to a colour camera of its own pose, size and lens (goal: under 5 ms).
+//! frame's points to a colour camera of its own pose, size and lens (goal: under 5 ms), one
+//! narrower than the depth camera as a D435's is and one that sees every point.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
@@ -116,6 +117,28 @@ fn registration(c: &mut Criterion) {
             |b| b.iter(|| register_colours(black_box(&cloud), &camera)),
         );
     }
+    // The same lens seeing wider than the depth camera, so that every point with depth lands
+    // in the colour image (above, as with a D435's colour camera, about half do not).
+    let wide_lens = ColourLens::new(model(
+        "Inverse Brown Conrady",
+        &[-0.055, 0.065, -0.0009, 0.0004, -0.021],
+        width,
+        height,
+        560.0,
+    ));
+    let camera = ColourCamera {
+        lens: &wide_lens,
+        image: &image,
+        colour_from_depth: &colour_from_depth,
+    };
+    c.bench_function(
+        "register 848x480 to a wider 1280x720 Inverse Brown Conrady colour camera",
+        |b| b.iter(|| register_colours(black_box(&cloud), &camera)),
+    );
+    // Made once per camera_info: its tables of seeds.
+    c.bench_function("make a 1280x720 Inverse Brown Conrady colour lens", |b| {
+        b.iter(|| ColourLens::new(black_box(wide_lens.model)))
+    });
 }
 
 criterion_group!(benches, deprojection, registration);

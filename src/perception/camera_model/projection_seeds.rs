@@ -1,13 +1,19 @@
 //! A fast projection through a lens whose formula runs from the pixel to the ray (`Inverse
 //! Brown Conrady`): projecting means solving that polynomial, so a table of its solutions on a
-//! coarse grid of rays seeds one Newton step, and the step's answer is checked by the
-//! formula itself; where the check fails the full iteration of [`CameraModel::distort`]
-//! answers, so no point ever takes the table's word alone.
+//! grid of rays 2 pixels apart seeds the answer, and the formula itself checks it. In `f64`
+//! (one ray at a time) the seed takes one Newton step first; in `f32` (four rays at a time)
+//! the seed is taken when it passes the check, as it does but near a few table nodes, and
+//! else takes one secant step. Where the check still fails the full iteration of
+//! [`CameraModel::distort`] answers, so no point ever takes the table's word alone.
 
 use super::{CameraModel, Distortion, brown_conrady};
+use wide::{CmpGe, CmpLt, f32x4};
 
-/// Rays apart between the grid's nodes, in pixels of the camera's focal length.
-const NODE_SPACING_PX: f64 = 8.0;
+/// Rays apart between the grid's nodes, in pixels of the camera's focal length: close enough
+/// that a seed blended from four nodes passes the check for nearly every ray (measured: all
+/// but 96 of 361,813 for the wider camera of `benches/camera.rs`). A 1280 x 720 camera's table
+/// is then about 240,000 nodes of 48 bytes (the `f64` node and its `f32` cell).
+const NODE_SPACING_PX: f64 = 2.0;
 /// The most nodes a grid has along one axis (a lens whose rays spread far gets coarser nodes,
 /// never a larger table).
 const MOST_NODES_PER_AXIS: usize = 1024;
@@ -29,6 +35,79 @@ pub struct ProjectionSeeds {
     rows: usize,
     /// Each node's distorted normalized point, row-major; NaN where the iteration failed.
     nodes: Vec<[f64; 2]>,
+    /// The same table for four rays at a time, in `f32`.
+    pub lanes: LaneSeeds,
+}
+
+/// A [`ProjectionSeeds`] in `f32`, for four rays at a time. Each cell between four nodes is
+/// one record, so a ray's seed takes one read: the bilinear map of the cell (per axis, the
+/// top-left node and the three differences that blend it), whose slope also serves as the
+/// inverse Jacobian of one secant step. The step's answer is checked by the formula itself,
+/// as in [`ProjectionSeeds::distorted`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LaneSeeds {
+    k: [f32; 3],
+    p: [f32; 2],
+    first_ray: [f32; 2],
+    nodes_per_ray: [f32; 2],
+    /// The last column and row numbers a cell can start at, and cells per row.
+    last_column: f32,
+    last_row: f32,
+    cells_per_row: usize,
+    /// Per cell, row-major: `[x0, x along, x down, x across; y0, y along, y down, y across]`,
+    /// where the seed at `(a, b)` within the cell is `x0 + along a + down b + across a b`.
+    cells: Vec<[[f32; 4]; 2]>,
+    /// How close the formula must bring an answer back to its ray (normalized units): 2.5e-4
+    /// pixel of the camera's longer focal length, above `f32`'s rounding of the formula (about
+    /// 1e-7) and far below what moves a point to its neighbour pixel.
+    accepted_residual: f32,
+}
+
+impl LaneSeeds {
+    /// The cells of a table of `columns` x `rows` `nodes` (row-major).
+    fn new(
+        seeds: (&[f64; 3], &[f64; 2], [f64; 2], [f64; 2]),
+        (columns, rows): (usize, usize),
+        nodes: &[[f64; 2]],
+        longer_focal_length: f64,
+    ) -> LaneSeeds {
+        let (k, p, first_ray, nodes_per_ray) = seeds;
+        let node = |column: usize, row: usize| {
+            nodes
+                .get(row * columns + column)
+                .copied()
+                .unwrap_or([f64::NAN; 2])
+        };
+        let mut cells = Vec::with_capacity((columns - 1) * (rows - 1));
+        for row in 0..rows - 1 {
+            for column in 0..columns - 1 {
+                let (top_left, top_right) = (node(column, row), node(column + 1, row));
+                let (bottom_left, bottom_right) =
+                    (node(column, row + 1), node(column + 1, row + 1));
+                let axis = |a: usize| {
+                    [
+                        top_left[a],
+                        top_right[a] - top_left[a],
+                        bottom_left[a] - top_left[a],
+                        bottom_right[a] - bottom_left[a] - top_right[a] + top_left[a],
+                    ]
+                };
+                let ([x0, x1, x2, x3], [y0, y1, y2, y3]) = (axis(0), axis(1));
+                cells.push([[x0, x1, x2, x3], [y0, y1, y2, y3]].map(|half| half.map(|c| c as f32)));
+            }
+        }
+        LaneSeeds {
+            k: k.map(|c| c as f32),
+            p: p.map(|c| c as f32),
+            first_ray: first_ray.map(|c| c as f32),
+            nodes_per_ray: nodes_per_ray.map(|c| c as f32),
+            last_column: (columns - 1) as f32,
+            last_row: (rows - 1) as f32,
+            cells_per_row: columns - 1,
+            cells,
+            accepted_residual: (2.5e-4 / longer_focal_length) as f32,
+        }
+    }
 }
 
 /// The Inverse Brown Conrady formula (radial k1 k2 k3, tangential p1 p2) at the distorted
@@ -125,14 +204,22 @@ impl ProjectionSeeds {
                 nodes.push(model.distort(ray).unwrap_or([f64::NAN; 2]));
             }
         }
+        let nodes_per_ray = [1.0 / spacing[0], 1.0 / spacing[1]];
+        let lanes = LaneSeeds::new(
+            (&k, &p, first_ray, nodes_per_ray),
+            (columns, rows),
+            &nodes,
+            pinhole.fx.max(pinhole.fy),
+        );
         Some(ProjectionSeeds {
             k,
             p,
             first_ray,
-            nodes_per_ray: [1.0 / spacing[0], 1.0 / spacing[1]],
+            nodes_per_ray,
             columns,
             rows,
             nodes,
+            lanes,
         })
     }
 
@@ -196,5 +283,112 @@ impl ProjectionSeeds {
     /// Whether the table has no nodes (never, for a table [`ProjectionSeeds::new`] made).
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
+    }
+}
+
+/// The record of a cell the table does not have.
+const NO_RECORD: [[f32; 4]; 2] = [[f32::NAN; 4]; 2];
+
+/// The Inverse Brown Conrady formula for four distorted normalized points in `f32`: their
+/// rays.
+#[inline(always)]
+fn rays_of(k: &[f32x4; 3], p: &[f32x4; 2], x: f32x4, y: f32x4) -> [f32x4; 2] {
+    let r2 = x * x + y * y;
+    let radial = f32x4::ONE + r2 * (k[0] + r2 * (k[1] + r2 * k[2]));
+    let two_x = x + x;
+    let two_xy = two_x * y;
+    [
+        x * radial + p[0] * two_xy + p[1] * (r2 + two_x * x),
+        y * radial + p[0] * (r2 + (y + y) * y) + p[1] * two_xy,
+    ]
+}
+
+impl LaneSeeds {
+    /// [`ProjectionSeeds::distorted`] for the four rays `(x, y)`, in `f32`: each one's
+    /// distorted normalized point (NaN where its pixel is outside), and all ones in the lanes
+    /// whose answer failed its check, which are to be solved alone.
+    #[inline(always)]
+    pub fn distorted(&self, x: f32x4, y: f32x4) -> (f32x4, f32x4, f32x4) {
+        let per_ray = self.nodes_per_ray.map(f32x4::splat);
+        let at_x = (x - f32x4::splat(self.first_ray[0])) * per_ray[0];
+        let at_y = (y - f32x4::splat(self.first_ray[1])) * per_ray[1];
+        // NaN fails every comparison: a lane without a ray is outside.
+        let in_table = at_x.cmp_ge(f32x4::ZERO)
+            & at_y.cmp_ge(f32x4::ZERO)
+            & at_x.cmp_lt(f32x4::splat(self.last_column))
+            & at_y.cmp_lt(f32x4::splat(self.last_row));
+        let nan = f32x4::splat(f32::NAN);
+        if !in_table.any() {
+            // Common: a depth camera sees wider than the colour one.
+            return (nan, nan, f32x4::ZERO);
+        }
+        // Outside lanes read cell (0, 0); their answer is dropped.
+        let at_x = in_table.blend(at_x, f32x4::ZERO);
+        let at_y = in_table.blend(at_y, f32x4::ZERO);
+        let column = f32x4::from_i32x4(at_x.fast_trunc_int());
+        let row = f32x4::from_i32x4(at_y.fast_trunc_int());
+        let (a, b) = (at_x - column, at_y - row);
+        // Below 2^20 cells, a cell's number is exact in f32.
+        let cell = (row * f32x4::splat(self.cells_per_row as f32) + column).fast_trunc_int();
+        let [first, second, third, fourth] = cell.to_array();
+        let record = |cell: i32| (self.cells.get(cell as usize).copied()).unwrap_or(NO_RECORD);
+        let (first, second, third, fourth) =
+            (record(first), record(second), record(third), record(fourth));
+        let [x0, x_along, x_down, x_across] = f32x4::transpose([
+            f32x4::from(first[0]),
+            f32x4::from(second[0]),
+            f32x4::from(third[0]),
+            f32x4::from(fourth[0]),
+        ]);
+        let [y0, y_along, y_down, y_across] = f32x4::transpose([
+            f32x4::from(first[1]),
+            f32x4::from(second[1]),
+            f32x4::from(third[1]),
+            f32x4::from(fourth[1]),
+        ]);
+        let seed_x = x0 + x_along * a + (x_down + x_across * a) * b;
+        let seed_y = y0 + y_along * a + (y_down + y_across * a) * b;
+        // The seed map's slope (per unit of ray) stands for the inverse of the formula's.
+        let slope = [
+            [
+                (x_along + x_across * b) * per_ray[0],
+                (x_down + x_across * a) * per_ray[1],
+            ],
+            [
+                (y_along + y_across * b) * per_ray[0],
+                (y_down + y_across * a) * per_ray[1],
+            ],
+        ];
+        let k = self.k.map(f32x4::splat);
+        let p = self.p.map(f32x4::splat);
+        let [ray_x, ray_y] = rays_of(&k, &p, seed_x, seed_y);
+        let residual = [ray_x - x, ray_y - y];
+        // NaN (a node the iteration missed) fails every check.
+        let accepted = f32x4::splat(self.accepted_residual);
+        let seed_solved =
+            in_table & residual[0].abs().cmp_lt(accepted) & residual[1].abs().cmp_lt(accepted);
+        if (in_table & !seed_solved).none() {
+            // Common: the seed itself passes the check.
+            return (
+                seed_solved.blend(seed_x, nan),
+                seed_solved.blend(seed_y, nan),
+                f32x4::ZERO,
+            );
+        }
+        let point_x = seed_x - (slope[0][0] * residual[0] + slope[0][1] * residual[1]);
+        let point_y = seed_y - (slope[1][0] * residual[0] + slope[1][1] * residual[1]);
+        let [back_x, back_y] = rays_of(&k, &p, point_x, point_y);
+        let step_solved =
+            in_table & (back_x - x).abs().cmp_lt(accepted) & (back_y - y).abs().cmp_lt(accepted);
+        let (point_x, point_y) = (
+            seed_solved.blend(seed_x, point_x),
+            seed_solved.blend(seed_y, point_y),
+        );
+        let solved = seed_solved | step_solved;
+        (
+            solved.blend(point_x, nan),
+            solved.blend(point_y, nan),
+            in_table & !solved,
+        )
     }
 }

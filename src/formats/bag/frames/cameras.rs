@@ -14,8 +14,13 @@ use crate::perception::registration::{
 use nalgebra::Isometry3;
 use std::sync::{Arc, Mutex};
 
+/// The most lenses of each kind kept: a bag whose camera_info changes at every message must
+/// not make us hold a table per message (a distorted lens's tables are about 12 MB for a
+/// 1280 x 720 colour camera, 48 MB at most; a depth ray table 8 bytes a pixel).
+const MOST_LENSES: usize = 4;
+
 /// The lenses made so far, one per distinct camera_info: the depth camera's and the colour
-/// camera's.
+/// camera's, the [`MOST_LENSES`] last used of each.
 #[derive(Default)]
 pub(super) struct Lenses {
     made: Mutex<Vec<(CameraInfo, Arc<DepthLens>)>>,
@@ -25,26 +30,38 @@ pub(super) struct Lenses {
 impl Lenses {
     /// The lens of `info`: made once for each distinct camera_info, then reused.
     pub(super) fn lens(&self, info: &CameraInfo) -> Result<Arc<DepthLens>, String> {
-        let mut made = self.made.lock().map_err(|_| "a lens maker stopped")?;
-        if let Some((_, lens)) = made.iter().find(|(known, _)| known.same_camera(info)) {
-            return Ok(lens.clone());
-        }
-        let lens = Arc::new(lens_of(info)?);
-        made.push((info.clone(), lens.clone()));
-        Ok(lens)
+        lens_for(&self.made, info, || lens_of(info))
     }
 
     /// The colour lens of `info` (a colour camera's camera_info), made once for each distinct
     /// camera_info, then reused.
     pub(super) fn colour_lens(&self, info: &CameraInfo) -> Result<Arc<ColourLens>, String> {
-        let mut made = (self.colour_made.lock()).map_err(|_| "a lens maker stopped")?;
-        if let Some((_, lens)) = made.iter().find(|(known, _)| known.same_camera(info)) {
-            return Ok(lens.clone());
-        }
-        let lens = Arc::new(ColourLens::new(model_of(info)?));
-        made.push((info.clone(), lens.clone()));
-        Ok(lens)
+        lens_for(&self.colour_made, info, || {
+            Ok(ColourLens::new(model_of(info)?))
+        })
     }
+}
+
+/// The lens of `info` among `made` (the last used last), or `make`'s, which replaces the
+/// least recently used one when [`MOST_LENSES`] are kept.
+fn lens_for<Lens>(
+    made: &Mutex<Vec<(CameraInfo, Arc<Lens>)>>,
+    info: &CameraInfo,
+    make: impl FnOnce() -> Result<Lens, String>,
+) -> Result<Arc<Lens>, String> {
+    let mut made = made.lock().map_err(|_| "a lens maker stopped")?;
+    if let Some(at) = made.iter().position(|(known, _)| known.same_camera(info)) {
+        let used = made.remove(at);
+        let lens = used.1.clone();
+        made.push(used);
+        return Ok(lens);
+    }
+    let lens = Arc::new(make()?);
+    if made.len() >= MOST_LENSES {
+        made.remove(0);
+    }
+    made.push((info.clone(), lens.clone()));
+    Ok(lens)
 }
 
 /// A camera_info's model: all-zero coefficients are a pinhole as they always were (whatever
@@ -265,5 +282,49 @@ impl super::DepthSource {
             cloud.colours = Some(colours);
         }
         Ok(cloud)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info(fx: f64) -> CameraInfo {
+        CameraInfo {
+            stamp_ns: 0,
+            frame_id: "camera".into(),
+            width: 64,
+            height: 48,
+            distortion_model: "plumb_bob".into(),
+            distortion: vec![0.1, -0.05, 0.001, 0.0005, 0.0],
+            k: [fx, 0.0, 31.5, 0.0, fx, 23.5, 0.0, 0.0, 1.0],
+        }
+    }
+
+    /// A camera_info that changes at every message keeps at most `MOST_LENSES` lenses of each
+    /// kind, and a lens still in use is reused, not made again.
+    #[test]
+    fn the_lenses_kept_are_bounded_and_the_last_used_stay() {
+        let lenses = Lenses::default();
+        let first = lenses.lens(&info(50.0)).expect("a lens");
+        let first_colour = lenses.colour_lens(&info(50.0)).expect("a lens");
+        for step in 1..40 {
+            lenses.lens(&info(50.0 + f64::from(step))).expect("a lens");
+            lenses
+                .colour_lens(&info(50.0 + f64::from(step)))
+                .expect("a lens");
+            // The first one, used again at every step, is never the least recently used.
+            assert!(Arc::ptr_eq(
+                &first,
+                &lenses.lens(&info(50.0)).expect("a lens")
+            ));
+            let again = lenses.colour_lens(&info(50.0)).expect("a lens");
+            assert!(Arc::ptr_eq(&first_colour, &again));
+        }
+        assert_eq!(lenses.made.lock().expect("lock").len(), MOST_LENSES);
+        assert_eq!(lenses.colour_made.lock().expect("lock").len(), MOST_LENSES);
+        // One that fell out is made anew.
+        let old = lenses.lens(&info(51.0)).expect("a lens");
+        assert_eq!(old.model.pinhole.fx, 51.0);
     }
 }
