@@ -112,8 +112,9 @@ pub fn deproject_lens_into(
 /// A pinhole, `plumb_bob`, `rational_polynomial` and `Inverse Brown Conrady` colour lenses are
 /// worked in `f32`, [`LANES`] points at a time in vector arithmetic; the points themselves are
 /// `f32`, so this moves a pixel's position by a few 1e-4 pixel at most, as the points' own
-/// rounding already does. An `Inverse Brown Conrady` point whose solution in `f32` fails its
-/// check, and every point of the other lenses, is solved alone in `f64`.
+/// rounding already does (and a point exactly half way between two pixels goes to the even
+/// one, where `f64` takes the next). An `Inverse Brown Conrady` point whose solution in `f32`
+/// fails its check, and every point of the other lenses, is solved alone in `f64`.
 pub fn register_colours(
     cloud_in_depth: &Cloud,
     colour: &ColourCamera<'_>,

@@ -58,8 +58,9 @@ pub struct LaneSeeds {
     /// where the seed at `(a, b)` within the cell is `x0 + along a + down b + across a b`.
     cells: Vec<[[f32; 4]; 2]>,
     /// How close the formula must bring an answer back to its ray (normalized units): 2.5e-4
-    /// pixel of the camera's longer focal length, above `f32`'s rounding of the formula (about
-    /// 1e-7) and far below what moves a point to its neighbour pixel.
+    /// pixel of the camera's longer focal length, but never below [`RESIDUAL_FLOOR`] (a few
+    /// times `f32`'s rounding of the formula), far below what moves a point to its neighbour
+    /// pixel.
     accepted_residual: f32,
 }
 
@@ -105,7 +106,7 @@ impl LaneSeeds {
             last_row: (rows - 1) as f32,
             cells_per_row: columns - 1,
             cells,
-            accepted_residual: (2.5e-4 / longer_focal_length) as f32,
+            accepted_residual: (2.5e-4 / longer_focal_length).max(RESIDUAL_FLOOR) as f32,
         }
     }
 }
@@ -286,6 +287,12 @@ impl ProjectionSeeds {
     }
 }
 
+/// The least residual [`LaneSeeds`] asks for: about three times `f32`'s rounding of the
+/// formula near the image's corners (1e-7 at rays of length 0.7). A long focal length's
+/// 2.5e-4 pixel would ask for less (1.8e-7 at 1400 pixels) and send rays to `f64` on
+/// rounding alone; at 2500 pixels the floor is 5e-4 pixel.
+const RESIDUAL_FLOOR: f64 = 2e-7;
+
 /// The record of a cell the table does not have.
 const NO_RECORD: [[f32; 4]; 2] = [[f32::NAN; 4]; 2];
 
@@ -390,5 +397,65 @@ impl LaneSeeds {
             solved.blend(point_y, nan),
             in_table & !solved,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seeds() -> ProjectionSeeds {
+        let k = [300.0, 0.0, 159.3, 0.0, 301.0, 119.6, 0.0, 0.0, 1.0];
+        let d = [-0.055, 0.065, -0.0009, 0.0004, -0.021];
+        let model = CameraModel::from_camera_info("Inverse Brown Conrady", &d, &k, 320, 240)
+            .expect("model");
+        ProjectionSeeds::new(&model).expect("an Inverse Brown Conrady table")
+    }
+
+    /// The cell a ray falls in.
+    fn cell_of(lanes: &LaneSeeds, ray: [f32; 2]) -> usize {
+        let at_x = (ray[0] - lanes.first_ray[0]) * lanes.nodes_per_ray[0];
+        let at_y = (ray[1] - lanes.first_ray[1]) * lanes.nodes_per_ray[1];
+        at_y as usize * lanes.cells_per_row + at_x as usize
+    }
+
+    fn four(ray: [f32; 2]) -> (f32x4, f32x4) {
+        (f32x4::splat(ray[0]), f32x4::splat(ray[1]))
+    }
+
+    /// The four-ray answer is the one-ray answer in `f64`, to `f32`'s precision, whether the
+    /// seed passes, a secant step mends a worse seed, or the lane is left to be solved alone.
+    #[test]
+    fn each_way_through_the_lanes_answers_as_the_f64_table() {
+        let mut seeds = seeds();
+        let ray = [0.21f32, -0.17];
+        let Seeded::Point(expected) = seeds.distorted(ray.map(f64::from)) else {
+            panic!("the f64 table solves a ray in the image");
+        };
+        let close = |x: f32x4, y: f32x4| {
+            let (x, y) = (x.to_array(), y.to_array());
+            (0..4).all(|lane| {
+                (f64::from(x[lane]) - expected[0]).abs() < 1e-6
+                    && (f64::from(y[lane]) - expected[1]).abs() < 1e-6
+            })
+        };
+        // 1. The seed passes as it is.
+        let (x, y, unsolved) = seeds.lanes.distorted(four(ray).0, four(ray).1);
+        assert!(close(x, y) && unsolved.none());
+        // 2. A cell 0.2 pixel off fails the seed's check; one secant step mends it.
+        let cell = cell_of(&seeds.lanes, ray);
+        seeds.lanes.cells[cell][0][0] += 0.2 / 300.0;
+        let (x, y, unsolved) = seeds.lanes.distorted(four(ray).0, four(ray).1);
+        assert!(close(x, y) && unsolved.none());
+        // 3. A cell lost (NaN) leaves the lanes to be solved alone, with no answer of theirs.
+        seeds.lanes.cells[cell] = NO_RECORD;
+        let (x, y, unsolved) = seeds.lanes.distorted(four(ray).0, four(ray).1);
+        assert!(unsolved.all());
+        assert!(x.is_nan().all() && y.is_nan().all());
+        // 4. A ray far past the table has no pixel and nothing to solve.
+        let (x, _, unsolved) = seeds
+            .lanes
+            .distorted(four([9.0, 9.0]).0, four([9.0, 9.0]).1);
+        assert!(x.is_nan().all() && unsolved.none());
     }
 }

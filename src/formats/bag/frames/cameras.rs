@@ -16,7 +16,9 @@ use std::sync::{Arc, Mutex};
 
 /// The most lenses of each kind kept: a bag whose camera_info changes at every message must
 /// not make us hold a table per message (a distorted lens's tables are about 12 MB for a
-/// 1280 x 720 colour camera, 48 MB at most; a depth ray table 8 bytes a pixel).
+/// 1280 x 720 colour camera, 48 MB at most; a depth ray table 8 bytes a pixel). A bag that
+/// cycles through more distinct camera_infos than this makes a lens per frame instead (61 ms
+/// for a 1280 x 720 `Inverse Brown Conrady` colour lens): slow, never unbounded.
 const MOST_LENSES: usize = 4;
 
 /// The lenses made so far, one per distinct camera_info: the depth camera's and the colour
@@ -308,6 +310,7 @@ mod tests {
         let lenses = Lenses::default();
         let first = lenses.lens(&info(50.0)).expect("a lens");
         let first_colour = lenses.colour_lens(&info(50.0)).expect("a lens");
+        let second = lenses.lens(&info(51.0)).expect("a lens");
         for step in 1..40 {
             lenses.lens(&info(50.0 + f64::from(step))).expect("a lens");
             lenses
@@ -323,8 +326,14 @@ mod tests {
         }
         assert_eq!(lenses.made.lock().expect("lock").len(), MOST_LENSES);
         assert_eq!(lenses.colour_made.lock().expect("lock").len(), MOST_LENSES);
-        // One that fell out is made anew.
-        let old = lenses.lens(&info(51.0)).expect("a lens");
-        assert_eq!(old.model.pinhole.fx, 51.0);
+        // The last one made is kept; one that fell out long ago is made anew.
+        let last = lenses.lens(&info(89.0)).expect("a lens");
+        assert!(Arc::ptr_eq(
+            &last,
+            &lenses.lens(&info(89.0)).expect("a lens")
+        ));
+        let second_again = lenses.lens(&info(51.0)).expect("a lens");
+        assert!(!Arc::ptr_eq(&second, &second_again));
+        assert_eq!(second_again.model.pinhole.fx, 51.0);
     }
 }
