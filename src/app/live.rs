@@ -340,7 +340,8 @@ impl Workbench {
             .opening
             .start("opening the live buffer", move |context| {
                 context.say("opening the live buffer");
-                let bag = OpenBag::from_bytes(&snapshot.bytes, None).map_err(|e| e.message)?;
+                let bag =
+                    OpenBag::from_bytes(snapshot.bytes.as_slice(), None).map_err(|e| e.message)?;
                 let input = bag_input(bag, &label, &options);
                 let frame = input
                     .frames

@@ -73,14 +73,13 @@ impl Decode<RawPayload> for RawDecoder {
         encoding: RepresentationIdentifier,
     ) -> Result<RawPayload, Self::Error> {
         let header = encoding.to_bytes();
-        // One allocation of the exact length (a chain of slices is of known length).
-        let bytes: Arc<[u8]> = header
-            .iter()
-            .chain(&[0, 0])
-            .chain(input_bytes)
-            .copied()
-            .collect();
-        Ok(RawPayload(bytes))
+        // Two copies of whole slices: collected from a chain of byte iterators, the 2 MB of a
+        // frame were copied a byte at a time (2 % of the live process's time).
+        let mut joined = Vec::with_capacity(header.len() + 2 + input_bytes.len());
+        joined.extend_from_slice(&header);
+        joined.extend_from_slice(&[0, 0]);
+        joined.extend_from_slice(input_bytes);
+        Ok(RawPayload(Arc::from(joined)))
     }
 }
 

@@ -103,7 +103,7 @@ fn a_snapshot_opens_as_a_bag_of_every_frame_held() {
         ring.push(&message(DEPTH_INFO, CAMERA_INFO, camera_info(at), at));
         ring.push(&message(DEPTH, IMAGE, depth_image(at), at));
     }
-    let bag = OpenBag::from_bytes(&ring.snapshot_mcap(0).expect("a snapshot"), None)
+    let bag = OpenBag::from_bytes(ring.snapshot_mcap(0).expect("a snapshot"), None)
         .expect("opens as a bag");
     assert_eq!(bag.cloud_topic, DEPTH);
     assert_eq!(bag.frames().len(), 3);
@@ -112,7 +112,7 @@ fn a_snapshot_opens_as_a_bag_of_every_frame_held() {
         .snapshot_mcap(SECOND + SECOND / 30)
         .expect("a snapshot");
     assert_eq!(
-        OpenBag::from_bytes(&later, None)
+        OpenBag::from_bytes(later.as_slice(), None)
             .expect("opens")
             .frames()
             .len(),
@@ -145,7 +145,7 @@ fn a_saved_bag_is_a_rosbag2_folder_with_the_messages_byte_for_byte() {
     );
     assert!(yaml.contains("reliability: best_effort"), "{yaml}");
     let mcap = std::fs::read(dir.join("last_minute_0.mcap")).expect("the MCAP file");
-    let bag = OpenBag::from_bytes(&mcap, None).expect("opens");
+    let bag = OpenBag::from_bytes(mcap.as_slice(), None).expect("opens");
     assert_eq!(bag.frames().len(), 1);
     let stored: Vec<Vec<u8>> = mcap::MessageStream::new(&mcap)
         .expect("an MCAP")

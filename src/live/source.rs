@@ -397,7 +397,7 @@ impl LiveFrames {
             messages.extend(topic.held.iter().filter(near).map(|h| (name.as_str(), h)));
         }
         let bytes = write_mcap(&self.topics, &messages)?;
-        let bag = OpenBag::from_bytes(&bytes, None)?;
+        let bag = OpenBag::from_bytes(bytes, None)?;
         self.frame_topic = Some(bag.cloud_topic.clone());
         if bag.cloud_topic != waiting.topic || bag.frames().len() != 1 {
             return Ok(None);
@@ -433,8 +433,19 @@ fn write_mcap(
         .profile("ros2")
         .compression(None)
         .use_chunks(false);
+    // Room for every message and its record up front: grown by doubling, the buffer was
+    // copied and faulted in again several times a frame.
+    let capacity = (messages.iter())
+        .map(|(topic, held)| held.data.len() + topic.len() + 64)
+        .chain(
+            topics
+                .iter()
+                .map(|(name, topic)| 2 * (name.len() + topic.schema.len()) + 128),
+        )
+        .sum::<usize>()
+        + 4096;
     let mut writer = options
-        .create(std::io::Cursor::new(Vec::new()))
+        .create(std::io::Cursor::new(Vec::with_capacity(capacity)))
         .map_err(mcap_error)?;
     let mut channels: BTreeMap<&str, u16> = BTreeMap::new();
     let metadata = BTreeMap::new();

@@ -81,7 +81,7 @@ fn a_live_frame_is_the_frame_a_bag_of_the_same_messages_gives() {
             data: m.data.to_vec(),
         })
         .collect();
-    let recorded = OpenBag::from_bytes(&write_mcap(&bag).expect("a bag"), None).expect("opens");
+    let recorded = OpenBag::from_bytes(write_mcap(&bag).expect("a bag"), None).expect("opens");
     let live_frame = ready.bag.frame(0, None).expect("decodes");
     let bag_frame = recorded.frame(0, None).expect("decodes");
     assert_eq!(live_frame.cloud, bag_frame.cloud);

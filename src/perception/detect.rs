@@ -63,25 +63,86 @@ pub struct DetectedBerry {
     pub points: usize,
 }
 
+/// The ripeness test of a [`DetectParams`], its hue bounds also as bounds on the hue's
+/// cosine: the hue is the arccos of that cosine (or 360 degrees less it), so comparing
+/// cosines decides it without the arccos, but within [`COSINE_BAND`] of a bound, where the
+/// hue is computed as [`hsi_from_rgb`] computes it.
+struct RipeTest<'a> {
+    params: &'a DetectParams,
+    /// The cosines of the angles a hue is compared with, for a colour with blue at most green
+    /// (hue = angle) and with more blue (hue = 360 - angle): `[hue_low, hue_high]` and
+    /// `[360 - hue_low, 360 - hue_high]`, in degrees.
+    cosines: [f64; 4],
+}
+
+/// How near (in cosine) to a bound a colour's hue is computed in full: 1e-5 in cosine is at
+/// least 5.7e-4 degrees of hue, far more than `f32`'s rounding of the hue.
+const COSINE_BAND: f64 = 1e-5;
+
+impl RipeTest<'_> {
+    fn new(params: &DetectParams) -> RipeTest<'_> {
+        let cosine = |degrees: f32| f64::from(degrees).to_radians().cos();
+        RipeTest {
+            params,
+            cosines: [
+                cosine(params.hue_low),
+                cosine(params.hue_high),
+                cosine(360.0 - params.hue_low),
+                cosine(360.0 - params.hue_high),
+            ],
+        }
+    }
+
+    fn is_ripe(&self, rgb: [u8; 3]) -> bool {
+        let params = self.params;
+        // Intensity and saturation first, computed as `hsi_from_rgb` computes them: they are
+        // cheap, and most pixels (the dark background, the grey table) fail one.
+        let [r, g, b] = rgb.map(|c| f32::from(c) / 255.0);
+        let intensity = (r + g + b) / 3.0;
+        if intensity < params.min_intensity {
+            return false;
+        }
+        let saturation = if intensity > 0.0 {
+            1.0 - r.min(g).min(b) / intensity
+        } else {
+            0.0
+        };
+        if saturation < params.min_saturation {
+            return false;
+        }
+        // The hue's cosine, as `hsi_from_rgb` computes it.
+        let denominator = ((r - g) * (r - g) + (r - b) * (g - b)).sqrt();
+        if denominator <= f32::EPSILON {
+            return 0.0 >= params.hue_low || 0.0 <= params.hue_high;
+        }
+        let cosine = f64::from((((r - g) + (r - b)) / 2.0 / denominator).clamp(-1.0, 1.0));
+        if self
+            .cosines
+            .iter()
+            .any(|bound| (cosine - bound).abs() < COSINE_BAND)
+        {
+            let hue = hsi_from_rgb(rgb).hue;
+            return hue >= params.hue_low || hue <= params.hue_high;
+        }
+        // An angle of 0..180 degrees at least `degrees` has a cosine at most its cosine.
+        let at_least =
+            |degrees: f32, bound: f64| degrees <= 0.0 || (degrees <= 180.0 && cosine < bound);
+        let at_most =
+            |degrees: f32, bound: f64| degrees >= 180.0 || (degrees >= 0.0 && cosine > bound);
+        let [low, high, low_past, high_past] = self.cosines;
+        if b <= g {
+            at_least(params.hue_low, low) || at_most(params.hue_high, high)
+        } else {
+            // hue = 360 - angle: at least hue_low when the angle is at most 360 - hue_low.
+            at_most(360.0 - params.hue_low, low_past)
+                || at_least(360.0 - params.hue_high, high_past)
+        }
+    }
+}
+
+#[cfg(test)]
 fn is_ripe(params: &DetectParams, rgb: [u8; 3]) -> bool {
-    // Intensity and saturation first, computed as `hsi_from_rgb` computes them: they are
-    // cheap, and most pixels (the dark background, the grey table) fail one, so the hue's
-    // arccos is computed only for the saturated bright ones.
-    let [r, g, b] = rgb.map(|c| f32::from(c) / 255.0);
-    let intensity = (r + g + b) / 3.0;
-    if intensity < params.min_intensity {
-        return false;
-    }
-    let saturation = if intensity > 0.0 {
-        1.0 - r.min(g).min(b) / intensity
-    } else {
-        0.0
-    };
-    if saturation < params.min_saturation {
-        return false;
-    }
-    let hue = hsi_from_rgb(rgb).hue;
-    hue >= params.hue_low || hue <= params.hue_high
+    RipeTest::new(params).is_ripe(rgb)
 }
 
 /// The ripe berries of a coloured cloud (none without colour), in a stable order.
@@ -89,11 +150,12 @@ pub fn detect_ripe(cloud: &Cloud, params: &DetectParams) -> Vec<DetectedBerry> {
     let Some(colours) = &cloud.colours else {
         return Vec::new();
     };
+    let test = RipeTest::new(params);
     let ripe: Vec<[f32; 3]> = cloud
         .positions
         .iter()
         .zip(colours)
-        .filter(|(p, c)| p.iter().all(|v| v.is_finite()) && is_ripe(params, **c))
+        .filter(|(p, c)| p.iter().all(|v| v.is_finite()) && test.is_ripe(**c))
         .map(|(p, _)| *p)
         .collect();
     let radius = params.cluster_radius.max(1e-6);
@@ -189,21 +251,43 @@ pub fn detect_ripe(cloud: &Cloud, params: &DetectParams) -> Vec<DetectedBerry> {
 mod tests {
     use super::*;
 
-    /// The short cut agrees with the HSI definition on every colour (a lattice of steps of 3,
-    /// with each channel's extremes).
+    /// The short cut (no arccos but near a bound) agrees with the HSI definition on every
+    /// colour for the default thresholds, and on a lattice of colours (steps of 3, with each
+    /// channel's extremes) for other hue bounds, wrapping past 0 degrees or not.
     #[test]
     fn ripeness_is_the_hsi_rule_on_every_colour() {
+        let agrees = |params: &DetectParams, [r, g, b]: [u8; 3]| {
+            let colour = hsi_from_rgb([r, g, b]);
+            let by_definition = (colour.hue >= params.hue_low || colour.hue <= params.hue_high)
+                && colour.saturation >= params.min_saturation
+                && colour.intensity >= params.min_intensity;
+            assert_eq!(
+                is_ripe(params, [r, g, b]),
+                by_definition,
+                "{r} {g} {b} {params:?}"
+            );
+        };
         let params = DetectParams::default();
+        for r in 0..=255 {
+            for g in 0..=255 {
+                for b in 0..=255 {
+                    agrees(&params, [r, g, b]);
+                }
+            }
+        }
         let levels: Vec<u8> = (0..=255).step_by(3).chain([254, 255]).collect();
-        for &r in &levels {
-            for &g in &levels {
-                for &b in &levels {
-                    let colour = hsi_from_rgb([r, g, b]);
-                    let by_definition = (colour.hue >= params.hue_low
-                        || colour.hue <= params.hue_high)
-                        && colour.saturation >= params.min_saturation
-                        && colour.intensity >= params.min_intensity;
-                    assert_eq!(is_ripe(&params, [r, g, b]), by_definition, "{r} {g} {b}");
+        for (hue_low, hue_high) in [(300.0, 60.0), (350.0, 5.0), (200.0, 100.0), (400.0, -1.0)] {
+            let params = DetectParams {
+                hue_low,
+                hue_high,
+                min_saturation: 0.2,
+                ..DetectParams::default()
+            };
+            for &r in &levels {
+                for &g in &levels {
+                    for &b in &levels {
+                        agrees(&params, [r, g, b]);
+                    }
                 }
             }
         }

@@ -21,13 +21,11 @@ pub struct Hsi {
 /// RGB (0..255 each) to HSI.
 pub fn hsi_from_rgb(rgb: [u8; 3]) -> Hsi {
     let [r, g, b] = rgb.map(|c| f32::from(c) / 255.0);
-    let intensity = (r + g + b) / 3.0;
-    let minimum = r.min(g).min(b);
-    let saturation = if intensity > 0.0 {
-        1.0 - minimum / intensity
-    } else {
-        0.0
-    };
+    let Hsi {
+        saturation,
+        intensity,
+        ..
+    } = hsi_without_hue(rgb);
     let denominator = ((r - g) * (r - g) + (r - b) * (g - b)).sqrt();
     let hue = if denominator <= f32::EPSILON {
         0.0
@@ -38,6 +36,24 @@ pub fn hsi_from_rgb(rgb: [u8; 3]) -> Hsi {
     };
     Hsi {
         hue,
+        saturation,
+        intensity,
+    }
+}
+
+/// RGB (0..255 each) to saturation and intensity as [`hsi_from_rgb`] computes them, the hue
+/// left out (NaN): it costs an arccos, and a filter without hue ranges never reads it.
+fn hsi_without_hue(rgb: [u8; 3]) -> Hsi {
+    let [r, g, b] = rgb.map(|c| f32::from(c) / 255.0);
+    let intensity = (r + g + b) / 3.0;
+    let minimum = r.min(g).min(b);
+    let saturation = if intensity > 0.0 {
+        1.0 - minimum / intensity
+    } else {
+        0.0
+    };
+    Hsi {
+        hue: f32::NAN,
         saturation,
         intensity,
     }
@@ -205,6 +221,9 @@ impl HsiFilter {
     /// Which points of `cloud` the filter keeps.
     pub fn apply(&self, cloud: &Cloud) -> FilterResult {
         let mut dropped_by_rule = vec![0; self.rules.len()];
+        // The hue (an arccos a point) only for a filter that compares it: the default one
+        // does not, and computing it was 11 % of a live frame's time.
+        let needs_hue = self.rules.iter().any(|rule| rule.hue.is_some());
         let Some(colours) = &cloud.colours else {
             return FilterResult {
                 kept: vec![true; cloud.len()],
@@ -220,7 +239,11 @@ impl HsiFilter {
                 if !position.iter().all(|v| v.is_finite()) {
                     return true;
                 }
-                let colour = hsi_from_rgb(rgb);
+                let colour = if needs_hue {
+                    hsi_from_rgb(rgb)
+                } else {
+                    hsi_without_hue(rgb)
+                };
                 match self.rules.iter().position(|rule| rule.matches(colour)) {
                     Some(index) if self.rules[index].action == Action::Drop => {
                         dropped_by_rule[index] += 1;
@@ -253,6 +276,50 @@ mod tests {
         let grey = hsi_from_rgb([128, 128, 128]);
         assert_eq!((grey.hue, grey.saturation), (0.0, 0.0));
         assert_eq!(hsi_from_rgb([0, 0, 0]).intensity, 0.0);
+    }
+
+    /// With or without hue ranges among its rules, a filter keeps and drops each colour as
+    /// its rules do on the colour's full HSI (a lattice of colours, steps of 3).
+    #[test]
+    fn a_filter_decides_every_colour_as_its_rules_on_the_full_hsi() {
+        let levels: Vec<u8> = (0..=255).step_by(3).chain([254, 255]).collect();
+        let mut colours = Vec::new();
+        for &r in &levels {
+            for &g in &levels {
+                for &b in &levels {
+                    colours.push([r, g, b]);
+                }
+            }
+        }
+        let cloud = Cloud {
+            positions: vec![[0.1, 0.2, 0.3]; colours.len()],
+            colours: Some(colours.clone()),
+            organized: None,
+            frame_id: String::new(),
+            timestamp_ns: None,
+        };
+        let mut with_hue = HsiFilter::default();
+        with_hue.rules.push(HsiRule {
+            name: "leaf".to_owned(),
+            action: Action::Drop,
+            hue: Some([70.0, 160.0]),
+            saturation: Some([0.2, 1.0]),
+            intensity: None,
+        });
+        for filter in [HsiFilter::default(), with_hue] {
+            let result = filter.apply(&cloud);
+            let mut dropped_by_rule = vec![0; filter.rules.len()];
+            for (colour, kept) in colours.iter().zip(&result.kept) {
+                let hsi = hsi_from_rgb(*colour);
+                let decided = filter.rules.iter().position(|rule| rule.matches(hsi));
+                if let Some(rule) = decided {
+                    dropped_by_rule[rule] += 1;
+                }
+                assert_eq!(*kept, decided.is_none(), "{colour:?}");
+            }
+            assert_eq!(result.dropped_by_rule, dropped_by_rule);
+            assert!(result.dropped() > 1000 && result.dropped() < colours.len() - 1000);
+        }
     }
 
     #[test]

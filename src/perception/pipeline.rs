@@ -86,7 +86,7 @@ pub struct FrameAnalysis {
     pub filter: FilterResult,
     pub source: TargetSource,
     /// The positions the filter kept: what the blocks count (shared with clones).
-    kept_positions: Arc<[[f32; 3]]>,
+    kept_positions: Arc<Vec<[f32; 3]>>,
     pub targets: Vec<(String, PlannedTarget)>,
     /// Per target, the points near its gripper paths (for the contacts of the next re-plan).
     near: Vec<Option<NearPoints>>,
@@ -110,7 +110,7 @@ impl FrameAnalysis {
             cloud_in_roi,
             filter,
             source,
-            kept_positions: Arc::from(Vec::new()),
+            kept_positions: Arc::new(Vec::new()),
             targets: Vec::new(),
             near: Vec::new(),
         };
@@ -171,15 +171,17 @@ impl FrameAnalysis {
     }
 
     fn after_filter(&mut self, params: &Params) {
-        self.kept_positions = self
-            .cloud_in_roi
-            .positions
-            .iter()
-            .zip(&self.filter.kept)
-            .filter(|(_, keep)| **keep)
-            .map(|(p, _)| *p)
-            .collect::<Vec<_>>()
-            .into();
+        // Room for every point up front (collected from a filter, the vector grew by doubling,
+        // copied and faulted in again each time), and shared as it is: made into an
+        // `Arc<[_]>`, a D435 frame's 4.9 MB were copied once more.
+        let mut kept_positions = Vec::with_capacity(self.cloud_in_roi.positions.len());
+        kept_positions.extend(
+            (self.cloud_in_roi.positions.iter())
+                .zip(&self.filter.kept)
+                .filter(|(_, keep)| **keep)
+                .map(|(p, _)| *p),
+        );
+        self.kept_positions = Arc::new(kept_positions);
         self.find_targets(params);
     }
 

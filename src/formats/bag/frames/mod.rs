@@ -220,12 +220,17 @@ impl OpenBag {
         OpenBag::from_index(index, chosen).map_err(|error| error.in_file(path))
     }
 
-    /// Opens a bag held in memory (an MCAP or ROS 1 file's bytes).
-    pub fn from_bytes(bytes: &[u8], topic: Option<&str>) -> Result<OpenBag, FormatError> {
-        let container = Container::detect(Path::new(""), bytes)
+    /// Opens a bag held in memory (an MCAP or ROS 1 file's bytes). Given a `Vec`, the bag
+    /// keeps it without a copy (a live frame's 2 MB were copied once more per frame).
+    pub fn from_bytes(
+        bytes: impl Into<Vec<u8>>,
+        topic: Option<&str>,
+    ) -> Result<OpenBag, FormatError> {
+        let bytes = bytes.into();
+        let container = Container::detect(Path::new(""), &bytes)
             .filter(|c| *c != Container::Sqlite)
             .ok_or_else(|| FormatError::new("not an MCAP file: no MCAP magic at the start"))?;
-        let index = BagIndex::from_bytes(Path::new(""), container, bytes.to_vec(), is_read)?;
+        let index = BagIndex::from_bytes(Path::new(""), container, bytes, is_read)?;
         OpenBag::from_index(
             index,
             &Channels {
