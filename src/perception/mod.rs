@@ -10,6 +10,7 @@
 //! [`crate::formats`]'. The block counting itself is [`crate::roi`].
 
 pub mod camera_model;
+mod colour_lanes;
 pub mod contacts;
 pub mod deproject;
 pub mod depth_summary;
