@@ -38,6 +38,10 @@ fn view(args: cli::ViewArgs) -> Result<(), String> {
     let start = cli::view_start_actions(&args).map_err(|e| e.to_string())?;
     #[cfg(feature = "live")]
     let live = cli::view::live_settings(&args).map_err(|e| e.to_string())?;
+    #[cfg(feature = "live")]
+    if live.is_some() {
+        cli::memory::keep_frame_buffers();
+    }
     pushdrag::app::run(pushdrag::app::ViewOptions {
         #[cfg(feature = "live")]
         live,

@@ -126,6 +126,8 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
         .map_err(|e| CliError::Text(format!("live: cannot catch SIGINT/SIGTERM: {e}")))?;
+    // Before RustDDS's threads start: a frame's buffers kept for the next.
+    super::memory::keep_frame_buffers();
     let mut session = LiveSession::join(&settings).map_err(|e| CliError::Text(e.to_string()))?;
     let label = PathBuf::from(format!("ros2:{}", settings.domain));
     let options = OpenOptions {

@@ -10,6 +10,8 @@ mod input_args;
 mod label;
 #[cfg(feature = "live")]
 mod live;
+#[cfg(feature = "live")]
+pub mod memory;
 mod plan;
 mod plan_bag;
 mod plan_output;

@@ -388,13 +388,14 @@ impl LiveFrames {
                 messages.extend(nearest.map(|h| (name.as_str(), h)));
                 continue;
             }
-            let near = |held: &&Held| match topic.kind {
-                MessageKind::Image | MessageKind::CompressedImage => {
-                    held.stamp_ns.abs_diff(stamp_ns) <= 10 * MATCH_WINDOW_NS
-                }
-                _ => true,
-            };
-            messages.extend(topic.held.iter().filter(near).map(|h| (name.as_str(), h)));
+            if matches!(
+                topic.kind,
+                MessageKind::Image | MessageKind::CompressedImage
+            ) {
+                messages.extend(images_for(&topic.held, stamp_ns).map(|h| (name.as_str(), h)));
+                continue;
+            }
+            messages.extend(topic.held.iter().map(|h| (name.as_str(), h)));
         }
         let bytes = write_mcap(&self.topics, &messages)?;
         let bag = OpenBag::from_bytes(bytes, None)?;
@@ -404,6 +405,21 @@ impl LiveFrames {
         }
         Ok(Some(bag))
     }
+}
+
+/// The images of a colour topic's ring a frame stamped `stamp_ns` takes: those within the
+/// match window, in the order they came, of which a bag's rule picks the nearest (the first
+/// of equals), as it would from the whole recording; else the nearest one, so that the topic
+/// is not empty, as it is not in a recording, and the frame has no colour for the reason a
+/// recording gives. Every image of a ring (8 of 1.2 MB at 30 Hz, all within 200 ms) was
+/// copied into the frame's bag before: a quarter of the live process's time.
+fn images_for(held: &VecDeque<Held>, stamp_ns: u64) -> impl Iterator<Item = &Held> {
+    let within = move |h: &&Held| h.stamp_ns.abs_diff(stamp_ns) <= MATCH_WINDOW_NS;
+    let nearest = match held.iter().any(|h| within(&h)) {
+        true => None,
+        false => held.iter().min_by_key(|h| h.stamp_ns.abs_diff(stamp_ns)),
+    };
+    held.iter().filter(within).chain(nearest)
 }
 
 /// Whether `topic` was found less than [`SILENT_TOPIC_NS`] ago (it holds nothing yet).

@@ -89,6 +89,93 @@ fn a_live_frame_is_the_frame_a_bag_of_the_same_messages_gives() {
     assert!(frames.next_ready(u64::MAX).is_none(), "each frame once");
 }
 
+/// A colour image of the depth image's size, every pixel `shade`.
+fn colour_image(stamp_ns: u64, shade: u8) -> Vec<u8> {
+    let pixels = vec![shade; 8 * 6 * 3];
+    encode_image(stamp_ns, "cam", 8, 6, "rgb8", 24, &pixels, true)
+}
+
+fn recorded(messages: &[LiveMessage]) -> OpenBag {
+    let bag: Vec<MessageToWrite> = messages
+        .iter()
+        .map(|m| MessageToWrite {
+            topic: m.topic.clone(),
+            schema: if m.schema == IMAGE {
+                IMAGE
+            } else {
+                CAMERA_INFO
+            },
+            time_ns: m.received_ns,
+            data: m.data.to_vec(),
+        })
+        .collect();
+    OpenBag::from_bytes(write_mcap(&bag).expect("a bag"), None).expect("opens")
+}
+
+fn colour_messages_in(bag: &OpenBag) -> u64 {
+    bag.topics
+        .iter()
+        .find(|t| t.topic == COLOUR)
+        .map_or(0, |t| t.messages)
+}
+
+#[test]
+fn a_frame_takes_the_colour_images_a_bag_could_pick_and_is_coloured_as_the_bag_is() {
+    let stamp_ns: u64 = 2_000_000_000;
+    // A ring of colour images around the depth stamp: two within the 20 ms match window
+    // (8 ms before, 15 ms after: the nearer is picked), the others up to 200 ms away.
+    let mut messages = Vec::new();
+    for (offset_ms, shade) in [(-200i64, 10u8), (-100, 20), (-41, 30), (-8, 40), (15, 50)] {
+        let at = stamp_ns.saturating_add_signed(offset_ms * 1_000_000);
+        messages.push(message(COLOUR, IMAGE, colour_image(at, shade), at));
+    }
+    messages.extend(camera_messages(stamp_ns));
+    let mut frames = LiveFrames::new();
+    for message in messages.clone() {
+        frames.push(message);
+    }
+    let ready = frames
+        .next_ready(stamp_ns + SETTLE_NS)
+        .expect("a frame is ready");
+    assert_eq!(
+        colour_messages_in(&ready.bag),
+        2,
+        "only the images within the window"
+    );
+    let live_frame = ready.bag.frame(0, None).expect("decodes");
+    let bag_frame = recorded(&messages).frame(0, None).expect("decodes");
+    assert_eq!(live_frame.cloud, bag_frame.cloud);
+    let colours = live_frame.cloud.colours.as_ref().expect("coloured");
+    assert!(
+        colours.iter().all(|c| *c == [40, 40, 40]),
+        "coloured from the nearest image"
+    );
+
+    // No image within the window: the nearest one still goes with the frame, so the frame has
+    // no colour for the reason a recording gives, and only one image is copied.
+    let far_ns: u64 = 3_000_000_000;
+    let mut messages = vec![message(
+        COLOUR,
+        IMAGE,
+        colour_image(far_ns - 60_000_000, 60),
+        far_ns - 60_000_000,
+    )];
+    messages.extend(camera_messages(far_ns));
+    for message in messages.clone() {
+        frames.push(message);
+    }
+    let ready = frames
+        .next_ready(far_ns + SETTLE_NS)
+        .expect("a frame is ready");
+    assert_eq!(colour_messages_in(&ready.bag), 1);
+    let live_frame = ready.bag.frame(0, None).expect("decodes");
+    assert_eq!(
+        live_frame.cloud,
+        recorded(&messages).frame(0, None).expect("decodes").cloud
+    );
+    assert_eq!(ready.bag.notes, recorded(&messages).notes);
+}
+
 #[test]
 fn a_frame_waits_for_its_colour_image_until_the_settle_time() {
     let mut frames = LiveFrames::new();
