@@ -145,22 +145,29 @@ fn a_frame_takes_the_colour_images_a_bag_could_pick_and_is_coloured_as_the_bag_i
     let live_frame = ready.bag.frame(0, None).expect("decodes");
     let bag_frame = recorded(&messages).frame(0, None).expect("decodes");
     assert_eq!(live_frame.cloud, bag_frame.cloud);
+    assert_eq!(ready.bag.notes, recorded(&messages).notes);
     let colours = live_frame.cloud.colours.as_ref().expect("coloured");
     assert!(
         colours.iter().all(|c| *c == [40, 40, 40]),
         "coloured from the nearest image"
     );
 
-    // No image within the window: the nearest one still goes with the frame, so the frame has
-    // no colour for the reason a recording gives, and only one image is copied.
+    // No image within the window, the nearest 300 ms away (farther than the 200 ms every
+    // image was taken from before): it still goes with the frame, so the frame has no colour
+    // for the reason a recording gives, and only it is copied.
     let far_ns: u64 = 3_000_000_000;
-    let mut messages = vec![message(
-        COLOUR,
-        IMAGE,
-        colour_image(far_ns - 60_000_000, 60),
-        far_ns - 60_000_000,
-    )];
+    let at = far_ns - 300_000_000;
+    let mut messages = vec![
+        message(
+            COLOUR,
+            IMAGE,
+            colour_image(at - 100_000_000, 70),
+            at - 100_000_000,
+        ),
+        message(COLOUR, IMAGE, colour_image(at, 60), at),
+    ];
     messages.extend(camera_messages(far_ns));
+    let mut frames = LiveFrames::new();
     for message in messages.clone() {
         frames.push(message);
     }
@@ -168,12 +175,16 @@ fn a_frame_takes_the_colour_images_a_bag_could_pick_and_is_coloured_as_the_bag_i
         .next_ready(far_ns + SETTLE_NS)
         .expect("a frame is ready");
     assert_eq!(colour_messages_in(&ready.bag), 1);
+    let whole = recorded(&messages);
     let live_frame = ready.bag.frame(0, None).expect("decodes");
-    assert_eq!(
-        live_frame.cloud,
-        recorded(&messages).frame(0, None).expect("decodes").cloud
+    let bag_frame = whole.frame(0, None).expect("decodes");
+    assert_eq!(live_frame.cloud, bag_frame.cloud);
+    assert!(
+        live_frame.cloud.colours.is_none(),
+        "no image within the window"
     );
-    assert_eq!(ready.bag.notes, recorded(&messages).notes);
+    assert_eq!(ready.bag.notes, whole.notes);
+    assert_eq!(ready.bag.cameras, whole.cameras);
 }
 
 #[test]
