@@ -34,6 +34,8 @@ pub enum DdsError {
     Join { domain: u16, message: String },
     #[error("cannot subscribe to {topic}: {message}")]
     Subscribe { topic: String, message: String },
+    #[error("cannot publish on {topic}: {message}")]
+    Publish { topic: String, message: String },
 }
 
 /// The domain to join: `--domain` when given, else `ROS_DOMAIN_ID`, else 0.
@@ -222,6 +224,12 @@ impl Graph {
             reader,
         });
         Ok(())
+    }
+
+    /// The participant the graph was joined with (`pushdrag node` writes its own topics on it:
+    /// one participant per process, as RustDDS recommends).
+    pub fn participant(&self) -> &DomainParticipant {
+        &self.participant
     }
 
     /// Every ROS 2 topic of the graph discovery has found so far, with its type, whether

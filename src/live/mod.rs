@@ -2,10 +2,13 @@
 //! `dds`: RTPS over UDP, ROS 2's names and QoS, read-only), made into frames exactly as a
 //! bag's ([`source`]), held for the last minute in a byte-bounded [`ring`] that is saved as a
 //! ROS 2 bag, counted for the operator ([`status`]), all of it driven by one
-//! [`session::LiveSession`] that the CLI and the app share.
+//! [`session::LiveSession`] that the CLI and the app share. `publish` holds `pushdrag node`'s
+//! writers, on the node's own topics only.
 
 #[cfg(feature = "live")]
 pub mod dds;
+#[cfg(feature = "live")]
+pub mod publish;
 pub mod ring;
 mod ring_writer;
 #[cfg(feature = "live")]

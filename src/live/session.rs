@@ -183,6 +183,11 @@ impl LiveSession {
     pub fn ring(&self) -> &MessageRing {
         &self.ring
     }
+
+    /// The graph's participant (for `pushdrag node`'s own writers).
+    pub fn participant(&self) -> &rustdds::DomainParticipant {
+        self.graph.participant()
+    }
 }
 
 /// A frame's topic and its companions, in words.
