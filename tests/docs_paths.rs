@@ -1,7 +1,8 @@
 //! Every repository path the documentation names exists: in README.md, ARCHITECTURE.md,
 //! CONTRIBUTING.md and docs/*.md, each word in backticks and each link target that is a path
 //! under `src/`, `tests/`, `benches/`, `docs/`, `assets/` or `sessions/` (a link relative to
-//! its document, a `file.rs:12` or `file.rs#anchor` taken as its file). A glob
+//! its document, as a markdown viewer resolves it; a `file.rs:12` or `file.rs#anchor` taken as
+//! its file). A glob
 //! (`tests/hostile_*.rs`) must match at least one file.
 //!
 //! Not checked, on purpose: a placeholder the reader fills in, written in capitals
@@ -79,7 +80,9 @@ fn repository_path(document: &Path, mention: &str, is_link: bool) -> Option<Stri
         Some((file, line)) if line.chars().all(|c| c.is_ascii_digit() || c == '-') => file,
         _ => word,
     };
-    let path = if is_link && !ROOTS.iter().any(|root| word.starts_with(root)) {
+    // A link is relative to its document, as a markdown viewer (GitHub's) resolves it: in
+    // docs/, `assets/x.png` is docs/assets/x.png, and the repository's is `../assets/x.png`.
+    let path = if is_link {
         let joined = document.parent().unwrap_or(Path::new("")).join(word);
         normalize(&joined)?
     } else {
