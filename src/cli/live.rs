@@ -12,6 +12,7 @@ use pushdrag::input::plan::{PlanRequest, TargetChoice, plan_frame};
 use pushdrag::input::{OpenOptions, bag_input};
 use pushdrag::live::dds::domain_id;
 use pushdrag::live::{LiveSession, LiveSettings};
+use pushdrag::model::Params;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -56,7 +57,7 @@ const IDLE: Duration = Duration::from_millis(2);
 /// The longest buffer: a day.
 const MOST_BUFFER_SECONDS: f64 = 86_400.0;
 
-fn now_ns() -> u64 {
+pub(super) fn now_ns() -> u64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0, |since| {
@@ -64,7 +65,7 @@ fn now_ns() -> u64 {
         })
 }
 
-fn note(text: &str) {
+pub(super) fn note(text: &str) {
     eprintln!("live: {text}");
 }
 
@@ -101,34 +102,24 @@ fn settings_of(args: &LiveArgs) -> Result<LiveSettings, CliError> {
     })
 }
 
-/// Runs `pushdrag live` until SIGINT or SIGTERM.
-pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
-    if !args.json_lines {
-        return Err(CliError::Text(
-            "live: the window is not there yet; give --json-lines".to_owned(),
-        ));
-    }
-    let params = effective_params(&args.params)?;
-    let settings = settings_of(args)?;
-    let status_every = args
-        .status_every
-        .map(|every| seconds("--status-every", every, MOST_BUFFER_SECONDS))
-        .transpose()?;
-    if let Some(dir) = &args.save_on_exit
-        && dir.exists()
-    {
-        return Err(CliError::Text(format!(
-            "--save-on-exit {}: already exists; a bag is saved only into a new folder",
-            dir.display()
-        )));
-    }
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
-        .map_err(|e| CliError::Text(format!("live: cannot catch SIGINT/SIGTERM: {e}")))?;
-    // Before RustDDS's threads start: a frame's buffers kept for the next.
-    super::memory::keep_frame_buffers();
-    let mut session = LiveSession::join(&settings).map_err(|e| CliError::Text(e.to_string()))?;
+/// Where each planned frame goes: `live`'s standard output, or `node`'s topics.
+pub(super) trait FrameSink {
+    /// Frame `line` (the `plan --json` document on one line) and each target's path as a
+    /// `nav_msgs/Path` payload (when a `--frame-out` was given); false ends the loop.
+    fn planned(&mut self, line: &str, paths: &[(String, Vec<u8>)]) -> Result<bool, CliError>;
+}
+
+/// Plans the session's frames until `stop` is set (SIGINT, SIGTERM) or the sink says so;
+/// returns how many were planned. `frame_out`: the TF frame the plan is also given in.
+pub(super) fn plan_live_frames(
+    session: &mut LiveSession,
+    settings: &LiveSettings,
+    params: &Params,
+    frame_out: Option<String>,
+    status_every: Option<Duration>,
+    stop: &AtomicBool,
+    sink: &mut dyn FrameSink,
+) -> Result<u64, CliError> {
     let label = PathBuf::from(format!("ros2:{}", settings.domain));
     let options = OpenOptions {
         roi_frame: settings.roi_frame.clone(),
@@ -149,7 +140,7 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
         frame: 0,
         robustness: None,
         seed: 1,
-        frame_out: None,
+        frame_out,
         path_mcap: None,
         params: ParamArgs {
             params: None,
@@ -159,7 +150,7 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
     };
     let mut planned = 0u64;
     let mut next_status_ns = status_every.map(|_| now_ns());
-    let mut stdout = std::io::stdout().lock();
+    let mut paths = Vec::new();
     while !stop.load(Ordering::SeqCst) {
         let turn = session.turn(now_ns());
         for text in &turn.notes {
@@ -168,7 +159,7 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
         if let (Some(every), Some(due)) = (status_every, next_status_ns)
             && now_ns() >= due
         {
-            print_status(&session);
+            print_status(session);
             next_status_ns = Some(due + u64::try_from(every.as_nanos()).unwrap_or(u64::MAX));
         }
         let Some(ready) = turn.ready else {
@@ -180,29 +171,29 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
         let topic = ready.bag.cloud_topic.clone();
         let input = bag_input(ready.bag, &label, &options);
         plan_args.frame = ready.number;
+        paths.clear();
         let line = plan_frame(&PlanRequest {
             input: &input,
             frame: 0,
             targets: TargetChoice::Given(Vec::new()),
             hsi_filter: None,
-            params: &params,
+            params,
             keep: &[],
             check_targets: true,
             require_kept: false,
             robustness: None,
         })
         .map_err(CliError::from)
-        .and_then(|planned| super::plan_bag::plan_bag(&plan_args, &input, planned, &params, true));
+        .and_then(|planned| {
+            super::plan_bag::plan_bag(&plan_args, &input, planned, params, true, Some(&mut paths))
+        });
         match line {
             Ok(line) => {
                 planned += 1;
-                let written = write!(stdout, "{line}").and_then(|()| stdout.flush());
+                let go_on = sink.planned(&line, &paths);
                 session.mark_planned(ready.received_ns, now_ns());
-                match written {
-                    Ok(()) => {}
-                    // A reader that stopped (`| head`) ends live, as it ends any command.
-                    Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => break,
-                    Err(error) => return Err(CliError::Output(error)),
+                if !go_on? {
+                    break;
                 }
             }
             Err(error) => {
@@ -219,13 +210,78 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
         }
     }
     if status_every.is_some() {
-        print_status(&session);
+        print_status(session);
     }
     let status = session.status(now_ns());
     note(&format!(
         "{planned} frames planned, {} dropped (planning behind), {} messages received, {} refused",
         status.dropped, status.received, status.refused
     ));
+    Ok(planned)
+}
+
+/// `live --json-lines`: each frame's line on standard output, flushed.
+struct JsonLines<W: Write>(W);
+
+impl<W: Write> FrameSink for JsonLines<W> {
+    fn planned(&mut self, line: &str, _paths: &[(String, Vec<u8>)]) -> Result<bool, CliError> {
+        match write!(self.0, "{line}").and_then(|()| self.0.flush()) {
+            Ok(()) => Ok(true),
+            // A reader that stopped (`| head`) ends live, as it ends any command.
+            Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(false),
+            Err(error) => Err(CliError::Output(error)),
+        }
+    }
+}
+
+/// SIGINT and SIGTERM set the flag returned.
+pub(super) fn stop_on_signal(command: &str) -> Result<Arc<AtomicBool>, CliError> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
+        .map_err(|e| CliError::Text(format!("{command}: cannot catch SIGINT/SIGTERM: {e}")))?;
+    Ok(stop)
+}
+
+/// A `--status-every` given in seconds.
+pub(super) fn status_period(every: Option<f64>) -> Result<Option<Duration>, CliError> {
+    every
+        .map(|every| seconds("--status-every", every, MOST_BUFFER_SECONDS))
+        .transpose()
+}
+
+/// Runs `pushdrag live` until SIGINT or SIGTERM.
+pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
+    if !args.json_lines {
+        return Err(CliError::Text(
+            "live: the window is not there yet; give --json-lines".to_owned(),
+        ));
+    }
+    let params = effective_params(&args.params)?;
+    let settings = settings_of(args)?;
+    let status_every = status_period(args.status_every)?;
+    if let Some(dir) = &args.save_on_exit
+        && dir.exists()
+    {
+        return Err(CliError::Text(format!(
+            "--save-on-exit {}: already exists; a bag is saved only into a new folder",
+            dir.display()
+        )));
+    }
+    let stop = stop_on_signal("live")?;
+    // Before RustDDS's threads start: a frame's buffers kept for the next.
+    super::memory::keep_frame_buffers();
+    let mut session = LiveSession::join(&settings).map_err(|e| CliError::Text(e.to_string()))?;
+    let mut sink = JsonLines(std::io::stdout().lock());
+    plan_live_frames(
+        &mut session,
+        &settings,
+        &params,
+        None,
+        status_every,
+        &stop,
+        &mut sink,
+    )?;
     if let Some(dir) = &args.save_on_exit {
         let saved = session
             .ring()

@@ -12,6 +12,8 @@ mod label;
 mod live;
 #[cfg(feature = "live")]
 pub mod memory;
+#[cfg(feature = "live")]
+mod node;
 mod plan;
 mod plan_bag;
 mod plan_output;
@@ -174,6 +176,9 @@ pub enum Command {
     /// Watch a running ROS 2 robot over DDS (read-only): each frame planned as a bag's.
     #[cfg(feature = "live")]
     Live(live::LiveArgs),
+    /// The planner as a ROS 2 node: each frame's decision and paths published on its topics.
+    #[cfg(feature = "live")]
+    Node(node::NodeArgs),
 }
 
 /// `pushdrag params`: the effective parameters, in which format.
@@ -324,6 +329,8 @@ pub fn run(command: Command) -> Result<(), CliError> {
         Command::Label(args) => label::label_command(&args)?,
         #[cfg(feature = "live")]
         Command::Live(args) => live::live_command(&args)?,
+        #[cfg(feature = "live")]
+        Command::Node(args) => node::node_command(&args)?,
         #[cfg(feature = "record")]
         Command::Record(args) => record::record_command(&args)?,
     };

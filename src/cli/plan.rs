@@ -118,7 +118,7 @@ pub fn plan_command(args: &PlanArgs) -> Result<String, CliError> {
                 robustness: robustness_request(args),
             })?;
             if is_bag {
-                super::plan_bag::plan_bag(args, &input, planned, &params, false)
+                super::plan_bag::plan_bag(args, &input, planned, &params, false, None)
             } else {
                 Ok(cloud_output(args, &planned.into(), &params))
             }

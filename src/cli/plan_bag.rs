@@ -5,20 +5,22 @@
 use super::plan::Planned;
 use super::{CliError, PlanArgs, report};
 use pushdrag::formats::FileError;
-use pushdrag::formats::bag::path_writer::{PathToWrite, write_paths};
+use pushdrag::formats::bag::path_writer::{PathToWrite, encode_path, write_paths};
 use pushdrag::input::{Input, PlannedFrame};
 use pushdrag::model::Params;
 use pushdrag::perception::pipeline::PlannedTarget;
 use std::path::Path;
 
 /// The plan of frame `--frame` of the bag `input`, planned already; the JSON on one line when
-/// `one_line` (`live --json-lines`).
+/// `one_line` (`live --json-lines`). With a `--frame-out`, `paths` (when given) gets each
+/// target's id (as a topic name part) and its `nav_msgs/Path` payload (`pushdrag node`).
 pub fn plan_bag(
     args: &PlanArgs,
     input: &Input,
     planned: PlannedFrame,
     params: &Params,
     one_line: bool,
+    paths: Option<&mut Vec<(String, Vec<u8>)>>,
 ) -> Result<String, CliError> {
     let bag_path = &input.cloud_path;
     let frame = planned.frame.clone();
@@ -55,6 +57,18 @@ pub fn plan_bag(
     };
     if let (Some(out), Some(mcap_path)) = (&frame_out, &args.path_mcap) {
         write_path_mcap(mcap_path, out, &planned.targets)?;
+    }
+    if let (Some(out), Some(paths)) = (&frame_out, paths) {
+        let poses = path_poses(out, &planned.targets);
+        for ((id, _), poses) in planned.targets.iter().zip(&poses) {
+            let payload = encode_path(&PathToWrite {
+                topic: "",
+                frame_id: &out.name,
+                stamp_ns: out.stamp_ns,
+                poses,
+            });
+            paths.push((topic_safe(id), payload));
+        }
     }
     if args.json {
         let reports = planned.reports(params, &|value, target| {
@@ -154,18 +168,7 @@ fn write_path_mcap(
         .iter()
         .map(|(id, _)| format!("/pushdrag/target_{}/path", topic_safe(id)))
         .collect();
-    let poses: Vec<Vec<(u64, [f64; 3])>> = planned
-        .iter()
-        .map(|(_, planned)| {
-            out.waypoints(planned)
-                .into_iter()
-                .map(|(t, _, position)| {
-                    let offset_ns = (t.max(0.0) * 1e9).round() as u64;
-                    (out.stamp_ns.saturating_add(offset_ns), position)
-                })
-                .collect()
-        })
-        .collect();
+    let poses = path_poses(out, planned);
     let paths: Vec<PathToWrite<'_>> = topics
         .iter()
         .zip(&poses)
@@ -179,6 +182,22 @@ fn write_path_mcap(
     let bytes = write_paths(&paths).map_err(|error| error.in_file(path))?;
     pushdrag::formats::atomic::write_atomically(path, &bytes)?;
     Ok(())
+}
+
+/// Each target's path poses in `out`: stamped at the frame's stamp plus their waypoint times.
+fn path_poses(out: &FrameOut, planned: &[(String, PlannedTarget)]) -> Vec<Vec<(u64, [f64; 3])>> {
+    planned
+        .iter()
+        .map(|(_, planned)| {
+            out.waypoints(planned)
+                .into_iter()
+                .map(|(t, _, position)| {
+                    let offset_ns = (t.max(0.0) * 1e9).round() as u64;
+                    (out.stamp_ns.saturating_add(offset_ns), position)
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// A target id as a ROS topic name part: letters, digits and `_` kept, the rest `_`.

@@ -102,14 +102,20 @@ impl NodeOutputs {
             .map_err(|e| fail("the node's publisher", e.to_string()))?;
         let decisions_topic = private_topic(namespace, name, "decisions");
         let decisions = writer(participant, &publisher, &decisions_topic, STRING_ROS2)?;
-        Ok(NodeOutputs {
+        let mut outputs = NodeOutputs {
             participant: participant.clone(),
             publisher,
             namespace: namespace.map(str::to_owned),
             name: name.to_owned(),
             decisions,
             paths: BTreeMap::new(),
-        })
+        };
+        if std::env::var_os("DEBUG_PRE").is_some() {
+            let topic = private_topic(namespace, name, "target_1/path");
+            let w = writer(participant, &outputs.publisher, &topic, crate::formats::bag::path_writer::PATH_ROS2)?;
+            outputs.paths.insert(topic, w);
+        }
+        Ok(outputs)
     }
 
     /// The ROS 2 name of the decisions topic.

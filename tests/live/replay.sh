@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One live replay, run inside tests/live/netns.sh: `pushdrag live --json-lines` and the
 # Cyclone DDS peer (tests/live/peer.py) on one domain; then SIGINT ends pushdrag.
-# Usage: replay.sh PUSHDRAG PYTHON BAG DOMAIN OUTDIR [late|hostile|plain|restart|flood|change-info]
+# Usage: replay.sh PUSHDRAG PYTHON BAG DOMAIN OUTDIR [late|hostile|plain|restart|flood|change-info|node]
 # PEER_RATE: the replay's speed (1 = as recorded); PEER_ARGS: more arguments of the peer;
 # LIVE_ARGS: more arguments of `pushdrag live`. Before the SIGINT, live's VmRSS and VmHWM
 # (/proc/PID/status) are written to OUTDIR/live.mem.
@@ -44,6 +44,28 @@ case $mode in
         kill -KILL $peer 2>/dev/null; wait $peer 2>/dev/null
         "$python" "$here/peer.py" "${peer_args[@]}" > "$out/peer.log" 2>&1
         echo $? > "$out/peer.rc"
+        ;;
+    node)
+        # `pushdrag node` (LIVE_ARGS its arguments) instead of live, and an independent
+        # subscriber of its topics (NODE_NAME, NODE_TARGETS: the targets' ids) that writes
+        # what it receives to OUTDIR/node.jsonl.
+        listener_args=(--domain "$domain" --node "/${NODE_NAME:-pushdrag}")
+        for target in ${NODE_TARGETS:-}; do listener_args+=(--target "$target"); done
+        "$python" "$here/node_listener.py" "${listener_args[@]}" \
+            > "$out/node.jsonl" 2> "$out/listener.err" &
+        listener=$!
+        for _ in $(seq 100); do
+            grep -q '"listening"' "$out/node.jsonl" && break
+            sleep 0.1
+        done
+        "$pushdrag" node --domain "$domain" "${extra_live[@]}" \
+            > "$out/live.jsonl" 2> "$out/live.err" &
+        live=$!
+        "$python" "$here/peer.py" "${peer_args[@]}" > "$out/peer.log" 2>&1
+        echo $? > "$out/peer.rc"
+        sleep 1
+        kill -INT "$listener" 2>/dev/null
+        wait "$listener"
         ;;
     *)
         start_live
