@@ -68,22 +68,8 @@ fn a_live_frame_is_the_frame_a_bag_of_the_same_messages_gives() {
     }
     let ready = frames.next_ready(1_000_000_000).expect("a frame is ready");
     assert_eq!((ready.number, ready.stamp_ns), (0, 1_000_000_000));
-    let bag: Vec<MessageToWrite> = messages
-        .iter()
-        .map(|m| MessageToWrite {
-            topic: m.topic.clone(),
-            schema: if m.schema == IMAGE {
-                IMAGE
-            } else {
-                CAMERA_INFO
-            },
-            time_ns: m.received_ns,
-            data: m.data.to_vec(),
-        })
-        .collect();
-    let recorded = OpenBag::from_bytes(write_mcap(&bag).expect("a bag"), None).expect("opens");
     let live_frame = ready.bag.frame(0, None).expect("decodes");
-    let bag_frame = recorded.frame(0, None).expect("decodes");
+    let bag_frame = recorded(&messages).frame(0, None).expect("decodes");
     assert_eq!(live_frame.cloud, bag_frame.cloud);
     assert_eq!(live_frame.intrinsics, bag_frame.intrinsics);
     assert!(frames.next_ready(u64::MAX).is_none(), "each frame once");
@@ -95,6 +81,7 @@ fn colour_image(stamp_ns: u64, shade: u8) -> Vec<u8> {
     encode_image(stamp_ns, "cam", 8, 6, "rgb8", 24, &pixels, true)
 }
 
+/// A recorded bag of `messages` (images and camera_infos), as a bag file holds them.
 fn recorded(messages: &[LiveMessage]) -> OpenBag {
     let bag: Vec<MessageToWrite> = messages
         .iter()
