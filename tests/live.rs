@@ -414,7 +414,7 @@ fn a_flooding_publisher_keeps_memory_within_the_budget_and_drops_are_shown() {
     assert!(last["buffer_dropped"].as_u64() > Some(0), "{last}");
     // 600 images of 1.2 MB came (720 MB); live's peak stays near its budgets: the buffer's 32
     // MiB, the frame source's rings, RustDDS's cache and reassembly, the code. Measured 240-244
-    // MB (debug build with the viewer); 275-635 MB while RustDDS read every datagram waiting
+    // MB (debug build with the viewer); 274-635 MB while RustDDS read every datagram waiting
     // in its socket before handling any (vendor/rustdds/PATCHES.md, patch 6).
     let peak_kib: u64 = replay
         .memory
