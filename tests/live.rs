@@ -12,17 +12,9 @@ mod common;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn python() -> String {
-    std::env::var("PUSHDRAG_LIVE_PYTHON")
-        .expect("set PUSHDRAG_LIVE_PYTHON to a python with cyclonedds and rosbags")
-}
 
 fn bag(name: &str) -> PathBuf {
-    let data = std::env::var_os("PUSHDRAG_INTEROP_DATA")
-        .expect("set PUSHDRAG_INTEROP_DATA to the shared data folder (../shared/data)");
-    Path::new(&data).join("realsense_ros").join(name)
+    common::replay::realsense_bag(name)
 }
 
 /// What one replay left: live's lines and stderr, its exit status, the peer's log, the
@@ -82,26 +74,14 @@ fn run_replay(
     env: &[(&str, &str)],
 ) -> Replay {
     let out = common::scratch(test);
-    let scripts = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/live");
-    let status = Command::new("timeout")
-        .envs(env.iter().copied())
-        .env("PEER_RATE", rate.to_string())
-        .env("PEER_ARGS", peer_args)
-        .env(
-            "LIVE_ARGS",
-            live_args.replace("{out}", &out.to_string_lossy()),
-        )
-        .arg("120")
-        .arg(scripts.join("netns.sh"))
-        .arg(scripts.join("replay.sh"))
-        .arg(env!("CARGO_BIN_EXE_pushdrag"))
-        .arg(python())
-        .arg(bag)
-        .arg(domain.to_string())
-        .arg(&out)
-        .arg(mode)
-        .status()
-        .expect("the namespace wrapper runs");
+    let mut env: Vec<(&str, String)> = env.iter().map(|(k, v)| (*k, (*v).to_owned())).collect();
+    env.push(("PEER_RATE", rate.to_string()));
+    env.push(("PEER_ARGS", peer_args.to_owned()));
+    env.push((
+        "LIVE_ARGS",
+        live_args.replace("{out}", &out.to_string_lossy()),
+    ));
+    let status = common::replay::run_replay_script(&out, bag, domain, mode, &env);
     let read = |name: &str| std::fs::read_to_string(out.join(name)).unwrap_or_default();
     assert!(
         status.success(),
@@ -288,7 +268,7 @@ fn statuses(stderr: &str) -> Vec<Value> {
 /// What rosbags reads of a bag folder (tests/live/bag_digest.py).
 fn rosbags_digest(dir: &Path) -> String {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/live/bag_digest.py");
-    let output = Command::new(python())
+    let output = std::process::Command::new(common::replay::python())
         .arg(script)
         .arg(dir)
         .output()

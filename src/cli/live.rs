@@ -6,6 +6,7 @@
 //! a `live:` note on stderr; `--status-every S` adds a `live: status {json}` line every S s.
 
 use super::input_args::InputArgs;
+use super::plan_bag::FrameMessages;
 use super::{CliError, ParamArgs, PlanArgs, effective_params};
 use clap::Args;
 use pushdrag::input::plan::{PlanRequest, TargetChoice, plan_frame};
@@ -104,9 +105,13 @@ fn settings_of(args: &LiveArgs) -> Result<LiveSettings, CliError> {
 
 /// Where each planned frame goes: `live`'s standard output, or `node`'s topics.
 pub(super) trait FrameSink {
-    /// Frame `line` (the `plan --json` document on one line) and each target's path as a
-    /// `nav_msgs/Path` payload (when a `--frame-out` was given); false ends the loop.
-    fn planned(&mut self, line: &str, paths: &[(String, Vec<u8>)]) -> Result<bool, CliError>;
+    /// Frame `line` (the `plan --json` document on one line) and, when a `--frame-out` was
+    /// given, its paths and markers; false ends the loop.
+    fn planned(&mut self, line: &str, messages: &FrameMessages) -> Result<bool, CliError>;
+
+    /// Called at every turn of the loop, between frames: the node answers its parameter
+    /// services here (a change applies from the next frame on) and publishes its status.
+    fn between_frames(&mut self, _params: &mut Params, _session: &LiveSession) {}
 }
 
 /// Plans the session's frames until `stop` is set (SIGINT, SIGTERM) or the sink says so;
@@ -114,7 +119,7 @@ pub(super) trait FrameSink {
 pub(super) fn plan_live_frames(
     session: &mut LiveSession,
     settings: &LiveSettings,
-    params: &Params,
+    mut params: Params,
     frame_out: Option<String>,
     status_every: Option<Duration>,
     stop: &AtomicBool,
@@ -150,8 +155,9 @@ pub(super) fn plan_live_frames(
     };
     let mut planned = 0u64;
     let mut next_status_ns = status_every.map(|_| now_ns());
-    let mut paths = Vec::new();
+    let mut messages = FrameMessages::default();
     while !stop.load(Ordering::SeqCst) {
+        sink.between_frames(&mut params, session);
         let turn = session.turn(now_ns());
         for text in &turn.notes {
             note(text);
@@ -171,7 +177,9 @@ pub(super) fn plan_live_frames(
         let topic = ready.bag.cloud_topic.clone();
         let input = bag_input(ready.bag, &label, &options);
         plan_args.frame = ready.number;
-        paths.clear();
+        messages.paths.clear();
+        messages.markers = None;
+        let params = &params;
         let line = plan_frame(&PlanRequest {
             input: &input,
             frame: 0,
@@ -185,12 +193,19 @@ pub(super) fn plan_live_frames(
         })
         .map_err(CliError::from)
         .and_then(|planned| {
-            super::plan_bag::plan_bag(&plan_args, &input, planned, params, true, Some(&mut paths))
+            super::plan_bag::plan_bag(
+                &plan_args,
+                &input,
+                planned,
+                params,
+                true,
+                Some(&mut messages),
+            )
         });
         match line {
             Ok(line) => {
                 planned += 1;
-                let go_on = sink.planned(&line, &paths);
+                let go_on = sink.planned(&line, &messages);
                 session.mark_planned(ready.received_ns, now_ns());
                 if !go_on? {
                     break;
@@ -224,7 +239,7 @@ pub(super) fn plan_live_frames(
 struct JsonLines<W: Write>(W);
 
 impl<W: Write> FrameSink for JsonLines<W> {
-    fn planned(&mut self, line: &str, _paths: &[(String, Vec<u8>)]) -> Result<bool, CliError> {
+    fn planned(&mut self, line: &str, _messages: &FrameMessages) -> Result<bool, CliError> {
         match write!(self.0, "{line}").and_then(|()| self.0.flush()) {
             Ok(()) => Ok(true),
             // A reader that stopped (`| head`) ends live, as it ends any command.
@@ -276,7 +291,7 @@ pub fn live_command(args: &LiveArgs) -> Result<String, CliError> {
     plan_live_frames(
         &mut session,
         &settings,
-        &params,
+        params,
         None,
         status_every,
         &stop,

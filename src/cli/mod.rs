@@ -358,7 +358,10 @@ pub fn effective_params(args: &ParamArgs) -> Result<Params, CliError> {
 }
 
 /// `base` with each `KEY=VALUE` applied in order.
-fn apply_overrides(mut params: Params, overrides: &[String]) -> Result<Params, CliError> {
+pub(super) fn apply_overrides(
+    mut params: Params,
+    overrides: &[String],
+) -> Result<Params, CliError> {
     for (assignment, (key, value)) in overrides.iter().zip(parse_overrides(overrides)?) {
         params
             .set_value(key, value)

@@ -6,21 +6,24 @@ use super::plan::Planned;
 use super::{CliError, PlanArgs, report};
 use pushdrag::formats::FileError;
 use pushdrag::formats::bag::path_writer::{PathToWrite, encode_path, write_paths};
+use pushdrag::formats::node_msgs::markers::{
+    BoxMarker, FrameMarkers, TargetMarkers, encode_marker_array,
+};
 use pushdrag::input::{Input, PlannedFrame};
 use pushdrag::model::Params;
 use pushdrag::perception::pipeline::PlannedTarget;
 use std::path::Path;
 
 /// The plan of frame `--frame` of the bag `input`, planned already; the JSON on one line when
-/// `one_line` (`live --json-lines`). With a `--frame-out`, `paths` (when given) gets each
-/// target's id (as a topic name part) and its `nav_msgs/Path` payload (`pushdrag node`).
+/// `one_line` (`live --json-lines`). With a `--frame-out`, `messages` (when given) gets each
+/// target's `nav_msgs/Path` and the frame's `MarkerArray` (`pushdrag node`).
 pub fn plan_bag(
     args: &PlanArgs,
     input: &Input,
     planned: PlannedFrame,
     params: &Params,
     one_line: bool,
-    paths: Option<&mut Vec<(String, Vec<u8>)>>,
+    messages: Option<&mut FrameMessages>,
 ) -> Result<String, CliError> {
     let bag_path = &input.cloud_path;
     let frame = planned.frame.clone();
@@ -58,7 +61,7 @@ pub fn plan_bag(
     if let (Some(out), Some(mcap_path)) = (&frame_out, &args.path_mcap) {
         write_path_mcap(mcap_path, out, &planned.targets)?;
     }
-    if let (Some(out), Some(paths)) = (&frame_out, paths) {
+    if let (Some(out), Some(messages)) = (&frame_out, messages) {
         let poses = path_poses(out, &planned.targets);
         for ((id, _), poses) in planned.targets.iter().zip(&poses) {
             let payload = encode_path(&PathToWrite {
@@ -67,8 +70,9 @@ pub fn plan_bag(
                 stamp_ns: out.stamp_ns,
                 poses,
             });
-            paths.push((topic_safe(id), payload));
+            messages.paths.push((topic_safe(id), payload));
         }
+        messages.markers = Some(frame_markers(out, &planned.targets, params));
     }
     if args.json {
         let reports = planned.reports(params, &|value, target| {
@@ -118,6 +122,62 @@ pub fn plan_bag(
         ));
     }
     Ok(text)
+}
+
+/// What `pushdrag node` publishes of a frame besides its document: each target's id (as a
+/// topic name part) with its `nav_msgs/Path` payload, and the frame's `MarkerArray`.
+#[derive(Default)]
+pub struct FrameMessages {
+    pub paths: Vec<(String, Vec<u8>)>,
+    pub markers: Option<Vec<u8>>,
+}
+
+/// The frame's blocks, fruits and paths as a `MarkerArray` in `out`.
+fn frame_markers(out: &FrameOut, planned: &[(String, PlannedTarget)], params: &Params) -> Vec<u8> {
+    let point_in_out = |point: nalgebra::Point3<f64>| {
+        let point = out.out_from_roi * point;
+        [point.x, point.y, point.z]
+    };
+    let box_marker = |min: nalgebra::Point3<f64>, max: nalgebra::Point3<f64>, occupied| BoxMarker {
+        center: point_in_out(nalgebra::center(&min, &max)),
+        size: (max - min).into(),
+        occupied,
+    };
+    let targets: Vec<TargetMarkers> = planned
+        .iter()
+        .map(|(id, target)| TargetMarkers {
+            id: topic_safe(id),
+            blocks: target
+                .roi
+                .blocks()
+                .map(|block| {
+                    let occupied =
+                        target
+                            .counts
+                            .is_occupied(block.layer, block.name, params.min_points);
+                    box_marker(block.min, block.max, occupied)
+                })
+                .collect(),
+            fruit: BoxMarker {
+                center: point_in_out(target.roi.target.center),
+                size: target.roi.target.size.into(),
+                occupied: true,
+            },
+            path: target
+                .plan
+                .waypoints
+                .iter()
+                .map(|waypoint| point_in_out(waypoint.position))
+                .collect(),
+        })
+        .collect();
+    let rotation = out.out_from_roi.rotation.coords;
+    encode_marker_array(&FrameMarkers {
+        frame_id: &out.name,
+        stamp_ns: out.stamp_ns,
+        orientation: [rotation.x, rotation.y, rotation.z, rotation.w],
+        targets: &targets,
+    })
 }
 
 /// A bag's plan moved into a TF frame of the robot at the frame's stamp.

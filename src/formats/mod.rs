@@ -11,11 +11,13 @@ pub mod atomic;
 pub mod bag;
 pub mod budget;
 pub mod lzf;
+pub mod node_msgs;
 pub mod occupancy;
 pub mod pcd;
 pub mod ply;
 mod positional;
 pub mod recorded;
+pub mod ros2_params;
 pub mod scalar;
 pub mod session;
 

@@ -8,10 +8,12 @@
 #[cfg(feature = "live")]
 pub mod dds;
 #[cfg(feature = "live")]
+pub mod node_params;
 pub mod publish;
 pub mod ring;
 mod ring_writer;
 #[cfg(feature = "live")]
+pub mod services;
 pub mod session;
 pub mod source;
 // Its counters are the session's (feature `live`); its status types are shared with the app.

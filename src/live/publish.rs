@@ -1,6 +1,7 @@
 //! The node's side of DDS (`pushdrag node`, feature `live`): writers on the node's own topics
-//! only (`~/decisions`, `~/target_{id}/path`, under the node's namespace and name), never on a
-//! robot's topic. A message is written as the CDR body pushdrag already encodes for bags; the
+//! only (`~/decisions`, `~/target_{id}/path`, `~/blocks`, under the node's namespace and name)
+//! and on ROS 2's shared ones every node writes (`/diagnostics`, `/rosout`,
+//! `/parameter_events`), never on a robot's camera or TF topic. A message is written as the CDR body pushdrag already encodes for bags; the
 //! writer adds the encapsulation header (CDR little endian) as ROS 2's middleware does.
 
 use super::dds::DdsError;
@@ -55,16 +56,32 @@ pub fn body_of_payload(payload: &[u8]) -> Vec<u8> {
     payload.get(4..).unwrap_or_default().to_vec()
 }
 
-/// The QoS of the node's topics: ROS 2's default (reliable, volatile, keep last 10).
-fn node_qos() -> QosPolicies {
+/// The QoS of the node's topics: ROS 2's default (reliable, volatile, keep last 10); its
+/// services' too.
+pub fn node_qos() -> QosPolicies {
+    reliable_qos(false, 10)
+}
+
+/// A reliable QoS, transient local when `latched`, keeping the last `depth`.
+fn reliable_qos(latched: bool, depth: i32) -> QosPolicies {
     QosPolicyBuilder::new()
         .reliability(Reliability::Reliable {
             max_blocking_time: rustdds::Duration::from_millis(100),
         })
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 })
+        .durability(if latched {
+            Durability::TransientLocal
+        } else {
+            Durability::Volatile
+        })
+        .history(History::KeepLast { depth })
         .build()
 }
+
+/// The ROS 2 types of the node's other topics.
+pub const MARKER_ARRAY_ROS2: &str = "visualization_msgs/msg/MarkerArray";
+pub const DIAGNOSTIC_ARRAY_ROS2: &str = "diagnostic_msgs/msg/DiagnosticArray";
+pub const LOG_ROS2: &str = "rcl_interfaces/msg/Log";
+pub const PARAMETER_EVENT_ROS2: &str = "rcl_interfaces/msg/ParameterEvent";
 
 /// The fully qualified name of a node's private topic `~/suffix`.
 pub fn private_topic(namespace: Option<&str>, name: &str, suffix: &str) -> String {
@@ -84,6 +101,10 @@ pub struct NodeOutputs {
     name: String,
     decisions: DataWriter<CdrBody, CdrBodyOut>,
     paths: BTreeMap<String, DataWriter<CdrBody, CdrBodyOut>>,
+    blocks: DataWriter<CdrBody, CdrBodyOut>,
+    diagnostics: DataWriter<CdrBody, CdrBodyOut>,
+    rosout: DataWriter<CdrBody, CdrBodyOut>,
+    parameter_events: DataWriter<CdrBody, CdrBodyOut>,
 }
 
 impl NodeOutputs {
@@ -102,25 +123,101 @@ impl NodeOutputs {
             .map_err(|e| fail("the node's publisher", e.to_string()))?;
         let decisions_topic = private_topic(namespace, name, "decisions");
         let decisions = writer(participant, &publisher, &decisions_topic, STRING_ROS2)?;
-        let mut outputs = NodeOutputs {
+        let blocks_topic = private_topic(namespace, name, "blocks");
+        let blocks = writer(participant, &publisher, &blocks_topic, MARKER_ARRAY_ROS2)?;
+        let diagnostics = writer(
+            participant,
+            &publisher,
+            "/diagnostics",
+            DIAGNOSTIC_ARRAY_ROS2,
+        )?;
+        // rclcpp's `/rosout` QoS: reliable, transient local, the last 1000.
+        let rosout = writer_with(
+            participant,
+            &publisher,
+            "/rosout",
+            LOG_ROS2,
+            reliable_qos(true, 1000),
+        )?;
+        // rclcpp's parameter events QoS: reliable, volatile, the last 1000.
+        let parameter_events = writer_with(
+            participant,
+            &publisher,
+            "/parameter_events",
+            PARAMETER_EVENT_ROS2,
+            reliable_qos(false, 1000),
+        )?;
+        let outputs = NodeOutputs {
             participant: participant.clone(),
             publisher,
             namespace: namespace.map(str::to_owned),
             name: name.to_owned(),
             decisions,
             paths: BTreeMap::new(),
+            blocks,
+            diagnostics,
+            rosout,
+            parameter_events,
         };
-        if std::env::var_os("DEBUG_PRE").is_some() {
-            let topic = private_topic(namespace, name, "target_1/path");
-            let w = writer(participant, &outputs.publisher, &topic, crate::formats::bag::path_writer::PATH_ROS2)?;
-            outputs.paths.insert(topic, w);
-        }
         Ok(outputs)
     }
 
     /// The ROS 2 name of the decisions topic.
     pub fn decisions_topic(&self) -> String {
         private_topic(self.namespace.as_deref(), &self.name, "decisions")
+    }
+
+    /// The node's full name (`/NAMESPACE/NAME`).
+    pub fn full_name(&self) -> String {
+        match self.namespace.as_deref().map(|ns| ns.trim_matches('/')) {
+            None | Some("") => format!("/{}", self.name),
+            Some(namespace) => format!("/{namespace}/{}", self.name),
+        }
+    }
+
+    /// The node's logger name on `/rosout`, as rclcpp names it (`robot1.planner`).
+    pub fn logger_name(&self) -> String {
+        self.full_name().trim_start_matches('/').replace('/', ".")
+    }
+
+    /// The publisher the node's writers belong to (its services' replies too).
+    pub fn publisher(&self) -> &Publisher {
+        &self.publisher
+    }
+
+    /// Writes `payload` (with its encapsulation header) on the writer of `topic`.
+    fn write_payload(
+        writer: &DataWriter<CdrBody, CdrBodyOut>,
+        topic: &str,
+        payload: &[u8],
+    ) -> Result<(), DdsError> {
+        writer
+            .write(CdrBody(body_of_payload(payload)), None)
+            .map_err(|e| DdsError::Publish {
+                topic: topic.to_owned(),
+                message: e.to_string(),
+            })
+    }
+
+    /// Publishes a frame's `MarkerArray` on `~/blocks`.
+    pub fn publish_blocks(&self, payload: &[u8]) -> Result<(), DdsError> {
+        let topic = private_topic(self.namespace.as_deref(), &self.name, "blocks");
+        Self::write_payload(&self.blocks, &topic, payload)
+    }
+
+    /// Publishes a `DiagnosticArray` on `/diagnostics`.
+    pub fn publish_diagnostics(&self, payload: &[u8]) -> Result<(), DdsError> {
+        Self::write_payload(&self.diagnostics, "/diagnostics", payload)
+    }
+
+    /// Publishes a `Log` on `/rosout`.
+    pub fn publish_log(&self, payload: &[u8]) -> Result<(), DdsError> {
+        Self::write_payload(&self.rosout, "/rosout", payload)
+    }
+
+    /// Publishes a `ParameterEvent` on `/parameter_events`.
+    pub fn publish_parameter_event(&self, payload: &[u8]) -> Result<(), DdsError> {
+        Self::write_payload(&self.parameter_events, "/parameter_events", payload)
     }
 
     /// Publishes one frame's decision document.
@@ -167,25 +264,58 @@ impl NodeOutputs {
     }
 }
 
-/// A writer of ROS 2 topic `topic` of type `ros_type`.
+/// A writer of ROS 2 topic `topic` of type `ros_type` with the node's QoS.
 fn writer(
     participant: &DomainParticipant,
     publisher: &Publisher,
     topic: &str,
     ros_type: &str,
 ) -> Result<DataWriter<CdrBody, CdrBodyOut>, DdsError> {
+    writer_with(participant, publisher, topic, ros_type, node_qos())
+}
+
+/// [`writer`] with QoS `qos`.
+fn writer_with(
+    participant: &DomainParticipant,
+    publisher: &Publisher,
+    topic: &str,
+    ros_type: &str,
+    qos: QosPolicies,
+) -> Result<DataWriter<CdrBody, CdrBodyOut>, DdsError> {
     let fail = |message: String| DdsError::Publish {
         topic: topic.to_owned(),
         message,
     };
     let dds_type = dds_type_name(ros_type).ok_or_else(|| fail(format!("type {ros_type}")))?;
-    let qos = node_qos();
+    dds_writer(
+        participant,
+        publisher,
+        &dds_topic_name(topic),
+        &dds_type,
+        qos,
+    )
+    .map_err(fail)
+}
+
+/// A writer of DDS topic `dds_topic` of DDS type `dds_type` (also a service's `rr/` topic).
+pub fn dds_writer(
+    participant: &DomainParticipant,
+    publisher: &Publisher,
+    dds_topic: &str,
+    dds_type: &str,
+    qos: QosPolicies,
+) -> Result<DataWriter<CdrBody, CdrBodyOut>, String> {
     let dds_topic = participant
-        .create_topic(dds_topic_name(topic), dds_type, &qos, TopicKind::NoKey)
-        .map_err(|e| fail(e.to_string()))?;
+        .create_topic(
+            dds_topic.to_owned(),
+            dds_type.to_owned(),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .map_err(|e| e.to_string())?;
     publisher
         .create_datawriter_no_key::<CdrBody, CdrBodyOut>(&dds_topic, Some(qos))
-        .map_err(|e| fail(e.to_string()))
+        .map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 
 pub mod bounded;
 pub mod counting;
+pub mod replay;
 pub mod season;
 pub mod tiny_bag;
 pub mod truth;

@@ -1,8 +1,10 @@
 """An independent ROS 2 subscriber of `pushdrag node`'s topics for the node tests: Eclipse
-Cyclone DDS (its Python binding) reads `~/decisions` (std_msgs/String) and
-`~/target_{id}/path` (nav_msgs/Path), the types declared here as IDL structs with ROS 2's
-DDS names, with the node's QoS (reliable, volatile). Each message is one JSON line on
-standard output: {"topic", "decision"} or {"topic", "frame_id", "stamp_ns", "positions"}.
+Cyclone DDS (its Python binding) reads `~/decisions` (std_msgs/String), `~/target_{id}/path`
+(nav_msgs/Path), `~/blocks` (MarkerArray), `/diagnostics`, `/rosout` and `/parameter_events`
+(types in node_types.py) with the node's QoS. Each message is one JSON line on standard
+output: {"topic", "decision"}, {"topic", "frame_id", "stamp_ns", "positions"}, {"topic",
+"markers"}, {"topic", "status"}, {"topic", "level", "name", "msg"} or {"topic", "node", "new",
+"changed"}.
 SIGINT or SIGTERM ends it.
 
 Run only inside the private network namespace of tests/live/netns.sh.
@@ -13,74 +15,56 @@ import json
 import signal
 import sys
 import time
-from dataclasses import dataclass
 
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.annotations import final
-from cyclonedds.idl.types import float64, int32, sequence, uint32
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-
-@final
-@dataclass
-class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
-    data: str
+from node_types import DiagnosticArray, Log, MarkerArray, ParameterEvent, Path, String
 
 
-@final
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
+def plain_value(value):
+    return {2: value.integer_value, 3: value.double_value}.get(value.type, None)
 
 
-@final
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@final
-@dataclass
-class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
-    x: float64
-    y: float64
-    z: float64
-
-
-@final
-@dataclass
-class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
-    x: float64
-    y: float64
-    z: float64
-    w: float64
-
-
-@final
-@dataclass
-class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
-    position: Point
-    orientation: Quaternion
-
-
-@final
-@dataclass
-class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
-    header: Header
-    pose: Pose
-
-
-@final
-@dataclass
-class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
-    header: Header
-    poses: sequence[PoseStamped]
+def line_of(topic, sample):
+    """One received message as a JSON-able dict."""
+    if isinstance(sample, String):
+        return {"topic": topic, "decision": json.loads(sample.data)}
+    if isinstance(sample, Path):
+        return {
+            "topic": topic,
+            "frame_id": sample.header.frame_id,
+            "stamp_ns": sample.header.stamp.sec * 1_000_000_000 + sample.header.stamp.nanosec,
+            "positions": [[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                          for p in sample.poses],
+        }
+    if isinstance(sample, MarkerArray):
+        return {
+            "topic": topic,
+            "markers": [{
+                "frame_id": m.header.frame_id,
+                "stamp_ns": m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
+                "ns": m.ns, "id": m.id, "type": m.type, "action": m.action,
+                "position": [m.pose.position.x, m.pose.position.y, m.pose.position.z],
+                "scale": [m.scale.x, m.scale.y, m.scale.z],
+                "alpha": m.color.a,
+                "points": [[p.x, p.y, p.z] for p in m.points],
+            } for m in sample.markers],
+        }
+    if isinstance(sample, DiagnosticArray):
+        return {"topic": topic, "status": [{
+            "level": s.level, "name": s.name, "message": s.message,
+            "values": {kv.key: kv.value for kv in s.values}} for s in sample.status]}
+    if isinstance(sample, Log):
+        return {"topic": topic, "level": sample.level, "name": sample.name, "msg": sample.msg}
+    if isinstance(sample, ParameterEvent):
+        return {"topic": topic, "node": sample.node,
+                "new": {p.name: plain_value(p.value) for p in sample.new_parameters},
+                "changed": {p.name: plain_value(p.value) for p in sample.changed_parameters}}
+    return {"topic": topic, "unknown": repr(sample)}
 
 
 def main() -> int:
@@ -99,32 +83,26 @@ def main() -> int:
         Policy.Durability.Volatile,
         Policy.History.KeepLast(100),
     )
+    # /rosout as rclcpp publishes it: transient local, so the node's first lines still come.
+    latched = Qos(
+        Policy.Reliability.Reliable(duration(milliseconds=100)),
+        Policy.Durability.TransientLocal,
+        Policy.History.KeepLast(1000),
+    )
     participant = DomainParticipant(args.domain)
     node = args.node.rstrip("/")
-    readers = [(f"{node}/decisions", DataReader(
-        participant, Topic(participant, f"rt{node}/decisions", String, qos=qos), qos=qos))]
-    for target in args.target:
-        topic = f"{node}/target_{target}/path"
-        readers.append((topic, DataReader(
-            participant, Topic(participant, f"rt{topic}", Path, qos=qos), qos=qos)))
+    topics = [(f"{node}/decisions", String, qos), (f"{node}/blocks", MarkerArray, qos),
+              ("/diagnostics", DiagnosticArray, qos), ("/rosout", Log, latched),
+              ("/parameter_events", ParameterEvent, qos)]
+    topics += [(f"{node}/target_{target}/path", Path, qos) for target in args.target]
+    readers = [(topic, DataReader(participant, Topic(participant, f"rt{topic}", kind, qos=q), qos=q))
+               for topic, kind, q in topics]
     print(json.dumps({"listening": [topic for topic, _ in readers]}), flush=True)
     started = time.monotonic()
     while not stop and time.monotonic() - started < args.seconds:
         for topic, reader in readers:
             for sample in reader.take(N=100):
-                if isinstance(sample, String):
-                    line = {"topic": topic, "decision": json.loads(sample.data)}
-                else:
-                    line = {
-                        "topic": topic,
-                        "frame_id": sample.header.frame_id,
-                        "stamp_ns": sample.header.stamp.sec * 1_000_000_000
-                        + sample.header.stamp.nanosec,
-                        "positions": [
-                            [p.pose.position.x, p.pose.position.y, p.pose.position.z]
-                            for p in sample.poses
-                        ],
-                    }
+                line = line_of(topic, sample)
                 print(json.dumps(line), flush=True)
         time.sleep(0.01)
     return 0

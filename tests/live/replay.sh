@@ -48,7 +48,8 @@ case $mode in
     node)
         # `pushdrag node` (LIVE_ARGS its arguments) instead of live, and an independent
         # subscriber of its topics (NODE_NAME, NODE_TARGETS: the targets' ids) that writes
-        # what it receives to OUTDIR/node.jsonl.
+        # what it receives to OUTDIR/node.jsonl; the parameter client's replies go to
+        # OUTDIR/params.jsonl.
         listener_args=(--domain "$domain" --node "/${NODE_NAME:-pushdrag}")
         for target in ${NODE_TARGETS:-}; do listener_args+=(--target "$target"); done
         "$python" "$here/node_listener.py" "${listener_args[@]}" \
@@ -63,7 +64,17 @@ case $mode in
         live=$!
         "$python" "$here/peer.py" "${peer_args[@]}" > "$out/peer.log" 2>&1
         echo $? > "$out/peer.rc"
-        sleep 1
+        if [ -n "${NODE_PARAMS:-}" ]; then
+            # NODE_PARAMS: the parameter calls (tests/live/node_params.py) made once the
+            # first replay is planned; then the bag is replayed again.
+            sleep 2
+            read -r -a param_calls <<< "$NODE_PARAMS"
+            "$python" "$here/node_params.py" --domain "$domain" --node "/${NODE_NAME:-pushdrag}" \
+                "${param_calls[@]}" > "$out/params.jsonl" 2> "$out/params.err"
+            echo $? > "$out/params.rc"
+            "$python" "$here/peer.py" "${peer_args[@]}" > "$out/peer2.log" 2>&1
+        fi
+        sleep 2
         kill -INT "$listener" 2>/dev/null
         wait "$listener"
         ;;

@@ -29,7 +29,7 @@ pub enum MessageError {
 
 /// A reader of ROS message bytes: CDR (aligned, either byte order, after its 4-byte
 /// encapsulation header) or ROS 1 (little endian, packed).
-pub(super) struct Message<'a> {
+pub(crate) struct Message<'a> {
     data: &'a [u8],
     position: usize,
     origin: usize,
@@ -40,7 +40,7 @@ pub(super) struct Message<'a> {
 }
 
 impl<'a> Message<'a> {
-    pub(super) fn cdr(data: &'a [u8]) -> Result<Message<'a>, MessageError> {
+    pub(crate) fn cdr(data: &'a [u8]) -> Result<Message<'a>, MessageError> {
         let header = data
             .get(..4)
             .ok_or_else(|| MessageError::Truncated("its CDR header".to_owned()))?;
@@ -64,7 +64,7 @@ impl<'a> Message<'a> {
     }
 
     /// A reader of CDR bytes when `cdr`, else of ROS 1 bytes.
-    pub(super) fn of(data: &'a [u8], cdr: bool) -> Result<Message<'a>, MessageError> {
+    pub(crate) fn of(data: &'a [u8], cdr: bool) -> Result<Message<'a>, MessageError> {
         if cdr {
             Message::cdr(data)
         } else {
@@ -72,7 +72,7 @@ impl<'a> Message<'a> {
         }
     }
 
-    pub(super) fn ros1(data: &'a [u8]) -> Message<'a> {
+    pub(crate) fn ros1(data: &'a [u8]) -> Message<'a> {
         Message {
             data,
             position: 0,
@@ -84,11 +84,11 @@ impl<'a> Message<'a> {
     }
 
     /// How many of the message's bytes have been read.
-    pub(super) fn position(&self) -> usize {
+    pub(crate) fn position(&self) -> usize {
         self.position
     }
 
-    pub(super) fn take(&mut self, size: usize, what: &str) -> Result<&'a [u8], MessageError> {
+    pub(crate) fn take(&mut self, size: usize, what: &str) -> Result<&'a [u8], MessageError> {
         if self.aligned {
             let misalignment = (self.position - self.origin) % size.clamp(1, 8);
             if misalignment != 0 {
@@ -103,7 +103,7 @@ impl<'a> Message<'a> {
         Ok(bytes)
     }
 
-    pub(super) fn bytes(&mut self, length: usize, what: &str) -> Result<&'a [u8], MessageError> {
+    pub(crate) fn bytes(&mut self, length: usize, what: &str) -> Result<&'a [u8], MessageError> {
         let bytes = self
             .data
             .get(self.position..self.position.saturating_add(length))
@@ -116,11 +116,11 @@ impl<'a> Message<'a> {
         Ok(bytes)
     }
 
-    pub(super) fn u8(&mut self, what: &str) -> Result<u8, MessageError> {
+    pub(crate) fn u8(&mut self, what: &str) -> Result<u8, MessageError> {
         Ok(self.take(1, what)?[0])
     }
 
-    pub(super) fn u32(&mut self, what: &str) -> Result<u32, MessageError> {
+    pub(crate) fn u32(&mut self, what: &str) -> Result<u32, MessageError> {
         let raw = self.take(4, what)?;
         let raw = [raw[0], raw[1], raw[2], raw[3]];
         Ok(if self.big_endian {
@@ -130,7 +130,7 @@ impl<'a> Message<'a> {
         })
     }
 
-    pub(super) fn f64(&mut self, what: &str) -> Result<f64, MessageError> {
+    pub(crate) fn f64(&mut self, what: &str) -> Result<f64, MessageError> {
         let raw = self.take(8, what)?;
         let mut bytes = [0u8; 8];
         bytes.copy_from_slice(raw);
@@ -141,7 +141,26 @@ impl<'a> Message<'a> {
         })
     }
 
-    pub(super) fn string(&mut self, what: &str) -> Result<String, MessageError> {
+    pub(crate) fn u64(&mut self, what: &str) -> Result<u64, MessageError> {
+        let raw = self.take(8, what)?;
+        let mut bytes = [0u8; 8];
+        bytes.copy_from_slice(raw);
+        Ok(if self.big_endian {
+            u64::from_be_bytes(bytes)
+        } else {
+            u64::from_le_bytes(bytes)
+        })
+    }
+
+    pub(crate) fn i64(&mut self, what: &str) -> Result<i64, MessageError> {
+        Ok(self.u64(what)? as i64)
+    }
+
+    pub(crate) fn bool(&mut self, what: &str) -> Result<bool, MessageError> {
+        Ok(self.u8(what)? != 0)
+    }
+
+    pub(crate) fn string(&mut self, what: &str) -> Result<String, MessageError> {
         let length = self.u32(what)? as usize;
         let bytes = self.bytes(length, what)?;
         let text = if self.nul_terminated {
@@ -153,7 +172,7 @@ impl<'a> Message<'a> {
     }
 
     /// A sequence length, checked against the bytes left (`minimum` bytes an element).
-    pub(super) fn sequence(&mut self, minimum: usize, what: &str) -> Result<usize, MessageError> {
+    pub(crate) fn sequence(&mut self, minimum: usize, what: &str) -> Result<usize, MessageError> {
         let length = self.u32(what)? as usize;
         let left = self.data.len().saturating_sub(self.position);
         if length.saturating_mul(minimum.max(1)) > left {
@@ -167,7 +186,7 @@ impl<'a> Message<'a> {
     }
 
     /// std_msgs/Header: the stamp in nanoseconds and the frame id.
-    pub(super) fn header(&mut self) -> Result<(u64, String), MessageError> {
+    pub(crate) fn header(&mut self) -> Result<(u64, String), MessageError> {
         if !self.aligned {
             self.u32("header.seq")?;
         }
@@ -196,20 +215,20 @@ pub fn decode_header(data: &[u8], cdr: bool) -> Result<(u64, String), MessageErr
 /// A writer of ROS message bytes: CDR little endian (alignment relative to the end of its
 /// 4-byte header; strings with their NUL) or ROS 1 (packed; strings without NUL; a header
 /// with `seq`).
-pub(super) struct CdrWriter {
-    pub(super) bytes: Vec<u8>,
+pub(crate) struct CdrWriter {
+    pub(crate) bytes: Vec<u8>,
     ros1: bool,
 }
 
 impl CdrWriter {
-    pub(super) fn new() -> CdrWriter {
+    pub(crate) fn new() -> CdrWriter {
         CdrWriter {
             bytes: vec![0x00, 0x01, 0x00, 0x00],
             ros1: false,
         }
     }
     /// A writer of CDR when `cdr`, else of ROS 1 bytes.
-    pub(super) fn of(cdr: bool) -> CdrWriter {
+    pub(crate) fn of(cdr: bool) -> CdrWriter {
         if cdr {
             CdrWriter::new()
         } else {
@@ -219,7 +238,7 @@ impl CdrWriter {
             }
         }
     }
-    pub(super) fn align(&mut self, size: usize) {
+    pub(crate) fn align(&mut self, size: usize) {
         if self.ros1 {
             return;
         }
@@ -227,18 +246,36 @@ impl CdrWriter {
             self.bytes.push(0);
         }
     }
-    pub(super) fn u8(&mut self, value: u8) {
+    pub(crate) fn u8(&mut self, value: u8) {
         self.bytes.push(value);
     }
-    pub(super) fn u32(&mut self, value: u32) {
+    pub(crate) fn u32(&mut self, value: u32) {
         self.align(4);
         self.bytes.extend_from_slice(&value.to_le_bytes());
     }
-    pub(super) fn f64(&mut self, value: f64) {
+    pub(crate) fn f64(&mut self, value: f64) {
         self.align(8);
         self.bytes.extend_from_slice(&value.to_le_bytes());
     }
-    pub(super) fn string(&mut self, text: &str) {
+    pub(crate) fn u64(&mut self, value: u64) {
+        self.align(8);
+        self.bytes.extend_from_slice(&value.to_le_bytes());
+    }
+    pub(crate) fn i64(&mut self, value: i64) {
+        self.u64(value as u64);
+    }
+    pub(crate) fn bool(&mut self, value: bool) {
+        self.bytes.push(u8::from(value));
+    }
+    pub(crate) fn f32(&mut self, value: f32) {
+        self.align(4);
+        self.bytes.extend_from_slice(&value.to_le_bytes());
+    }
+    /// A sequence's length (saturated: no message of ours holds 4 G elements).
+    pub(crate) fn length(&mut self, length: usize) {
+        self.u32(u32::try_from(length).unwrap_or(u32::MAX));
+    }
+    pub(crate) fn string(&mut self, text: &str) {
         if self.ros1 {
             self.u32(text.len() as u32);
             self.bytes.extend_from_slice(text.as_bytes());
@@ -249,11 +286,11 @@ impl CdrWriter {
         }
     }
     /// A `uint8[]`: its length, then the bytes.
-    pub(super) fn byte_sequence(&mut self, data: &[u8]) {
+    pub(crate) fn byte_sequence(&mut self, data: &[u8]) {
         self.u32(data.len() as u32);
         self.bytes.extend_from_slice(data);
     }
-    pub(super) fn header(&mut self, stamp_ns: u64, frame_id: &str) {
+    pub(crate) fn header(&mut self, stamp_ns: u64, frame_id: &str) {
         if self.ros1 {
             self.u32(0);
         }
