@@ -276,6 +276,19 @@ fn the_node_publishes_every_frame_and_is_tuned_through_its_ros2_parameters() {
                 .as_str()
                 .is_some_and(|msg| msg.contains("t_h = 99 is out of range"))
     }));
+    // The graph entry ROS 2's tools list the node from: this node, under the root namespace,
+    // with its readers (the camera's, the services') and writers.
+    let entry = on(&received, "ros_discovery_info")
+        .last()
+        .copied()
+        .expect("a graph entry");
+    let node = &entry["nodes"][0];
+    assert_eq!(
+        (&node["namespace"], &node["name"]),
+        (&Value::from("/"), &Value::from("planner"))
+    );
+    assert!(node["readers"].as_u64() >= Some(6 + 2), "{entry}");
+    assert!(node["writers"].as_u64() >= Some(5 + 6 + 1), "{entry}");
     let diagnostics = on(&received, "/diagnostics");
     let last = diagnostics.last().expect("diagnostics");
     assert_eq!(last["status"][0]["name"], "pushdrag: /planner");

@@ -9,6 +9,7 @@ use super::live::{FrameSink, note, now_ns, plan_live_frames, status_period, stop
 use super::plan_bag::FrameMessages;
 use super::{CliError, ParamArgs, effective_params};
 use clap::Args;
+use pushdrag::formats::node_msgs::graph::{NodeEntities, encode_participant_entities};
 use pushdrag::formats::node_msgs::parameters::encode_parameter_event;
 use pushdrag::formats::node_msgs::status::{
     Diagnostic, DiagnosticLevel, LogLevel, encode_diagnostics, encode_log,
@@ -85,9 +86,39 @@ struct Publishing {
     outputs: NodeOutputs,
     services: ParameterServer,
     next_diagnostics_ns: u64,
+    /// The node's namespace as ROS 2's graph names it (`/` at the root).
+    namespace: String,
+    /// The readers and path writers the last graph entry named.
+    graph_entry_counts: Option<(usize, usize)>,
 }
 
 impl Publishing {
+    /// Publishes the graph entry (`ros2 node list`) when the node's endpoints changed.
+    fn publish_graph_entry(&mut self, session: &LiveSession) {
+        let mut readers = session.reader_guids();
+        let counts = (readers.len(), self.outputs.path_writers());
+        if self.graph_entry_counts == Some(counts) {
+            return;
+        }
+        let (service_readers, service_writers) = self.services.endpoint_guids();
+        readers.extend(service_readers);
+        let mut writers = self.outputs.writer_guids();
+        writers.extend(service_writers);
+        let payload = encode_participant_entities(
+            &session.participant_guid(),
+            &[NodeEntities {
+                namespace: &self.namespace,
+                name: self.outputs.name(),
+                readers: &readers,
+                writers: &writers,
+            }],
+        );
+        match self.outputs.publish_graph_entry(&payload) {
+            Ok(()) => self.graph_entry_counts = Some(counts),
+            Err(error) => note(&error.to_string()),
+        }
+    }
+
     /// `text` on stderr (`live: ...`) and on `/rosout`.
     fn log(&self, level: LogLevel, text: &str) {
         note(text);
@@ -174,6 +205,7 @@ impl FrameSink for Publishing {
         }
         let now = now_ns();
         if now >= self.next_diagnostics_ns {
+            self.publish_graph_entry(session);
             self.publish_diagnostics(session);
             self.next_diagnostics_ns = now.saturating_add(DIAGNOSTICS_EVERY_NS);
         }
@@ -240,10 +272,16 @@ pub fn node_command(args: &NodeArgs) -> Result<String, CliError> {
     if let Err(error) = outputs.publish_parameter_event(&declared) {
         note(&error.to_string());
     }
+    let namespace = match args.namespace.as_deref().map(|ns| ns.trim_matches('/')) {
+        None | Some("") => "/".to_owned(),
+        Some(namespace) => format!("/{namespace}"),
+    };
     let mut sink = Publishing {
         outputs,
         services,
         next_diagnostics_ns: 0,
+        namespace,
+        graph_entry_counts: None,
     };
     sink.log(
         LogLevel::Info,

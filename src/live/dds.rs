@@ -232,6 +232,14 @@ impl Graph {
         &self.participant
     }
 
+    /// The GUIDs of the readers made so far (for `pushdrag node`'s graph entry).
+    pub fn reader_guids(&self) -> Vec<[u8; 16]> {
+        self.readers
+            .iter()
+            .map(|reader| reader.reader.guid().to_bytes())
+            .collect()
+    }
+
     /// Every ROS 2 topic of the graph discovery has found so far, with its type, whether
     /// frames use it or not.
     pub fn graph_topics(&self) -> &BTreeSet<FoundTopic> {

@@ -10,8 +10,8 @@ use bytes::Bytes;
 use rustdds::no_key::{DataWriter, SerializerAdapter};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
-    DomainParticipant, Publisher, QosPolicies, QosPolicyBuilder, RepresentationIdentifier,
-    TopicKind,
+    DomainParticipant, Publisher, QosPolicies, QosPolicyBuilder, RTPSEntity,
+    RepresentationIdentifier, TopicKind,
 };
 use std::collections::BTreeMap;
 
@@ -105,6 +105,7 @@ pub struct NodeOutputs {
     diagnostics: DataWriter<CdrBody, CdrBodyOut>,
     rosout: DataWriter<CdrBody, CdrBodyOut>,
     parameter_events: DataWriter<CdrBody, CdrBodyOut>,
+    graph_entries: DataWriter<CdrBody, CdrBodyOut>,
 }
 
 impl NodeOutputs {
@@ -147,6 +148,15 @@ impl NodeOutputs {
             PARAMETER_EVENT_ROS2,
             reliable_qos(false, 1000),
         )?;
+        // rmw_dds_common's graph topic: reliable, transient local, the last one.
+        let graph_entries = dds_writer(
+            participant,
+            &publisher,
+            "ros_discovery_info",
+            "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_",
+            reliable_qos(true, 1),
+        )
+        .map_err(|message| fail("ros_discovery_info", message))?;
         let outputs = NodeOutputs {
             participant: participant.clone(),
             publisher,
@@ -158,6 +168,7 @@ impl NodeOutputs {
             diagnostics,
             rosout,
             parameter_events,
+            graph_entries,
         };
         Ok(outputs)
     }
@@ -173,6 +184,36 @@ impl NodeOutputs {
             None | Some("") => format!("/{}", self.name),
             Some(namespace) => format!("/{namespace}/{}", self.name),
         }
+    }
+
+    /// The GUIDs of the node's writers (for its graph entry).
+    pub fn writer_guids(&self) -> Vec<[u8; 16]> {
+        [
+            &self.decisions,
+            &self.blocks,
+            &self.diagnostics,
+            &self.rosout,
+            &self.parameter_events,
+        ]
+        .into_iter()
+        .chain(self.paths.values())
+        .map(|writer| writer.guid().to_bytes())
+        .collect()
+    }
+
+    /// Publishes the participant's graph entry on `ros_discovery_info`.
+    pub fn publish_graph_entry(&self, payload: &[u8]) -> Result<(), DdsError> {
+        Self::write_payload(&self.graph_entries, "ros_discovery_info", payload)
+    }
+
+    /// The node's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// How many target paths have a writer.
+    pub fn path_writers(&self) -> usize {
+        self.paths.len()
     }
 
     /// The node's logger name on `/rosout`, as rclcpp names it (`robot1.planner`).

@@ -13,7 +13,7 @@ use crate::formats::node_msgs::parameters::{
 };
 use crate::model::Params;
 use rustdds::no_key::{DataWriter, SimpleDataReader};
-use rustdds::{DomainParticipant, QosPolicyBuilder, TopicKind};
+use rustdds::{DomainParticipant, QosPolicyBuilder, RTPSEntity, TopicKind};
 
 /// The most requests one service answers in a turn (the rest wait in its reader).
 const MOST_REQUESTS_A_TURN: usize = 16;
@@ -88,6 +88,14 @@ impl ParameterServer {
             });
         }
         Ok(ParameterServer { endpoints })
+    }
+
+    /// The GUIDs of the services' readers and writers (for the node's graph entry).
+    pub fn endpoint_guids(&self) -> (Vec<[u8; 16]>, Vec<[u8; 16]>) {
+        self.endpoints
+            .iter()
+            .map(|e| (e.requests.guid().to_bytes(), e.replies.guid().to_bytes()))
+            .unzip()
     }
 
     /// Answers the requests that came, on `params`; a set's changes are published on

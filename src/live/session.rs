@@ -188,6 +188,17 @@ impl LiveSession {
     pub fn participant(&self) -> &rustdds::DomainParticipant {
         self.graph.participant()
     }
+
+    /// The participant's GUID (its graph entry's GID).
+    pub fn participant_guid(&self) -> [u8; 16] {
+        use rustdds::RTPSEntity;
+        self.graph.participant().guid().to_bytes()
+    }
+
+    /// The GUIDs of the session's readers (`pushdrag node`'s graph entry).
+    pub fn reader_guids(&self) -> Vec<[u8; 16]> {
+        self.graph.reader_guids()
+    }
 }
 
 /// A frame's topic and its companions, in words.

@@ -1,10 +1,10 @@
 """An independent ROS 2 subscriber of `pushdrag node`'s topics for the node tests: Eclipse
 Cyclone DDS (its Python binding) reads `~/decisions` (std_msgs/String), `~/target_{id}/path`
 (nav_msgs/Path), `~/blocks` (MarkerArray), `/diagnostics`, `/rosout` and `/parameter_events`
-(types in node_types.py) with the node's QoS. Each message is one JSON line on standard
+and `ros_discovery_info` (types in node_types.py) with the node's QoS. Each message is one JSON line on standard
 output: {"topic", "decision"}, {"topic", "frame_id", "stamp_ns", "positions"}, {"topic",
 "markers"}, {"topic", "status"}, {"topic", "level", "name", "msg"} or {"topic", "node", "new",
-"changed"}.
+"changed"} or {"topic", "gid", "nodes"}.
 SIGINT or SIGTERM ends it.
 
 Run only inside the private network namespace of tests/live/netns.sh.
@@ -22,7 +22,8 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-from node_types import DiagnosticArray, Log, MarkerArray, ParameterEvent, Path, String
+from node_types import (DiagnosticArray, Log, MarkerArray, ParameterEvent,
+                        ParticipantEntitiesInfo, Path, String)
 
 
 def plain_value(value):
@@ -64,6 +65,11 @@ def line_of(topic, sample):
         return {"topic": topic, "node": sample.node,
                 "new": {p.name: plain_value(p.value) for p in sample.new_parameters},
                 "changed": {p.name: plain_value(p.value) for p in sample.changed_parameters}}
+    if isinstance(sample, ParticipantEntitiesInfo):
+        return {"topic": topic, "gid": bytes(sample.gid.data).hex(), "nodes": [{
+            "namespace": n.node_namespace, "name": n.node_name,
+            "readers": len(n.reader_gid_seq), "writers": len(n.writer_gid_seq)}
+            for n in sample.node_entities_info_seq]}
     return {"topic": topic, "unknown": repr(sample)}
 
 
@@ -97,6 +103,14 @@ def main() -> int:
     topics += [(f"{node}/target_{target}/path", Path, qos) for target in args.target]
     readers = [(topic, DataReader(participant, Topic(participant, f"rt{topic}", kind, qos=q), qos=q))
                for topic, kind, q in topics]
+    # The graph entries ROS 2's tools read (`ros2 node list`), as rmw subscribes to them.
+    graph_qos = Qos(
+        Policy.Reliability.Reliable(duration(milliseconds=100)),
+        Policy.Durability.TransientLocal,
+        Policy.History.KeepLast(1),
+    )
+    readers.append(("ros_discovery_info", DataReader(participant, Topic(
+        participant, "ros_discovery_info", ParticipantEntitiesInfo, qos=graph_qos), qos=graph_qos)))
     print(json.dumps({"listening": [topic for topic, _ in readers]}), flush=True)
     started = time.monotonic()
     while not stop and time.monotonic() - started < args.seconds:

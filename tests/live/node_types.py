@@ -1,15 +1,15 @@
 """ROS 2 types `pushdrag node` speaks, declared for Eclipse Cyclone DDS's Python binding as IDL
 structs with ROS 2's DDS names (Humble's layouts): the node's outputs (std_msgs/String,
 nav_msgs/Path, visualization_msgs/MarkerArray, diagnostic_msgs/DiagnosticArray,
-rcl_interfaces/Log, rcl_interfaces/ParameterEvent) and the parameter services' requests and
+rcl_interfaces/Log, rcl_interfaces/ParameterEvent, rmw_dds_common's graph entry) and the parameter services' requests and
 replies, each after the request header rmw_cyclonedds puts first (client id, sequence)."""
 
 from dataclasses import dataclass
 
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.annotations import final
-from cyclonedds.idl.types import (float32, float64, int32, int64, sequence, uint8, uint32,
-                                  uint64)
+from cyclonedds.idl.types import (array, float32, float64, int32, int64, sequence, uint8,
+                                  uint32, uint64)
 
 
 @final
@@ -333,6 +333,29 @@ class GetParameterTypesResponse(
     client: uint64
     sequence_number: int64
     types: sequence[uint8]
+
+
+@final
+@dataclass
+class Gid(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
+    data: array[uint8, 24]
+
+
+@final
+@dataclass
+class NodeEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
+    node_namespace: str
+    node_name: str
+    reader_gid_seq: sequence[Gid]
+    writer_gid_seq: sequence[Gid]
+
+
+@final
+@dataclass
+class ParticipantEntitiesInfo(
+        IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"):
+    gid: Gid
+    node_entities_info_seq: sequence[NodeEntitiesInfo]
 
 
 # Each service: its request type and reply type.
