@@ -161,7 +161,7 @@ fn a_pinned_set_with_other_blocks_is_counted_on_the_kept_points() {
     workbench.apply(Action::PinBaseline);
     let pinned: Params = match &workbench.ab.as_ref().expect("on").baseline {
         Baseline::Pinned(params) => params.clone(),
-        Baseline::Saved => panic!("pinned"),
+        other => panic!("pinned, not {other:?}"),
     };
     assert_eq!(pinned.block_margin, 0.012);
     workbench.apply(Action::SetParam(

@@ -21,6 +21,8 @@ pub enum Baseline {
     Saved,
     /// A set pinned from the sliders.
     Pinned(Params),
+    /// The robot's planner's parameters, as last read from its node.
+    Robot(Params),
 }
 
 /// Which plan is drawn solid (the other is the ghost).

@@ -86,6 +86,16 @@ pub enum Action {
         seconds: f64,
         folder: PathBuf,
     },
+    /// Link the robot's planner (a `pushdrag node`) and read its parameters.
+    #[cfg(feature = "live")]
+    ConnectRobot(super::robot::RobotTarget),
+    /// Read the linked robot's parameters again.
+    #[cfg(feature = "live")]
+    ReadRobot,
+    /// Send the panel's parameters to the linked robot (`set_parameters_atomically`): the
+    /// only action that changes what the robot runs.
+    #[cfg(feature = "live")]
+    ApplyToRobot,
     /// Sort and filter the session list.
     SetListOrder(super::list_order::ListOrder),
     /// Go to the next (`true`) or previous failure of the list, a bag's attempts included.
@@ -197,6 +207,12 @@ impl Workbench {
             Action::BackToLive => self.back_to_live(),
             #[cfg(feature = "live")]
             Action::SaveLive { seconds, folder } => self.save_live(seconds, folder),
+            #[cfg(feature = "live")]
+            Action::ConnectRobot(target) => self.connect_robot(target),
+            #[cfg(feature = "live")]
+            Action::ReadRobot => self.read_robot(),
+            #[cfg(feature = "live")]
+            Action::ApplyToRobot => self.apply_to_robot(),
             Action::SetListOrder(order) => self.set_list_order(order),
             Action::StepFailure(forward) => self.go_to_failure(forward),
             Action::FirstFailure => self.go_to_first_failure(),

@@ -100,6 +100,7 @@ impl Workbench {
         #[cfg(feature = "live")]
         {
             changed |= self.poll_live();
+            changed |= self.poll_robot();
         }
         changed |= self.flush_outcome_if_due(Instant::now());
         self.follow_up();

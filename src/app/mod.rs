@@ -9,8 +9,8 @@
 // lowest first: the jobs and the types the workbench holds, none of which imports it
 // (`jobs`, `entry`, `view`, `draft`, `recovery_file`, `disk`, `log_parts`, `load_job`,
 // `retune_job`, `live_job`, `live_state`, `list_order`, `runtime`, `ab`, `bag_plan`, `robustness_check`,
-// `season_state`); the `workbench`; the files implementing its actions (`background`,
-// `bug_report`, `labels`, `live`, `loader`, `navigation`, `recovery`, `retune`,
+// `season_state`, `robot_link`); the `workbench`; the files implementing its actions (`background`,
+// `bug_report`, `labels`, `live`, `loader`, `navigation`, `recovery`, `retune`, `robot`,
 // `season_whatif`, `sessions`, `tuning`, `viewer_log`); `action`; `keys` (what a key asks);
 // the window.
 pub mod ab;
@@ -41,6 +41,10 @@ mod recovery;
 mod recovery_file;
 mod retune;
 mod retune_job;
+#[cfg(feature = "live")]
+pub mod robot;
+#[cfg(feature = "live")]
+mod robot_link;
 pub mod robustness_check;
 mod runtime;
 mod season_state;

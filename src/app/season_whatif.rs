@@ -61,7 +61,12 @@ impl Workbench {
         let (Some(season), Some(view)) = (&self.season.season, &self.view) else {
             return;
         };
-        let tuning = live_tuning(&view.params, &view.saved_params);
+        // Against the robot's set when A/B compares with it, else the session's saved one.
+        let reference = match self.ab.as_ref().map(|ab| &ab.baseline) {
+            Some(super::ab::Baseline::Robot(robot)) => robot,
+            _ => &view.saved_params,
+        };
+        let tuning = live_tuning(&view.params, reference);
         if self.season.asked.as_ref() == Some(&tuning) {
             return;
         }

@@ -184,7 +184,7 @@ impl Workbench {
     fn baseline_params(&self, view: &View) -> Option<Params> {
         match &self.ab.as_ref()?.baseline {
             Baseline::Saved => Some(view.saved_params.clone()),
-            Baseline::Pinned(params) => Some(params.clone()),
+            Baseline::Pinned(params) | Baseline::Robot(params) => Some(params.clone()),
         }
     }
 

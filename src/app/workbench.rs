@@ -45,6 +45,9 @@ pub struct Workbench {
     /// The live source, when one is shown (`view ros2:N`).
     #[cfg(feature = "live")]
     pub live: Option<super::live_state::LiveView>,
+    /// The robot's planner, when linked.
+    #[cfg(feature = "live")]
+    pub robot: Option<super::robot::RobotLink>,
     /// The session list's order and filter (next, previous and the failures follow it).
     pub list: super::list_order::ListOrder,
     /// The target to select once the load under way is shown (a jump to a failure).
@@ -83,6 +86,8 @@ impl Workbench {
             robustness: Default::default(),
             #[cfg(feature = "live")]
             live: None,
+            #[cfg(feature = "live")]
+            robot: None,
             list: Default::default(),
             pending_target: None,
             all_block_labels: false,

@@ -9,6 +9,7 @@
 pub mod dds;
 #[cfg(feature = "live")]
 pub mod node_params;
+pub mod param_client;
 pub mod publish;
 pub mod ring;
 mod ring_writer;

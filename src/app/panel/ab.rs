@@ -74,13 +74,21 @@ pub(super) fn ab_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<
                     RichText::new("B is planned on the points the current filter keeps").small(),
                 );
             }
+            // Against the robot, A is what it runs and B the panel's tuning (its columns
+            // swapped so): the change "apply to robot" would make reads from A to B.
+            let robot = matches!(ab.baseline, Baseline::Robot(_));
             let comparisons = compare(view, plans);
             let differing = comparisons.iter().filter(|c| c.differs()).count();
             egui::Grid::new("ab-grid").striped(true).show(ui, |ui| {
                 ui.label(RichText::new("target").small());
                 ui.label(RichText::new("stage").small());
-                ui.label(RichText::new("A current").small());
-                ui.label(RichText::new("B baseline").small());
+                let (first, second) = if robot {
+                    ("A robot", "B tuned")
+                } else {
+                    ("A current", "B baseline")
+                };
+                ui.label(RichText::new(first).small());
+                ui.label(RichText::new(second).small());
                 ui.end_row();
                 for comparison in &comparisons {
                     let text = |value: &str| {
@@ -93,8 +101,13 @@ pub(super) fn ab_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut Vec<
                     };
                     ui.label(text(&comparison.target));
                     ui.label(text(&comparison.stage.number().to_string()));
-                    ui.label(text(comparison.current.as_str()));
-                    ui.label(text(comparison.baseline.as_str()));
+                    let (first, second) = if robot {
+                        (comparison.baseline, comparison.current)
+                    } else {
+                        (comparison.current, comparison.baseline)
+                    };
+                    ui.label(text(first.as_str()));
+                    ui.label(text(second.as_str()));
                     ui.end_row();
                 }
             });

@@ -12,6 +12,8 @@ mod labels;
 mod live;
 mod parameters;
 pub(crate) use keyboard::take_key_actions;
+#[cfg(feature = "live")]
+mod robot;
 mod season;
 mod sessions;
 
@@ -102,6 +104,8 @@ pub fn panel_ui(ui: &mut egui::Ui, workbench: &Workbench, state: &mut PanelState
             sessions::targets_ui(ui, workbench, &mut actions);
             bag::bag_ui(ui, workbench, &mut actions);
             decision::decision_ui(ui, workbench, &mut actions);
+            #[cfg(feature = "live")]
+            robot::robot_ui(ui, workbench, &mut actions);
             ab::ab_ui(ui, workbench, &mut actions);
             season::season_ui(ui, workbench, &mut actions);
             labels::playback_ui(ui, workbench, &mut actions);
