@@ -2,7 +2,8 @@
 //! `rgb8` + `16UC1` in `d435_drag_mcap`, JPEG + compressedDepth PNG in `d435_single_db3`)
 //! fed message by message into the frame source and the ring, as a live session feeds them;
 //! each frame assembled (its one-frame bag) and planned as `pushdrag live` plans it; and the
-//! ring's cost of holding a second of each stream. Needs `PUSHDRAG_INTEROP_DATA` (the shared
+//! ring's cost of holding a second of each stream; and what `pushdrag node` adds to a frame
+//! (its paths and MarkerArray encoded, a parameter request answered). Needs `PUSHDRAG_INTEROP_DATA` (the shared
 //! data folder); without it, says so and measures nothing.
 //!
 //! `cargo bench --no-default-features --features live --bench live`
@@ -196,5 +197,109 @@ fn live(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, live);
+/// The first frame of the stream planned with a target (its detections with it).
+fn first_planned(
+    stream: &Stream,
+    params: &Params,
+    options: &OpenOptions,
+) -> Option<pushdrag::input::PlannedFrame> {
+    let mut frames = LiveFrames::new();
+    let last_ns = stream.messages.last().map_or(0, |m| m.received_ns);
+    let times = stream
+        .messages
+        .iter()
+        .map(|m| (Some(m), m.received_ns))
+        .chain([(None, last_ns + 1_000_000_000)]);
+    for (message, now_ns) in times {
+        if let Some(message) = message {
+            frames.push(message.clone());
+        }
+        while let Some(ready) = frames.next_ready(now_ns) {
+            let input = bag_input(ready.bag, Path::new("ros2:0"), options);
+            let planned = plan_frame(&PlanRequest {
+                input: &input,
+                frame: 0,
+                targets: TargetChoice::Given(Vec::new()),
+                hsi_filter: None,
+                params,
+                keep: &[],
+                check_targets: true,
+                require_kept: false,
+                robustness: None,
+            });
+            if let Ok(planned) = planned
+                && !planned.analysis.targets.is_empty()
+            {
+                return Some(planned);
+            }
+        }
+    }
+    None
+}
+
+/// What `pushdrag node` does for a frame beyond what `live` does: each target's path and
+/// the frame's MarkerArray encoded, and one parameter request answered between frames.
+fn node_outputs(c: &mut Criterion) {
+    use pushdrag::formats::bag::path_writer::{PathToWrite, encode_path};
+    use pushdrag::formats::node_msgs::markers::{
+        FrameMarkers, encode_marker_array, target_markers,
+    };
+    use pushdrag::formats::node_msgs::parameters::{Parameter, ParameterRequest, ParameterValue};
+    let Some(folder) = data_folder() else {
+        return;
+    };
+    let params = Params::default();
+    let options = OpenOptions {
+        detection_tolerance: Some(Duration::from_millis(50)),
+        ..OpenOptions::default()
+    };
+    let planned =
+        first_planned(&raw_stream(&folder), &params, &options).expect("a frame with a target");
+    let out_from_roi = nalgebra::Isometry3::identity();
+    let mut group = c.benchmark_group("node_outputs_of_a_frame");
+    group.bench_function("paths_and_markers", |b| {
+        b.iter(|| {
+            let targets: Vec<_> = planned
+                .analysis
+                .targets
+                .iter()
+                .map(|(id, target)| target_markers(id, target, &out_from_roi, &params))
+                .collect();
+            let markers = encode_marker_array(&FrameMarkers {
+                frame_id: "base_link",
+                stamp_ns: 1,
+                orientation: [0.0, 0.0, 0.0, 1.0],
+                targets: &targets,
+            });
+            let paths: Vec<Vec<u8>> = targets
+                .iter()
+                .map(|target| {
+                    let poses: Vec<(u64, [f64; 3])> = target.path.iter().map(|p| (1, *p)).collect();
+                    encode_path(&PathToWrite {
+                        topic: "",
+                        frame_id: "base_link",
+                        stamp_ns: 1,
+                        poses: &poses,
+                    })
+                })
+                .collect();
+            black_box((markers, paths))
+        })
+    });
+    group.bench_function("set_parameters_answered", |b| {
+        let request = ParameterRequest::Set {
+            parameters: vec![Parameter {
+                name: "t_h".to_owned(),
+                value: ParameterValue::Integer(6),
+            }],
+        };
+        b.iter(|| {
+            let mut node_params = params.clone();
+            black_box(pushdrag::live::node_params::answer(&mut node_params, &request).changed)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, live, node_outputs);
 criterion_main!(benches);

@@ -47,7 +47,7 @@ pub struct Workbench {
     pub live: Option<super::live_state::LiveView>,
     /// The robot's planner, when linked.
     #[cfg(feature = "live")]
-    pub robot: Option<super::robot::RobotLink>,
+    pub robot: Option<super::robot_link::RobotLink>,
     /// The session list's order and filter (next, previous and the failures follow it).
     pub list: super::list_order::ListOrder,
     /// The target to select once the load under way is shown (a jump to a failure).

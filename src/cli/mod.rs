@@ -176,7 +176,8 @@ pub enum Command {
     /// Watch a running ROS 2 robot over DDS (read-only): each frame planned as a bag's.
     #[cfg(feature = "live")]
     Live(live::LiveArgs),
-    /// The planner as a ROS 2 node: each frame's decision and paths published on its topics.
+    /// The planner as a ROS 2 node: each frame's decision, paths and blocks published on its
+    /// topics, every parameter a ROS 2 parameter (`--params` takes a ROS 2 `.yaml` file too).
     #[cfg(feature = "live")]
     Node(node::NodeArgs),
 }

@@ -7,7 +7,7 @@ use super::{CliError, PlanArgs, report};
 use pushdrag::formats::FileError;
 use pushdrag::formats::bag::path_writer::{PathToWrite, encode_path, write_paths};
 use pushdrag::formats::node_msgs::markers::{
-    BoxMarker, FrameMarkers, TargetMarkers, encode_marker_array,
+    FrameMarkers, TargetMarkers, encode_marker_array, target_markers,
 };
 use pushdrag::input::{Input, PlannedFrame};
 use pushdrag::model::Params;
@@ -134,42 +134,9 @@ pub struct FrameMessages {
 
 /// The frame's blocks, fruits and paths as a `MarkerArray` in `out`.
 fn frame_markers(out: &FrameOut, planned: &[(String, PlannedTarget)], params: &Params) -> Vec<u8> {
-    let point_in_out = |point: nalgebra::Point3<f64>| {
-        let point = out.out_from_roi * point;
-        [point.x, point.y, point.z]
-    };
-    let box_marker = |min: nalgebra::Point3<f64>, max: nalgebra::Point3<f64>, occupied| BoxMarker {
-        center: point_in_out(nalgebra::center(&min, &max)),
-        size: (max - min).into(),
-        occupied,
-    };
     let targets: Vec<TargetMarkers> = planned
         .iter()
-        .map(|(id, target)| TargetMarkers {
-            id: topic_safe(id),
-            blocks: target
-                .roi
-                .blocks()
-                .map(|block| {
-                    let occupied =
-                        target
-                            .counts
-                            .is_occupied(block.layer, block.name, params.min_points);
-                    box_marker(block.min, block.max, occupied)
-                })
-                .collect(),
-            fruit: BoxMarker {
-                center: point_in_out(target.roi.target.center),
-                size: target.roi.target.size.into(),
-                occupied: true,
-            },
-            path: target
-                .plan
-                .waypoints
-                .iter()
-                .map(|waypoint| point_in_out(waypoint.position))
-                .collect(),
-        })
+        .map(|(id, target)| target_markers(&topic_safe(id), target, &out.out_from_roi, params))
         .collect();
     let rotation = out.out_from_roi.rotation.coords;
     encode_marker_array(&FrameMarkers {

@@ -4,6 +4,9 @@
 //! RViz2 and Foxglove show what pushdrag shows.
 
 use crate::formats::bag::serialization::CdrWriter;
+use crate::model::Params;
+use crate::perception::pipeline::PlannedTarget;
+use nalgebra::{Isometry3, Point3};
 
 const CUBE: i32 = 1;
 const LINE_STRIP: i32 = 4;
@@ -43,6 +46,45 @@ pub struct FrameMarkers<'a> {
     pub stamp_ns: u64,
     pub orientation: [f64; 4],
     pub targets: &'a [TargetMarkers],
+}
+
+/// What target `id` (`planned` in the RoI frame) shows, in the frame `out_from_roi` takes
+/// the RoI frame to.
+pub fn target_markers(
+    id: &str,
+    planned: &PlannedTarget,
+    out_from_roi: &Isometry3<f64>,
+    params: &Params,
+) -> TargetMarkers {
+    let point_in_out = |point: Point3<f64>| {
+        let point = out_from_roi * point;
+        [point.x, point.y, point.z]
+    };
+    TargetMarkers {
+        id: id.to_owned(),
+        blocks: planned
+            .roi
+            .blocks()
+            .map(|block| BoxMarker {
+                center: point_in_out(nalgebra::center(&block.min, &block.max)),
+                size: (block.max - block.min).into(),
+                occupied: planned
+                    .counts
+                    .is_occupied(block.layer, block.name, params.min_points),
+            })
+            .collect(),
+        fruit: BoxMarker {
+            center: point_in_out(planned.roi.target.center),
+            size: planned.roi.target.size.into(),
+            occupied: true,
+        },
+        path: planned
+            .plan
+            .waypoints
+            .iter()
+            .map(|waypoint| point_in_out(waypoint.position))
+            .collect(),
+    }
 }
 
 struct Marker<'a> {
