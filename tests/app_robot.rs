@@ -46,17 +46,39 @@ fn main() {
     println!("app_robot: ok");
 }
 
+/// The node under test, ended (SIGINT) when dropped, so a failed assertion leaves no node.
+struct Node(std::process::Child);
+
+impl Node {
+    fn stop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-INT", &self.0.id().to_string()])
+            .status();
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for Node {
+    fn drop(&mut self) {
+        if matches!(self.0.try_wait(), Ok(None)) {
+            self.stop();
+        }
+    }
+}
+
 fn apply_to_robot_is_compared_first_and_sent_only_on_the_click() {
     let scratch = Path::new(env!("CARGO_TARGET_TMPDIR")).join("app_robot");
     let _ = std::fs::remove_dir_all(&scratch);
     std::fs::create_dir_all(&scratch).expect("scratch folder");
     let node_log = scratch.join("node.err");
-    let mut node = Command::new(env!("CARGO_BIN_EXE_pushdrag"))
-        .args(["node", "--domain", &DOMAIN.to_string(), "--name", "planner"])
-        .stdout(Stdio::null())
-        .stderr(std::fs::File::create(&node_log).expect("a log file"))
-        .spawn()
-        .expect("pushdrag node starts");
+    let mut node = Node(
+        Command::new(env!("CARGO_BIN_EXE_pushdrag"))
+            .args(["node", "--domain", &DOMAIN.to_string(), "--name", "planner"])
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&node_log).expect("a log file"))
+            .spawn()
+            .expect("pushdrag node starts"),
+    );
 
     let mut workbench = Workbench::new(Arc::new(|_: &[rerun::log::LogMsg]| {}));
     let sessions = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
@@ -127,6 +149,7 @@ fn apply_to_robot_is_compared_first_and_sent_only_on_the_click() {
     assert!(workbench.wait_for_robot(PATIENCE, |w| {
         w.robot.as_ref().is_some_and(|l| l.busy().is_none())
     }));
+    assert_eq!(workbench.robot.as_ref().and_then(|l| l.error.clone()), None);
     let robot_now = workbench
         .robot
         .as_ref()
@@ -149,6 +172,10 @@ fn apply_to_robot_is_compared_first_and_sent_only_on_the_click() {
         workbench.robot.as_ref().map(|link| &link.error)
     );
     let link = workbench.robot.as_ref().expect("linked");
+    assert_eq!(
+        link.error, None,
+        "the parameters read again after the apply"
+    );
     let answer = link.answer.clone().expect("an answer");
     assert!(answer.successful, "{}", answer.reason);
     assert_eq!(answer.sent.t_h, 6);
@@ -163,10 +190,7 @@ fn apply_to_robot_is_compared_first_and_sent_only_on_the_click() {
     assert!(compare(view, &plans).iter().all(|c| !c.differs()));
 
     // The node logged the one change the click made.
-    let _ = Command::new("kill")
-        .args(["-INT", &node.id().to_string()])
-        .status();
-    let _ = node.wait();
+    node.stop();
     let logged = std::fs::read_to_string(&node_log).unwrap_or_default();
     assert_eq!(
         logged.matches("parameters set: t_h=6").count(),

@@ -34,6 +34,16 @@ fn plan_of(bag: &Path, frame: u64, sets: &[&str]) -> Value {
     serde_json::from_slice(&common::pushdrag_stdout(&args)).expect("plan prints JSON")
 }
 
+/// The positions of a decision's waypoints in its `--frame-out` frame.
+fn waypoint_positions(decision: &Value) -> Value {
+    decision["frame_out"]["waypoints"]
+        .as_array()
+        .expect("waypoints")
+        .iter()
+        .map(|waypoint| waypoint["position"].clone())
+        .collect()
+}
+
 fn json_lines(path: &Path) -> Vec<Value> {
     std::fs::read_to_string(path)
         .unwrap_or_default()
@@ -50,9 +60,9 @@ fn on<'a>(received: &'a [Value], topic: &str) -> Vec<&'a Value> {
         .collect()
 }
 
-/// The lines on `topic`, each with the decision of its frame: the last one received before
-/// it with its stamp (the listener reads the decisions first at each poll, and a frame's
-/// decision is sent before its other messages; both replays have the same stamps).
+/// The lines on `topic`, each with the decision of its frame: the one with its stamp received
+/// nearest to it (both replays have the same stamps, seconds apart; DDS does not order one
+/// writer's samples against another's, so the decision may come just after).
 fn with_decisions<'a>(received: &'a [Value], topic: &str) -> Vec<(&'a Value, &'a Value)> {
     received
         .iter()
@@ -63,11 +73,12 @@ fn with_decisions<'a>(received: &'a [Value], topic: &str) -> Vec<(&'a Value, &'a
                 Value::Array(markers) => &markers[0]["stamp_ns"],
                 _ => &line["stamp_ns"],
             };
-            let decision = received[..at]
+            let (_, decision) = received
                 .iter()
-                .rev()
-                .find(|d| d["decision"]["stamp_ns"] == *stamp)
-                .unwrap_or_else(|| panic!("no decision before the {topic} at stamp {stamp}"));
+                .enumerate()
+                .filter(|(_, d)| d["decision"]["stamp_ns"] == *stamp)
+                .min_by_key(|(index, _)| index.abs_diff(at))
+                .unwrap_or_else(|| panic!("no decision of the {topic} at stamp {stamp}"));
             (line, &decision["decision"])
         })
         .collect()
@@ -151,8 +162,9 @@ fn the_node_publishes_every_frame_and_is_tuned_through_its_ros2_parameters() {
             .is_some_and(|r| r.starts_with("a_h = 7")),
         "{atomic}"
     );
-    assert!(
-        reply("get_parameters", "").is_null(),
+    assert_eq!(
+        reply("get_parameters", "")["replies"],
+        0,
         "a request cut short gets no reply"
     );
     // Neither the refused value nor the atomic set that held one changed anything.
@@ -210,13 +222,7 @@ fn the_node_publishes_every_frame_and_is_tuned_through_its_ros2_parameters() {
     assert!(paths.len() + 1 >= decisions.len(), "{} paths", paths.len());
     for (path, decision) in &paths {
         assert_eq!(path["frame_id"], "base_link");
-        let waypoints: Vec<Value> = decision["frame_out"]["waypoints"]
-            .as_array()
-            .expect("waypoints")
-            .iter()
-            .map(|w| w["position"].clone())
-            .collect();
-        assert_eq!(path["positions"], Value::from(waypoints));
+        assert_eq!(path["positions"], waypoint_positions(decision));
     }
 
     // The blocks: a DELETEALL, then per target its 36 blocks (the occupied ones filled),
@@ -248,14 +254,23 @@ fn the_node_publishes_every_frame_and_is_tuned_through_its_ros2_parameters() {
             .find(|m| m["ns"] == "target_1/path")
             .expect("a path");
         assert_eq!(path["type"], 4, "a line strip");
-        let waypoints: Vec<Value> = decision["frame_out"]["waypoints"]
-            .as_array()
-            .expect("waypoints")
-            .iter()
-            .map(|w| w["position"].clone())
-            .collect();
-        assert_eq!(path["points"], Value::from(waypoints));
+        assert_eq!(path["points"], waypoint_positions(decision));
         assert!(markers.iter().all(|m| m["frame_id"] == "base_link"));
+        // The same bytes read with ROS 2 Humble's own MarkerArray definition (rosbags).
+        let humble = array["humble"].as_array().expect("read as Humble's");
+        assert_eq!(humble.len(), markers.len());
+        for (ours, theirs) in markers.iter().zip(humble) {
+            assert_eq!(ours["ns"], theirs["ns"]);
+            assert_eq!(ours["type"], theirs["type"]);
+            assert_eq!(
+                ours["points"].as_array().map(Vec::len),
+                theirs["points"].as_u64().map(|n| n as usize)
+            );
+            assert_eq!(
+                (&theirs["text"], &theirs["mesh_resource"]),
+                (&Value::from(""), &Value::from(""))
+            );
+        }
     }
 
     // The change on /parameter_events, the node's lines on /rosout, its counters on
@@ -300,23 +315,27 @@ fn the_node_publishes_every_frame_and_is_tuned_through_its_ros2_parameters() {
 
 #[test]
 fn a_bad_name_or_parameter_file_is_refused_before_joining() {
-    let refused = common::pushdrag(&["node", "--name", "1planner"]);
-    assert_eq!(refused.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert!(stderr.starts_with("error: --name \"1planner\""), "{stderr}");
+    // Bounded: a refusal that regressed would join DDS and run on; this ends it in 30 s.
+    common::bounded::run_bounded(&["node", "--name", "1planner"], &[])
+        .assert_refused(&["--name \"1planner\""]);
 
     let out = common::scratch("node_bad_params");
     let file = out.join("bad.yaml");
     std::fs::write(&file, "/**:\n  ros__parameters:\n    a_h: 2\n").expect("written");
-    let refused = common::pushdrag(&["node", "--params", &file.to_string_lossy()]);
-    assert_eq!(refused.status.code(), Some(2));
-    let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert_eq!(
-        stderr.trim_end(),
-        format!(
-            "error: {}: line 3: a_h: `2` is an integer, and the parameter is a double (write \
-             2.0)",
-            file.display()
-        )
+    let path = file.to_string_lossy();
+    let refused = common::bounded::run_bounded(&["node", "--params", &path], &[]);
+    refused.assert_refused(&[&path, "line 3: a_h: `2` is an integer"]);
+
+    // A hostile file: thousands of `**` parts in one key (a backtracking match of node names
+    // took seconds per line), then many lines under it.
+    let stars = "/**".repeat(20_000);
+    let hostile = format!(
+        "{stars}/x:\n  ros__parameters:\n{}",
+        "    t_h: 1\n".repeat(2_000)
     );
+    let file = out.join("hostile.yaml");
+    std::fs::write(&file, hostile).expect("written");
+    let path = file.to_string_lossy();
+    common::bounded::run_bounded(&["node", "--params", &path], &[])
+        .assert_refused(&[&path, "parts"]);
 }

@@ -10,6 +10,7 @@ use super::ab::Baseline;
 use super::robot_link::{Handed, RobotResult, client_for};
 pub use super::robot_link::{ROBOT_TIMEOUT, RobotAnswer, RobotLink, RobotTarget};
 use super::workbench::Workbench;
+use crate::live::param_client::ParamClient;
 use std::time::Duration;
 
 impl Workbench {
@@ -25,32 +26,44 @@ impl Workbench {
         self.read_robot();
     }
 
-    /// Reads the robot's parameters again.
-    pub(super) fn read_robot(&mut self) {
+    /// Starts `call` on the linked robot's client, as a job saying `what`.
+    fn start_robot_job(
+        &mut self,
+        what: &str,
+        call: impl FnOnce(&mut ParamClient, &dyn Fn() -> bool) -> RobotResult + Send + 'static,
+    ) {
         let Some(link) = &mut self.robot else {
             self.error("error: no robot is linked: give its node first");
             return;
         };
         let target = link.target.clone();
         let client = link.client.clone();
-        let started = link.jobs.start(
-            format!("reading {}'s parameters", target.node),
-            move |context| {
+        let started = link
+            .jobs
+            .start(format!("{what} {}", target.node), move |context| {
                 let cancelled = || context.is_cancelled();
-                let result = match client.lock() {
-                    Ok(mut slot) => client_for(&mut slot, &target)
-                        .and_then(|client| client.fetch(ROBOT_TIMEOUT, &cancelled)),
-                    Err(_) => Err("the robot's client failed before".to_owned()),
+                // A client left poisoned by a failed call is made anew.
+                let mut slot = client.lock().unwrap_or_else(|poisoned| {
+                    let mut slot = poisoned.into_inner();
+                    *slot = None;
+                    slot
+                });
+                let result = match client_for(&mut slot, &target) {
+                    Ok(client) => call(client, &cancelled),
+                    Err(error) => RobotResult::Failed(error),
                 };
-                Handed {
-                    target,
-                    result: RobotResult::Read(result),
-                }
-            },
-        );
+                Handed { target, result }
+            });
         if let Err(error) = started {
             link.error = Some(error.to_string());
         }
+    }
+
+    /// Reads the robot's parameters again.
+    pub(super) fn read_robot(&mut self) {
+        self.start_robot_job("reading the parameters of", |client, cancelled| {
+            RobotResult::Read(client.fetch(ROBOT_TIMEOUT, cancelled))
+        });
     }
 
     /// Sends the tuned parameters (the panel's) to the robot, in one atomic set.
@@ -59,43 +72,15 @@ impl Workbench {
             self.error("error: nothing is shown: the parameters sent are the panel's");
             return;
         };
-        let Some(link) = &mut self.robot else {
-            self.error("error: no robot is linked: give its node first");
-            return;
-        };
-        let target = link.target.clone();
-        let client = link.client.clone();
-        let started = link.jobs.start(
-            format!("setting {}'s parameters", target.node),
-            move |context| {
-                let cancelled = || context.is_cancelled();
-                let (answer, after) = match client.lock() {
-                    Ok(mut slot) => match client_for(&mut slot, &target) {
-                        Ok(client) => {
-                            let answer = client.apply(&sent, ROBOT_TIMEOUT, &cancelled);
-                            let after = client.fetch(ROBOT_TIMEOUT, &cancelled);
-                            (answer, after)
-                        }
-                        Err(error) => (Err(error.clone()), Err(error)),
-                    },
-                    Err(_) => {
-                        let error = "the robot's client failed before".to_owned();
-                        (Err(error.clone()), Err(error))
-                    }
-                };
-                Handed {
-                    target,
-                    result: RobotResult::Applied {
-                        sent,
-                        answer,
-                        after,
-                    },
-                }
-            },
-        );
-        if let Err(error) = started {
-            link.error = Some(error.to_string());
-        }
+        self.start_robot_job("setting the parameters of", move |client, cancelled| {
+            let answer = client.apply(&sent, ROBOT_TIMEOUT, cancelled);
+            let after = client.fetch(ROBOT_TIMEOUT, cancelled);
+            RobotResult::Applied {
+                sent,
+                answer,
+                after,
+            }
+        });
     }
 
     /// Installs what the robot answered; returns whether anything changed.
@@ -111,6 +96,7 @@ impl Workbench {
         }
         let read = match handed.result {
             RobotResult::Read(read) => read,
+            RobotResult::Failed(error) => Err(error),
             RobotResult::Applied {
                 sent,
                 answer,
@@ -125,7 +111,18 @@ impl Workbench {
                         });
                         link.error = None;
                     }
-                    Err(error) => link.error = Some(error),
+                    Err(error) => {
+                        // No answer: what the robot said to an earlier apply is not this one's.
+                        link.answer = None;
+                        link.error = Some(error);
+                    }
+                }
+                // The read after an apply that got no answer must not hide that error.
+                if link.error.is_some() {
+                    if let Ok(params) = after {
+                        link.params = Some(params);
+                    }
+                    return true;
                 }
                 after
             }
@@ -133,6 +130,7 @@ impl Workbench {
         let now_running = match read {
             Ok(params) => {
                 link.params = Some(params.clone());
+                link.error = None;
                 Some(params)
             }
             Err(error) => {

@@ -30,6 +30,8 @@ pub struct RobotAnswer {
 }
 
 pub(super) enum RobotResult {
+    /// The client could not be made (the domain could not be joined).
+    Failed(String),
     Read(Result<Params, String>),
     Applied {
         sent: Params,

@@ -112,6 +112,12 @@ pub(super) trait FrameSink {
     /// Called at every turn of the loop, between frames: the node answers its parameter
     /// services here (a change applies from the next frame on) and publishes its status.
     fn between_frames(&mut self, _params: &mut Params, _session: &LiveSession) {}
+
+    /// What went wrong with a message or a frame: on stderr (`live: ...`); the node also
+    /// logs it on `/rosout`.
+    fn warn(&mut self, text: &str) {
+        note(text);
+    }
 }
 
 /// Plans the session's frames until `stop` is set (SIGINT, SIGTERM) or the sink says so;
@@ -160,7 +166,7 @@ pub(super) fn plan_live_frames(
         sink.between_frames(&mut params, session);
         let turn = session.turn(now_ns());
         for text in &turn.notes {
-            note(text);
+            sink.warn(text);
         }
         if let (Some(every), Some(due)) = (status_every, next_status_ns)
             && now_ns() >= due
@@ -217,7 +223,7 @@ pub(super) fn plan_live_frames(
                     CliError::File(error) => error.message,
                     other => other.to_string(),
                 };
-                note(&format!(
+                sink.warn(&format!(
                     "{}: frame {} (stamp {} ns): {why}",
                     topic, ready.number, ready.stamp_ns
                 ))

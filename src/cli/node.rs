@@ -193,6 +193,10 @@ impl FrameSink for Publishing {
         Ok(true)
     }
 
+    fn warn(&mut self, text: &str) {
+        self.log(LogLevel::Warn, text);
+    }
+
     fn between_frames(&mut self, params: &mut Params, session: &LiveSession) {
         let served = self.services.serve(params, &self.outputs, now_ns());
         for text in &served.notes {

@@ -64,12 +64,12 @@ fn lines(text: &str) -> Result<Vec<Line<'_>>, String> {
             }
             continue;
         }
-        if line.contains('\t') && line.trim_start() != line.trim_start_matches('\t') {
+        let indent = line.len() - line.trim_start().len();
+        if line[..indent].contains('\t') {
             return Err(format!(
                 "line {number}: a tab indents it (YAML indents with spaces)"
             ));
         }
-        let indent = line.len() - line.trim_start().len();
         let body = line.trim_start();
         if body.starts_with(['&', '*', '!', '{', '-', '?', '|', '>']) {
             return Err(format!(
@@ -115,18 +115,28 @@ fn split_key(body: &str) -> Option<(&str, &str)> {
     None
 }
 
-/// Whether node-name pattern `pattern` (parts; `*` one, `**` any) matches `name`'s parts.
+/// The most parts a node name pattern of the file may have (`/a/b/**` is three).
+const MOST_NAME_PARTS: usize = 64;
+
+/// Whether node-name pattern `pattern` (parts; `*` one, `**` any number) matches `name`'s
+/// parts: a table over (pattern, name) prefixes, so any pattern costs its parts times the
+/// name's, never a backtracking search.
 fn matches(pattern: &[&str], name: &[&str]) -> bool {
-    match (pattern.split_first(), name.split_first()) {
-        (None, None) => true,
-        (Some((&"**", rest)), _) => {
-            matches(rest, name) || (!name.is_empty() && matches(pattern, &name[1..]))
+    // matched[j]: the pattern's parts so far match the name's first j parts.
+    let mut matched = vec![false; name.len() + 1];
+    matched[0] = true;
+    for part in pattern {
+        let mut next = vec![false; name.len() + 1];
+        for j in 0..=name.len() {
+            next[j] = match *part {
+                "**" => matched[j] || (j > 0 && next[j - 1]),
+                "*" => j > 0 && matched[j - 1],
+                literal => j > 0 && matched[j - 1] && name[j - 1] == literal,
+            };
         }
-        (Some((first, rest)), Some((part, name_rest))) => {
-            (*first == "*" || first == part) && matches(rest, name_rest)
-        }
-        _ => false,
+        matched = next;
     }
+    matched[name.len()]
 }
 
 /// A parameter's value as the file types it.
@@ -198,6 +208,13 @@ pub fn params_for_node(text: &str, name: &str, namespace: Option<&str>) -> Resul
             .flat_map(|(_, key)| key.split('/'))
             .filter(|part| !part.is_empty())
             .collect();
+        if node_pattern.len() > MOST_NAME_PARTS {
+            return Err(format!(
+                "line {}: a node name of {} parts (at most {MOST_NAME_PARTS} parts are read)",
+                line.number,
+                node_pattern.len()
+            ));
+        }
         // A relative name (`planner:`) is the node at the root, as rcl reads it.
         if !matches(&node_pattern, &full) {
             if line.value.is_empty() {
@@ -243,6 +260,26 @@ pub fn read_params_file(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn node_name_patterns_match_as_rcl_reads_them() {
+        let name = ["robot1", "planner"];
+        for (pattern, expected) in [
+            (&["**"][..], true),
+            (&["**", "planner"][..], true),
+            (&["robot1", "*"][..], true),
+            (&["*"][..], false),
+            (&["robot1", "planner"][..], true),
+            (&["**", "**", "robot1", "**", "planner", "**"][..], true),
+            (&["planner"][..], false),
+            (&["robot1", "**", "x"][..], false),
+        ] {
+            assert_eq!(matches(pattern, &name), expected, "{pattern:?}");
+        }
+        // Thousands of `**` cost their number times the name's parts, not a search.
+        let stars = vec!["**"; 10_000];
+        assert!(!matches(&[&stars[..], &["x"]].concat(), &name));
+    }
 
     #[test]
     fn the_file_params_writes_reads_back() {
@@ -313,6 +350,7 @@ robot1:
                 .expect_err("refused")
                 .contains("outside")
         );
+        assert!(with("\tt_h: 1\n").expect_err("refused").contains("tab"));
         let deep: String = (0..40)
             .map(|depth| format!("{}k{depth}:\n", " ".repeat(depth)))
             .collect();

@@ -2,19 +2,23 @@
 //! `dds`: RTPS over UDP, ROS 2's names and QoS, read-only), made into frames exactly as a
 //! bag's ([`source`]), held for the last minute in a byte-bounded [`ring`] that is saved as a
 //! ROS 2 bag, counted for the operator ([`status`]), all of it driven by one
-//! [`session::LiveSession`] that the CLI and the app share. `publish` holds `pushdrag node`'s
-//! writers, on the node's own topics only.
+//! [`session::LiveSession`] that the CLI and the app share. `publish`, `node_params` and
+//! `services` are `pushdrag node`'s side (its own topics and its parameters), `param_client`
+//! the app's client of a node's parameters.
 
 #[cfg(feature = "live")]
 pub mod dds;
 #[cfg(feature = "live")]
 pub mod node_params;
+#[cfg(feature = "live")]
 pub mod param_client;
+#[cfg(feature = "live")]
 pub mod publish;
 pub mod ring;
 mod ring_writer;
 #[cfg(feature = "live")]
 pub mod services;
+#[cfg(feature = "live")]
 pub mod session;
 pub mod source;
 // Its counters are the session's (feature `live`); its status types are shared with the app.

@@ -110,15 +110,13 @@ pub fn answer(params: &mut Params, request: &ParameterRequest) -> Answer {
     };
     let lookup = |name: &str| ParamSpec::find(name);
     let response = match request {
+        // As rclcpp: a get or describe naming an undeclared parameter is answered with none.
         ParameterRequest::Get { names } => ParameterResponse::Get(
             names
                 .iter()
-                .map(|name| {
-                    lookup(name).map_or(ParameterValue::NotSet, |spec| {
-                        ros_value(params.value(spec.key))
-                    })
-                })
-                .collect(),
+                .map(|name| lookup(name).map(|spec| ros_value(params.value(spec.key))))
+                .collect::<Option<Vec<_>>>()
+                .unwrap_or_default(),
         ),
         ParameterRequest::GetTypes { names } => ParameterResponse::GetTypes(
             names
@@ -129,21 +127,9 @@ pub fn answer(params: &mut Params, request: &ParameterRequest) -> Answer {
         ParameterRequest::Describe { names } => ParameterResponse::Describe(
             names
                 .iter()
-                .map(|name| {
-                    lookup(name).map_or_else(
-                        || Descriptor {
-                            name: name.clone(),
-                            kind: parameter_type::NOT_SET,
-                            description: String::new(),
-                            additional_constraints: String::new(),
-                            read_only: false,
-                            floating_point_range: None,
-                            integer_range: None,
-                        },
-                        descriptor,
-                    )
-                })
-                .collect(),
+                .map(|name| lookup(name).map(descriptor))
+                .collect::<Option<Vec<_>>>()
+                .unwrap_or_default(),
         ),
         ParameterRequest::List { prefixes, .. } => ParameterResponse::List {
             names: PARAM_SPECS
@@ -299,16 +285,29 @@ mod tests {
         let got = answer(
             &mut params,
             &ParameterRequest::Get {
-                names: vec!["t_h".to_owned(), "a_h".to_owned(), "missing".to_owned()],
+                names: vec!["t_h".to_owned(), "a_h".to_owned()],
             },
         );
         assert_eq!(
             got.response,
             ParameterResponse::Get(vec![
                 ParameterValue::Integer(4),
-                ParameterValue::Double(0.02),
-                ParameterValue::NotSet
+                ParameterValue::Double(0.02)
             ])
+        );
+        // An undeclared name: no values at all, as rclcpp answers; its type is not set.
+        let names = vec!["t_h".to_owned(), "missing".to_owned()];
+        let got = answer(
+            &mut params,
+            &ParameterRequest::Get {
+                names: names.clone(),
+            },
+        );
+        assert_eq!(got.response, ParameterResponse::Get(Vec::new()));
+        let types = answer(&mut params, &ParameterRequest::GetTypes { names });
+        assert_eq!(
+            types.response,
+            ParameterResponse::GetTypes(vec![parameter_type::INTEGER, parameter_type::NOT_SET])
         );
         let ParameterResponse::Describe(descriptors) = answer(
             &mut params,

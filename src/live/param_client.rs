@@ -1,8 +1,9 @@
 //! A client of a `pushdrag node`'s parameter services (feature `live`), as `ros2 param`
 //! calls them over rmw_cyclonedds: its own participant on the robot's domain, a request
 //! writer and a reply reader per service, each request numbered under this client's id and
-//! its reply taken by that number. A request sent before the node's reader is matched is sent
-//! again (every call is idempotent: a get, or an atomic set of the same values).
+//! its reply taken by that number. A request is sent once the node's request reader is
+//! matched; a get is sent again when its reply is late, a set never (sent again, it could undo
+//! what another client set in between).
 
 use super::dds::{DdsError, RawCdr, RawPayload};
 use super::publish::{CdrBody, CdrBodyOut, body_of_payload, node_qos};
@@ -130,6 +131,7 @@ impl ParamClient {
         timeout: Duration,
         cancelled: &dyn Fn() -> bool,
     ) -> Result<ParameterResponse, String> {
+        let resend = which != ParameterService::SetAtomically;
         self.sequence += 1;
         let header = RequestHeader {
             client: self.client,
@@ -148,7 +150,11 @@ impl ParamClient {
                 return Err("cancelled".to_owned());
             }
             let matched = endpoint.is_matched();
-            if matched && sent_at.is_none_or(|at| at.elapsed() >= RESEND_AFTER) {
+            let due = match sent_at {
+                None => true,
+                Some(at) => resend && at.elapsed() >= RESEND_AFTER,
+            };
+            if matched && due {
                 endpoint
                     .requests
                     .write(CdrBody(body_of_payload(&payload)), None)

@@ -3,7 +3,9 @@
 //! (`rr/NODE/SERVICEReply`), with ROS 2's service QoS and the request header
 //! `rmw_cyclonedds` uses. Each turn takes what requests have come (a bounded number), answers
 //! them on the node's parameters, and publishes a `/parameter_events` message for what a set
-//! changed.
+//! changed. A reply waits (2 s at most) until the reply writer has matched as many readers as
+//! the request reader has writers: a new client's reader can be matched after its first
+//! request arrived, and a reply written before would be lost to it.
 
 use super::dds::{DdsError, RawCdr, RawPayload};
 use super::node_params::{Answer, answer};
@@ -13,15 +15,90 @@ use crate::formats::node_msgs::parameters::{
 };
 use crate::model::Params;
 use rustdds::no_key::{DataWriter, SimpleDataReader};
-use rustdds::{DomainParticipant, QosPolicyBuilder, RTPSEntity, TopicKind};
+use rustdds::{
+    DataReaderStatus, DataWriterStatus, DomainParticipant, QosPolicyBuilder, RTPSEntity,
+    StatusEvented, TopicKind,
+};
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
 
 /// The most requests one service answers in a turn (the rest wait in its reader).
 const MOST_REQUESTS_A_TURN: usize = 16;
+
+/// The most refusals of one request named (on stderr and `/rosout`); the rest are counted.
+const MOST_NOTES_A_REQUEST: usize = 8;
+
+/// The most replies held for a client's reader to be matched, and for how long at most.
+const MOST_HELD_REPLIES: usize = 16;
+const HOLD_REPLIES_AT_MOST: Duration = Duration::from_secs(2);
 
 struct Endpoint {
     service: ParameterService,
     requests: SimpleDataReader<RawPayload, RawCdr>,
     replies: DataWriter<CdrBody, CdrBodyOut>,
+    /// The clients' request writers and reply readers matched, as the status events tell.
+    request_writers: i32,
+    reply_readers: i32,
+    /// Replies held until the reply writer has matched as many readers as there are
+    /// clients (a new client's reply reader can be matched after its request came), each
+    /// with the time it is sent anyway.
+    held: VecDeque<(Vec<u8>, Instant)>,
+}
+
+impl Endpoint {
+    /// Takes the match counts' changes from the status events.
+    fn count_matches(&mut self) {
+        while let Some(status) = self.requests.try_recv_status() {
+            if let DataReaderStatus::SubscriptionMatched { current, .. } = status {
+                self.request_writers = current.count();
+            }
+        }
+        while let Some(status) = self.replies.try_recv_status() {
+            if let DataWriterStatus::PublicationMatched { current, .. } = status {
+                self.reply_readers = current.count();
+            }
+        }
+    }
+
+    /// Whether every client's reply reader is matched (a reply now reaches them all).
+    fn clients_ready(&self) -> bool {
+        self.reply_readers >= self.request_writers
+    }
+
+    /// Sends `reply`, or holds it until the clients' readers are matched.
+    fn reply(&mut self, reply: Vec<u8>, notes: &mut Vec<String>) {
+        let now = self.clients_ready() && self.held.is_empty();
+        if now || self.held.len() >= MOST_HELD_REPLIES {
+            self.send(&reply, notes);
+        } else {
+            self.held
+                .push_back((reply, Instant::now() + HOLD_REPLIES_AT_MOST));
+        }
+    }
+
+    /// Sends the held replies that may go now.
+    fn send_held(&mut self, notes: &mut Vec<String>) {
+        while let Some((_, due)) = self.held.front() {
+            if !self.clients_ready() && Instant::now() < *due {
+                break;
+            }
+            if let Some((reply, _)) = self.held.pop_front() {
+                self.send(&reply, notes);
+            }
+        }
+    }
+
+    fn send(&self, reply: &[u8], notes: &mut Vec<String>) {
+        if let Err(error) = self
+            .replies
+            .write(CdrBody(super::publish::body_of_payload(reply)), None)
+        {
+            notes.push(format!(
+                "~/{}: the reply cannot be sent: {error}",
+                self.service.name()
+            ));
+        }
+    }
 }
 
 /// The node's six parameter services.
@@ -85,6 +162,9 @@ impl ParameterServer {
                 service,
                 requests,
                 replies,
+                request_writers: 0,
+                reply_readers: 0,
+                held: VecDeque::new(),
             });
         }
         Ok(ParameterServer { endpoints })
@@ -100,9 +180,11 @@ impl ParameterServer {
 
     /// Answers the requests that came, on `params`; a set's changes are published on
     /// `/parameter_events` through `outputs`.
-    pub fn serve(&self, params: &mut Params, outputs: &NodeOutputs, now_ns: u64) -> Served {
+    pub fn serve(&mut self, params: &mut Params, outputs: &NodeOutputs, now_ns: u64) -> Served {
         let mut served = Served::default();
-        for endpoint in &self.endpoints {
+        for endpoint in &mut self.endpoints {
+            endpoint.count_matches();
+            endpoint.send_held(&mut served.notes);
             for _ in 0..MOST_REQUESTS_A_TURN {
                 let payload = match endpoint.requests.try_take_one() {
                     Ok(Some(sample)) => sample.into_value().0,
@@ -129,20 +211,19 @@ impl ParameterServer {
                 };
                 let Answer { response, changed } = answer(params, &request);
                 served.answered += 1;
-                let reply = encode_response(header, &response);
-                if let Err(error) = endpoint
-                    .replies
-                    .write(CdrBody(super::publish::body_of_payload(&reply)), None)
-                {
-                    served.notes.push(format!(
-                        "~/{}: the reply cannot be sent: {error}",
-                        endpoint.service.name()
-                    ));
-                }
-                for refusal in refusals(&response) {
+                endpoint.reply(encode_response(header, &response), &mut served.notes);
+                let refused = refusals(&response);
+                for refusal in refused.iter().take(MOST_NOTES_A_REQUEST) {
                     served
                         .notes
                         .push(format!("~/{}: refused: {refusal}", endpoint.service.name()));
+                }
+                if refused.len() > MOST_NOTES_A_REQUEST {
+                    served.notes.push(format!(
+                        "~/{}: refused {} more in that request",
+                        endpoint.service.name(),
+                        refused.len() - MOST_NOTES_A_REQUEST
+                    ));
                 }
                 if !changed.is_empty() {
                     served.changed = true;

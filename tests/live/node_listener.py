@@ -22,8 +22,15 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
+from rosbags.typesys import Stores, get_typestore
+
 from node_types import (DiagnosticArray, Log, MarkerArray, ParameterEvent,
                         ParticipantEntitiesInfo, Path, String)
+
+
+# ROS 2 Humble's own definitions (rosbags' store): a check of the layouts independent of
+# node_types.py's.
+HUMBLE = get_typestore(Stores.ROS2_HUMBLE)
 
 
 def plain_value(value):
@@ -54,6 +61,12 @@ def line_of(topic, sample):
                 "alpha": m.color.a,
                 "points": [[p.x, p.y, p.z] for p in m.points],
             } for m in sample.markers],
+            # The same bytes read with Humble's MarkerArray definition.
+            "humble": [{"ns": m.ns, "type": m.type, "points": len(m.points), "text": m.text,
+                        "mesh_resource": m.mesh_resource}
+                       for m in HUMBLE.deserialize_cdr(
+                           sample.serialize(use_version_2=False),
+                           "visualization_msgs/msg/MarkerArray").markers],
         }
     if isinstance(sample, DiagnosticArray):
         return {"topic": topic, "status": [{

@@ -97,8 +97,8 @@ class CutRequest(IdlStruct, typename="rcl_interfaces::srv::dds_::GetParameters_R
 
 
 def garbage(participant, node):
-    """Sends a request that is not one (8 bytes, where the header alone is 16); a reply to it
-    would be a defect, so none is waited for long."""
+    """Sends a request that is not one (8 bytes, where the header alone is 16) and counts the
+    replies on the service's reply topic in the next 1.5 s (a reply would be a defect)."""
     qos = Qos(
         Policy.Reliability.Reliable(duration(milliseconds=100)),
         Policy.Durability.Volatile,
@@ -107,12 +107,21 @@ def garbage(participant, node):
     )
     writer = DataWriter(participant, Topic(
         participant, f"rq{node}/get_parametersRequest", CutRequest, qos=qos), qos=qos)
+    _, reply_type = SERVICES["get_parameters"]
+    reader = DataReader(participant, Topic(
+        participant, f"rr{node}/get_parametersReply", reply_type, qos=qos), qos=qos)
     started = time.monotonic()
-    while not writer.get_matched_subscriptions() and time.monotonic() - started < 20:
+    while not (writer.get_matched_subscriptions() and reader.get_matched_publications()):
+        if time.monotonic() - started > 20:
+            raise SystemExit("node_params: get_parameters not found in 20 s")
         time.sleep(0.05)
     writer.write(CutRequest(12345))
-    time.sleep(1.0)
-    return None
+    replies = 0
+    waited = time.monotonic()
+    while time.monotonic() - waited < 1.5:
+        replies += len(reader.take(N=10))
+        time.sleep(0.01)
+    return {"replies": replies}
 
 
 def main() -> int:

@@ -1,5 +1,5 @@
 """ROS 2 types `pushdrag node` speaks, declared for Eclipse Cyclone DDS's Python binding as IDL
-structs with ROS 2's DDS names (Humble's layouts): the node's outputs (std_msgs/String,
+structs with ROS 2's DDS names (Humble's layouts; the MarkerArray's also Jazzy's): the node's outputs (std_msgs/String,
 nav_msgs/Path, visualization_msgs/MarkerArray, diagnostic_msgs/DiagnosticArray,
 rcl_interfaces/Log, rcl_interfaces/ParameterEvent, rmw_dds_common's graph entry) and the parameter services' requests and
 replies, each after the request header rmw_cyclonedds puts first (client id, sequence)."""
@@ -96,6 +96,28 @@ class ColorRGBA(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
 
 @final
 @dataclass
+class CompressedImage(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
+    header: Header
+    format: str
+    data: sequence[uint8]
+
+
+@final
+@dataclass
+class UVCoordinate(IdlStruct, typename="visualization_msgs::msg::dds_::UVCoordinate_"):
+    u: float32
+    v: float32
+
+
+@final
+@dataclass
+class MeshFile(IdlStruct, typename="visualization_msgs::msg::dds_::MeshFile_"):
+    filename: str
+    data: sequence[uint8]
+
+
+@final
+@dataclass
 class Marker(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
     header: Header
     ns: str
@@ -109,8 +131,12 @@ class Marker(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
     frame_locked: bool
     points: sequence[Point]
     colors: sequence[ColorRGBA]
+    texture_resource: str
+    texture: CompressedImage
+    uv_coordinates: sequence[UVCoordinate]
     text: str
     mesh_resource: str
+    mesh_file: MeshFile
     mesh_use_embedded_materials: bool
 
 

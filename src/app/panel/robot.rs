@@ -39,8 +39,12 @@ pub(super) fn robot_ui(ui: &mut egui::Ui, workbench: &Workbench, actions: &mut V
                 if edited.changed() {
                     ui.data_mut(|data| data.insert_temp(id, node.clone()));
                 }
+                let busy = workbench
+                    .robot
+                    .as_ref()
+                    .is_some_and(|link| link.busy().is_some());
                 if ui
-                    .button("read")
+                    .add_enabled(!busy, egui::Button::new("read"))
                     .on_hover_text(format!(
                         "read its parameters (domain {domain}); sends nothing"
                     ))

@@ -1,4 +1,5 @@
-//! `visualization_msgs/MarkerArray` (Humble's layout) of a planned frame: per target its 36
+//! `visualization_msgs/MarkerArray` (the layout of Humble, Iron and Jazzy, textures and mesh
+//! files included, empty) of a planned frame: per target its 36
 //! blocks as cubes (an occupied block filled, a free one faint), the fruit's box and the
 //! gripper's path as a line strip, after a DELETEALL that clears the previous frame's, so
 //! RViz2 and Foxglove show what pushdrag shows.
@@ -124,10 +125,19 @@ fn put_marker(out: &mut CdrWriter, frame: &FrameMarkers<'_>, marker: &Marker<'_>
             out.f64(*value);
         }
     }
-    // colors, text, mesh_resource, mesh_use_embedded_materials
+    // colors; texture_resource, texture (a sensor_msgs/CompressedImage: header, format,
+    // data), uv_coordinates; text, mesh_resource, mesh_file (filename, data),
+    // mesh_use_embedded_materials: all empty.
+    out.length(0);
+    out.string("");
+    out.header(0, "");
+    out.string("");
+    out.length(0);
     out.length(0);
     out.string("");
     out.string("");
+    out.string("");
+    out.length(0);
     out.bool(false);
 }
 

@@ -181,8 +181,28 @@ pub enum ParameterResponse {
 /// The smallest CDR string (its length and the NUL).
 const MIN_STRING: usize = 5;
 
+/// The most names or parameters one request may hold (a node has 16; `ros2 param` sends a
+/// few): a request of millions would make as many answers and notes.
+pub const MOST_PER_REQUEST: usize = 256;
+
+/// A request's count of `what`, within [`MOST_PER_REQUEST`].
+fn request_count(count: usize, what: &str) -> Result<usize, MessageError> {
+    if count > MOST_PER_REQUEST {
+        return Err(MessageError::Invalid(format!(
+            "{what}: {count} in one request (at most {MOST_PER_REQUEST} are answered)"
+        )));
+    }
+    Ok(count)
+}
+
 fn strings(message: &mut Message<'_>, what: &str) -> Result<Vec<String>, MessageError> {
     let count = message.sequence(MIN_STRING, what)?;
+    (0..count).map(|_| message.string(what)).collect()
+}
+
+/// A request's strings, at most [`MOST_PER_REQUEST`].
+fn request_strings(message: &mut Message<'_>, what: &str) -> Result<Vec<String>, MessageError> {
+    let count = request_count(message.sequence(MIN_STRING, what)?, what)?;
     (0..count).map(|_| message.string(what)).collect()
 }
 
@@ -221,7 +241,10 @@ fn value(message: &mut Message<'_>) -> Result<ParameterValue, MessageError> {
 
 fn parameters(message: &mut Message<'_>) -> Result<Vec<Parameter>, MessageError> {
     // A parameter is at least a name, a type, three scalars, a string and five sequences.
-    let count = message.sequence(MIN_STRING + 1 + 1 + 8 + 8 + MIN_STRING + 20, "parameters")?;
+    let count = request_count(
+        message.sequence(MIN_STRING + 1 + 1 + 8 + 8 + MIN_STRING + 20, "parameters")?,
+        "parameters",
+    )?;
     (0..count)
         .map(|_| {
             Ok(Parameter {
@@ -244,7 +267,7 @@ pub fn decode_request(
     };
     let request = match service {
         ParameterService::Get => ParameterRequest::Get {
-            names: strings(&mut message, "names")?,
+            names: request_strings(&mut message, "names")?,
         },
         ParameterService::Set => ParameterRequest::Set {
             parameters: parameters(&mut message)?,
@@ -253,14 +276,14 @@ pub fn decode_request(
             parameters: parameters(&mut message)?,
         },
         ParameterService::List => ParameterRequest::List {
-            prefixes: strings(&mut message, "prefixes")?,
+            prefixes: request_strings(&mut message, "prefixes")?,
             depth: message.u64("depth")?,
         },
         ParameterService::Describe => ParameterRequest::Describe {
-            names: strings(&mut message, "names")?,
+            names: request_strings(&mut message, "names")?,
         },
         ParameterService::GetTypes => ParameterRequest::GetTypes {
-            names: strings(&mut message, "names")?,
+            names: request_strings(&mut message, "names")?,
         },
     };
     Ok((header, request))
@@ -521,6 +544,14 @@ mod tests {
             matches!(error, MessageError::TooManyElements { .. }),
             "{error}"
         );
+        let many = encode_request(
+            HEADER,
+            &ParameterRequest::Get {
+                names: vec!["t_h".to_owned(); MOST_PER_REQUEST + 1],
+            },
+        );
+        let error = decode_request(ParameterService::Get, &many).expect_err("refused");
+        assert!(error.to_string().contains("at most 256"), "{error}");
         let truncated = &payload[..10];
         assert!(decode_request(ParameterService::Get, truncated).is_err());
     }
