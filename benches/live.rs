@@ -96,6 +96,27 @@ fn compressed_stream(folder: &Path) -> Stream {
     counted("jpeg_compressed_depth", messages)
 }
 
+/// A ready frame planned as `pushdrag live` plans it (its detections as the targets).
+fn plan_ready(
+    ready: pushdrag::live::ReadyFrame,
+    label: &Path,
+    params: &Params,
+    options: &OpenOptions,
+) -> Result<pushdrag::input::PlannedFrame, pushdrag::formats::FileError> {
+    let input = bag_input(ready.bag, label, options);
+    plan_frame(&PlanRequest {
+        input: &input,
+        frame: 0,
+        targets: TargetChoice::Given(Vec::new()),
+        hsi_filter: None,
+        params,
+        keep: &[],
+        check_targets: true,
+        require_kept: false,
+        robustness: None,
+    })
+}
+
 /// Every frame of the stream assembled and planned; how many were planned.
 fn assemble_and_plan(stream: &Stream, params: &Params, options: &OpenOptions) -> usize {
     let mut frames = LiveFrames::new();
@@ -105,19 +126,7 @@ fn assemble_and_plan(stream: &Stream, params: &Params, options: &OpenOptions) ->
     let last_ns = stream.messages.last().map_or(0, |m| m.received_ns);
     let mut try_plan = |frames: &mut LiveFrames, now_ns: u64| {
         while let Some(ready) = frames.next_ready(now_ns) {
-            let input = bag_input(ready.bag, label, options);
-            let plan = plan_frame(&PlanRequest {
-                input: &input,
-                frame: 0,
-                targets: TargetChoice::Given(Vec::new()),
-                hsi_filter: None,
-                params,
-                keep: &[],
-                check_targets: true,
-                require_kept: false,
-                robustness: None,
-            });
-            if plan.is_ok() {
+            if plan_ready(ready, label, params, options).is_ok() {
                 planned += 1;
             }
         }
@@ -215,19 +224,7 @@ fn first_planned(
             frames.push(message.clone());
         }
         while let Some(ready) = frames.next_ready(now_ns) {
-            let input = bag_input(ready.bag, Path::new("ros2:0"), options);
-            let planned = plan_frame(&PlanRequest {
-                input: &input,
-                frame: 0,
-                targets: TargetChoice::Given(Vec::new()),
-                hsi_filter: None,
-                params,
-                keep: &[],
-                check_targets: true,
-                require_kept: false,
-                robustness: None,
-            });
-            if let Ok(planned) = planned
+            if let Ok(planned) = plan_ready(ready, Path::new("ros2:0"), params, options)
                 && !planned.analysis.targets.is_empty()
             {
                 return Some(planned);

@@ -311,6 +311,11 @@ fn the_node_publishes_every_frame_and_is_tuned_through_its_ros2_parameters() {
         last["status"][0]["values"]["frames planned"],
         decisions.len().to_string()
     );
+    // The frames dropped when planning was behind (newest wins) are counted there too.
+    assert_eq!(
+        last["status"][0]["values"]["frames dropped (planning behind)"],
+        dropped.to_string()
+    );
 }
 
 #[test]

@@ -1,8 +1,10 @@
 """ROS 2 types `pushdrag node` speaks, declared for Eclipse Cyclone DDS's Python binding as IDL
-structs with ROS 2's DDS names (Humble's layouts; the MarkerArray's also Jazzy's): the node's outputs (std_msgs/String,
-nav_msgs/Path, visualization_msgs/MarkerArray, diagnostic_msgs/DiagnosticArray,
-rcl_interfaces/Log, rcl_interfaces/ParameterEvent, rmw_dds_common's graph entry) and the parameter services' requests and
-replies, each after the request header rmw_cyclonedds puts first (client id, sequence)."""
+structs with ROS 2's DDS names (Humble's layouts; the MarkerArray's is also Iron's and Jazzy's):
+the node's outputs (std_msgs/String, nav_msgs/Path, visualization_msgs/MarkerArray,
+diagnostic_msgs/DiagnosticArray, rcl_interfaces/Log, rcl_interfaces/ParameterEvent,
+rmw_dds_common's graph entry) and the parameter services' requests and replies, each after the
+request header rmw_cyclonedds puts first (client id, sequence). The camera's and TF's base
+types are the peer's (peer.py)."""
 
 from dataclasses import dataclass
 
@@ -10,6 +12,9 @@ from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.annotations import final
 from cyclonedds.idl.types import (array, float32, float64, int32, int64, sequence, uint8,
                                   uint32, uint64)
+
+# The camera's and TF's base types, as the peer declares them.
+from peer import CompressedImage, Header, Point, Pose, Quaternion, Time, Vector3  # noqa: F401
 
 
 @final
@@ -20,47 +25,9 @@ class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
 
 @final
 @dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@final
-@dataclass
 class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
     sec: int32
     nanosec: uint32
-
-
-@final
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@final
-@dataclass
-class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
-    x: float64
-    y: float64
-    z: float64
-
-
-@final
-@dataclass
-class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
-    x: float64
-    y: float64
-    z: float64
-    w: float64
-
-
-@final
-@dataclass
-class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
-    position: Point
-    orientation: Quaternion
 
 
 @final
@@ -79,27 +46,11 @@ class Path(IdlStruct, typename="nav_msgs::msg::dds_::Path_"):
 
 @final
 @dataclass
-class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
-    x: float64
-    y: float64
-    z: float64
-
-
-@final
-@dataclass
 class ColorRGBA(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
     r: float32
     g: float32
     b: float32
     a: float32
-
-
-@final
-@dataclass
-class CompressedImage(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
-    header: Header
-    format: str
-    data: sequence[uint8]
 
 
 @final
