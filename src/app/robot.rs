@@ -94,47 +94,46 @@ impl Workbench {
         if handed.target != link.target {
             return false;
         }
-        let read = match handed.result {
-            RobotResult::Read(read) => read,
-            RobotResult::Failed(error) => Err(error),
+        // `apply_error`: an apply got no answer; the read after it must not hide that.
+        let (read, apply_error) = match handed.result {
+            RobotResult::Read(read) => (read, false),
+            RobotResult::Failed(error) => (Err(error), false),
             RobotResult::Applied {
                 sent,
                 answer,
                 after,
             } => {
-                match answer {
+                let failed = match answer {
                     Ok(result) => {
                         link.answer = Some(RobotAnswer {
                             sent,
                             successful: result.successful,
                             reason: result.reason,
                         });
-                        link.error = None;
+                        false
                     }
                     Err(error) => {
                         // No answer: what the robot said to an earlier apply is not this one's.
                         link.answer = None;
                         link.error = Some(error);
+                        true
                     }
-                }
-                // The read after an apply that got no answer must not hide that error.
-                if link.error.is_some() {
-                    if let Ok(params) = after {
-                        link.params = Some(params);
-                    }
-                    return true;
-                }
-                after
+                };
+                (after, failed)
             }
         };
         let now_running = match read {
             Ok(params) => {
                 link.params = Some(params.clone());
-                link.error = None;
+                if !apply_error {
+                    link.error = None;
+                }
                 Some(params)
             }
             Err(error) => {
-                link.error = Some(error);
+                if !apply_error {
+                    link.error = Some(error);
+                }
                 None
             }
         };
