@@ -125,8 +125,14 @@ def main() -> int:
     readers.append(("ros_discovery_info", DataReader(participant, Topic(
         participant, "ros_discovery_info", ParticipantEntitiesInfo, qos=graph_qos), qos=graph_qos)))
     print(json.dumps({"listening": [topic for topic, _ in readers]}), flush=True)
+    # Once the node's decisions and blocks writers are matched, say so: the replay starts
+    # then (what a writer sends before its subscriber has matched it never reaches it).
+    waiting = [reader for topic, reader in readers if topic in (f"{node}/decisions", f"{node}/blocks")]
     started = time.monotonic()
     while not stop and time.monotonic() - started < args.seconds:
+        if waiting and all(reader.get_matched_publications() for reader in waiting):
+            waiting = []
+            print(json.dumps({"matched": True}), flush=True)
         for topic, reader in readers:
             for sample in reader.take(N=100):
                 line = line_of(topic, sample)

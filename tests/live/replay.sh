@@ -62,6 +62,11 @@ case $mode in
         "$pushdrag" node --domain "$domain" "${extra_live[@]}" \
             > "$out/live.jsonl" 2> "$out/live.err" &
         live=$!
+        # The replay starts once the listener has matched the node's writers.
+        for _ in $(seq 300); do
+            grep -q '"matched"' "$out/node.jsonl" && break
+            sleep 0.1
+        done
         "$python" "$here/peer.py" "${peer_args[@]}" > "$out/peer.log" 2>&1
         echo $? > "$out/peer.rc"
         if [ -n "${NODE_PARAMS:-}" ]; then
