@@ -109,12 +109,8 @@ pub struct ParameterServer {
 /// What a turn of the services did.
 #[derive(Default)]
 pub struct Served {
-    /// The requests answered.
-    pub answered: usize,
     /// One line per change and per refused request (for `/rosout` and stderr).
     pub notes: Vec<String>,
-    /// Whether the parameters changed.
-    pub changed: bool,
 }
 
 impl ParameterServer {
@@ -210,7 +206,6 @@ impl ParameterServer {
                     }
                 };
                 let Answer { response, changed } = answer(params, &request);
-                served.answered += 1;
                 endpoint.reply(encode_response(header, &response), &mut served.notes);
                 let refused = refusals(&response);
                 for refusal in refused.iter().take(MOST_NOTES_A_REQUEST) {
@@ -226,7 +221,6 @@ impl ParameterServer {
                     ));
                 }
                 if !changed.is_empty() {
-                    served.changed = true;
                     served.notes.push(format!(
                         "parameters set: {}",
                         changed
